@@ -5,6 +5,7 @@
 
 pub mod error;
 pub mod frontier;
+pub mod generator;
 pub mod grid;
 pub mod map_file;
 pub mod sensor;
