@@ -38,12 +38,19 @@ impl Clearance {
         for y in a.y.min(b.y) - pad..=a.y.max(b.y) + pad {
             for x in a.x.min(b.x) - pad..=a.x.max(b.x) + pad {
                 let kind = belief.get(CellXY::new(x, y));
-                if kind == Some(Cell::Free) || (verdict == Sight::Unknown && kind == Some(Cell::Unknown)) {
+                if kind == Some(Cell::Free)
+                    || (verdict == Sight::Unknown && kind == Some(Cell::Unknown))
+                {
                     continue;
                 }
-                let d = distance(&Pose::identity(), &seg, &Pose::translation(x as f32, y as f32), &square)
-                    .map(|d| f64::from(d.distance))
-                    .unwrap_or(0.0);
+                let d = distance(
+                    &Pose::identity(),
+                    &seg,
+                    &Pose::translation(x as f32, y as f32),
+                    &square,
+                )
+                .map(|d| f64::from(d.distance))
+                .unwrap_or(0.0);
                 if d < r_cells {
                     match kind {
                         Some(Cell::Unknown) => verdict = Sight::Unknown,

@@ -15,7 +15,9 @@
 use pcdp_map::{Cell, CellXY, FrontierSet, OccupancyGrid, grid::neighbours8, sensor::bounds};
 
 use crate::clearance::Clearance;
-use crate::lattice::{Lattice, LatticeId, NEIGHBOURHOOD, NODE_SPACING_CELLS, SELF_BIT, opposite_bit};
+use crate::lattice::{
+    Lattice, LatticeId, NEIGHBOURHOOD, NODE_SPACING_CELLS, SELF_BIT, opposite_bit,
+};
 use crate::line_of_sight::{Sight, sight};
 
 /// Utility range in metres (0.8 x the 20 m sensor range).
@@ -34,7 +36,9 @@ pub struct GraphConfig {
 
 impl Default for GraphConfig {
     fn default() -> Self {
-        Self { clearance: Clearance { radius_m: 0.0 } }
+        Self {
+            clearance: Clearance { radius_m: 0.0 },
+        }
     }
 }
 
@@ -114,13 +118,18 @@ impl LatticeGraph {
             if belief.get_index(i as usize) != Cell::Free || self.connected[i as usize] {
                 continue;
             }
-            let touches = neighbours8(c).iter().any(|&n| belief.contains(n) && self.connected[belief.index(n)]);
+            let touches = neighbours8(c)
+                .iter()
+                .any(|&n| belief.contains(n) && self.connected[belief.index(n)]);
             if touches {
                 self.flood(belief, c, &mut grown);
             }
         }
         let Some((lo, hi)) = bounds(
-            revealed.iter().chain(&grown).map(|&i| belief.cell_at(i as usize)),
+            revealed
+                .iter()
+                .chain(&grown)
+                .map(|&i| belief.cell_at(i as usize)),
         ) else {
             return;
         };
@@ -134,7 +143,10 @@ impl LatticeGraph {
         }
         // Edges whose segment can touch a changed cell: an endpoint within 8 m of the box.
         let reach = 2 * NODE_SPACING_CELLS + self.clearance_pad();
-        let (elo, ehi) = (CellXY::new(lo.x - reach, lo.y - reach), CellXY::new(hi.x + reach, hi.y + reach));
+        let (elo, ehi) = (
+            CellXY::new(lo.x - reach, lo.y - reach),
+            CellXY::new(hi.x + reach, hi.y + reach),
+        );
         let ids: Vec<LatticeId> = self.lattice.ids_in_box(elo, ehi).collect();
         for id in ids {
             if self.present[id as usize] {
@@ -146,7 +158,10 @@ impl LatticeGraph {
         }
         // Utility: within 16 m of any changed cell or changed frontier point (a bin away).
         let reach = UTILITY_RANGE_CELLS + pcdp_map::frontier::FRONTIER_BIN_CELLS + 1;
-        let (ulo, uhi) = (CellXY::new(lo.x - reach, lo.y - reach), CellXY::new(hi.x + reach, hi.y + reach));
+        let (ulo, uhi) = (
+            CellXY::new(lo.x - reach, lo.y - reach),
+            CellXY::new(hi.x + reach, hi.y + reach),
+        );
         let ids: Vec<LatticeId> = self.lattice.ids_in_box(ulo, uhi).collect();
         for id in ids {
             let c = self.lattice.cell(id);
@@ -191,7 +206,11 @@ impl LatticeGraph {
 
     /// Number of undirected edges between distinct nodes.
     pub fn edge_count(&self) -> usize {
-        self.nodes.iter().map(|&id| (self.edges[id as usize] & !(1 << SELF_BIT)).count_ones() as usize).sum::<usize>() / 2
+        self.nodes
+            .iter()
+            .map(|&id| (self.edges[id as usize] & !(1 << SELF_BIT)).count_ones() as usize)
+            .sum::<usize>()
+            / 2
     }
 
     /// Whether a lattice point is a node.
@@ -239,7 +258,10 @@ impl LatticeGraph {
 
     /// Sum of utilities; 0 means exploration is done.
     pub fn total_utility(&self) -> u64 {
-        self.nodes.iter().map(|&id| u64::from(self.utility[id as usize])).sum()
+        self.nodes
+            .iter()
+            .map(|&id| u64::from(self.utility[id as usize]))
+            .sum()
     }
 
     /// Whether the graph equals another in nodes, edges, utility and visits (caches ignored).
@@ -283,7 +305,8 @@ impl LatticeGraph {
     /// Checks the offsets of `id` that are neither edges nor blocked for good.
     fn connect(&mut self, belief: &OccupancyGrid, id: LatticeId) {
         self.edges[id as usize] |= 1 << SELF_BIT;
-        let unresolved = !(self.edges[id as usize] | self.blocked[id as usize]) & ((1 << NEIGHBOURHOOD) - 1);
+        let unresolved =
+            !(self.edges[id as usize] | self.blocked[id as usize]) & ((1 << NEIGHBOURHOOD) - 1);
         let a = self.lattice.cell(id);
         for bit in 0..NEIGHBOURHOOD as u32 {
             if unresolved & (1 << bit) == 0 {
@@ -326,7 +349,12 @@ impl LatticeGraph {
         }
     }
 
-    fn compute_utility(&self, belief: &OccupancyGrid, frontiers: &FrontierSet, id: LatticeId) -> u32 {
+    fn compute_utility(
+        &self,
+        belief: &OccupancyGrid,
+        frontiers: &FrontierSet,
+        id: LatticeId,
+    ) -> u32 {
         if !self.present[id as usize] || self.visited[id as usize] {
             return 0;
         }

@@ -49,8 +49,18 @@ impl Lattice {
     pub fn new(width: usize, height: usize, start: CellXY) -> Self {
         let s = NODE_SPACING_CELLS;
         let origin = CellXY::new(start.x.rem_euclid(s), start.y.rem_euclid(s));
-        let count = |len: usize, o: i32| if (len as i32) > o { ((len as i32 - 1 - o) / s + 1) as usize } else { 0 };
-        Self { origin, nx: count(width, origin.x), ny: count(height, origin.y) }
+        let count = |len: usize, o: i32| {
+            if (len as i32) > o {
+                ((len as i32 - 1 - o) / s + 1) as usize
+            } else {
+                0
+            }
+        };
+        Self {
+            origin,
+            nx: count(width, origin.x),
+            ny: count(height, origin.y),
+        }
     }
 
     /// Number of lattice points.
@@ -67,13 +77,19 @@ impl Lattice {
     #[inline]
     pub fn cell(&self, id: LatticeId) -> CellXY {
         let (i, j) = self.ij(id);
-        CellXY::new(self.origin.x + NODE_SPACING_CELLS * i, self.origin.y + NODE_SPACING_CELLS * j)
+        CellXY::new(
+            self.origin.x + NODE_SPACING_CELLS * i,
+            self.origin.y + NODE_SPACING_CELLS * j,
+        )
     }
 
     /// Lattice column and row of a point.
     #[inline]
     pub fn ij(&self, id: LatticeId) -> (i32, i32) {
-        ((id as usize % self.nx) as i32, (id as usize / self.nx) as i32)
+        (
+            (id as usize % self.nx) as i32,
+            (id as usize / self.nx) as i32,
+        )
     }
 
     /// The point at lattice column `i`, row `j`, if inside.
@@ -89,7 +105,10 @@ impl Lattice {
         if dx.rem_euclid(NODE_SPACING_CELLS) != 0 || dy.rem_euclid(NODE_SPACING_CELLS) != 0 {
             return None;
         }
-        self.id(dx.div_euclid(NODE_SPACING_CELLS), dy.div_euclid(NODE_SPACING_CELLS))
+        self.id(
+            dx.div_euclid(NODE_SPACING_CELLS),
+            dy.div_euclid(NODE_SPACING_CELLS),
+        )
     }
 
     /// The neighbour of `id` at neighbourhood bit `bit`, if inside the lattice.
@@ -103,12 +122,16 @@ impl Lattice {
     /// Lattice points whose cells lie in the cell box `[lo, hi]` (clamped to the lattice).
     pub fn ids_in_box(&self, lo: CellXY, hi: CellXY) -> impl Iterator<Item = LatticeId> + '_ {
         let s = NODE_SPACING_CELLS;
-        let i0 = (lo.x - self.origin.x).div_euclid(s) + i32::from((lo.x - self.origin.x).rem_euclid(s) != 0);
-        let j0 = (lo.y - self.origin.y).div_euclid(s) + i32::from((lo.y - self.origin.y).rem_euclid(s) != 0);
+        let i0 = (lo.x - self.origin.x).div_euclid(s)
+            + i32::from((lo.x - self.origin.x).rem_euclid(s) != 0);
+        let j0 = (lo.y - self.origin.y).div_euclid(s)
+            + i32::from((lo.y - self.origin.y).rem_euclid(s) != 0);
         let i1 = (hi.x - self.origin.x).div_euclid(s).min(self.nx as i32 - 1);
         let j1 = (hi.y - self.origin.y).div_euclid(s).min(self.ny as i32 - 1);
         let (i0, j0) = (i0.max(0), j0.max(0));
-        (j0..=j1).flat_map(move |j| (i0..=i1).map(move |i| (j as usize * self.nx + i as usize) as LatticeId))
+        (j0..=j1).flat_map(move |j| {
+            (i0..=i1).map(move |i| (j as usize * self.nx + i as usize) as LatticeId)
+        })
     }
 
     /// Euclidean length in metres of the hop between two lattice points.
@@ -137,7 +160,20 @@ mod tests {
         let n = l.neighbour(start, bit).unwrap();
         assert_eq!(l.cell(n), CellXY::new(103, 71));
         assert!((l.hop_m(start, n) - (20f64 * 20.0 + 10.0 * 10.0).sqrt() * 0.4).abs() < 1e-9);
-        let in_box: Vec<_> = l.ids_in_box(CellXY::new(80, 80), CellXY::new(104, 92)).map(|id| l.cell(id)).collect();
-        assert_eq!(in_box, [CellXY::new(83, 81), CellXY::new(93, 81), CellXY::new(103, 81), CellXY::new(83, 91), CellXY::new(93, 91), CellXY::new(103, 91)]);
+        let in_box: Vec<_> = l
+            .ids_in_box(CellXY::new(80, 80), CellXY::new(104, 92))
+            .map(|id| l.cell(id))
+            .collect();
+        assert_eq!(
+            in_box,
+            [
+                CellXY::new(83, 81),
+                CellXY::new(93, 81),
+                CellXY::new(103, 81),
+                CellXY::new(83, 91),
+                CellXY::new(93, 91),
+                CellXY::new(103, 91)
+            ]
+        );
     }
 }

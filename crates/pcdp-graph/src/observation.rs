@@ -35,7 +35,11 @@ pub struct Observation {
 /// The observation of the agent at `agent`, with other agents at `others`.
 ///
 /// Returns `None` when `agent` is not a node of the graph.
-pub fn observe(graph: &LatticeGraph, agent: LatticeId, others: &[LatticeId]) -> Option<Observation> {
+pub fn observe(
+    graph: &LatticeGraph,
+    agent: LatticeId,
+    others: &[LatticeId],
+) -> Option<Observation> {
     let current = graph.index_of(agent)?;
     let lattice = graph.lattice();
     let here = lattice.cell(agent);
@@ -72,5 +76,10 @@ pub fn observe(graph: &LatticeGraph, agent: LatticeId, others: &[LatticeId]) -> 
         }
     }
     edges.sort_unstable();
-    Some(Observation { nodes, features, edges, current })
+    Some(Observation {
+        nodes,
+        features,
+        edges,
+        current,
+    })
 }

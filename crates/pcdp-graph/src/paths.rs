@@ -20,7 +20,10 @@ impl Eq for Entry {}
 impl Ord for Entry {
     fn cmp(&self, other: &Self) -> Ordering {
         // Min-heap on (key, id).
-        other.key.total_cmp(&self.key).then_with(|| other.id.cmp(&self.id))
+        other
+            .key
+            .total_cmp(&self.key)
+            .then_with(|| other.id.cmp(&self.id))
     }
 }
 
@@ -73,14 +76,22 @@ pub fn dijkstra_until(
     mut stop: impl FnMut(LatticeId) -> bool,
 ) -> (ShortestPaths, Option<LatticeId>) {
     let n = graph.lattice().len();
-    let mut sp = ShortestPaths { source, dist: vec![f64::INFINITY; n], prev: vec![source; n] };
+    let mut sp = ShortestPaths {
+        source,
+        dist: vec![f64::INFINITY; n],
+        prev: vec![source; n],
+    };
     if !graph.contains(source) {
         return (sp, None);
     }
     let mut done = vec![false; n];
     let mut heap = BinaryHeap::new();
     sp.dist[source as usize] = 0.0;
-    heap.push(Entry { key: 0.0, cost: 0.0, id: source });
+    heap.push(Entry {
+        key: 0.0,
+        cost: 0.0,
+        id: source,
+    });
     while let Some(Entry { cost, id, .. }) = heap.pop() {
         if done[id as usize] {
             continue;
@@ -97,7 +108,11 @@ pub fn dijkstra_until(
             if d < sp.dist[nb as usize] {
                 sp.dist[nb as usize] = d;
                 sp.prev[nb as usize] = id;
-                heap.push(Entry { key: d, cost: d, id: nb });
+                heap.push(Entry {
+                    key: d,
+                    cost: d,
+                    id: nb,
+                });
             }
         }
     }
@@ -128,7 +143,11 @@ pub fn astar(graph: &LatticeGraph, a: LatticeId, b: LatticeId) -> Option<(f64, V
     let mut done = vec![false; n];
     let mut heap = BinaryHeap::new();
     g[a as usize] = 0.0;
-    heap.push(Entry { key: l.hop_m(a, b), cost: 0.0, id: a });
+    heap.push(Entry {
+        key: l.hop_m(a, b),
+        cost: 0.0,
+        id: a,
+    });
     while let Some(Entry { cost, id, .. }) = heap.pop() {
         if done[id as usize] {
             continue;
@@ -152,7 +171,11 @@ pub fn astar(graph: &LatticeGraph, a: LatticeId, b: LatticeId) -> Option<(f64, V
             if d < g[nb as usize] {
                 g[nb as usize] = d;
                 prev[nb as usize] = id;
-                heap.push(Entry { key: d + l.hop_m(nb, b), cost: d, id: nb });
+                heap.push(Entry {
+                    key: d + l.hop_m(nb, b),
+                    cost: d,
+                    id: nb,
+                });
             }
         }
     }

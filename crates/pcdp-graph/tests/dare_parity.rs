@@ -7,7 +7,10 @@ use pcdp_graph::{GraphConfig, LatticeGraph};
 use pcdp_map::{CellXY, FrontierSet, MapFile};
 
 fn dare_train() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/maps/dare-train"))
+    PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/maps/dare-train"
+    ))
 }
 
 #[test]
@@ -26,11 +29,21 @@ fn start_cells_and_full_knowledge_node_counts_match_dare() {
     ];
     for (name, (x, y), nodes) in expected {
         let map = MapFile::read(&dare_train().join(name)).unwrap();
-        assert_eq!((map.truth.width(), map.truth.height()), (250, 250), "{name}");
+        assert_eq!(
+            (map.truth.width(), map.truth.height()),
+            (250, 250),
+            "{name}"
+        );
         assert_eq!(map.start, CellXY::new(x, y), "{name}");
         let frontiers = FrontierSet::new(&map.truth, map.start);
         assert!(frontiers.is_empty());
-        let g = LatticeGraph::build(&map.truth, &frontiers, map.start, GraphConfig::default(), &[]);
+        let g = LatticeGraph::build(
+            &map.truth,
+            &frontiers,
+            map.start,
+            GraphConfig::default(),
+            &[],
+        );
         assert_eq!(g.node_count(), nodes, "{name}");
         assert_eq!(g.total_utility(), 0, "{name}");
     }

@@ -8,7 +8,12 @@ use pcdp_map::{Cell, CellXY, FrontierSet, MapFile, OccupancyGrid, Sensor};
 use proptest::prelude::*;
 
 /// Walks one agent along the guidepost until no node has utility, checking every step.
-fn explore_and_check(truth: &OccupancyGrid, start: CellXY, config: GraphConfig, max_steps: usize) -> usize {
+fn explore_and_check(
+    truth: &OccupancyGrid,
+    start: CellXY,
+    config: GraphConfig,
+    max_steps: usize,
+) -> usize {
     let sensor = Sensor::default();
     let mut belief = OccupancyGrid::filled(truth.width(), truth.height(), Cell::Unknown);
     let scan = sensor.sense(truth, &mut belief, start);
@@ -28,16 +33,32 @@ fn explore_and_check(truth: &OccupancyGrid, start: CellXY, config: GraphConfig, 
         graph.update(&belief, &frontiers, &scan.revealed);
         graph.mark_visited(at);
         visited.push(at);
-        let rebuilt = LatticeGraph::build(&belief, &FrontierSet::new(&belief, start), start, config, &visited);
-        assert!(graph.same_as(&rebuilt), "step {steps}: incremental graph differs from rebuild");
-        assert_eq!(observe(&graph, at, &[]), observe(&rebuilt, at, &[]), "step {steps}");
+        let rebuilt = LatticeGraph::build(
+            &belief,
+            &FrontierSet::new(&belief, start),
+            start,
+            config,
+            &visited,
+        );
+        assert!(
+            graph.same_as(&rebuilt),
+            "step {steps}: incremental graph differs from rebuild"
+        );
+        assert_eq!(
+            observe(&graph, at, &[]),
+            observe(&rebuilt, at, &[]),
+            "step {steps}"
+        );
     }
     steps
 }
 
 #[test]
 fn dare_maps_whole_episodes() {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/maps/dare-train"));
+    let dir = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/maps/dare-train"
+    ));
     for name in ["3901.png", "3905.png"] {
         let map = MapFile::read(&dir.join(name)).unwrap();
         let steps = explore_and_check(&map.truth, map.start, GraphConfig::default(), 400);
@@ -47,9 +68,14 @@ fn dare_maps_whole_episodes() {
 
 #[test]
 fn footprint_clearance_episode() {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/maps/dare-train"));
+    let dir = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/maps/dare-train"
+    ));
     let map = MapFile::read(&dir.join("3902.png")).unwrap();
-    let config = GraphConfig { clearance: Clearance { radius_m: 0.5 } };
+    let config = GraphConfig {
+        clearance: Clearance { radius_m: 0.5 },
+    };
     explore_and_check(&map.truth, map.start, config, 60);
 }
 
@@ -63,7 +89,10 @@ fn random_map(seed: u64) -> (OccupancyGrid, CellXY) {
     let first = centre;
     for _ in 0..rng.random_range(3..9) {
         let (rw, rh) = (rng.random_range(3..30), rng.random_range(3..30));
-        let next = CellXY::new(rng.random_range(2..w as i32 - 2), rng.random_range(2..h as i32 - 2));
+        let next = CellXY::new(
+            rng.random_range(2..w as i32 - 2),
+            rng.random_range(2..h as i32 - 2),
+        );
         for y in (next.y - rh / 2).max(1)..(next.y + rh / 2 + 1).min(h as i32 - 1) {
             for x in (next.x - rw / 2).max(1)..(next.x + rw / 2 + 1).min(w as i32 - 1) {
                 g.set(CellXY::new(x, y), Cell::Free);
@@ -80,7 +109,10 @@ fn random_map(seed: u64) -> (OccupancyGrid, CellXY) {
     }
     // Sprinkle single obstacles, including diagonal pairs.
     for _ in 0..rng.random_range(0..60) {
-        let c = CellXY::new(rng.random_range(1..w as i32 - 1), rng.random_range(1..h as i32 - 1));
+        let c = CellXY::new(
+            rng.random_range(1..w as i32 - 1),
+            rng.random_range(1..h as i32 - 1),
+        );
         if c != first {
             g.set(c, Cell::Occupied);
         }

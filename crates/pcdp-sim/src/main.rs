@@ -1,1 +1,182 @@
-fn main() {}
+//! The `pcdp` command-line tool.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use pcdp_map::MapFile;
+use pcdp_sim::bench_step::{StageTimes, bench_step};
+use pcdp_sim::map_info::map_info;
+
+#[derive(Parser)]
+#[command(
+    name = "pcdp",
+    version,
+    about = "Planner-conditioned diffusion for multi-agent exploration"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Map files: generate and inspect.
+    Maps {
+        #[command(subcommand)]
+        command: MapsCommand,
+    },
+    /// Speed figures.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum MapsCommand {
+    /// Generate DARE-style maps (rooms and corridors on a 5 m tile grid) as PNG files.
+    Generate {
+        /// Map side in metres (100 for training maps, 140 for evaluation maps).
+        #[arg(long, default_value_t = 140.0)]
+        size_m: f64,
+        /// Number of maps.
+        #[arg(long, default_value_t = 1)]
+        count: u64,
+        /// Seed of the first map; map k uses seed + k.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output folder (created if missing); files are named SEED.png.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Size, start, free space and full-knowledge graph of a map file.
+    Info {
+        /// The map file.
+        map: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Where a command's map comes from.
+#[derive(Args, Clone)]
+struct MapSource {
+    /// A map file.
+    #[arg(long, conflicts_with = "generate")]
+    map: Option<PathBuf>,
+    /// Generate a map from this seed instead.
+    #[arg(long)]
+    generate: Option<u64>,
+    /// Side in metres of a generated map.
+    #[arg(long, default_value_t = 100.0)]
+    size_m: f64,
+}
+
+impl MapSource {
+    fn load(&self) -> Result<MapFile> {
+        match (&self.map, self.generate) {
+            (Some(path), _) => Ok(MapFile::read(path)?),
+            (None, Some(seed)) => generate(self.size_m, seed),
+            (None, None) => bail!("give a map: --map MAP.png or --generate SEED"),
+        }
+    }
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Time sense + graph update + observation per step of one guidepost-following agent.
+    Step {
+        #[command(flatten)]
+        source: MapSource,
+        /// Decision limit.
+        #[arg(long, default_value_t = 1000)]
+        max_steps: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn generate(size_m: f64, seed: u64) -> Result<MapFile> {
+    let params = pcdp_map::generator::GeneratorParams::for_size(size_m)?;
+    Ok(pcdp_map::generator::generate(&params, seed)?)
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Maps {
+            command:
+                MapsCommand::Generate {
+                    size_m,
+                    count,
+                    seed,
+                    out,
+                },
+        } => {
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("{}: cannot create folder", out.display()))?;
+            for k in 0..count {
+                let s = seed + k;
+                let path = out.join(format!("{s}.png"));
+                generate(size_m, s)?.write(&path)?;
+            }
+            println!("wrote {count} maps of {size_m} m to {}", out.display());
+        }
+        Command::Maps {
+            command: MapsCommand::Info { map, json },
+        } => print_info(&map, json)?,
+        Command::Bench {
+            command:
+                BenchCommand::Step {
+                    source,
+                    max_steps,
+                    json,
+                },
+        } => {
+            let r = bench_step(source.load()?, max_steps);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                let row = |name: &str, t: &StageTimes| {
+                    println!("{name:<14} {:>9.1} {:>9.1}", t.median_us, t.p95_us)
+                };
+                println!("{:<14} {:>9} {:>9}", "stage (us)", "median", "p95");
+                row("sense", &r.sense);
+                row("graph update", &r.graph_update);
+                row("observation", &r.observation);
+                row("total", &r.total);
+                println!(
+                    "steps {}  travel {:.1} m  explored {:.4}  complete {}  nodes {}",
+                    r.steps, r.travel_m, r.explored_rate, r.complete, r.nodes
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn print_info(path: &Path, json: bool) -> Result<()> {
+    let info = map_info(&MapFile::read(path)?);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&info)?);
+    } else {
+        println!("map            {}", path.display());
+        println!(
+            "size           {} x {} cells ({} x {} m)",
+            info.width_cells, info.height_cells, info.width_m, info.height_m
+        );
+        println!("start          ({}, {})", info.start[0], info.start[1]);
+        println!(
+            "free cells     {} ({:.4} of the map)",
+            info.free_cells, info.free_fraction
+        );
+        println!("connected free {}", info.connected_free_cells);
+        println!(
+            "lattice        {} nodes, {} edges",
+            info.lattice_nodes, info.lattice_edges
+        );
+    }
+    Ok(())
+}

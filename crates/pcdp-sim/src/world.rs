@@ -1,0 +1,80 @@
+//! The shared exploration state: ground truth, the team's belief, frontiers and the graph.
+
+use pcdp_graph::{GraphConfig, LatticeGraph, LatticeId};
+use pcdp_map::{Cell, FrontierSet, MapFile, OccupancyGrid, Scan, Sensor};
+
+/// Everything the team knows and the truth it is discovering.
+#[derive(Clone, Debug)]
+pub struct World {
+    /// The ground-truth map.
+    pub map: MapFile,
+    /// The shared belief.
+    pub belief: OccupancyGrid,
+    /// Frontiers of the belief.
+    pub frontiers: FrontierSet,
+    /// The shared lattice graph.
+    pub graph: LatticeGraph,
+    /// The range sensor.
+    pub sensor: Sensor,
+    /// Free cells reachable from the start in the truth (the explored-rate denominator).
+    reachable_free: usize,
+}
+
+impl World {
+    /// A world whose belief holds one sensing from the start cell.
+    pub fn new(map: MapFile, config: GraphConfig) -> Self {
+        let sensor = Sensor::default();
+        let mut belief =
+            OccupancyGrid::filled(map.truth.width(), map.truth.height(), Cell::Unknown);
+        sensor.sense(&map.truth, &mut belief, map.start);
+        let frontiers = FrontierSet::new(&belief, map.start);
+        let graph = LatticeGraph::build(&belief, &frontiers, map.start, config, &[]);
+        let reachable_free = map
+            .truth
+            .free_component(map.start)
+            .iter()
+            .filter(|&&b| b)
+            .count();
+        Self {
+            map,
+            belief,
+            frontiers,
+            graph,
+            sensor,
+            reachable_free,
+        }
+    }
+
+    /// Senses from a node and updates the frontiers and the graph; the node becomes visited.
+    pub fn sense_at(&mut self, node: LatticeId) -> Scan {
+        let scan = self.sense_only(node);
+        self.update_graph(&scan);
+        self.graph.mark_visited(node);
+        scan
+    }
+
+    /// Senses from a node into the belief and updates the frontiers (no graph update).
+    pub fn sense_only(&mut self, node: LatticeId) -> Scan {
+        let at = self.graph.lattice().cell(node);
+        let scan = self.sensor.sense(&self.map.truth, &mut self.belief, at);
+        self.frontiers.update(&self.belief, &scan.revealed);
+        scan
+    }
+
+    /// Updates the graph after a scan from [`Self::sense_only`].
+    pub fn update_graph(&mut self, scan: &Scan) {
+        self.graph
+            .update(&self.belief, &self.frontiers, &scan.revealed);
+    }
+
+    /// Known free cells over free cells reachable from the start in the truth.
+    pub fn explored_rate(&self) -> f64 {
+        let known_free = self.belief.count(Cell::Free);
+        known_free as f64 / self.reachable_free.max(1) as f64
+    }
+
+    /// Whether no node has utility (exploration is done).
+    pub fn done(&self) -> bool {
+        self.graph.total_utility() == 0
+    }
+}
