@@ -64,7 +64,8 @@ pub struct LatticeGraph {
 }
 
 impl LatticeGraph {
-    /// Builds the graph of `belief` from scratch; `visited` nodes get utility 0.
+    /// Builds the graph of `belief` from scratch, grown from the free cell `start` (which also
+    /// fixes the lattice: every 10th cell from it); `visited` nodes get utility 0.
     pub fn build(
         belief: &OccupancyGrid,
         frontiers: &FrontierSet,
@@ -184,7 +185,7 @@ impl LatticeGraph {
         &self.lattice
     }
 
-    /// The start cell (world origin).
+    /// The cell the graph grows from (the first sensing position; it fixes the lattice).
     pub fn start(&self) -> CellXY {
         self.start
     }

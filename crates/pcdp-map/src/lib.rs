@@ -13,6 +13,7 @@ pub mod traversal;
 
 pub use error::MapError;
 pub use frontier::{FrontierSet, is_frontier};
+pub use generator::{GeneratorError, GeneratorParams, StartBlock, generate};
 pub use grid::{CELL_SIZE_M, Cell, CellXY, OccupancyGrid, WorldFrame};
 pub use map_file::MapFile;
 pub use sensor::{Scan, Sensor};

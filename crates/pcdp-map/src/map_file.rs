@@ -67,9 +67,9 @@ impl MapFile {
 
     /// Reads a map file; every failure names the file.
     pub fn read(path: &Path) -> Result<Self, MapError> {
-        let bytes = std::fs::read(path).map_err(|source| MapError::Io {
+        let bytes = std::fs::read(path).map_err(|error| MapError::Io {
             path: path.into(),
-            source,
+            error,
         })?;
         Self::decode(&bytes, path)
     }
@@ -91,7 +91,7 @@ impl MapFile {
                 found: format!("{:?} at {} bits", info.color_type, info.bit_depth as u8),
             });
         }
-        let side_ok = |s: u32| s % 2 == 0 && (MIN_SIDE_PX..=MAX_SIDE_PX).contains(&s);
+        let side_ok = |s: u32| s.is_multiple_of(2) && (MIN_SIDE_PX..=MAX_SIDE_PX).contains(&s);
         if !side_ok(width) || !side_ok(height) {
             return Err(MapError::Size {
                 path: path.into(),
@@ -179,9 +179,9 @@ impl MapFile {
     /// Writes the map as a DARE-format PNG. The file is written next to `path` and renamed into
     /// place, so an existing good file is never left half-written.
     pub fn write(&self, path: &Path) -> Result<(), MapError> {
-        let io = |source| MapError::Io {
+        let io = |error| MapError::Io {
             path: path.into(),
-            source,
+            error,
         };
         let (width, height, px) = self.to_pixels();
         let tmp = path.with_extension("png.partial");

@@ -3,7 +3,12 @@
 //! Depends on `pcdp-map` and `pcdp-graph`; the binary lives in `main.rs`, the logic here.
 
 pub mod bench_step;
+pub mod episode;
 pub mod map_info;
+pub mod metrics;
+pub mod planners;
 pub mod world;
 
+pub use episode::{Episode, EpisodeConfig, EpisodeError, StartRule};
+pub use metrics::EpisodeMetrics;
 pub use world::World;

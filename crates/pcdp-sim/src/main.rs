@@ -7,6 +7,8 @@ use clap::{Args, Parser, Subcommand};
 use pcdp_map::MapFile;
 use pcdp_sim::bench_step::{StageTimes, bench_step};
 use pcdp_sim::map_info::map_info;
+use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
+use pcdp_sim::{Episode, EpisodeConfig};
 
 #[derive(Parser)]
 #[command(
@@ -25,6 +27,26 @@ enum Command {
     Maps {
         #[command(subcommand)]
         command: MapsCommand,
+    },
+    /// One exploration episode with a planner; prints its metrics.
+    Run {
+        #[command(flatten)]
+        source: MapSource,
+        /// Planner name.
+        #[arg(long, default_value = "nearest")]
+        planner: String,
+        /// Number of agents.
+        #[arg(long, default_value_t = 4)]
+        agents: usize,
+        /// Episode seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Decision limit (default: 128 on 100 m maps, 256 on larger ones).
+        #[arg(long)]
+        max_steps: Option<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// Speed figures.
     Bench {
@@ -104,8 +126,18 @@ fn generate(size_m: f64, seed: u64) -> Result<MapFile> {
     Ok(pcdp_map::generator::generate(&params, seed)?)
 }
 
-fn main() -> Result<()> {
-    match Cli::parse().command {
+fn main() -> std::process::ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
         Command::Maps {
             command:
                 MapsCommand::Generate {
@@ -127,6 +159,54 @@ fn main() -> Result<()> {
         Command::Maps {
             command: MapsCommand::Info { map, json },
         } => print_info(&map, json)?,
+        Command::Run {
+            source,
+            planner,
+            agents,
+            seed,
+            max_steps,
+            json,
+        } => {
+            let mut p = planner_by_name(&planner, seed).with_context(|| {
+                format!(
+                    "unknown planner {planner:?}; known: {}",
+                    PLANNER_NAMES.join(", ")
+                )
+            })?;
+            let config = EpisodeConfig {
+                agents,
+                seed,
+                max_steps,
+                ..EpisodeConfig::default()
+            };
+            let m = Episode::new(source.load()?, &config)?.run(p.as_mut());
+            if json {
+                println!("{}", serde_json::to_string_pretty(&m)?);
+            } else {
+                let travel: Vec<String> = m.travel_m.iter().map(|t| format!("{t:.1}")).collect();
+                println!("planner {planner}, {agents} agents, seed {seed}");
+                println!(
+                    "success {}  explored {:.4}  steps {}",
+                    m.success, m.explored_rate, m.steps
+                );
+                println!(
+                    "D_max {:.1} m  D_sum {:.1} m  D_imbalance {:.1} m",
+                    m.d_max, m.d_sum, m.d_imbalance
+                );
+                println!("travel per agent [{}] m", travel.join(", "));
+                let at90 = m
+                    .d_max_at_90
+                    .map_or("never".to_string(), |d| format!("{d:.1} m"));
+                println!(
+                    "D_max at 90% explored {at90}  overlap ratio {:.3}",
+                    m.overlap_ratio
+                );
+                println!(
+                    "wall {:.3} s  planning {:.3} ms per step",
+                    m.wall_s, m.plan_ms_per_step
+                );
+            }
+        }
         Command::Bench {
             command:
                 BenchCommand::Step {

@@ -1,7 +1,7 @@
 //! The shared exploration state: ground truth, the team's belief, frontiers and the graph.
 
 use pcdp_graph::{GraphConfig, LatticeGraph, LatticeId};
-use pcdp_map::{Cell, FrontierSet, MapFile, OccupancyGrid, Scan, Sensor};
+use pcdp_map::{Cell, CellXY, FrontierSet, MapFile, OccupancyGrid, Scan, Sensor};
 
 /// Everything the team knows and the truth it is discovering.
 #[derive(Clone, Debug)]
@@ -21,14 +21,22 @@ pub struct World {
 }
 
 impl World {
-    /// A world whose belief holds one sensing from the start cell.
+    /// A world whose belief holds one sensing from the map's start cell.
     pub fn new(map: MapFile, config: GraphConfig) -> Self {
+        let start = map.start;
+        Self::starting_at(map, config, start)
+    }
+
+    /// A world whose belief holds one sensing from `first`, a free cell on the start's lattice
+    /// (the start cell itself, or a node for training-style random starts).
+    pub fn starting_at(map: MapFile, config: GraphConfig, first: CellXY) -> Self {
         let sensor = Sensor::default();
         let mut belief =
             OccupancyGrid::filled(map.truth.width(), map.truth.height(), Cell::Unknown);
-        sensor.sense(&map.truth, &mut belief, map.start);
+        sensor.sense(&map.truth, &mut belief, first);
+        // Frontier bins follow the map's start; the lattice is the same from any node.
         let frontiers = FrontierSet::new(&belief, map.start);
-        let graph = LatticeGraph::build(&belief, &frontiers, map.start, config, &[]);
+        let graph = LatticeGraph::build(&belief, &frontiers, first, config, &[]);
         let reachable_free = map
             .truth
             .free_component(map.start)

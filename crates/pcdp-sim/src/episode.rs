@@ -1,0 +1,339 @@
+//! Multi-agent exploration episodes on one ground truth with one shared belief and graph.
+//!
+//! A decision step: the planner gives every agent a path, every agent executes one hop at the
+//! same time, then each senses at its arrival node and the shared graph is updated.
+//!
+//! Two agents never end a step on the same node. Conflicts are resolved as DARE/MARVEL do:
+//! agents claim their next node in order of hop length (shorter first, agent index on ties; an
+//! agent that stays has hop 0 and claims first); an agent whose node is taken moves instead to the
+//! unclaimed graph neighbour of its current node (itself included) nearest to the node it wanted,
+//! lattice id on ties.
+
+use std::time::Instant;
+
+use pcdp_graph::paths::dijkstra;
+use pcdp_graph::{GraphConfig, LatticeId};
+use pcdp_map::{CellXY, MapFile};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::metrics::EpisodeMetrics;
+use crate::planners::{Planner, TeamView};
+use crate::world::World;
+
+/// How agents are placed at the start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartRule {
+    /// On the distinct nodes nearest the start cell by graph distance (agent 0 on the start's
+    /// node; equal distances ordered by the seed).
+    NearStart,
+    /// A single agent on a random node of the full-knowledge graph (training-style episodes).
+    RandomNode,
+}
+
+/// Settings of one episode.
+#[derive(Clone, Copy, Debug)]
+pub struct EpisodeConfig {
+    /// Number of agents (at least 1).
+    pub agents: usize,
+    /// Seed of every random choice of the episode.
+    pub seed: u64,
+    /// Decision limit; `None` picks 128 on maps up to 250 cells a side, 256 above.
+    pub max_steps: Option<usize>,
+    /// Where agents start.
+    pub start: StartRule,
+    /// Graph settings.
+    pub graph: GraphConfig,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self {
+            agents: 1,
+            seed: 0,
+            max_steps: None,
+            start: StartRule::NearStart,
+            graph: GraphConfig::default(),
+        }
+    }
+}
+
+/// Why an episode cannot start.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum EpisodeError {
+    /// Zero agents.
+    #[error("an episode needs at least 1 agent, got 0")]
+    NoAgents,
+    /// Not enough start nodes near the start cell.
+    #[error("{agents} agents but only {nodes} start nodes are reachable from the start cell")]
+    TooManyAgents {
+        /// Agents asked for.
+        agents: usize,
+        /// Nodes available.
+        nodes: usize,
+    },
+    /// Random starts are single-agent.
+    #[error("random-node starts are for single-agent episodes, got {0} agents")]
+    RandomStartNeedsOneAgent(usize),
+}
+
+/// One episode in progress.
+#[derive(Clone, Debug)]
+pub struct Episode {
+    /// The shared world.
+    pub world: World,
+    /// Every agent's node.
+    pub agents: Vec<LatticeId>,
+    travel_m: Vec<f64>,
+    /// Per agent, a bitset over cells it has sensed.
+    sensed: Vec<Vec<u64>>,
+    steps: usize,
+    max_steps: usize,
+    d_max_at_90: Option<f64>,
+    plan_s: f64,
+    started: Instant,
+}
+
+impl Episode {
+    /// Places the agents and senses from each.
+    pub fn new(map: MapFile, config: &EpisodeConfig) -> Result<Self, EpisodeError> {
+        if config.agents == 0 {
+            return Err(EpisodeError::NoAgents);
+        }
+        let started = Instant::now();
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        let side = map.truth.width().max(map.truth.height());
+        let max_steps = config
+            .max_steps
+            .unwrap_or(if side <= 250 { 128 } else { 256 });
+        let (world, agents) = match config.start {
+            StartRule::NearStart => {
+                let world = World::new(map, config.graph);
+                let agents = near_start_nodes(&world, config.agents, &mut rng)?;
+                (world, agents)
+            }
+            StartRule::RandomNode => {
+                if config.agents != 1 {
+                    return Err(EpisodeError::RandomStartNeedsOneAgent(config.agents));
+                }
+                let full = pcdp_sim_full_nodes(&map, config.graph);
+                let cell = full[rng.random_range(0..full.len())];
+                (World::starting_at(map, config.graph, cell), Vec::new())
+            }
+        };
+        let mut ep = Self {
+            agents,
+            travel_m: vec![0.0; config.agents],
+            sensed: vec![vec![0; world.belief.cells().len().div_ceil(64)]; config.agents],
+            world,
+            steps: 0,
+            max_steps,
+            d_max_at_90: None,
+            plan_s: 0.0,
+            started,
+        };
+        if ep.agents.is_empty() {
+            let first = ep.world.graph.start();
+            ep.agents.push(
+                ep.world
+                    .graph
+                    .node_at(first)
+                    .expect("the first sensing cell is a node"),
+            );
+        }
+        for a in 0..ep.agents.len() {
+            ep.sense(a);
+        }
+        ep.check_90();
+        Ok(ep)
+    }
+
+    /// Decision steps taken.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The decision limit.
+    pub fn max_steps(&self) -> usize {
+        self.max_steps
+    }
+
+    /// Whether the episode has ended (explored, or the step limit reached).
+    pub fn finished(&self) -> bool {
+        self.world.done() || self.steps >= self.max_steps
+    }
+
+    /// One decision step with `planner`.
+    pub fn step(&mut self, planner: &mut dyn Planner) {
+        let t = Instant::now();
+        let paths = planner.plan(&TeamView {
+            world: &self.world,
+            agents: &self.agents,
+            step: self.steps,
+        });
+        self.plan_s += t.elapsed().as_secs_f64();
+        let wanted: Vec<LatticeId> = paths
+            .iter()
+            .zip(&self.agents)
+            .map(|(p, &at)| match p.get(1) {
+                Some(&next) if self.world.graph.neighbours(at).any(|n| n == next) => next,
+                _ => at,
+            })
+            .collect();
+        self.execute(&wanted);
+    }
+
+    /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.
+    pub fn execute(&mut self, wanted: &[LatticeId]) {
+        let next = resolve_conflicts(&self.world, &self.agents, wanted);
+        for (a, &n) in next.iter().enumerate() {
+            self.travel_m[a] += self.world.graph.lattice().hop_m(self.agents[a], n);
+            self.agents[a] = n;
+        }
+        for a in 0..self.agents.len() {
+            self.sense(a);
+        }
+        self.steps += 1;
+        self.check_90();
+    }
+
+    /// Runs to the end with `planner` and returns the metrics.
+    pub fn run(mut self, planner: &mut dyn Planner) -> EpisodeMetrics {
+        while !self.finished() {
+            self.step(planner);
+        }
+        self.metrics()
+    }
+
+    /// The metrics so far.
+    pub fn metrics(&self) -> EpisodeMetrics {
+        let (d_max, d_sum, d_imbalance) = EpisodeMetrics::travel_stats(&self.travel_m);
+        let per_agent: u64 = self
+            .sensed
+            .iter()
+            .flatten()
+            .map(|w| u64::from(w.count_ones()))
+            .sum();
+        let words = self.sensed[0].len();
+        let team: u64 = (0..words)
+            .map(|i| {
+                u64::from(
+                    self.sensed
+                        .iter()
+                        .fold(0u64, |acc, s| acc | s[i])
+                        .count_ones(),
+                )
+            })
+            .sum();
+        EpisodeMetrics {
+            success: self.world.done(),
+            explored_rate: self.world.explored_rate(),
+            steps: self.steps,
+            travel_m: self.travel_m.clone(),
+            d_max,
+            d_sum,
+            d_imbalance,
+            d_max_at_90: self.d_max_at_90,
+            overlap_ratio: if team == 0 {
+                0.0
+            } else {
+                per_agent as f64 / team as f64 - 1.0
+            },
+            wall_s: self.started.elapsed().as_secs_f64(),
+            plan_ms_per_step: if self.steps == 0 {
+                0.0
+            } else {
+                1e3 * self.plan_s / self.steps as f64
+            },
+        }
+    }
+
+    fn sense(&mut self, agent: usize) {
+        let scan = self.world.sense_at(self.agents[agent]);
+        for &i in &scan.observed {
+            self.sensed[agent][i as usize / 64] |= 1 << (i % 64);
+        }
+    }
+
+    fn check_90(&mut self) {
+        if self.d_max_at_90.is_none() && self.world.explored_rate() >= 0.9 {
+            self.d_max_at_90 = Some(EpisodeMetrics::travel_stats(&self.travel_m).0);
+        }
+    }
+}
+
+/// Lattice cells of the full-knowledge graph's nodes (random starts draw from these).
+fn pcdp_sim_full_nodes(map: &MapFile, config: GraphConfig) -> Vec<CellXY> {
+    let frontiers = pcdp_map::FrontierSet::new(&map.truth, map.start);
+    let g = pcdp_graph::LatticeGraph::build(&map.truth, &frontiers, map.start, config, &[]);
+    g.nodes().iter().map(|&id| g.lattice().cell(id)).collect()
+}
+
+fn near_start_nodes(
+    world: &World,
+    n: usize,
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<LatticeId>, EpisodeError> {
+    let g = &world.graph;
+    let start = g
+        .node_at(world.map.start)
+        .expect("the start cell is a node");
+    let sp = dijkstra(g, start);
+    let mut nodes: Vec<(f64, u64, LatticeId)> = g
+        .nodes()
+        .iter()
+        .filter_map(|&id| sp.distance(id).map(|d| (d, 0, id)))
+        .collect();
+    // Seeded order among equal distances.
+    let mut keys: Vec<u64> = (0..nodes.len() as u64).collect();
+    keys.shuffle(rng);
+    for (node, k) in nodes.iter_mut().zip(keys) {
+        node.1 = k;
+    }
+    nodes.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    if nodes.len() < n {
+        return Err(EpisodeError::TooManyAgents {
+            agents: n,
+            nodes: nodes.len(),
+        });
+    }
+    Ok(nodes[..n].iter().map(|&(_, _, id)| id).collect())
+}
+
+/// The nodes agents end the step on: `wanted` where possible, never two on one node.
+pub fn resolve_conflicts(
+    world: &World,
+    agents: &[LatticeId],
+    wanted: &[LatticeId],
+) -> Vec<LatticeId> {
+    let g = &world.graph;
+    let l = g.lattice();
+    let mut order: Vec<usize> = (0..agents.len()).collect();
+    order.sort_by(|&a, &b| {
+        l.hop_m(agents[a], wanted[a])
+            .total_cmp(&l.hop_m(agents[b], wanted[b]))
+            .then(a.cmp(&b))
+    });
+    let mut claimed: Vec<LatticeId> = Vec::with_capacity(agents.len());
+    let mut next = agents.to_vec();
+    for a in order {
+        let choice = if claimed.contains(&wanted[a]) {
+            let target = l.cell(wanted[a]);
+            g.neighbours(agents[a])
+                .filter(|n| !claimed.contains(n))
+                .min_by(|&x, &y| {
+                    l.cell(x)
+                        .dist_cells(target)
+                        .total_cmp(&l.cell(y).dist_cells(target))
+                        .then(x.cmp(&y))
+                })
+                .unwrap_or(agents[a])
+        } else {
+            wanted[a]
+        };
+        claimed.push(choice);
+        next[a] = choice;
+    }
+    next
+}

@@ -1,0 +1,40 @@
+//! Planners: each proposes, for every agent, the lattice path it means to follow.
+//!
+//! A path starts at the agent's current node; the episode executes its first hop. Planners see
+//! the shared world and every agent's node, and may keep state between steps (receding horizon).
+
+pub mod nearest;
+
+use pcdp_graph::LatticeId;
+
+use crate::world::World;
+
+/// What a planner sees at one decision step.
+#[derive(Clone, Copy, Debug)]
+pub struct TeamView<'a> {
+    /// The shared world (belief, frontiers, graph, and the truth for privileged planners).
+    pub world: &'a World,
+    /// Every agent's node.
+    pub agents: &'a [LatticeId],
+    /// Decision step index.
+    pub step: usize,
+}
+
+/// A planner for a team of agents.
+pub trait Planner: Send {
+    /// The planner's name (as on the command line).
+    fn name(&self) -> &'static str;
+    /// One path per agent, each starting at that agent's node (a single node means stay).
+    fn plan(&mut self, view: &TeamView) -> Vec<Vec<LatticeId>>;
+}
+
+/// Names accepted by [`planner_by_name`].
+pub const PLANNER_NAMES: &[&str] = &["nearest"];
+
+/// The planner called `name`, seeded; `None` for an unknown name.
+pub fn planner_by_name(name: &str, _seed: u64) -> Option<Box<dyn Planner>> {
+    match name {
+        "nearest" => Some(Box::new(nearest::Nearest)),
+        _ => None,
+    }
+}
