@@ -359,17 +359,23 @@ impl LatticeGraph {
         if !self.present[id as usize] || self.visited[id as usize] {
             return 0;
         }
-        let c = self.lattice.cell(id);
-        let r = UTILITY_RANGE_CELLS;
-        let lo = CellXY::new(c.x - r, c.y - r);
-        let hi = CellXY::new(c.x + r, c.y + r);
-        let mut count = 0;
-        for f in frontiers.points_in_box(lo, hi) {
-            let (dx, dy) = (f.x - c.x, f.y - c.y);
-            if dx * dx + dy * dy < r * r && sight(belief, c, f) == Sight::Clear {
-                count += 1;
-            }
-        }
+        let count = visible_frontiers(belief, frontiers, self.lattice.cell(id)).count() as u32;
         if count <= MIN_UTILITY { 0 } else { count }
     }
+}
+
+/// The thinned frontier points within 16 m of cell `at` in line of sight through known free
+/// cells (what a node's utility counts).
+pub fn visible_frontiers<'a>(
+    belief: &'a OccupancyGrid,
+    frontiers: &'a FrontierSet,
+    at: CellXY,
+) -> impl Iterator<Item = CellXY> + 'a {
+    let r = UTILITY_RANGE_CELLS;
+    let lo = CellXY::new(at.x - r, at.y - r);
+    let hi = CellXY::new(at.x + r, at.y + r);
+    frontiers.points_in_box(lo, hi).filter(move |f| {
+        let (dx, dy) = (f.x - at.x, f.y - at.y);
+        dx * dx + dy * dy < r * r && sight(belief, at, *f) == Sight::Clear
+    })
 }

@@ -131,6 +131,31 @@ pub fn nearest_useful(graph: &LatticeGraph, source: LatticeId) -> Option<(f64, V
     Some((sp.dist[target as usize], sp.path_to(target)?))
 }
 
+/// Whether any node with utility > 0 is reachable by graph edges from one of `sources`.
+pub fn utility_reachable(graph: &LatticeGraph, sources: &[LatticeId]) -> bool {
+    let mut seen = vec![false; graph.lattice().len()];
+    let mut stack: Vec<LatticeId> = sources
+        .iter()
+        .copied()
+        .filter(|&s| graph.contains(s))
+        .collect();
+    for &s in &stack {
+        seen[s as usize] = true;
+    }
+    while let Some(id) = stack.pop() {
+        if graph.utility(id) > 0 {
+            return true;
+        }
+        for nb in graph.neighbours(id) {
+            if !seen[nb as usize] {
+                seen[nb as usize] = true;
+                stack.push(nb);
+            }
+        }
+    }
+    false
+}
+
 /// A* from `a` to `b` with the straight-line heuristic; the length (m) and the path.
 pub fn astar(graph: &LatticeGraph, a: LatticeId, b: LatticeId) -> Option<(f64, Vec<LatticeId>)> {
     if !graph.contains(a) || !graph.contains(b) {

@@ -24,8 +24,11 @@ fn explore_and_check(
     let mut visited = vec![at];
     assert!(!scan.revealed.is_empty());
     let mut steps = 0;
-    while graph.total_utility() > 0 && steps < max_steps {
-        let (_, path) = nearest_useful(&graph, at).expect("utility is reachable");
+    // Nodes with utility may be unreachable by graph edges (no lattice segment through a gap).
+    while let Some((_, path)) = nearest_useful(&graph, at) {
+        if steps == max_steps {
+            break;
+        }
         at = path[1];
         steps += 1;
         let scan = sensor.sense(truth, &mut belief, graph.lattice().cell(at));

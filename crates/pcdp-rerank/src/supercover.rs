@@ -133,8 +133,14 @@ mod tests {
     #[test]
     fn axis_aligned() {
         assert_eq!(supercover((0, 0), (0, 0)), vec![(0, 0)]);
-        assert_eq!(supercover((0, 0), (0, -3)), vec![(0, -3), (0, -2), (0, -1), (0, 0)]);
-        assert_eq!(supercover((5, 2), (2, 2)), vec![(2, 2), (3, 2), (4, 2), (5, 2)]);
+        assert_eq!(
+            supercover((0, 0), (0, -3)),
+            vec![(0, -3), (0, -2), (0, -1), (0, 0)]
+        );
+        assert_eq!(
+            supercover((5, 2), (2, 2)),
+            vec![(2, 2), (3, 2), (4, 2), (5, 2)]
+        );
     }
 
     #[test]
@@ -150,7 +156,10 @@ mod tests {
     #[test]
     fn shallow_line_through_edge_midpoint_has_no_extra_cells() {
         // (0,0)->(2,1) crosses y = 0.5 at x = 1, the middle of an edge, not a corner.
-        assert_eq!(supercover((0, 0), (2, 1)), vec![(0, 0), (1, 0), (1, 1), (2, 1)]);
+        assert_eq!(
+            supercover((0, 0), (2, 1)),
+            vec![(0, 0), (1, 0), (1, 1), (2, 1)]
+        );
         // (0,0)->(3,1) passes through corner (1.5, 0.5).
         assert_eq!(
             supercover((0, 0), (3, 1)),
@@ -172,7 +181,11 @@ mod tests {
                 }
             }
         }
-        for (a, b) in [((0, 0), (20, 20)), ((0, 0), (20, -10)), ((3, -7), (-17, 13))] {
+        for (a, b) in [
+            ((0, 0), (20, 20)),
+            ((0, 0), (20, -10)),
+            ((3, -7), (-17, 13)),
+        ] {
             assert_eq!(supercover(a, b), brute(a, b));
         }
     }

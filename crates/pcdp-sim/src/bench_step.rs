@@ -70,7 +70,7 @@ pub fn bench_step(map: MapFile, max_steps: usize) -> StepBench {
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut travel_m = 0.0;
     let mut steps = 0;
-    while !world.done() && steps < max_steps {
+    while !world.done(&[at]) && steps < max_steps {
         let Some((_, path)) = nearest_useful(&world.graph, at) else {
             break;
         };
@@ -100,7 +100,7 @@ pub fn bench_step(map: MapFile, max_steps: usize) -> StepBench {
         steps,
         travel_m,
         explored_rate: world.explored_rate(),
-        complete: world.done(),
+        complete: world.done(&[at]),
         nodes: world.graph.node_count(),
     }
 }

@@ -159,9 +159,9 @@ impl Episode {
         self.max_steps
     }
 
-    /// Whether the episode has ended (explored, or the step limit reached).
+    /// Whether the episode has ended (no reachable node with utility, or the step limit).
     pub fn finished(&self) -> bool {
-        self.world.done() || self.steps >= self.max_steps
+        self.world.done(&self.agents) || self.steps >= self.max_steps
     }
 
     /// One decision step with `planner`.
@@ -227,7 +227,7 @@ impl Episode {
             })
             .sum();
         EpisodeMetrics {
-            success: self.world.done(),
+            success: self.world.done(&self.agents),
             explored_rate: self.world.explored_rate(),
             steps: self.steps,
             travel_m: self.travel_m.clone(),

@@ -81,8 +81,9 @@ impl World {
         known_free as f64 / self.reachable_free.max(1) as f64
     }
 
-    /// Whether no node has utility (exploration is done).
-    pub fn done(&self) -> bool {
-        self.graph.total_utility() == 0
+    /// Whether exploration is done for agents at `agents`: no node they can reach by graph
+    /// edges has utility.
+    pub fn done(&self, agents: &[LatticeId]) -> bool {
+        !pcdp_graph::paths::utility_reachable(&self.graph, agents)
     }
 }

@@ -3,7 +3,11 @@
 //! A path starts at the agent's current node; the episode executes its first hop. Planners see
 //! the shared world and every agent's node, and may keep state between steps (receding horizon).
 
+pub mod directional;
+pub mod info_gain;
+pub mod nbvp;
 pub mod nearest;
+pub mod targeted;
 
 use pcdp_graph::LatticeId;
 
@@ -29,12 +33,34 @@ pub trait Planner: Send {
 }
 
 /// Names accepted by [`planner_by_name`].
-pub const PLANNER_NAMES: &[&str] = &["nearest"];
+pub const PLANNER_NAMES: &[&str] = &[
+    "nearest",
+    "nbvp",
+    "info_gain",
+    "directional_+x",
+    "directional_-x",
+    "directional_+y",
+    "directional_-y",
+];
 
 /// The planner called `name`, seeded; `None` for an unknown name.
-pub fn planner_by_name(name: &str, _seed: u64) -> Option<Box<dyn Planner>> {
+pub fn planner_by_name(name: &str, seed: u64) -> Option<Box<dyn Planner>> {
     match name {
         "nearest" => Some(Box::new(nearest::Nearest)),
+        "nbvp" => Some(Box::new(nbvp::Nbvp::new(seed))),
+        "info_gain" => Some(Box::new(info_gain::InfoGain)),
+        "directional_+x" => Some(Box::new(directional::Directional(
+            directional::Direction::PlusX,
+        ))),
+        "directional_-x" => Some(Box::new(directional::Directional(
+            directional::Direction::MinusX,
+        ))),
+        "directional_+y" => Some(Box::new(directional::Directional(
+            directional::Direction::PlusY,
+        ))),
+        "directional_-y" => Some(Box::new(directional::Directional(
+            directional::Direction::MinusY,
+        ))),
         _ => None,
     }
 }

@@ -1,17 +1,20 @@
-//! `nearest`: each agent goes to the nearest node with utility by graph distance.
-//!
-//! Multi-agent form (as in the usual greedy-frontier implementations): agents plan in index
-//! order on the shared graph, and an agent skips targets already claimed by an earlier agent
-//! this step; when every useful node is claimed it takes the nearest one anyway.
+//! `nearest`: each agent goes to the nearest node with utility by graph distance
+//! (multi-agent form: see [`super::targeted`]).
 
-use pcdp_graph::LatticeId;
-use pcdp_graph::paths::dijkstra_until;
+use pcdp_graph::{LatticeGraph, LatticeId};
 
+use super::targeted::{TargetScore, plan_to_targets};
 use super::{Planner, TeamView};
 
 /// The greedy nearest-frontier planner.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Nearest;
+
+impl TargetScore for Nearest {
+    fn score(&self, _: &LatticeGraph, _: LatticeId, _: LatticeId, dist_m: f64) -> f64 {
+        dist_m
+    }
+}
 
 impl Planner for Nearest {
     fn name(&self) -> &'static str {
@@ -19,28 +22,6 @@ impl Planner for Nearest {
     }
 
     fn plan(&mut self, view: &TeamView) -> Vec<Vec<LatticeId>> {
-        let graph = &view.world.graph;
-        let mut claimed: Vec<LatticeId> = Vec::new();
-        view.agents
-            .iter()
-            .map(|&at| {
-                let useful = |id: LatticeId| graph.utility(id) > 0;
-                let (sp, free) =
-                    dijkstra_until(graph, at, |id| useful(id) && !claimed.contains(&id));
-                let target = free.or_else(|| dijkstra_until(graph, at, useful).1);
-                match target {
-                    Some(t) => {
-                        claimed.push(t);
-                        let sp = if free.is_some() {
-                            sp
-                        } else {
-                            dijkstra_until(graph, at, |id| id == t).0
-                        };
-                        sp.path_to(t).unwrap_or_else(|| vec![at])
-                    }
-                    None => vec![at],
-                }
-            })
-            .collect()
+        plan_to_targets(view, self)
     }
 }
