@@ -164,8 +164,8 @@ impl Episode {
         self.world.done(&self.agents) || self.steps >= self.max_steps
     }
 
-    /// One decision step with `planner`.
-    pub fn step(&mut self, planner: &mut dyn Planner) {
+    /// One decision step with `planner`; returns the nodes the agents moved from.
+    pub fn step(&mut self, planner: &mut dyn Planner) -> Vec<LatticeId> {
         let t = Instant::now();
         let paths = planner.plan(&TeamView {
             world: &self.world,
@@ -181,7 +181,9 @@ impl Episode {
                 _ => at,
             })
             .collect();
+        let from = self.agents.clone();
         self.execute(&wanted);
+        from
     }
 
     /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.
