@@ -2,6 +2,7 @@
 //!
 //! Depends on `pcdp-map` and `pcdp-graph`; the binary lives in `main.rs`, the logic here.
 
+pub mod bench_rerank;
 pub mod bench_step;
 pub mod episode;
 pub mod map_info;

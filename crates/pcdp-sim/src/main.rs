@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use pcdp_map::MapFile;
+use pcdp_sim::bench_rerank::{StageResult, bench_rerank};
 use pcdp_sim::bench_step::{StageTimes, bench_step};
 use pcdp_sim::map_info::map_info;
 use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
@@ -115,6 +116,24 @@ enum BenchCommand {
         /// Decision limit.
         #[arg(long, default_value_t = 1000)]
         max_steps: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time joint candidate selection for one coordination group on realistic candidates.
+    Rerank {
+        /// Agents in the group.
+        #[arg(long, default_value_t = 4)]
+        agents: usize,
+        /// Candidates per agent.
+        #[arg(long, default_value_t = 8)]
+        k: usize,
+        /// Seed of the map and the candidates.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Timings per stage (median reported).
+        #[arg(long, default_value_t = 51)]
+        repeats: usize,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -231,6 +250,49 @@ fn run(cli: Cli) -> Result<()> {
                     "steps {}  travel {:.1} m  explored {:.4}  complete {}  nodes {}",
                     r.steps, r.travel_m, r.explored_rate, r.complete, r.nodes
                 );
+            }
+        }
+        Command::Bench {
+            command:
+                BenchCommand::Rerank {
+                    agents,
+                    k,
+                    seed,
+                    repeats,
+                    json,
+                },
+        } => {
+            let r = bench_rerank(agents, k, seed, repeats)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "group of {} agents, K = {} ({:.3e} combinations)",
+                    r.agents, r.k, r.combinations
+                );
+                println!("overlap table        {:>12.1} us", r.overlap_table_us);
+                let row = |name: &str, s: &StageResult| {
+                    let gap = s.gap.map_or("unknown".into(), |g| format!("{g:.4}"));
+                    println!(
+                        "{name:<20} {:>12.1} us  score {:>10.4}  gap {gap}",
+                        s.median_us, s.score
+                    );
+                };
+                row("independent", &r.independent);
+                if let Some(s) = &r.exhaustive {
+                    row("exhaustive", s);
+                }
+                if let Some(s) = &r.branch_and_bound {
+                    row("branch and bound", s);
+                }
+                row("anytime", &r.anytime);
+                if let (Some(p), Some(x)) = (r.python_s, r.speedup_vs_python) {
+                    let same = r.python_same_choice.unwrap_or(false);
+                    println!(
+                        "plain Python         {:>12.1} us  ({x:.0}x slower than exhaustive; same choice: {same})",
+                        p * 1e6
+                    );
+                }
             }
         }
     }
