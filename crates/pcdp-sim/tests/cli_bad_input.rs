@@ -1,0 +1,141 @@
+//! The `pcdp` binary turns bad map files into clear errors: non-zero exit, the file named, the
+//! problem said, no panic.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use pcdp_map::generator::{GeneratorParams, generate};
+use pcdp_map::map_file::{PIXEL_FREE, PIXEL_OCCUPIED, PIXEL_START};
+
+fn pcdp(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn write_png(path: &Path, w: u32, h: u32, depth: png::BitDepth, data: &[u8]) {
+    let file = std::fs::File::create(path).unwrap();
+    let mut enc = png::Encoder::new(file, w, h);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(depth);
+    enc.write_header().unwrap().write_image_data(data).unwrap();
+}
+
+fn scratch() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pcdp-cli-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn bad_map_files_are_clear_errors() {
+    let dir = scratch();
+    let good = generate(&GeneratorParams::for_size(40.0).unwrap(), 1).unwrap();
+    let (w, h, px) = good.to_pixels();
+    let cases: Vec<(&str, Box<dyn Fn(&Path)>, &str)> = vec![
+        ("missing.png", Box::new(|_: &Path| {}), "No such file"),
+        (
+            "text.png",
+            Box::new(|p: &Path| std::fs::write(p, "hello").unwrap()),
+            "not a readable PNG",
+        ),
+        (
+            "deep.png",
+            Box::new(|p: &Path| write_png(p, 40, 40, png::BitDepth::Sixteen, &[0; 3200])),
+            "8-bit greyscale",
+        ),
+        (
+            "odd.png",
+            Box::new(|p: &Path| write_png(p, 41, 40, png::BitDepth::Eight, &[195; 1640])),
+            "even sides",
+        ),
+        (
+            "nostart.png",
+            Box::new(move |p: &Path| {
+                let px: Vec<u8> = px
+                    .iter()
+                    .map(|&v| if v == PIXEL_START { PIXEL_FREE } else { v })
+                    .collect();
+                write_png(p, w, h, png::BitDepth::Eight, &px)
+            }),
+            "no start block",
+        ),
+        (
+            "enclosed.png",
+            Box::new(|p: &Path| {
+                // A start block walled in on a free map.
+                let mut px = vec![PIXEL_FREE; 80 * 80];
+                for y in 18..42 {
+                    for x in 18..42 {
+                        px[y * 80 + x] = PIXEL_OCCUPIED;
+                    }
+                }
+                for y in 20..40 {
+                    for x in 20..40 {
+                        px[y * 80 + x] = PIXEL_START;
+                    }
+                }
+                write_png(p, 80, 80, png::BitDepth::Eight, &px)
+            }),
+            "enclosed by walls",
+        ),
+    ];
+    for (name, make, problem) in cases {
+        let path = dir.join(name);
+        make(&path);
+        for args in [
+            vec!["maps", "info", path.to_str().unwrap()],
+            vec!["bench", "step", "--map", path.to_str().unwrap()],
+        ] {
+            let (ok, stderr) = pcdp(&args);
+            assert!(!ok, "{name}: succeeded");
+            assert!(
+                stderr.contains(name) && stderr.contains(problem),
+                "{name}: {stderr}"
+            );
+            assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn generated_maps_round_trip_through_the_cli() {
+    let dir = scratch().join("gen");
+    let (ok, stderr) = pcdp(&[
+        "maps",
+        "generate",
+        "--size-m",
+        "40",
+        "--count",
+        "2",
+        "--seed",
+        "7",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args(["maps", "info", "--json"])
+        .arg(dir.join("8.png"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let expect = generate(&GeneratorParams::for_size(40.0).unwrap(), 8).unwrap();
+    assert_eq!(
+        info["start"][0].as_i64().unwrap(),
+        i64::from(expect.start.x)
+    );
+    assert_eq!(
+        info["width_cells"].as_u64().unwrap() as usize,
+        expect.truth.width()
+    );
+    assert_eq!(info["free_cells"], info["connected_free_cells"]);
+    assert!(info["lattice_nodes"].as_u64().unwrap() > 5);
+}
