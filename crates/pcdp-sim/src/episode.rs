@@ -20,7 +20,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::metrics::EpisodeMetrics;
 use crate::planners::{Planner, TeamView};
+use crate::selection::{Offset, SelectionConfig, first_move, select_candidates};
 use crate::world::World;
+use pcdp_rerank::RerankError;
 
 /// How agents are placed at the start.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -184,6 +186,34 @@ impl Episode {
         let from = self.agents.clone();
         self.execute(&wanted);
         from
+    }
+
+    /// One decision step from proposals: `candidates[a]` are agent `a`'s trajectories (lattice
+    /// offsets). The team selects one per agent, every agent executes the first move of its
+    /// choice (repaired if it is not an edge), and the chosen indices are returned.
+    pub fn step_with_candidates(
+        &mut self,
+        candidates: &[Vec<Vec<Offset>>],
+        config: &SelectionConfig,
+    ) -> Result<Vec<usize>, RerankError> {
+        if candidates.len() != self.agents.len() {
+            return Err(RerankError::LengthMismatch {
+                what: "candidate lists",
+                expected: self.agents.len(),
+                found: candidates.len(),
+            });
+        }
+        let t = Instant::now();
+        let choice = select_candidates(&self.world.graph, &self.agents, candidates, config)?;
+        let wanted: Vec<LatticeId> = self
+            .agents
+            .iter()
+            .zip(candidates.iter().zip(&choice))
+            .map(|(&at, (list, &k))| first_move(&self.world.graph, at, &list[k]))
+            .collect();
+        self.plan_s += t.elapsed().as_secs_f64();
+        self.execute(&wanted);
+        Ok(choice)
     }
 
     /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.

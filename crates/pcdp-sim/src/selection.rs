@@ -1,0 +1,142 @@
+//! From candidate trajectories to moves: coordination groups, joint selection and the repair
+//! of decoded moves (the "select" and "execute" stages of a planning step).
+//!
+//! A candidate is 8 lattice offsets `(di, dj)` in `-2..=2` (4 m units) from the agent's node.
+//! It becomes the set of cells its straight segments cross (supercover, the paper's definition)
+//! and its travel (cumulative Euclidean length, m). Agents within 25 m form groups; each group
+//! picks the combination minimising `1.0 * overlap + 0.02 * travel` (`pcdp-rerank`).
+
+use pcdp_graph::lattice::{NODE_SPACING_CELLS, bit_of_offset};
+use pcdp_graph::{LatticeGraph, LatticeId};
+use pcdp_rerank::{
+    Candidate, DEFAULT_CELL_SIZE, DEFAULT_RADIUS, Footprint, RerankError, Selector, Weights,
+};
+
+/// One lattice offset `(di, dj)` of a trajectory, in lattice units (4 m).
+pub type Offset = (i32, i32);
+
+/// How a team picks among its candidates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SelectionConfig {
+    /// Group radius in metres (the paper's R_local = 25 m).
+    pub radius_m: f64,
+    /// Score weights.
+    pub weights: Weights,
+    /// Selection inside each group.
+    pub selector: Selector,
+    /// Cells a candidate is predicted to occupy.
+    pub footprint: Footprint,
+}
+
+impl Default for SelectionConfig {
+    fn default() -> Self {
+        Self {
+            radius_m: DEFAULT_RADIUS,
+            weights: Weights::default(),
+            selector: Selector::BranchAndBound,
+            footprint: Footprint::Supercover,
+        }
+    }
+}
+
+/// The rerank candidate of an offset trajectory from `node`.
+pub fn candidate(
+    graph: &LatticeGraph,
+    node: LatticeId,
+    offsets: &[Offset],
+    footprint: Footprint,
+) -> Candidate {
+    let c = graph.lattice().cell(node);
+    let steps: Vec<(i32, i32)> = offsets
+        .iter()
+        .map(|&(di, dj)| (di * NODE_SPACING_CELLS, dj * NODE_SPACING_CELLS))
+        .collect();
+    Candidate::from_path((c.x, c.y), &steps, DEFAULT_CELL_SIZE, footprint)
+        .expect("the cell size is positive")
+}
+
+/// The chosen candidate index of every agent: `candidates[a][k]` is agent `a`'s `k`-th
+/// trajectory.
+pub fn select_candidates(
+    graph: &LatticeGraph,
+    agents: &[LatticeId],
+    candidates: &[Vec<Vec<Offset>>],
+    config: &SelectionConfig,
+) -> Result<Vec<usize>, RerankError> {
+    let positions: Vec<[f64; 2]> = agents
+        .iter()
+        .map(|&id| {
+            let c = graph.lattice().cell(id);
+            [
+                f64::from(c.x) * DEFAULT_CELL_SIZE,
+                f64::from(c.y) * DEFAULT_CELL_SIZE,
+            ]
+        })
+        .collect();
+    let cands: Vec<Vec<Candidate>> = agents
+        .iter()
+        .zip(candidates)
+        .map(|(&id, list)| {
+            list.iter()
+                .map(|t| candidate(graph, id, t, config.footprint))
+                .collect()
+        })
+        .collect();
+    let team = pcdp_rerank::select_team(
+        &positions,
+        config.radius_m,
+        &cands,
+        &config.weights,
+        &config.selector,
+    )?;
+    Ok(team.choice)
+}
+
+/// The node the first move of `offsets` leads to from `node`.
+///
+/// A move that is an edge is taken as is. Otherwise it is repaired as DARE does: among the
+/// node's neighbours, the one whose direction best matches the next three predicted cumulative
+/// displacements, weighted 3:2:1 (cosine similarity); staying is chosen only if nothing matches.
+pub fn first_move(graph: &LatticeGraph, node: LatticeId, offsets: &[Offset]) -> LatticeId {
+    let Some(&(di, dj)) = offsets.first() else {
+        return node;
+    };
+    if (-2..=2).contains(&di) && (-2..=2).contains(&dj) {
+        let bit = bit_of_offset(di, dj);
+        if graph.edge_mask(node) & (1 << bit) != 0 {
+            return graph.lattice().neighbour(node, bit).unwrap_or(node);
+        }
+    }
+    let mut cum = (0.0, 0.0);
+    let targets: Vec<(f64, f64, f64)> = offsets
+        .iter()
+        .take(3)
+        .zip([3.0, 2.0, 1.0])
+        .map(|(&(di, dj), w)| {
+            cum = (cum.0 + f64::from(di), cum.1 + f64::from(dj));
+            (cum.0, cum.1, w)
+        })
+        .collect();
+    let (ni, nj) = graph.lattice().ij(node);
+    let mut best = (0.0, node);
+    for nb in graph.neighbours(node).filter(|&n| n != node) {
+        let (i, j) = graph.lattice().ij(nb);
+        let (vx, vy) = (f64::from(i - ni), f64::from(j - nj));
+        let vn = vx.hypot(vy);
+        let score: f64 = targets
+            .iter()
+            .map(|&(tx, ty, w)| {
+                let tn = tx.hypot(ty);
+                if tn == 0.0 {
+                    0.0
+                } else {
+                    w * (vx * tx + vy * ty) / (vn * tn)
+                }
+            })
+            .sum();
+        if score > best.0 || (score == best.0 && best.1 != node && nb < best.1) {
+            best = (score, nb);
+        }
+    }
+    best.1
+}

@@ -1,0 +1,121 @@
+//! Candidate selection and move repair inside episodes.
+
+use pcdp_graph::lattice::bit_of_offset;
+use pcdp_map::generator::{GeneratorParams, generate};
+use pcdp_rerank::Selector;
+use pcdp_sim::selection::{Offset, SelectionConfig, first_move, select_candidates};
+use pcdp_sim::{Episode, EpisodeConfig};
+
+fn episode(agents: usize) -> Episode {
+    let map = generate(&GeneratorParams::for_size(60.0).unwrap(), 2).unwrap();
+    Episode::new(
+        map,
+        &EpisodeConfig {
+            agents,
+            seed: 1,
+            ..EpisodeConfig::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_valid_first_move_is_taken_and_an_invalid_one_repaired_towards_the_plan() {
+    let ep = episode(1);
+    let g = &ep.world.graph;
+    let at = ep.agents[0];
+    let (i0, j0) = g.lattice().ij(at);
+    for nb in g.neighbours(at).filter(|&n| n != at) {
+        let (i, j) = g.lattice().ij(nb);
+        let offsets: Vec<Offset> = vec![(i - i0, j - j0); 8];
+        assert_eq!(first_move(g, at, &offsets), nb);
+    }
+    // A move that is not an edge goes to a neighbour pointing the same way.
+    let missing = (-2..=2)
+        .flat_map(|di| (-2..=2).map(move |dj| (di, dj)))
+        .find(|&(di, dj)| {
+            (di, dj) != (0, 0) && g.edge_mask(at) & (1 << bit_of_offset(di, dj)) == 0
+        });
+    if let Some((di, dj)) = missing {
+        let to = first_move(g, at, &[(di, dj); 8]);
+        let (i, j) = g.lattice().ij(to);
+        assert!(g.neighbours(at).any(|n| n == to));
+        if to != at {
+            assert!(
+                (i - i0) * di + (j - j0) * dj > 0,
+                "repair went against ({di}, {dj})"
+            );
+        }
+    }
+    assert_eq!(first_move(g, at, &[]), at);
+}
+
+#[test]
+fn reranking_avoids_overlap_that_independent_choice_takes() {
+    let ep = episode(2);
+    let g = &ep.world.graph;
+    // Both agents: candidate 0 is the same short line through the same cells, candidate 1 a
+    // slightly longer but disjoint one for agent 1.
+    let (a, b) = (
+        g.lattice().cell(ep.agents[0]),
+        g.lattice().cell(ep.agents[1]),
+    );
+    let to_a: Offset = ((a.x - b.x) / 10, (a.y - b.y) / 10);
+    let shared = vec![(0, 0); 8];
+    let agent1 = vec![
+        vec![to_a; 1]
+            .into_iter()
+            .chain(vec![(0, 0); 7])
+            .collect::<Vec<_>>(),
+        vec![(-to_a.0, -to_a.1); 8],
+    ];
+    let candidates = vec![vec![shared.clone()], agent1];
+    let independent = SelectionConfig {
+        selector: Selector::Independent,
+        ..SelectionConfig::default()
+    };
+    let joint = SelectionConfig::default();
+    let ind = select_candidates(g, &ep.agents, &candidates, &independent).unwrap();
+    let rer = select_candidates(g, &ep.agents, &candidates, &joint).unwrap();
+    // Agent 1 alone prefers the shorter candidate 0 (which runs onto agent 0's cell);
+    // jointly it picks 1 unless the detour costs more than the shared cells.
+    assert_eq!(ind[1], 0);
+    assert_eq!(rer[1], 1);
+}
+
+#[test]
+fn steps_with_candidates_run_an_episode_without_shared_nodes() {
+    let mut ep = episode(3);
+    let config = SelectionConfig::default();
+    for _ in 0..10 {
+        let g = &ep.world.graph;
+        // Each agent proposes its nearest-frontier path twice (a stay would always win: the
+        // paper's score has no gain term, so proposals must come from a policy that moves).
+        let proposals: Vec<Vec<Vec<Offset>>> = ep
+            .agents
+            .iter()
+            .map(|&at| {
+                let path = pcdp_graph::paths::nearest_useful(g, at)
+                    .map(|(_, p)| p)
+                    .unwrap_or(vec![at]);
+                let mut offs: Vec<Offset> = path
+                    .windows(2)
+                    .map(|w| {
+                        let (a, b) = (g.lattice().ij(w[0]), g.lattice().ij(w[1]));
+                        (b.0 - a.0, b.1 - a.1)
+                    })
+                    .collect();
+                offs.resize(8, (0, 0));
+                vec![offs.clone(), offs]
+            })
+            .collect();
+        let choice = ep.step_with_candidates(&proposals, &config).unwrap();
+        assert_eq!(choice.len(), 3);
+        let mut nodes = ep.agents.clone();
+        nodes.sort_unstable();
+        nodes.dedup();
+        assert_eq!(nodes.len(), 3);
+    }
+    assert!(ep.metrics().d_sum > 0.0);
+    assert!(ep.step_with_candidates(&[], &config).is_err());
+}
