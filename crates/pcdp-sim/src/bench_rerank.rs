@@ -133,11 +133,11 @@ pub fn bench_rerank(
     independent_r.gap = optimum.map(|o| independent_r.score - o);
     let mut python_s = None;
     let mut python_same_choice = None;
-    if combinations <= 4096.0 {
-        if let Some((secs, best)) = run_plain_python(&candidates)? {
-            python_s = Some(secs);
-            python_same_choice = Some(best == exhaustive(&table())?.choice);
-        }
+    if combinations <= 4096.0
+        && let Some((secs, best)) = run_plain_python(&candidates)?
+    {
+        python_s = Some(secs);
+        python_same_choice = Some(best == exhaustive(&table())?.choice);
     }
     let speedup_vs_python = python_s
         .zip(exhaustive_r.as_ref())

@@ -37,7 +37,8 @@ fn bad_map_files_are_clear_errors() {
     let dir = scratch();
     let good = generate(&GeneratorParams::for_size(40.0).unwrap(), 1).unwrap();
     let (w, h, px) = good.to_pixels();
-    let cases: Vec<(&str, Box<dyn Fn(&Path)>, &str)> = vec![
+    type Make = Box<dyn Fn(&Path)>;
+    let cases: Vec<(&str, Make, &str)> = vec![
         ("missing.png", Box::new(|_: &Path| {}), "No such file"),
         (
             "text.png",

@@ -3,10 +3,14 @@
 //! A path starts at the agent's current node; the episode executes its first hop. Planners see
 //! the shared world and every agent's node, and may keep state between steps (receding horizon).
 
+pub mod coverage;
 pub mod directional;
+pub mod ground_truth;
 pub mod info_gain;
 pub mod nbvp;
 pub mod nearest;
+pub mod routing;
+pub mod tare;
 pub mod targeted;
 
 use pcdp_graph::LatticeId;
@@ -25,7 +29,7 @@ pub struct TeamView<'a> {
 }
 
 /// A planner for a team of agents.
-pub trait Planner: Send {
+pub trait Planner: Send + Sync {
     /// The planner's name (as on the command line).
     fn name(&self) -> &'static str;
     /// One path per agent, each starting at that agent's node (a single node means stay).
@@ -41,6 +45,8 @@ pub const PLANNER_NAMES: &[&str] = &[
     "directional_-x",
     "directional_+y",
     "directional_-y",
+    "tare",
+    "ground_truth",
 ];
 
 /// The planner called `name`, seeded; `None` for an unknown name.
@@ -61,6 +67,8 @@ pub fn planner_by_name(name: &str, seed: u64) -> Option<Box<dyn Planner>> {
         "directional_-y" => Some(Box::new(directional::Directional(
             directional::Direction::MinusY,
         ))),
+        "tare" => Some(Box::new(tare::Tare::new(seed))),
+        "ground_truth" => Some(Box::new(ground_truth::GroundTruth::new(seed))),
         _ => None,
     }
 }

@@ -1,0 +1,205 @@
+//! `pcdp._core.Episode`: a multi-agent episode driven from Python.
+
+use numpy::{PyReadonlyArray2, PyReadonlyArray4};
+use pcdp_graph::{Observation, observe};
+use pcdp_rerank::{AnytimeConfig, Selector};
+use pcdp_sim::planners::{Planner, planner_by_name};
+use pcdp_sim::selection::{Offset, SelectionConfig, first_move};
+use pcdp_sim::{Episode, EpisodeConfig, EpisodeMetrics, StartRule};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::batch::PaddedBatch;
+use crate::errors::{EpisodeError, RerankError};
+use crate::map::PyMap;
+
+/// Every agent's previous and current observation at one step.
+struct Frames {
+    step: usize,
+    prev: Vec<Observation>,
+    now: Vec<Observation>,
+}
+
+/// One episode: a shared belief and graph, several agents.
+#[pyclass(name = "Episode", module = "pcdp._core")]
+pub struct PyEpisode {
+    ep: Episode,
+    seed: u64,
+    planner: Option<Box<dyn Planner>>,
+    /// The frames of the last `observe` call.
+    history: Option<Frames>,
+}
+
+fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
+    Ok(match name {
+        "independent" => Selector::Independent,
+        "exhaustive" => Selector::Exhaustive,
+        "branch_and_bound" => Selector::BranchAndBound,
+        "anytime" => Selector::Anytime(AnytimeConfig { seed, ..AnytimeConfig::default() }),
+        other => {
+            return Err(RerankError::new_err(format!(
+                "unknown selector {other:?}; known: independent, exhaustive, branch_and_bound, anytime"
+            )));
+        }
+    })
+}
+
+#[pymethods]
+impl PyEpisode {
+    /// An episode on `map` with `agents` agents near the start (or one at a random node).
+    #[new]
+    #[pyo3(signature = (map, agents = 1, seed = 0, max_steps = None, random_start = false))]
+    fn new(py: Python<'_>, map: &PyMap, agents: usize, seed: u64, max_steps: Option<usize>, random_start: bool) -> PyResult<Self> {
+        let start = if random_start { StartRule::RandomNode } else { StartRule::NearStart };
+        let config = EpisodeConfig { agents, seed, max_steps, start, ..EpisodeConfig::default() };
+        let map = map.inner.clone();
+        let ep = py.detach(|| Episode::new(map, &config)).map_err(|e| EpisodeError::new_err(e.to_string()))?;
+        Ok(Self { ep, seed, planner: None, history: None })
+    }
+
+    /// Every agent's current and previous observation as one padded batch [A, 2, N, ...]
+    /// (the first call repeats the current frame, as the training windows pad).
+    fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let step = self.ep.steps();
+        let now: Vec<Observation> = (0..self.ep.agents.len())
+            .map(|a| {
+                let others: Vec<_> = self.ep.agents.iter().enumerate().filter(|&(b, _)| b != a).map(|(_, &n)| n).collect();
+                observe(&self.ep.world.graph, self.ep.agents[a], &others).expect("agents stand on nodes")
+            })
+            .collect();
+        let prev = match self.history.take() {
+            Some(h) if h.step == step => h.prev,
+            Some(h) if h.step + 1 == step => h.now,
+            _ => now.clone(),
+        };
+        let frames: Vec<Vec<&Observation>> = prev.iter().zip(&now).map(|(p, n)| vec![p, n]).collect();
+        let dict = PaddedBatch::new(&frames).into_dict(py, false)?;
+        self.history = Some(Frames { step, prev, now });
+        Ok(dict)
+    }
+
+    /// Executes one step with the classical planner `name` (kept across calls).
+    fn step_planner(&mut self, py: Python<'_>, name: &str) -> PyResult<()> {
+        self.ensure_planner(name)?;
+        let planner = self.planner.as_mut().expect("planner set");
+        let ep = &mut self.ep;
+        py.detach(|| ep.step(planner.as_mut()));
+        Ok(())
+    }
+
+    /// Runs the episode to its end with the classical planner `name`; returns the metrics.
+    fn run_planner<'py>(&mut self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+        self.ensure_planner(name)?;
+        let planner = self.planner.as_mut().expect("planner set");
+        let ep = &mut self.ep;
+        py.detach(|| {
+            while !ep.finished() {
+                ep.step(planner.as_mut());
+            }
+        });
+        self.metrics(py)
+    }
+
+    /// Executes one lattice move per agent: int [A, 2] offsets (di, dj) in -2..=2, repaired to
+    /// an edge when they are not one.
+    fn step_actions(&mut self, actions: PyReadonlyArray2<'_, i64>) -> PyResult<()> {
+        let a = actions.as_array();
+        if a.shape() != [self.ep.agents.len(), 2] {
+            return Err(EpisodeError::new_err(format!(
+                "actions must have shape [{}, 2], got {:?}",
+                self.ep.agents.len(),
+                a.shape()
+            )));
+        }
+        let wanted: Vec<_> = (0..self.ep.agents.len())
+            .map(|i| first_move(&self.ep.world.graph, self.ep.agents[i], &[(a[[i, 0]] as i32, a[[i, 1]] as i32)]))
+            .collect();
+        self.ep.execute(&wanted);
+        Ok(())
+    }
+
+    /// Selects one of K candidates per agent (int [A, K, 8, 2] offsets) with `selector`
+    /// (independent, exhaustive, branch_and_bound, anytime), executes the first move of each
+    /// choice and returns the chosen indices.
+    #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = 25.0))]
+    fn step_candidates(
+        &mut self,
+        py: Python<'_>,
+        candidates: PyReadonlyArray4<'_, i64>,
+        selector: &str,
+        radius_m: f64,
+    ) -> PyResult<Vec<usize>> {
+        let c = candidates.as_array();
+        let sh = c.shape();
+        if sh[0] != self.ep.agents.len() || sh[3] != 2 || sh[1] == 0 {
+            return Err(RerankError::new_err(format!(
+                "candidates must have shape [{}, K >= 1, steps, 2], got {sh:?}",
+                self.ep.agents.len()
+            )));
+        }
+        let lists: Vec<Vec<Vec<Offset>>> = (0..sh[0])
+            .map(|a| (0..sh[1]).map(|k| (0..sh[2]).map(|s| (c[[a, k, s, 0]] as i32, c[[a, k, s, 1]] as i32)).collect()).collect())
+            .collect();
+        let config = SelectionConfig { selector: selector_by_name(selector, self.seed)?, radius_m, ..SelectionConfig::default() };
+        let ep = &mut self.ep;
+        py.detach(|| ep.step_with_candidates(&lists, &config)).map_err(|e| RerankError::new_err(e.to_string()))
+    }
+
+    /// Whether the episode has ended.
+    #[getter]
+    fn finished(&self) -> bool {
+        self.ep.finished()
+    }
+
+    /// Decision steps taken.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.ep.steps()
+    }
+
+    /// Every agent's cell `(x, y)`.
+    #[getter]
+    fn agent_cells(&self) -> Vec<(i32, i32)> {
+        let l = self.ep.world.graph.lattice();
+        self.ep.agents.iter().map(|&id| {
+            let c = l.cell(id);
+            (c.x, c.y)
+        }).collect()
+    }
+
+    /// The episode's metrics so far.
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        metrics_dict(py, &self.ep.metrics())
+    }
+}
+
+impl PyEpisode {
+    fn ensure_planner(&mut self, name: &str) -> PyResult<()> {
+        if self.planner.as_ref().is_none_or(|p| p.name() != name) {
+            let p = planner_by_name(name, self.seed).ok_or_else(|| {
+                EpisodeError::new_err(format!(
+                    "unknown planner {name:?}; known: {}",
+                    pcdp_sim::planners::PLANNER_NAMES.join(", ")
+                ))
+            })?;
+            self.planner = Some(p);
+        }
+        Ok(())
+    }
+}
+
+fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("success", m.success)?;
+    d.set_item("explored_rate", m.explored_rate)?;
+    d.set_item("steps", m.steps)?;
+    d.set_item("travel_m", m.travel_m.clone())?;
+    d.set_item("d_max", m.d_max)?;
+    d.set_item("d_sum", m.d_sum)?;
+    d.set_item("d_imbalance", m.d_imbalance)?;
+    d.set_item("d_max_at_90", m.d_max_at_90)?;
+    d.set_item("overlap_ratio", m.overlap_ratio)?;
+    d.set_item("wall_s", m.wall_s)?;
+    d.set_item("plan_ms_per_step", m.plan_ms_per_step)?;
+    Ok(d)
+}

@@ -1,0 +1,20 @@
+//! `pcdp._core`: the thin PyO3 layer over the pcdp crates. It converts values and errors and
+//! releases the GIL around long work; all logic lives in the other crates.
+
+mod batch;
+mod episode;
+mod errors;
+mod map;
+
+use pyo3::prelude::*;
+
+/// The extension module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    m.add_class::<map::PyMap>()?;
+    m.add_class::<episode::PyEpisode>()?;
+    m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
