@@ -4,10 +4,13 @@
 
 pub mod bench_rerank;
 pub mod bench_step;
+pub mod demos;
 pub mod episode;
+pub mod eval;
 pub mod map_info;
 pub mod metrics;
 pub mod planners;
+pub mod selection;
 pub mod world;
 
 pub use episode::{Episode, EpisodeConfig, EpisodeError, StartRule};

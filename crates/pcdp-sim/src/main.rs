@@ -54,6 +54,53 @@ enum Command {
         #[command(subcommand)]
         command: BenchCommand,
     },
+    /// Evaluate methods on the same maps: per-episode CSV (resumable), Markdown table.
+    Eval(EvalArgs),
+    /// Demonstration datasets: generate (MCAP), `stats`, `windows`.
+    Demos(pcdp_sim::demos::cli::DemosArgs),
+}
+
+/// Arguments of `pcdp eval`.
+#[derive(Args)]
+struct EvalArgs {
+    #[command(flatten)]
+    source: EvalMaps,
+    /// Side in metres of generated maps (with --generate).
+    #[arg(long, default_value_t = 140.0)]
+    size_m: f64,
+    /// Comma-separated planner names, e.g. nearest,nbvp,tare,ground_truth.
+    #[arg(long, value_delimiter = ',', required = true)]
+    methods: Vec<String>,
+    /// Agents per episode.
+    #[arg(long, default_value_t = 4)]
+    agents: usize,
+    /// Evaluation seed S: episode seeds derive from (S, map index); generated maps use S + index.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Decision limit per episode (default: the episode's).
+    #[arg(long)]
+    max_steps: Option<usize>,
+    /// Output folder; a re-run with the same arguments resumes what is in it.
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The maps of `pcdp eval`: a folder or generated ones.
+#[derive(Args)]
+#[group(required = true, multiple = false)]
+struct EvalMaps {
+    /// Folder of *.png maps, taken in string-sorted file order (1.png, 10.png, 100.png, 11.png).
+    #[arg(long)]
+    maps: Option<PathBuf>,
+    /// Generate N maps instead, from seeds S, S+1, ..., S+N-1.
+    #[arg(long, value_name = "N")]
+    generate: Option<usize>,
 }
 
 #[derive(Subcommand)]
@@ -157,6 +204,8 @@ fn main() -> std::process::ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Eval(args) => eval(args)?,
+        Command::Demos(args) => pcdp_sim::demos::cli::run(args)?,
         Command::Maps {
             command:
                 MapsCommand::Generate {
@@ -320,5 +369,37 @@ fn print_info(path: &Path, json: bool) -> Result<()> {
             info.lattice_nodes, info.lattice_edges
         );
     }
+    Ok(())
+}
+
+fn eval(args: EvalArgs) -> Result<()> {
+    use pcdp_sim::eval::{EvalConfig, MapSource as EvalSource, markdown, run_eval};
+    let maps = match (args.source.maps, args.source.generate) {
+        (Some(folder), _) => EvalSource::Folder(folder),
+        (None, Some(count)) => EvalSource::Generated {
+            count,
+            size_m: args.size_m,
+        },
+        (None, None) => bail!("give maps: --maps DIR or --generate N"),
+    };
+    let started = std::time::Instant::now();
+    let report = run_eval(&EvalConfig {
+        maps,
+        methods: args.methods,
+        agents: args.agents,
+        seed: args.seed,
+        max_steps: args.max_steps,
+        out: args.out,
+        threads: args.threads,
+        progress: !args.quiet,
+    })?;
+    print!("{}", markdown(&report.summary));
+    eprintln!(
+        "ran {} episodes ({} already done) in {:.1} s; results in {}",
+        report.ran,
+        report.reused,
+        started.elapsed().as_secs_f64(),
+        report.out.display()
+    );
     Ok(())
 }

@@ -1,0 +1,32 @@
+# Set-up and test entry points (see README.md).
+VENV ?= .venv
+PY := $(VENV)/bin/python
+
+.PHONY: run test build venv lint
+
+## Build everything (Rust binary, Python package with torch) and run the main job.
+run: build venv
+	./target/release/pcdp bench step --generate 0 --size-m 140
+
+build:
+	cargo build --release --bin pcdp
+
+## The project's virtual environment: torch, the test tools and the pcdp wheel (built by maturin).
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml Cargo.lock $(shell find crates python -name '*.rs' -o -name '*.py' -o -name Cargo.toml 2>/dev/null)
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q "maturin>=1.16,<2"
+	$(PY) -m pip install -q ".[test]"
+	touch $@
+
+## The whole test suite: Rust and Python.
+test: venv
+	cargo test --workspace
+	$(PY) -m pytest -q
+
+lint: venv
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
+	$(PY) -m ruff check python tests benches

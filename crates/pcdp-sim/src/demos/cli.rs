@@ -1,0 +1,240 @@
+//! The `pcdp demos` command line: generate, `stats`, `windows`.
+//!
+//! ```text
+//! pcdp demos (--maps DIR [--map-count N] | --generate N [--size-m 100]) [--planners all|LIST]
+//!            [--episodes-per-planner N] [--seed S] --out DIR [--shard K/N] [--resume]
+//!            [--agents 1] [--threads T] [--max-steps N] [--rotate-mb 64]
+//! pcdp demos stats DIR [--json]
+//! pcdp demos windows DIR [--count-only] [--planners LIST] [--include-failed]
+//! ```
+//! For DARE's training maps use `--maps /work/shared/maps/dare-train --map-count 3900`: the
+//! files in string order, less the last 100 (the validation set).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::{Args, Subcommand};
+
+use super::DemoError;
+use super::plan::{MapSet, Shard};
+use super::reader::{Dataset, Detail, Filter, demo_files};
+use super::run::{GenerateConfig, generate};
+use super::schema::{PLANNER_CLASSES, class_id};
+use super::stats::DatasetStats;
+use super::windows::build_windows;
+
+/// `pcdp demos`: generate a dataset, or inspect one.
+#[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct DemosArgs {
+    #[command(subcommand)]
+    command: Option<DemosCommand>,
+    #[command(flatten)]
+    generate: GenerateArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum DemosCommand {
+    /// Per-planner summary of a dataset, from its files alone.
+    Stats {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Build training windows (T_o = 2, T_p = 8) and time it.
+    Windows {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// Only count the windows (reads actions, skips observations).
+        #[arg(long)]
+        count_only: bool,
+        /// Planner classes to keep (comma-separated; default all).
+        #[arg(long)]
+        planners: Option<String>,
+        /// Keep failed episodes (step limit reached) too.
+        #[arg(long)]
+        include_failed: bool,
+    },
+}
+
+#[derive(Args, Debug)]
+struct GenerateArgs {
+    /// Folder of PNG training maps (used in string order of file names).
+    #[arg(long, conflicts_with = "generate")]
+    maps: Option<PathBuf>,
+    /// Use only the first N map files in string order (3900 for dare-train).
+    #[arg(long)]
+    map_count: Option<usize>,
+    /// Generate N maps instead (map k from generator seed SEED + k).
+    #[arg(long)]
+    generate: Option<u64>,
+    /// Side in metres of generated maps.
+    #[arg(long, default_value_t = 100.0)]
+    size_m: f64,
+    /// `all` (the 8 demonstrator classes) or a comma-separated list of class names.
+    #[arg(long, default_value = "all")]
+    planners: String,
+    /// Episodes per planner.
+    #[arg(long, default_value_t = 1000)]
+    episodes_per_planner: u64,
+    /// Run seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Compute shard K of N (episode i belongs to shard i mod N + 1).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Continue an interrupted run in --out.
+    #[arg(long)]
+    resume: bool,
+    /// Agents per episode.
+    #[arg(long, default_value_t = 1)]
+    agents: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Decision limit per episode (see `DEMO_MAX_STEPS`).
+    #[arg(long, default_value_t = super::run::DEMO_MAX_STEPS)]
+    max_steps: usize,
+    /// Rotate files at this many MB.
+    #[arg(long, default_value_t = 64)]
+    rotate_mb: u64,
+}
+
+/// Parses `all` or a comma-separated list of class names into class ids.
+pub fn parse_planners(s: &str) -> Result<Vec<u8>, DemoError> {
+    if s.trim() == "all" {
+        return Ok((0..PLANNER_CLASSES.len() as u8).collect());
+    }
+    s.split(',')
+        .map(|n| {
+            class_id(n.trim()).ok_or_else(|| {
+                DemoError::Config(format!(
+                    "unknown planner class {n:?}; classes: {}",
+                    PLANNER_CLASSES.join(", ")
+                ))
+            })
+        })
+        .collect()
+}
+
+/// Runs `pcdp demos …`, printing to stdout.
+pub fn run(args: DemosArgs) -> Result<(), DemoError> {
+    match args.command {
+        Some(DemosCommand::Stats { dir, json }) => {
+            let t = Instant::now();
+            let files = demo_files(&dir)?;
+            let data = Dataset::load_files(&files, Detail::Actions, &Filter::default())?;
+            let mut stats = DatasetStats::from_episodes(&data.episodes);
+            stats.bytes = Some(files_bytes(&files));
+            let secs = t.elapsed().as_secs_f64();
+            if json {
+                let v = serde_json::to_string_pretty(&stats).expect("stats serialise");
+                println!("{v}");
+            } else {
+                print!("{stats}");
+                let cut = data.files.iter().filter(|f| f.stopped.is_some()).count();
+                println!(
+                    "{} files ({} cut or still being written), read in {secs:.2} s",
+                    files.len(),
+                    cut
+                );
+            }
+        }
+        Some(DemosCommand::Windows {
+            dir,
+            count_only,
+            planners,
+            include_failed,
+        }) => {
+            let t = Instant::now();
+            let filter = Filter {
+                planners: planners.as_deref().map(parse_planners).transpose()?,
+                // Failed episodes give no windows by default: do not load them at all.
+                success: (!include_failed).then_some(true),
+            };
+            let detail = if count_only {
+                Detail::Actions
+            } else {
+                Detail::Full
+            };
+            let data = Dataset::load(&dir, detail, &filter)?;
+            let read_s = t.elapsed().as_secs_f64();
+            let windows = build_windows(&data.episodes, include_failed);
+            let total_s = t.elapsed().as_secs_f64();
+            println!(
+                "{} windows from {} episodes ({} agent steps) in {total_s:.2} s (reading {read_s:.2} s)",
+                windows.len(),
+                data.episodes.len(),
+                data.steps()
+            );
+        }
+        None => {
+            let g = args.generate;
+            let maps = match (&g.maps, g.generate) {
+                (Some(dir), _) => MapSet::from_dir(dir, g.map_count)?,
+                (None, Some(count)) => MapSet::Generated {
+                    count,
+                    size_m: g.size_m,
+                    first_seed: g.seed,
+                },
+                (None, None) => {
+                    return Err(DemoError::Config(
+                        "give the maps: --maps DIR or --generate N (or a subcommand: stats, windows)"
+                            .into(),
+                    ));
+                }
+            };
+            let out = g
+                .out
+                .ok_or_else(|| DemoError::Config("give the output folder: --out DIR".into()))?;
+            let mut config = GenerateConfig::new(
+                maps,
+                parse_planners(&g.planners)?,
+                g.episodes_per_planner,
+                g.seed,
+                &out,
+            );
+            if let Some(s) = &g.shard {
+                config.shard = Shard::parse(s)?;
+            }
+            config.resume = g.resume;
+            config.agents = g.agents;
+            config.threads = g.threads;
+            config.max_steps = Some(g.max_steps);
+            config.rotate_bytes = g.rotate_mb.max(1) << 20;
+            config.progress = true;
+            let r = generate(&config)?;
+            print!("{}", r.stats);
+            println!(
+                "this run: {} episodes in {:.1} s ({:.2} episodes/s, {} agent steps), {} already done, {} cut files repaired",
+                r.generated,
+                r.wall_s,
+                r.episodes_per_s(),
+                r.new_stats.total.steps,
+                r.already_done,
+                r.repaired.len()
+            );
+            if let Some(per) = r.new_stats.bytes_per_step() {
+                println!(
+                    "files written: {} ({:.1} MB, {per:.0} bytes per step, rotation at {} MB)",
+                    r.files.len(),
+                    r.new_stats.bytes.unwrap_or(0) as f64 / 1e6,
+                    config.rotate_bytes / (1 << 20)
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn files_bytes(files: &[PathBuf]) -> u64 {
+    files
+        .iter()
+        .map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0))
+        .sum()
+}
