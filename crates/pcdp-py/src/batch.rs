@@ -29,7 +29,13 @@ impl PaddedBatch {
     pub fn new(frames: &[Vec<&Observation>]) -> Self {
         let batch = frames.len();
         let t = frames.first().map_or(0, Vec::len);
-        let nodes = frames.iter().flatten().map(|o| o.nodes.len()).max().unwrap_or(0).max(1);
+        let nodes = frames
+            .iter()
+            .flatten()
+            .map(|o| o.nodes.len())
+            .max()
+            .unwrap_or(0)
+            .max(1);
         let mut p = Self {
             batch,
             frames: t,
@@ -53,7 +59,8 @@ impl PaddedBatch {
                 for &[from, to] in &o.edges {
                     let (from, to) = (from as usize, to as usize);
                     if fill[from] < NEIGHBOURHOOD {
-                        p.neighbours[(frame * nodes + from) * NEIGHBOURHOOD + fill[from]] = to as i64;
+                        p.neighbours[(frame * nodes + from) * NEIGHBOURHOOD + fill[from]] =
+                            to as i64;
                         fill[from] += 1;
                     }
                 }
@@ -73,12 +80,34 @@ impl PaddedBatch {
             s.extend_from_slice(rest);
             s
         };
-        let err = |e: numpy::ndarray::ShapeError| pyo3::exceptions::PyRuntimeError::new_err(e.to_string());
+        let err = |e: numpy::ndarray::ShapeError| {
+            pyo3::exceptions::PyRuntimeError::new_err(e.to_string())
+        };
         let d = PyDict::new(py);
-        d.set_item("features", Array::from_shape_vec(shape(&[n, NODE_FEATURES]), self.features).map_err(err)?.into_pyarray(py))?;
-        d.set_item("node_mask", Array::from_shape_vec(shape(&[n]), self.node_mask).map_err(err)?.into_pyarray(py))?;
-        d.set_item("neighbours", Array::from_shape_vec(shape(&[n, NEIGHBOURHOOD]), self.neighbours).map_err(err)?.into_pyarray(py))?;
-        d.set_item("current", Array::from_shape_vec(shape(&[]), self.current).map_err(err)?.into_pyarray(py))?;
+        d.set_item(
+            "features",
+            Array::from_shape_vec(shape(&[n, NODE_FEATURES]), self.features)
+                .map_err(err)?
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "node_mask",
+            Array::from_shape_vec(shape(&[n]), self.node_mask)
+                .map_err(err)?
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "neighbours",
+            Array::from_shape_vec(shape(&[n, NEIGHBOURHOOD]), self.neighbours)
+                .map_err(err)?
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "current",
+            Array::from_shape_vec(shape(&[]), self.current)
+                .map_err(err)?
+                .into_pyarray(py),
+        )?;
         Ok(d)
     }
 }

@@ -35,7 +35,10 @@ fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
         "independent" => Selector::Independent,
         "exhaustive" => Selector::Exhaustive,
         "branch_and_bound" => Selector::BranchAndBound,
-        "anytime" => Selector::Anytime(AnytimeConfig { seed, ..AnytimeConfig::default() }),
+        "anytime" => Selector::Anytime(AnytimeConfig {
+            seed,
+            ..AnytimeConfig::default()
+        }),
         other => {
             return Err(RerankError::new_err(format!(
                 "unknown selector {other:?}; known: independent, exhaustive, branch_and_bound, anytime"
@@ -49,12 +52,36 @@ impl PyEpisode {
     /// An episode on `map` with `agents` agents near the start (or one at a random node).
     #[new]
     #[pyo3(signature = (map, agents = 1, seed = 0, max_steps = None, random_start = false))]
-    fn new(py: Python<'_>, map: &PyMap, agents: usize, seed: u64, max_steps: Option<usize>, random_start: bool) -> PyResult<Self> {
-        let start = if random_start { StartRule::RandomNode } else { StartRule::NearStart };
-        let config = EpisodeConfig { agents, seed, max_steps, start, ..EpisodeConfig::default() };
+    fn new(
+        py: Python<'_>,
+        map: &PyMap,
+        agents: usize,
+        seed: u64,
+        max_steps: Option<usize>,
+        random_start: bool,
+    ) -> PyResult<Self> {
+        let start = if random_start {
+            StartRule::RandomNode
+        } else {
+            StartRule::NearStart
+        };
+        let config = EpisodeConfig {
+            agents,
+            seed,
+            max_steps,
+            start,
+            ..EpisodeConfig::default()
+        };
         let map = map.inner.clone();
-        let ep = py.detach(|| Episode::new(map, &config)).map_err(|e| EpisodeError::new_err(e.to_string()))?;
-        Ok(Self { ep, seed, planner: None, history: None })
+        let ep = py
+            .detach(|| Episode::new(map, &config))
+            .map_err(|e| EpisodeError::new_err(e.to_string()))?;
+        Ok(Self {
+            ep,
+            seed,
+            planner: None,
+            history: None,
+        })
     }
 
     /// Every agent's current and previous observation as one padded batch [A, 2, N, ...]
@@ -63,8 +90,16 @@ impl PyEpisode {
         let step = self.ep.steps();
         let now: Vec<Observation> = (0..self.ep.agents.len())
             .map(|a| {
-                let others: Vec<_> = self.ep.agents.iter().enumerate().filter(|&(b, _)| b != a).map(|(_, &n)| n).collect();
-                observe(&self.ep.world.graph, self.ep.agents[a], &others).expect("agents stand on nodes")
+                let others: Vec<_> = self
+                    .ep
+                    .agents
+                    .iter()
+                    .enumerate()
+                    .filter(|&(b, _)| b != a)
+                    .map(|(_, &n)| n)
+                    .collect();
+                observe(&self.ep.world.graph, self.ep.agents[a], &others)
+                    .expect("agents stand on nodes")
             })
             .collect();
         let prev = match self.history.take() {
@@ -72,7 +107,8 @@ impl PyEpisode {
             Some(h) if h.step + 1 == step => h.now,
             _ => now.clone(),
         };
-        let frames: Vec<Vec<&Observation>> = prev.iter().zip(&now).map(|(p, n)| vec![p, n]).collect();
+        let frames: Vec<Vec<&Observation>> =
+            prev.iter().zip(&now).map(|(p, n)| vec![p, n]).collect();
         let dict = PaddedBatch::new(&frames).into_dict(py, false)?;
         self.history = Some(Frames { step, prev, now });
         Ok(dict)
@@ -112,7 +148,13 @@ impl PyEpisode {
             )));
         }
         let wanted: Vec<_> = (0..self.ep.agents.len())
-            .map(|i| first_move(&self.ep.world.graph, self.ep.agents[i], &[(a[[i, 0]] as i32, a[[i, 1]] as i32)]))
+            .map(|i| {
+                first_move(
+                    &self.ep.world.graph,
+                    self.ep.agents[i],
+                    &[(a[[i, 0]] as i32, a[[i, 1]] as i32)],
+                )
+            })
             .collect();
         self.ep.execute(&wanted);
         Ok(())
@@ -138,11 +180,24 @@ impl PyEpisode {
             )));
         }
         let lists: Vec<Vec<Vec<Offset>>> = (0..sh[0])
-            .map(|a| (0..sh[1]).map(|k| (0..sh[2]).map(|s| (c[[a, k, s, 0]] as i32, c[[a, k, s, 1]] as i32)).collect()).collect())
+            .map(|a| {
+                (0..sh[1])
+                    .map(|k| {
+                        (0..sh[2])
+                            .map(|s| (c[[a, k, s, 0]] as i32, c[[a, k, s, 1]] as i32))
+                            .collect()
+                    })
+                    .collect()
+            })
             .collect();
-        let config = SelectionConfig { selector: selector_by_name(selector, self.seed)?, radius_m, ..SelectionConfig::default() };
+        let config = SelectionConfig {
+            selector: selector_by_name(selector, self.seed)?,
+            radius_m,
+            ..SelectionConfig::default()
+        };
         let ep = &mut self.ep;
-        py.detach(|| ep.step_with_candidates(&lists, &config)).map_err(|e| RerankError::new_err(e.to_string()))
+        py.detach(|| ep.step_with_candidates(&lists, &config))
+            .map_err(|e| RerankError::new_err(e.to_string()))
     }
 
     /// Whether the episode has ended.
@@ -161,10 +216,14 @@ impl PyEpisode {
     #[getter]
     fn agent_cells(&self) -> Vec<(i32, i32)> {
         let l = self.ep.world.graph.lattice();
-        self.ep.agents.iter().map(|&id| {
-            let c = l.cell(id);
-            (c.x, c.y)
-        }).collect()
+        self.ep
+            .agents
+            .iter()
+            .map(|&id| {
+                let c = l.cell(id);
+                (c.x, c.y)
+            })
+            .collect()
     }
 
     /// The episode's metrics so far.

@@ -4,10 +4,30 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 
-create_exception!(_core, MapError, PyValueError, "A map file or map parameter is invalid.");
-create_exception!(_core, EpisodeError, PyValueError, "An episode cannot be created or stepped.");
-create_exception!(_core, RerankError, PyValueError, "Candidate selection got invalid input.");
-create_exception!(_core, DatasetError, PyValueError, "A demonstration dataset cannot be read.");
+create_exception!(
+    _core,
+    MapError,
+    PyValueError,
+    "A map file or map parameter is invalid."
+);
+create_exception!(
+    _core,
+    EpisodeError,
+    PyValueError,
+    "An episode cannot be created or stepped."
+);
+create_exception!(
+    _core,
+    RerankError,
+    PyValueError,
+    "Candidate selection got invalid input."
+);
+create_exception!(
+    _core,
+    DatasetError,
+    PyValueError,
+    "A demonstration dataset cannot be read."
+);
 
 /// A map error as a Python exception: missing files are `FileNotFoundError`, other I/O
 /// `OSError`, everything else `MapError`.

@@ -30,8 +30,11 @@ impl PyMap {
     /// Generates a DARE-style map of `size_m` metres from `seed`.
     #[staticmethod]
     fn generate(py: Python<'_>, size_m: f64, seed: u64) -> PyResult<Self> {
-        let params = GeneratorParams::for_size(size_m).map_err(|e| MapError::new_err(e.to_string()))?;
-        let inner = py.detach(|| generate(&params, seed)).map_err(|e| MapError::new_err(e.to_string()))?;
+        let params =
+            GeneratorParams::for_size(size_m).map_err(|e| MapError::new_err(e.to_string()))?;
+        let inner = py
+            .detach(|| generate(&params, seed))
+            .map_err(|e| MapError::new_err(e.to_string()))?;
         Ok(Self { inner })
     }
 
@@ -62,7 +65,9 @@ impl PyMap {
     fn truth<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<u8>> {
         let t = &self.inner.truth;
         let cells: Vec<u8> = t.cells().iter().map(|&c| c as u8).collect();
-        Array2::from_shape_vec((t.height(), t.width()), cells).expect("grid shape").into_pyarray(py)
+        Array2::from_shape_vec((t.height(), t.width()), cells)
+            .expect("grid shape")
+            .into_pyarray(py)
     }
 
     /// Size, start, free space and full-knowledge graph, as `pcdp maps info --json`.
