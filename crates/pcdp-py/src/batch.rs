@@ -12,6 +12,37 @@ use pcdp_graph::observation::NODE_FEATURES;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+/// One observation frame, from the live graph or from a dataset.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame<'a> {
+    /// Node features.
+    pub features: &'a [[f32; NODE_FEATURES]],
+    /// Directed edges `(from, to)`, sorted by `from`.
+    pub edges: &'a [[u32; 2]],
+    /// Index of the agent's node.
+    pub current: u32,
+}
+
+impl<'a> From<&'a Observation> for Frame<'a> {
+    fn from(o: &'a Observation) -> Self {
+        Self {
+            features: &o.features,
+            edges: &o.edges,
+            current: o.current,
+        }
+    }
+}
+
+impl<'a> From<&'a pcdp_sim::demos::schema::StepObservation> for Frame<'a> {
+    fn from(o: &'a pcdp_sim::demos::schema::StepObservation) -> Self {
+        Self {
+            features: &o.features,
+            edges: &o.edges,
+            current: o.current,
+        }
+    }
+}
+
 /// Padded arrays of `frames[b][t]`.
 #[derive(Debug, Default)]
 pub struct PaddedBatch {
@@ -26,13 +57,13 @@ pub struct PaddedBatch {
 
 impl PaddedBatch {
     /// Pads `frames` (each item holds `T` observations).
-    pub fn new(frames: &[Vec<&Observation>]) -> Self {
+    pub fn new(frames: &[Vec<Frame<'_>>]) -> Self {
         let batch = frames.len();
         let t = frames.first().map_or(0, Vec::len);
         let nodes = frames
             .iter()
             .flatten()
-            .map(|o| o.nodes.len())
+            .map(|o| o.features.len())
             .max()
             .unwrap_or(0)
             .max(1);
@@ -55,8 +86,8 @@ impl PaddedBatch {
                     p.node_mask[frame * nodes + i] = true;
                 }
                 // Edges are sorted by source: fill each node's slots in order.
-                let mut fill = vec![0usize; o.nodes.len()];
-                for &[from, to] in &o.edges {
+                let mut fill = vec![0usize; o.features.len()];
+                for &[from, to] in o.edges {
                     let (from, to) = (from as usize, to as usize);
                     if fill[from] < NEIGHBOURHOOD {
                         p.neighbours[(frame * nodes + from) * NEIGHBOURHOOD + fill[from]] =

@@ -9,7 +9,7 @@ use pcdp_sim::{Episode, EpisodeConfig, EpisodeMetrics, StartRule};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::batch::PaddedBatch;
+use crate::batch::{Frame, PaddedBatch};
 use crate::errors::{EpisodeError, RerankError};
 use crate::map::PyMap;
 
@@ -107,8 +107,11 @@ impl PyEpisode {
             Some(h) if h.step + 1 == step => h.now,
             _ => now.clone(),
         };
-        let frames: Vec<Vec<&Observation>> =
-            prev.iter().zip(&now).map(|(p, n)| vec![p, n]).collect();
+        let frames: Vec<Vec<Frame<'_>>> = prev
+            .iter()
+            .zip(&now)
+            .map(|(p, n)| vec![p.into(), n.into()])
+            .collect();
         let dict = PaddedBatch::new(&frames).into_dict(py, false)?;
         self.history = Some(Frames { step, prev, now });
         Ok(dict)

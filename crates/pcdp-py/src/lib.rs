@@ -2,6 +2,7 @@
 //! releases the GIL around long work; all logic lives in the other crates.
 
 mod batch;
+mod dataset;
 mod episode;
 mod errors;
 mod map;
@@ -14,6 +15,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<map::PyMap>()?;
     m.add_class::<episode::PyEpisode>()?;
+    m.add_class::<dataset::PyDataset>()?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

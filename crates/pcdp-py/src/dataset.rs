@@ -1,0 +1,132 @@
+//! `pcdp._core.Dataset`: demonstration files as training windows, padded per batch.
+
+use std::path::PathBuf;
+
+use numpy::ndarray::{Array1, Array3};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pcdp_sim::demos::reader::{Dataset, Detail, Filter};
+use pcdp_sim::demos::schema::class_id;
+use pcdp_sim::demos::windows::{PRED_HORIZON, Window, build_windows};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::batch::{Frame, PaddedBatch};
+use crate::errors::DatasetError;
+
+/// A demonstration dataset held in memory, with its training windows.
+#[pyclass(name = "Dataset", module = "pcdp._core", frozen)]
+pub struct PyDataset {
+    data: Dataset,
+    windows: Vec<Window>,
+}
+
+#[pymethods]
+impl PyDataset {
+    /// Reads the demonstration files of `path`, keeping `planners` (names; None: all) and, unless
+    /// `include_failed`, only successful episodes.
+    #[new]
+    #[pyo3(signature = (path, planners = None, include_failed = false))]
+    fn new(
+        py: Python<'_>,
+        path: PathBuf,
+        planners: Option<Vec<String>>,
+        include_failed: bool,
+    ) -> PyResult<Self> {
+        let ids = planners
+            .map(|names| {
+                names
+                    .iter()
+                    .map(|n| {
+                        class_id(n).ok_or_else(|| {
+                            DatasetError::new_err(format!("unknown planner class {n:?}"))
+                        })
+                    })
+                    .collect::<PyResult<Vec<u8>>>()
+            })
+            .transpose()?;
+        let filter = Filter {
+            planners: ids,
+            success: (!include_failed).then_some(true),
+        };
+        let data = py
+            .detach(|| Dataset::load(&path, Detail::Full, &filter))
+            .map_err(|e| DatasetError::new_err(e.to_string()))?;
+        let windows = build_windows(&data.episodes, include_failed);
+        Ok(Self { data, windows })
+    }
+
+    /// Number of training windows.
+    fn __len__(&self) -> usize {
+        self.windows.len()
+    }
+
+    /// Number of episodes.
+    #[getter]
+    fn episodes(&self) -> usize {
+        self.data.episodes.len()
+    }
+
+    /// Global episode index of every window (for train/validation splits by episode).
+    fn episode_index<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        Array1::from_iter(self.windows.iter().map(|w| w.episode as i64)).into_pyarray(py)
+    }
+
+    /// Planner class id of every window.
+    fn planner_index<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        Array1::from_iter(self.windows.iter().map(|w| i64::from(w.planner))).into_pyarray(py)
+    }
+
+    /// The windows at `indices` as one padded batch: `features`, `node_mask`, `neighbours`,
+    /// `current` (two frames each), `actions` int64 [B, 8, 2] and `planner` int64 [B].
+    fn batch<'py>(
+        &self,
+        py: Python<'py>,
+        indices: PyReadonlyArray1<'_, i64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let idx = indices.as_array();
+        let mut picked = Vec::with_capacity(idx.len());
+        for &i in idx {
+            let w = usize::try_from(i)
+                .ok()
+                .and_then(|i| self.windows.get(i))
+                .ok_or_else(|| {
+                    DatasetError::new_err(format!(
+                        "window index {i} out of range 0..{}",
+                        self.windows.len()
+                    ))
+                })?;
+            picked.push(w);
+        }
+        let mut frames = Vec::with_capacity(picked.len());
+        for w in &picked {
+            let episode = &self.data.episodes[w.position as usize];
+            let obs = w.observations(episode);
+            let f: Vec<Frame<'_>> = obs
+                .iter()
+                .map(|o| {
+                    o.map(Frame::from).ok_or_else(|| {
+                        DatasetError::new_err(format!("episode {} lacks an observation", w.episode))
+                    })
+                })
+                .collect::<PyResult<_>>()?;
+            frames.push(f);
+        }
+        let dict = PaddedBatch::new(&frames).into_dict(py, false)?;
+        let actions: Vec<i64> = picked
+            .iter()
+            .flat_map(|w| {
+                w.actions
+                    .iter()
+                    .flat_map(|a| [i64::from(a[0]), i64::from(a[1])])
+            })
+            .collect();
+        let actions =
+            Array3::from_shape_vec((picked.len(), PRED_HORIZON, 2), actions).expect("window shape");
+        dict.set_item("actions", actions.into_pyarray(py))?;
+        dict.set_item(
+            "planner",
+            Array1::from_iter(picked.iter().map(|w| i64::from(w.planner))).into_pyarray(py),
+        )?;
+        Ok(dict)
+    }
+}
