@@ -4,7 +4,10 @@ use std::path::PathBuf;
 
 use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pcdp_sim::demos::cli::parse_planners;
+use pcdp_sim::demos::plan::MapSet;
 use pcdp_sim::demos::reader::{Dataset, Detail, Filter};
+use pcdp_sim::demos::run::{GenerateConfig, generate as run_demos};
 use pcdp_sim::demos::schema::class_id;
 use pcdp_sim::demos::windows::{PRED_HORIZON, Window, build_windows};
 use pyo3::prelude::*;
@@ -12,6 +15,47 @@ use pyo3::types::PyDict;
 
 use crate::batch::{Frame, PaddedBatch};
 use crate::errors::DatasetError;
+
+/// Generates demonstrations into `out` (as `pcdp demos`): on the PNG maps of `maps_dir` (the
+/// first `map_count` in string order) or on `generate` generated maps of `size_m` metres.
+/// Returns the number of episodes run.
+#[pyfunction]
+#[pyo3(signature = (out, maps_dir = None, map_count = None, generate = 20, size_m = 100.0,
+    planners = "all", episodes_per_planner = 10, seed = 0, resume = false))]
+#[allow(clippy::too_many_arguments)]
+pub fn generate_demos(
+    py: Python<'_>,
+    out: PathBuf,
+    maps_dir: Option<PathBuf>,
+    map_count: Option<usize>,
+    generate: u64,
+    size_m: f64,
+    planners: &str,
+    episodes_per_planner: u64,
+    seed: u64,
+    resume: bool,
+) -> PyResult<u64> {
+    let err = |e: pcdp_sim::demos::DemoError| DatasetError::new_err(e.to_string());
+    let maps = match maps_dir {
+        Some(dir) => MapSet::from_dir(&dir, map_count).map_err(err)?,
+        None => MapSet::Generated {
+            count: generate,
+            size_m,
+            first_seed: seed,
+        },
+    };
+    let mut config = GenerateConfig::new(
+        maps,
+        parse_planners(planners).map_err(err)?,
+        episodes_per_planner,
+        seed,
+        &out,
+    );
+    config.resume = resume;
+    py.detach(|| run_demos(&config))
+        .map(|r| r.generated)
+        .map_err(err)
+}
 
 /// A demonstration dataset held in memory, with its training windows.
 #[pyclass(name = "Dataset", module = "pcdp._core", frozen)]

@@ -16,6 +16,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<map::PyMap>()?;
     m.add_class::<episode::PyEpisode>()?;
     m.add_class::<dataset::PyDataset>()?;
+    m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
