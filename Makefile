@@ -30,3 +30,4 @@ lint: venv
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
 	$(PY) -m ruff check python tests benches
+	$(PY) -m ruff format --check python tests benches

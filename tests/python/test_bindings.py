@@ -80,7 +80,9 @@ def test_classical_planner_episode_metrics(small_map):
 
 def test_demonstrations_to_training_windows(tmp_path):
     out = tmp_path / "demos"
-    n = core.generate_demos(out, generate=3, size_m=40.0, planners="nearest,directional_+x", episodes_per_planner=2)
+    n = core.generate_demos(
+        out, generate=3, size_m=40.0, planners="nearest,directional_+x", episodes_per_planner=2
+    )
     assert n == 4
     ds = core.Dataset(out)
     assert ds.episodes == 4 and len(ds) > 4

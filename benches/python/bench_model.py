@@ -1,0 +1,103 @@
+"""Speed of the policy network: training throughput and time per decision, per preset.
+
+    .venv/bin/python benches/python/bench_model.py [--presets cpu paper] [--threads 2]
+
+Training: one optimiser step (forward, backward, AdamW) at batch 128 on synthetic windows with about
+300 nodes per frame (``pcdp.data.synthetic_batch``). Decision: 4 agents x 8 candidates (one per
+planner id), encode once, then every denoising step in one batched pass; DDPM with 100 steps (the
+paper's evaluation) and DDIM with the recommended step count. Medians over the repeats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+
+from pcdp.config import ModelConfig
+from pcdp.data import synthetic_batch
+from pcdp.diffusion import make_scheduler
+from pcdp.model import PolicyNetwork, count_parameters
+from pcdp.policy import RECOMMENDED_DDIM_STEPS, Policy
+from pcdp.train import training_loss
+
+
+def time_train_step(net: PolicyNetwork, batch, repeats: int) -> float:
+    net.train()
+    opt = torch.optim.AdamW(net.parameters(), lr=1e-4, betas=(0.9, 0.95), weight_decay=1e-3)
+    scheduler = make_scheduler("ddpm")
+    gen = torch.Generator().manual_seed(0)
+    times = []
+    for i in range(repeats + 1):
+        t0 = time.perf_counter()
+        loss = training_loss(net, batch, scheduler, gen, dropout_rate=0.1)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        if i:  # the first step warms up allocators
+            times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def time_decision(net: PolicyNetwork, obs, method: str, steps: int, repeats: int) -> float:
+    policy = Policy(net, method, steps)
+    gen = torch.Generator().manual_seed(0)
+    policy.planner_candidates(obs, gen)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        policy.planner_candidates(obs, gen)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--presets", nargs="+", default=["cpu", "paper"])
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--nodes", type=int, default=300)
+    p.add_argument("--batch-size", type=int, default=128)
+    p.add_argument("--train-repeats", type=int, default=3)
+    p.add_argument("--decision-repeats", type=int, default=5)
+    p.add_argument("--compile", action="store_true", help="also time training with the compiled attention")
+    args = p.parse_args()
+    torch.set_num_threads(args.threads)
+    batch = synthetic_batch(args.batch_size, num_nodes=args.nodes, seed=0)
+    obs = batch.select(slice(0, 4)).observation()
+    k = RECOMMENDED_DDIM_STEPS
+    rows = []
+    for name in args.presets:
+        torch.manual_seed(0)
+        net = PolicyNetwork(ModelConfig.preset(name))
+        few = name == "paper"
+        step_s = time_train_step(net, batch, 1 if few else args.train_repeats)
+        compiled_s = float("nan")
+        if args.compile:
+            compiled = PolicyNetwork(ModelConfig.preset(name))
+            compiled.compile_neighbour_attention()
+            compiled_s = time_train_step(compiled, batch, 1 if few else args.train_repeats)
+        ddpm_s = time_decision(net, obs, "ddpm", 100, 1 if few else args.decision_repeats)
+        ddim_s = time_decision(net, obs, "ddim", k, 2 if few else args.decision_repeats)
+        rows.append(
+            (name, count_parameters(net), step_s, compiled_s, args.batch_size / step_s, ddpm_s, ddim_s)
+        )
+    print(
+        f"threads {args.threads}, batch {args.batch_size}, N = {batch.num_nodes} nodes per frame, "
+        f"decision = 4 agents x 8 candidates"
+    )
+    print(
+        f"| preset | parameters | train step (s) | compiled (s) | samples/s | DDPM-100 decision (ms) "
+        f"| DDIM-{k} decision (ms) |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for name, n, step_s, compiled_s, sps, ddpm_s, ddim_s in rows:
+        print(
+            f"| {name} | {n:,} | {step_s:.3f} | {compiled_s:.3f} | {sps:.0f} | {ddpm_s * 1e3:.0f} "
+            f"| {ddim_s * 1e3:.1f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,128 @@
+"""Action encoding of DARE (REFERENCE.md B, "Action").
+
+A step is a lattice offset ``(a0, a1)`` with each component in ``-2..=2`` (a displacement of
+``{-8, -4, 0, 4, 8}`` m). Component 0 pairs with the node feature ``dx`` (x, image columns) and
+component 1 with ``dy`` (y, image rows). Each component is a 5-way one-hot mapped to +-1, so a
+step is a 10-dim vector ``[onehot(a0 + 2) | onehot(a1 + 2)] * 2 - 1`` and a trajectory of
+``T_p = 8`` steps is ``[..., 8, 10]``. Decoding takes the argmax of each 5-group.
+
+The 25 lattice offsets of a node's neighbourhood are numbered ``k = (a1 + 2) * 5 + (a0 + 2)``, the
+edge-bit order of ``pcdp-graph`` (``bit_of_offset(di, dj)``; ``k = 12`` is the node itself); a
+``[B, 25]`` boolean mask in this order says which offsets are edges of the current node (see
+:func:`valid_offsets`).
+
+Example::
+
+    >>> import torch
+    >>> offsets = torch.tensor([[[1, -2], [0, 0]]])
+    >>> encoded = encode_actions(offsets)
+    >>> encoded.shape
+    torch.Size([1, 2, 10])
+    >>> bool((decode_actions(encoded) == offsets).all())
+    True
+"""
+
+from __future__ import annotations
+
+import torch
+
+#: Lattice offsets per axis, in lattice steps (one step is ``LATTICE_M`` metres).
+MAX_OFFSET = 2
+NUM_BINS = 2 * MAX_OFFSET + 1
+ACTION_DIM = 2 * NUM_BINS
+LATTICE_M = 4.0
+#: Feature scale of ``dx``, ``dy`` in the observation (``dx / 192 m``).
+FEATURE_SCALE_M = 192.0
+NUM_OFFSETS = NUM_BINS * NUM_BINS
+SELF_OFFSET = NUM_OFFSETS // 2
+#: The current action sits at index ``T_o - 1 = 1`` of the window.
+CURRENT_STEP = 1
+
+
+def encode_actions(offsets: torch.Tensor) -> torch.Tensor:
+    """Offsets ``[..., 2]`` (int, -2..=2) -> encoded actions ``[..., 10]`` in {-1, +1}."""
+    if offsets.shape[-1] != 2:
+        raise ValueError(f"offsets must end in a dimension of 2, got shape {tuple(offsets.shape)}")
+    if offsets.numel() and (offsets.min() < -MAX_OFFSET or offsets.max() > MAX_OFFSET):
+        raise ValueError(
+            f"offsets must lie in -{MAX_OFFSET}..={MAX_OFFSET}, got range "
+            f"{int(offsets.min())}..={int(offsets.max())}"
+        )
+    one_hot = torch.nn.functional.one_hot(offsets.long() + MAX_OFFSET, NUM_BINS)
+    return one_hot.flatten(-2).float() * 2.0 - 1.0
+
+
+def decode_actions(actions: torch.Tensor) -> torch.Tensor:
+    """Encoded (or sampled, continuous) actions ``[..., 10]`` -> offsets ``[..., 2]`` (int64)."""
+    if actions.shape[-1] != ACTION_DIM:
+        raise ValueError(f"actions must end in a dimension of {ACTION_DIM}, got {tuple(actions.shape)}")
+    groups = actions.unflatten(-1, (2, NUM_BINS))
+    return groups.argmax(-1) - MAX_OFFSET
+
+
+def offset_index(offsets: torch.Tensor) -> torch.Tensor:
+    """Offsets ``[..., 2]`` -> neighbourhood index ``[...]`` in 0..25 (``(a1 + 2) * 5 + (a0 + 2)``)."""
+    return (offsets[..., 1] + MAX_OFFSET) * NUM_BINS + (offsets[..., 0] + MAX_OFFSET)
+
+
+def all_offsets(device: torch.device | str | None = None) -> torch.Tensor:
+    """The 25 lattice offsets ``[25, 2]`` in neighbourhood-index order."""
+    k = torch.arange(NUM_OFFSETS, device=device)
+    return torch.stack([k % NUM_BINS, k // NUM_BINS], -1) - MAX_OFFSET
+
+
+def valid_offsets(features: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor) -> torch.Tensor:
+    """Mask ``[B, 25]`` of the lattice offsets that are edges of the current node of one frame.
+
+    ``features`` [B, N, 5], ``neighbours`` [B, N, 25] (-1 padded), ``current`` [B]. The offset of a
+    neighbour is read from its ``dx``, ``dy`` features, which are relative to the current node.
+    """
+    b = torch.arange(features.shape[0], device=features.device)
+    nbrs = neighbours[b, current]  # [B, 25]
+    ok = nbrs >= 0
+    rel = features[b[:, None], nbrs.clamp(min=0), :2] * (FEATURE_SCALE_M / LATTICE_M)
+    off = torch.round(rel).long()
+    ok &= (off.abs() <= MAX_OFFSET).all(-1)
+    idx = offset_index(off.clamp(-MAX_OFFSET, MAX_OFFSET))
+    mask = torch.zeros(features.shape[0], NUM_OFFSETS, dtype=torch.bool, device=features.device)
+    mask.scatter_(1, torch.where(ok, idx, SELF_OFFSET), ok)
+    mask[:, SELF_OFFSET] = True
+    return mask
+
+
+def repair_current_step(
+    offsets: torch.Tensor, valid: torch.Tensor, step: int = CURRENT_STEP, weights=(3.0, 2.0, 1.0)
+) -> torch.Tensor:
+    """Replace a current move that is not an edge by the best-matching neighbour.
+
+    ``offsets`` [B, T, 2] decoded trajectories, ``valid`` [B, 25] the current node's edges. A move at
+    ``step`` whose offset is not valid becomes the valid non-self neighbour whose direction best
+    matches (cosine similarity) the next three predicted cumulative displacements
+    ``c_1 = a_step, c_2 = c_1 + a_step+1, c_3 = c_2 + a_step+2``, weighted 3:2:1 (fewer when the
+    trajectory ends sooner). With no valid non-self neighbour the agent stays (offset 0, 0).
+    Ties go to the lowest neighbourhood index. Returns a copy with only ``step`` changed.
+    """
+    if offsets.ndim != 3 or offsets.shape[-1] != 2:
+        raise ValueError(f"offsets must be [B, T, 2], got {tuple(offsets.shape)}")
+    if valid.shape != (offsets.shape[0], NUM_OFFSETS):
+        raise ValueError(f"valid must be [{offsets.shape[0]}, {NUM_OFFSETS}], got {tuple(valid.shape)}")
+    out = offsets.clone()
+    move = offsets[:, step]
+    is_edge = valid.gather(1, offset_index(move)[:, None])[:, 0]
+    if bool(is_edge.all()):
+        return out
+    horizon = offsets[:, step : step + len(weights)].float()
+    cum = horizon.cumsum(1)  # [B, H, 2]
+    w = torch.tensor(weights[: cum.shape[1]], dtype=cum.dtype, device=cum.device)
+    cand = all_offsets(offsets.device).float()  # [25, 2]
+    cand_unit = cand / cand.norm(dim=-1, keepdim=True).clamp(min=1e-9)
+    cum_unit = cum / cum.norm(dim=-1, keepdim=True).clamp(min=1e-9)  # zero stays zero
+    score = torch.einsum("bhc,kc,h->bk", cum_unit, cand_unit, w)
+    allowed = valid.clone()
+    allowed[:, SELF_OFFSET] = False
+    score = score.masked_fill(~allowed, float("-inf"))
+    best = score.argmax(-1)
+    best = torch.where(allowed.any(-1), best, torch.full_like(best, SELF_OFFSET))
+    repaired = all_offsets(offsets.device)[best].to(offsets.dtype)
+    out[:, step] = torch.where(is_edge[:, None], move, repaired)
+    return out

@@ -1,0 +1,132 @@
+"""Self-describing checkpoints: one safetensors file with weights, config and planner vocabulary.
+
+The safetensors metadata holds ``pcdp_format`` (this layout's version), ``model_config`` (JSON of
+:class:`pcdp.config.ModelConfig`, which includes the planner vocabulary ``planners``) and any extra
+JSON given by the caller (training step, metrics). No pickle is involved. Files are written to a
+temporary name and renamed, so a crash never leaves a partial file over a good one.
+
+Example::
+
+    >>> import tempfile, os
+    >>> from pcdp.config import ModelConfig
+    >>> from pcdp.model import PolicyNetwork
+    >>> net = PolicyNetwork(ModelConfig.preset("cpu"))
+    >>> path = os.path.join(tempfile.mkdtemp(), "policy.safetensors")
+    >>> save_checkpoint(path, net, extra={"step": 3})
+    >>> loaded, extra = load_checkpoint(path)
+    >>> extra["step"], loaded.config == net.config
+    (3, True)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorError, safe_open
+from safetensors.torch import save_file
+
+from .config import ConfigError, ModelConfig
+from .model import PolicyNetwork
+
+FORMAT = "pcdp-policy/1"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file is unreadable, or does not fit the expected model or vocabulary."""
+
+
+def save_checkpoint(
+    path: str | os.PathLike,
+    network: PolicyNetwork,
+    extra: dict[str, Any] | None = None,
+    state_dict: dict[str, torch.Tensor] | None = None,
+) -> None:
+    """Write ``network``'s weights (or ``state_dict``, e.g. EMA weights) with its config."""
+    path = Path(path)
+    tensors = {k: v.detach().contiguous().cpu() for k, v in (state_dict or network.state_dict()).items()}
+    metadata = {
+        "pcdp_format": FORMAT,
+        "model_config": json.dumps(network.config.to_dict()),
+        "extra": json.dumps(extra or {}),
+    }
+    tmp = path.with_name(path.name + ".tmp")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_file(tensors, str(tmp), metadata=metadata)
+    os.replace(tmp, path)
+
+
+def read_metadata(path: str | os.PathLike) -> tuple[ModelConfig, dict[str, Any]]:
+    """The model config and extra metadata of a checkpoint, without loading weights."""
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            meta = f.metadata() or {}
+    except FileNotFoundError:
+        raise
+    except (SafetensorError, OSError, ValueError) as e:
+        raise CheckpointError(f"{path}: not a readable safetensors checkpoint ({e})") from e
+    if meta.get("pcdp_format") != FORMAT:
+        raise CheckpointError(f"{path}: format {meta.get('pcdp_format')!r}, expected {FORMAT!r}")
+    try:
+        config = ModelConfig.from_dict(json.loads(meta["model_config"]))
+        extra = json.loads(meta.get("extra", "{}"))
+    except (KeyError, json.JSONDecodeError, ConfigError, TypeError) as e:
+        raise CheckpointError(f"{path}: bad model config in metadata ({e})") from e
+    return config, extra
+
+
+def load_checkpoint(
+    path: str | os.PathLike,
+    expected: ModelConfig | None = None,
+    planners: Sequence[str] | None = None,
+    map_location: str | torch.device = "cpu",
+) -> tuple[PolicyNetwork, dict[str, Any]]:
+    """Build the network a checkpoint describes and load its weights.
+
+    ``expected``: the config the caller needs (a mismatch names the differing fields);
+    ``planners``: the planner vocabulary the caller's ids refer to (a mismatch is an error).
+    """
+    config, extra = read_metadata(path)
+    if planners is not None and tuple(planners) != config.planners:
+        raise CheckpointError(
+            f"{path}: planner vocabulary {list(config.planners)} does not match the expected {list(planners)}"
+        )
+    if expected is not None and expected != config:
+        diffs = ", ".join(
+            f"{k}: file has {a!r}, expected {b!r}" for k, (a, b) in config.differences(expected).items()
+        )
+        raise CheckpointError(f"{path}: model config does not match ({diffs})")
+    network = PolicyNetwork(config)
+    load_weights(path, network, map_location=map_location)
+    return network.to(map_location), extra
+
+
+def load_weights(
+    path: str | os.PathLike, network: PolicyNetwork, map_location: str | torch.device = "cpu"
+) -> None:
+    """Load a checkpoint's tensors into an existing network; shapes and names must match exactly."""
+    own = network.state_dict()
+    with safe_open(str(path), framework="pt", device=str(map_location)) as f:
+        keys = set(f.keys())
+        missing, unexpected = sorted(set(own) - keys), sorted(keys - set(own))
+        wrong = []
+        tensors = {}
+        for k in sorted(keys & set(own)):
+            t = f.get_tensor(k)
+            if tuple(t.shape) != tuple(own[k].shape):
+                wrong.append(f"{k}: file {tuple(t.shape)}, model {tuple(own[k].shape)}")
+            tensors[k] = t
+    problems = []
+    if wrong:
+        problems.append("shape mismatch " + "; ".join(wrong[:5]) + (" ..." if len(wrong) > 5 else ""))
+    if missing:
+        problems.append(f"missing {missing[:5]}" + (" ..." if len(missing) > 5 else ""))
+    if unexpected:
+        problems.append(f"unexpected {unexpected[:5]}" + (" ..." if len(unexpected) > 5 else ""))
+    if problems:
+        raise CheckpointError(f"{path}: weights do not fit the model ({'; '.join(problems)})")
+    network.load_state_dict(tensors)

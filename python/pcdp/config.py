@@ -1,0 +1,239 @@
+"""Validated configurations of the policy network and of training.
+
+``ModelConfig.preset("paper")`` has DARE's sizes (REFERENCE.md B); ``"cpu"`` is a small model that
+trains on a 2-core machine. Both serialise to plain JSON (``to_dict`` / ``from_dict``), which is what
+a checkpoint stores next to its weights.
+
+Example::
+
+    >>> cfg = ModelConfig.preset("cpu")
+    >>> cfg.null_planner_id
+    8
+    >>> ModelConfig.from_dict(cfg.to_dict()) == cfg
+    True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+#: Planner classes in the order of their ids (REFERENCE.md A); the null id is ``len(PLANNERS)``.
+PLANNERS: tuple[str, ...] = (
+    "nearest",
+    "info_gain",
+    "directional_+x",
+    "directional_-x",
+    "directional_+y",
+    "directional_-y",
+    "tare",
+    "ground_truth",
+)
+
+
+class ConfigError(ValueError):
+    """A configuration value is out of range or inconsistent; the message quotes it."""
+
+
+def _check(ok: bool, message: str) -> None:
+    if not ok:
+        raise ConfigError(message)
+
+
+def _positive_int(name: str, value: Any) -> None:
+    _check(
+        isinstance(value, int) and not isinstance(value, bool) and value > 0,
+        f"{name} must be a positive integer, got {value!r}",
+    )
+
+
+def _fraction(name: str, value: Any, *, closed_top: bool = False) -> None:
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    ok = ok and 0.0 <= value and (value <= 1.0 if closed_top else value < 1.0)
+    top = "1]" if closed_top else "1)"
+    _check(ok, f"{name} must be a number in [0, {top}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Sizes of the graph encoder and the denoiser, horizons, and the planner vocabulary."""
+
+    node_features: int = 5
+    encoder_dim: int = 256
+    encoder_layers: int = 6
+    encoder_heads: int = 4
+    encoder_ff: int = 512
+    max_degree: int = 25
+    model_dim: int = 256
+    denoiser_layers: int = 8
+    denoiser_heads: int = 4
+    denoiser_ff: int = 1024
+    dropout: float = 0.3
+    obs_horizon: int = 2
+    pred_horizon: int = 8
+    action_dim: int = 10
+    condition_on_planner: bool = True
+    planners: tuple[str, ...] = PLANNERS
+
+    def __post_init__(self) -> None:
+        for name in (
+            "node_features",
+            "encoder_dim",
+            "encoder_layers",
+            "encoder_heads",
+            "encoder_ff",
+            "max_degree",
+            "model_dim",
+            "denoiser_layers",
+            "denoiser_heads",
+            "denoiser_ff",
+            "obs_horizon",
+            "pred_horizon",
+            "action_dim",
+        ):
+            _positive_int(name, getattr(self, name))
+        _check(
+            self.encoder_dim % self.encoder_heads == 0,
+            f"encoder_dim {self.encoder_dim} is not divisible by encoder_heads {self.encoder_heads}",
+        )
+        _check(
+            self.model_dim % self.denoiser_heads == 0,
+            f"model_dim {self.model_dim} is not divisible by denoiser_heads {self.denoiser_heads}",
+        )
+        _fraction("dropout", self.dropout)
+        _check(self.obs_horizon == 2, f"obs_horizon must be 2 (T_o of the paper), got {self.obs_horizon!r}")
+        _check(self.action_dim == 10, f"action_dim must be 10 (two 5-way one-hots), got {self.action_dim!r}")
+        _check(
+            isinstance(self.condition_on_planner, bool),
+            f"condition_on_planner must be a bool, got {self.condition_on_planner!r}",
+        )
+        planners = tuple(self.planners)
+        _check(
+            len(planners) > 0 and all(isinstance(p, str) and p for p in planners),
+            f"planners must be a non-empty list of names, got {self.planners!r}",
+        )
+        _check(len(set(planners)) == len(planners), f"planners has duplicates: {self.planners!r}")
+        object.__setattr__(self, "planners", planners)
+
+    @property
+    def num_planners(self) -> int:
+        return len(self.planners)
+
+    @property
+    def null_planner_id(self) -> int:
+        """The id of the null (planner-agnostic) condition: one past the last planner."""
+        return len(self.planners)
+
+    @classmethod
+    def preset(cls, name: str, **overrides: Any) -> ModelConfig:
+        """``"paper"`` (DARE's sizes, about 12.8 M parameters) or ``"cpu"`` (small, fast on 2 cores)."""
+        presets = {
+            "paper": {},
+            "cpu": dict(
+                encoder_dim=32,
+                encoder_layers=2,
+                encoder_heads=4,
+                encoder_ff=64,
+                model_dim=64,
+                denoiser_layers=3,
+                denoiser_heads=4,
+                denoiser_ff=256,
+                dropout=0.1,
+            ),
+        }
+        if name not in presets:
+            raise ConfigError(f"unknown model preset {name!r}; expected one of {sorted(presets)}")
+        return cls(**{**presets[name], **overrides})
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["planners"] = list(self.planners)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"unknown ModelConfig fields {unknown!r}")
+        data = dict(data)
+        if "planners" in data:
+            data["planners"] = tuple(data["planners"])
+        return cls(**data)
+
+    def differences(self, other: ModelConfig) -> dict[str, tuple[Any, Any]]:
+        """Fields whose values differ, as ``{name: (self_value, other_value)}``."""
+        a, b = self.to_dict(), other.to_dict()
+        return {k: (a[k], b[k]) for k in a if a[k] != b[k]}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimiser, schedule, EMA and planner dropout (REFERENCE.md B "Training")."""
+
+    lr: float = 1e-4
+    betas: tuple[float, float] = (0.9, 0.95)
+    weight_decay: float = 1e-3
+    warmup_steps: int = 2000
+    steps: int = 100_000
+    batch_size: int = 128
+    ema_decay: float = 0.9999
+    ema_warmup_power: float = 0.75
+    planner_dropout: float = 0.1
+    grad_clip: float = 1.0
+    seed: int = 0
+    val_every: int = 1000
+    checkpoint_every: int = 1000
+    val_batches: int = 4
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.lr, int | float) and self.lr > 0, f"lr must be positive, got {self.lr!r}")
+        betas = tuple(self.betas)
+        _check(
+            len(betas) == 2 and all(0.0 <= b < 1.0 for b in betas),
+            f"betas must be two numbers in [0, 1), got {self.betas!r}",
+        )
+        object.__setattr__(self, "betas", betas)
+        _check(self.weight_decay >= 0, f"weight_decay must be >= 0, got {self.weight_decay!r}")
+        _check(
+            isinstance(self.warmup_steps, int) and self.warmup_steps >= 0,
+            f"warmup_steps must be an integer >= 0, got {self.warmup_steps!r}",
+        )
+        for name in ("steps", "batch_size", "val_every", "checkpoint_every", "val_batches"):
+            _positive_int(name, getattr(self, name))
+        _check(
+            self.warmup_steps < self.steps,
+            f"warmup_steps {self.warmup_steps!r} must be below steps {self.steps!r}",
+        )
+        _fraction("ema_decay", self.ema_decay)
+        _check(self.ema_warmup_power > 0, f"ema_warmup_power must be positive, got {self.ema_warmup_power!r}")
+        _fraction("planner_dropout", self.planner_dropout, closed_top=True)
+        _check(self.grad_clip > 0, f"grad_clip must be positive, got {self.grad_clip!r}")
+        _check(
+            isinstance(self.seed, int) and self.seed >= 0, f"seed must be an integer >= 0, got {self.seed!r}"
+        )
+
+    @classmethod
+    def preset(cls, name: str, **overrides: Any) -> TrainConfig:
+        """``"paper"``: DARE's schedule. ``"cpu"``: same optimiser, warm-up scaled to a short run
+        (``warmup_steps = 5%`` of ``steps`` unless given) and a higher learning rate."""
+        if name == "paper":
+            return cls(**overrides)
+        if name == "cpu":
+            steps = overrides.get("steps", 10_000)
+            base = dict(
+                lr=5e-4,
+                steps=steps,
+                warmup_steps=max(1, steps // 20),
+                ema_decay=0.999,
+                val_every=max(1, min(500, steps // 10)),
+                checkpoint_every=max(1, min(500, steps // 10)),
+            )
+            return cls(**{**base, **overrides})
+        raise ConfigError(f"unknown training preset {name!r}; expected one of ['cpu', 'paper']")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["betas"] = list(self.betas)
+        return d

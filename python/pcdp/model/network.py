@@ -1,0 +1,87 @@
+"""The policy network: graph encoder + planner embedding + denoiser, built from a ModelConfig.
+
+Example::
+
+    >>> import torch
+    >>> from pcdp.config import ModelConfig
+    >>> from pcdp.data import synthetic_batch
+    >>> net = PolicyNetwork(ModelConfig.preset("cpu")).eval()
+    >>> batch = synthetic_batch(2, num_nodes=30, seed=0)
+    >>> z = net.encode(batch)
+    >>> memory = net.memory(z, batch.planner)
+    >>> noise = net.predict_noise(torch.zeros(2, 8, 10), torch.tensor([5, 5]), memory)
+    >>> noise.shape
+    torch.Size([2, 8, 10])
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ..config import ModelConfig
+from .conditioning import PlannerEmbedding
+from .denoiser import Denoiser
+from .encoder import GraphEncoder
+
+
+class PolicyNetwork(nn.Module):
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.encoder = GraphEncoder(
+            config.node_features,
+            config.encoder_dim,
+            config.encoder_layers,
+            config.encoder_heads,
+            config.encoder_ff,
+            config.model_dim,
+        )
+        self.planner = (
+            PlannerEmbedding(config.num_planners, config.model_dim) if config.condition_on_planner else None
+        )
+        cond_tokens = 1 + config.obs_horizon + (1 if config.condition_on_planner else 0)
+        self.denoiser = Denoiser(
+            config.action_dim,
+            config.pred_horizon,
+            config.model_dim,
+            config.denoiser_layers,
+            config.denoiser_heads,
+            config.denoiser_ff,
+            config.dropout,
+            cond_tokens,
+        )
+
+    def compile_neighbour_attention(self) -> None:
+        """``torch.compile`` the encoder's neighbour attention (fuses the gathered products; about 3x
+        faster training steps on CPU, ~20 s of compilation once, needs a C++ compiler). Weights and
+        results are unchanged; call it on the network being trained, after any ``deepcopy``."""
+        for layer in self.encoder.layers:
+            layer.attn.forward = torch.compile(layer.attn.forward, dynamic=True)
+
+    def encode(self, obs) -> torch.Tensor:
+        """Observation frames (a :class:`pcdp.data.Batch`) -> latents Z [B, T_o, model_dim]."""
+        return self.encoder(obs.features, obs.node_mask, obs.neighbours, obs.current)
+
+    def memory(self, z: torch.Tensor, planner: torch.Tensor | None) -> torch.Tensor:
+        """The static memory rows for latents ``z`` and planner ids (ignored without conditioning)."""
+        tokens = [z]
+        if self.planner is not None:
+            if planner is None:
+                planner = torch.full((z.shape[0],), self.planner.null_id, dtype=torch.long, device=z.device)
+            tokens.append(self.planner(planner)[:, None])
+        return self.denoiser.static_memory(torch.cat(tokens, dim=1))
+
+    def predict_noise(
+        self, sample: torch.Tensor, timesteps: torch.Tensor, memory: torch.Tensor
+    ) -> torch.Tensor:
+        return self.denoiser(sample, timesteps, memory)
+
+    def forward(
+        self, obs, sample: torch.Tensor, timesteps: torch.Tensor, planner: torch.Tensor | None
+    ) -> torch.Tensor:
+        return self.predict_noise(sample, timesteps, self.memory(self.encode(obs), planner))
+
+
+def count_parameters(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())

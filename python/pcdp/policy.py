@@ -1,0 +1,96 @@
+"""The policy API: K candidate trajectories per agent from one observation each.
+
+Each agent's two frames are encoded once; the latents (and the static memory rows) are repeated
+K times, and every denoising step runs one batched pass over all ``A x K`` candidates.
+
+- PCDP: ``K = 8`` candidates, one per planner id (:meth:`Policy.planner_candidates`).
+- DARE baseline: ``K`` unconditioned stochastic samples (:meth:`Policy.unconditioned_candidates`):
+  the null planner id, or a model trained with ``condition_on_planner=False``.
+
+Example::
+
+    >>> import torch
+    >>> from pcdp.config import ModelConfig
+    >>> from pcdp.data import synthetic_batch
+    >>> from pcdp.model import PolicyNetwork
+    >>> policy = Policy(PolicyNetwork(ModelConfig.preset("cpu")), method="ddim", steps=4)
+    >>> obs = synthetic_batch(2, num_nodes=30, seed=0).observation()
+    >>> policy.planner_candidates(obs, generator=torch.Generator().manual_seed(0)).shape
+    torch.Size([2, 8, 8, 2])
+"""
+
+from __future__ import annotations
+
+import torch
+
+from .actions import decode_actions, repair_current_step
+from .diffusion import NUM_TRAIN_TIMESTEPS, make_scheduler, sample
+from .model import PolicyNetwork
+
+#: DDIM step count recommended for fast decisions (quality close to DDPM-100 at a tenth of the cost).
+RECOMMENDED_DDIM_STEPS = 10
+
+
+class Policy:
+    def __init__(
+        self, network: PolicyNetwork, method: str = "ddpm", steps: int = NUM_TRAIN_TIMESTEPS
+    ) -> None:
+        self.network = network.eval()
+        self.config = network.config
+        self.scheduler = make_scheduler(method, steps)
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.network.parameters()).device
+
+    @torch.inference_mode()
+    def sample_actions(
+        self, obs, planner: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """Continuous samples ``[A, K, T_p, 10]`` for observations of A agents and ids ``planner`` [A, K]."""
+        a, k = planner.shape
+        if len(obs) != a:
+            raise ValueError(f"planner ids are for {a} agents but the observation has {len(obs)}")
+        z = self.network.encode(obs)  # [A, T_o, D]
+        memory = self.network.memory(z.repeat_interleave(k, dim=0), planner.reshape(-1))
+        shape = (a * k, self.config.pred_horizon, self.config.action_dim)
+
+        def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            return self.network.predict_noise(x, t.expand(x.shape[0]), memory)
+
+        x = sample(eps, shape, self.scheduler, generator=generator, device=self.device)
+        return x.view(a, k, self.config.pred_horizon, self.config.action_dim)
+
+    def sample(
+        self,
+        obs,
+        planner: torch.Tensor,
+        generator: torch.Generator | None = None,
+        valid_offsets: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """Decoded lattice offsets ``[A, K, T_p, 2]``; with ``valid_offsets`` [A, 25] (the current
+        node's edges, see :func:`pcdp.actions.valid_offsets`), the current move is repaired."""
+        offsets = decode_actions(self.sample_actions(obs, planner, generator))
+        if valid_offsets is not None:
+            a, k, t, _ = offsets.shape
+            valid = valid_offsets.repeat_interleave(k, dim=0)
+            offsets = repair_current_step(offsets.reshape(a * k, t, 2), valid).view(a, k, t, 2)
+        return offsets
+
+    def planner_candidates(
+        self, obs, generator: torch.Generator | None = None, valid_offsets: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """PCDP: one candidate per planner id, ``[A, num_planners, T_p, 2]``."""
+        ids = torch.arange(self.config.num_planners, device=self.device).expand(len(obs), -1)
+        return self.sample(obs, ids, generator, valid_offsets)
+
+    def unconditioned_candidates(
+        self,
+        obs,
+        k: int = 8,
+        generator: torch.Generator | None = None,
+        valid_offsets: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """DARE: ``k`` samples under the null condition, ``[A, k, T_p, 2]``."""
+        ids = torch.full((len(obs), k), self.config.null_planner_id, dtype=torch.long, device=self.device)
+        return self.sample(obs, ids, generator, valid_offsets)

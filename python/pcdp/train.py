@@ -1,0 +1,365 @@
+"""Training of the policy: ``pcdp-train`` and the library functions behind it.
+
+``pcdp-train --demos DIR --preset cpu|paper --planners all|ground_truth --out CKPT`` trains on the
+demonstrations in DIR (read by ``pcdp._core``), holds out whole episodes for validation, keeps EMA
+weights, and writes
+
+- ``CKPT``: the EMA weights with config and planner vocabulary (:mod:`pcdp.checkpoint`), and
+- ``CKPT.state``: everything needed to resume (raw weights, EMA, optimiser, LR schedule, step, RNG
+  states, configs), written with ``torch.save`` of tensors and plain containers only.
+
+Run again with the same ``--out`` to resume from the last checkpoint (``--fresh`` starts over).
+``--planners ground_truth`` trains the DARE baseline: ground-truth windows only and no planner
+conditioning. The training loop itself (:func:`train`) takes any :class:`BatchSource`, so it runs on
+synthetic data without the native module.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from .actions import CURRENT_STEP, decode_actions, encode_actions
+from .checkpoint import save_checkpoint
+from .config import ModelConfig, TrainConfig
+from .data import BATCH_KEYS, Batch
+from .diffusion import diffusion_loss, make_scheduler
+from .model import PolicyNetwork, count_parameters, planner_dropout
+from .policy import RECOMMENDED_DDIM_STEPS, Policy
+
+
+class BatchSource(Protocol):
+    def __len__(self) -> int: ...
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> Batch: ...
+
+    def batch(self, index: np.ndarray) -> Batch: ...
+
+
+class ArraySource:
+    """Windows held as numpy arrays (the layout of :class:`pcdp.data.Batch`, padded to a common N)."""
+
+    def __init__(self, arrays: Mapping[str, np.ndarray], index: np.ndarray | None = None) -> None:
+        self.arrays = compact_windows(arrays)
+        self.index = np.arange(len(self.arrays["features"])) if index is None else np.asarray(index)
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def batch(self, index: np.ndarray) -> Batch:
+        rows = self.index[np.asarray(index)]
+        return Batch.from_numpy({k: self.arrays[k][rows] for k in BATCH_KEYS if k in self.arrays}).trimmed()
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
+        pick = torch.randint(0, len(self), (batch_size,), generator=generator).numpy()
+        return self.batch(pick)
+
+
+def compact_windows(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Neighbour indices as int16 where they fit (4x less memory; widened per batch)."""
+    arrays = dict(arrays)
+    nbr = arrays["neighbours"]
+    if nbr.dtype != np.int16 and nbr.shape[2] < np.iinfo(np.int16).max:
+        arrays["neighbours"] = nbr.astype(np.int16)
+    return arrays
+
+
+class BatchListSource:
+    """A fixed list of batches (tests, benchmarks): ``sample`` cycles through them."""
+
+    def __init__(self, batches: Sequence[Batch]) -> None:
+        self.batches = list(batches)
+        self._next = 0
+
+    def __len__(self) -> int:
+        return sum(len(b) for b in self.batches)
+
+    def batch(self, index: np.ndarray) -> Batch:
+        return self.batches[int(index[0]) % len(self.batches)]
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
+        b = self.batches[self._next % len(self.batches)]
+        self._next += 1
+        return b
+
+
+class DatasetSource:
+    """Windows of a ``pcdp._core.Dataset``, padded per batch by the native reader."""
+
+    def __init__(self, dataset, index: np.ndarray | None = None) -> None:
+        self.dataset = dataset
+        self.index = np.arange(len(dataset), dtype=np.int64) if index is None else np.asarray(index, np.int64)
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def batch(self, index: np.ndarray) -> Batch:
+        return Batch.from_numpy(self.dataset.batch(self.index[np.asarray(index)]))
+
+    def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
+        return self.batch(torch.randint(0, len(self), (batch_size,), generator=generator).numpy())
+
+
+def load_demonstrations(
+    demos: str | os.PathLike, planners: Sequence[str] | None, include_failed: bool = False
+):
+    """The ``pcdp._core.Dataset`` of the demonstrations in ``demos`` and the episode id of each window."""
+    from . import _core  # the native reader; only needed for real data
+
+    ds = _core.Dataset(
+        str(demos), planners=None if planners is None else list(planners), include_failed=include_failed
+    )
+    return ds, np.asarray(ds.episode_index())
+
+
+def split_by_episode(episodes: np.ndarray, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Window indices of training and validation; whole episodes go to one side."""
+    if not 0.0 <= val_fraction < 1.0:
+        raise ValueError(f"val fraction must be in [0, 1), got {val_fraction!r}")
+    unique = np.unique(episodes)
+    rng = np.random.default_rng(seed)
+    n_val = int(round(len(unique) * val_fraction))
+    if val_fraction > 0 and n_val == 0 and len(unique) > 1:
+        n_val = 1
+    val_eps = rng.permutation(unique)[:n_val]
+    is_val = np.isin(episodes, val_eps)
+    return np.nonzero(~is_val)[0], np.nonzero(is_val)[0]
+
+
+class EMA:
+    """Exponential moving average of weights with warm-up (decay ``1 - (1 + step) ** -power``)."""
+
+    def __init__(self, network: PolicyNetwork, max_decay: float, power: float) -> None:
+        self.network = copy.deepcopy(network).eval().requires_grad_(False)
+        self.max_decay = max_decay
+        self.power = power
+
+    def decay(self, step: int) -> float:
+        return min(self.max_decay, max(0.0, 1.0 - (1.0 + step) ** -self.power))
+
+    @torch.no_grad()
+    def update(self, network: PolicyNetwork, step: int) -> None:
+        d = self.decay(step)
+        for e, p in zip(self.network.parameters(), network.parameters(), strict=True):
+            e.lerp_(p.detach(), 1.0 - d)
+        for e, b in zip(self.network.buffers(), network.buffers(), strict=True):
+            e.copy_(b)
+
+
+def cosine_with_warmup(
+    optimizer: torch.optim.Optimizer, warmup: int, total: int
+) -> torch.optim.lr_scheduler.LambdaLR:
+    def factor(step: int) -> float:
+        if step < warmup:
+            return (step + 1) / max(1, warmup)
+        progress = (step - warmup) / max(1, total - warmup)
+        return 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress)))
+
+    return torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
+
+
+def training_loss(
+    network: PolicyNetwork, batch: Batch, scheduler, generator: torch.Generator, dropout_rate: float
+) -> torch.Tensor:
+    planner = None
+    if network.config.condition_on_planner:
+        planner = planner_dropout(batch.planner, dropout_rate, network.config.null_planner_id, generator)
+    memory = network.memory(network.encode(batch), planner)
+    actions = encode_actions(batch.actions)
+    return diffusion_loss(lambda x, t: network.predict_noise(x, t, memory), actions, scheduler, generator)
+
+
+@torch.no_grad()
+def validate(
+    network: PolicyNetwork, source: BatchSource, batches: int, batch_size: int, seed: int
+) -> dict[str, float]:
+    """Loss (fixed noise and timesteps) and the accuracy of the sampled current action (DDIM)."""
+    network.eval()
+    gen = torch.Generator().manual_seed(seed)
+    scheduler = make_scheduler("ddpm")
+    n = len(source)
+    losses, correct, total = [], 0, 0
+    policy = Policy(network, "ddim", RECOMMENDED_DDIM_STEPS)
+    for i in range(batches):
+        idx = (np.arange(batch_size) + i * batch_size) % n
+        batch = source.batch(idx)
+        losses.append(float(training_loss(network, batch, scheduler, gen, 0.0)))
+        if i == 0:
+            ids = batch.planner if network.config.condition_on_planner else torch.zeros_like(batch.planner)
+            sampled = decode_actions(policy.sample_actions(batch.observation(), ids[:, None], gen))[:, 0]
+            correct += int((sampled[:, CURRENT_STEP] == batch.actions[:, CURRENT_STEP]).all(-1).sum())
+            total += len(batch)
+    return {"val_loss": float(np.mean(losses)), "val_current_action_acc": correct / max(1, total)}
+
+
+def state_path(out: Path) -> Path:
+    return out.with_name(out.name + ".state")
+
+
+def train(
+    model_cfg: ModelConfig,
+    train_cfg: TrainConfig,
+    train_source: BatchSource,
+    out: str | os.PathLike,
+    val_source: BatchSource | None = None,
+    fresh: bool = False,
+    progress: bool = True,
+    log=None,
+    compile: bool = False,
+) -> dict[str, Any]:
+    """Train (or resume) and write ``out`` (EMA checkpoint) and ``out.state``; returns final metrics."""
+    out = Path(out)
+    torch.manual_seed(train_cfg.seed)
+    network = PolicyNetwork(model_cfg)
+    ema = EMA(network, train_cfg.ema_decay, train_cfg.ema_warmup_power)
+    optimizer = torch.optim.AdamW(
+        network.parameters(), lr=train_cfg.lr, betas=train_cfg.betas, weight_decay=train_cfg.weight_decay
+    )
+    lr_schedule = cosine_with_warmup(optimizer, train_cfg.warmup_steps, train_cfg.steps)
+    generator = torch.Generator().manual_seed(train_cfg.seed)
+    scheduler = make_scheduler("ddpm")
+    step = 0
+    if state_path(out).exists() and not fresh:
+        state = torch.load(state_path(out), weights_only=True)
+        saved = ModelConfig.from_dict(json.loads(state["model_config"]))
+        if saved != model_cfg:
+            diffs = ", ".join(f"{k}: {a!r} vs {b!r}" for k, (a, b) in saved.differences(model_cfg).items())
+            raise ValueError(f"{state_path(out)}: cannot resume, model config differs ({diffs}); use --fresh")
+        network.load_state_dict(state["model"])
+        ema.network.load_state_dict(state["ema"])
+        optimizer.load_state_dict(state["optimizer"])
+        lr_schedule.load_state_dict(state["lr_schedule"])
+        generator.set_state(state["generator"])
+        torch.set_rng_state(state["torch_rng"])
+        step = int(state["step"])
+    if compile:
+        network.compile_neighbour_attention()
+    metrics: dict[str, Any] = {"step": step}
+
+    def save() -> None:
+        extra = {"step": step, "train_config": train_cfg.to_dict(), "metrics": metrics}
+        save_checkpoint(out, ema.network, extra=extra)
+        state = {
+            "model": network.state_dict(),
+            "ema": ema.network.state_dict(),
+            "optimizer": optimizer.state_dict(),
+            "lr_schedule": lr_schedule.state_dict(),
+            "generator": generator.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "step": step,
+            "model_config": json.dumps(model_cfg.to_dict()),
+            "train_config": json.dumps(train_cfg.to_dict()),
+        }
+        tmp = state_path(out).with_name(state_path(out).name + ".tmp")
+        torch.save(state, tmp)
+        os.replace(tmp, state_path(out))
+
+    bar = tqdm(total=train_cfg.steps, initial=step, disable=not progress, dynamic_ncols=True)
+    t_last, n_last = time.perf_counter(), 0
+    while step < train_cfg.steps:
+        network.train()
+        batch = train_source.sample(train_cfg.batch_size, generator)
+        loss = training_loss(network, batch, scheduler, generator, train_cfg.planner_dropout)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(network.parameters(), train_cfg.grad_clip)
+        optimizer.step()
+        lr_schedule.step()
+        ema.update(network, step)
+        step += 1
+        n_last += len(batch)
+        metrics.update(step=step, loss=loss.item())
+        now = time.perf_counter()
+        bar.update(1)
+        if now - t_last > 2.0 or step == train_cfg.steps:
+            metrics["samples_per_s"] = n_last / (now - t_last)
+            t_last, n_last = now, 0
+        bar.set_postfix(loss=f"{metrics['loss']:.4f}", sps=f"{metrics.get('samples_per_s', 0.0):.0f}")
+        last = step == train_cfg.steps
+        if val_source is not None and len(val_source) and (step % train_cfg.val_every == 0 or last):
+            metrics.update(
+                validate(
+                    ema.network, val_source, train_cfg.val_batches, train_cfg.batch_size, train_cfg.seed + 1
+                )
+            )
+            bar.write(json.dumps({k: round(v, 5) if isinstance(v, float) else v for k, v in metrics.items()}))
+        if step % train_cfg.checkpoint_every == 0 or last:
+            save()
+        if log is not None:
+            log(dict(metrics))
+    bar.close()
+    return metrics
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="pcdp-train", description=__doc__.split("\n\n")[0])
+    p.add_argument("--demos", required=True, help="folder of demonstration files")
+    p.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    p.add_argument(
+        "--planners",
+        choices=["all", "ground_truth"],
+        default="all",
+        help="all: PCDP (planner-conditioned); ground_truth: the DARE baseline (unconditioned)",
+    )
+    p.add_argument("--out", required=True, help="checkpoint file to write (.safetensors)")
+    p.add_argument("--steps", type=int, default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--val-fraction", type=float, default=0.05)
+    p.add_argument("--batch-size", type=int, default=None)
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    p.add_argument(
+        "--compile", action="store_true", help="torch.compile the neighbour attention (~3x faster)"
+    )
+    p.add_argument("--fresh", action="store_true", help="ignore CKPT.state and start over")
+    return p.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    overrides: dict[str, Any] = {"seed": args.seed}
+    if args.steps is not None:
+        overrides["steps"] = args.steps
+    if args.batch_size is not None:
+        overrides["batch_size"] = args.batch_size
+    train_cfg = TrainConfig.preset(args.preset, **overrides)
+    model_cfg = ModelConfig.preset(args.preset, condition_on_planner=args.planners == "all")
+    planners = None if args.planners == "all" else ["ground_truth"]
+    dataset, episodes = load_demonstrations(args.demos, planners)
+    train_idx, val_idx = split_by_episode(episodes, args.val_fraction, args.seed)
+    if len(train_idx) == 0:
+        print(f"pcdp-train: no training windows in {args.demos}", file=sys.stderr)
+        return 2
+    print(
+        f"pcdp-train: {len(train_idx)} training / {len(val_idx)} validation windows from "
+        f"{len(np.unique(episodes))} episodes; {count_parameters(PolicyNetwork(model_cfg)):,} parameters",
+        file=sys.stderr,
+    )
+    metrics = train(
+        model_cfg,
+        train_cfg,
+        DatasetSource(dataset, train_idx),
+        args.out,
+        val_source=DatasetSource(dataset, val_idx) if len(val_idx) else None,
+        fresh=args.fresh,
+        compile=args.compile,
+    )
+    print(json.dumps(metrics))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

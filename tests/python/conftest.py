@@ -1,0 +1,25 @@
+import pytest
+import torch
+
+from pcdp.config import ModelConfig
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+
+
+@pytest.fixture
+def tiny_config() -> ModelConfig:
+    """A very small model: fast on one core, same structure as the presets."""
+    return ModelConfig.preset(
+        "cpu",
+        encoder_dim=16,
+        encoder_layers=2,
+        encoder_ff=32,
+        model_dim=32,
+        denoiser_layers=2,
+        denoiser_ff=64,
+        dropout=0.0,
+    )

@@ -1,0 +1,68 @@
+from dataclasses import replace
+
+import pytest
+import torch
+
+from pcdp.checkpoint import CheckpointError, load_checkpoint, load_weights, read_metadata, save_checkpoint
+from pcdp.data import synthetic_batch
+from pcdp.model import PolicyNetwork
+
+
+def test_round_trip_gives_same_outputs(tiny_config, tmp_path):
+    net = PolicyNetwork(tiny_config).eval()
+    path = tmp_path / "policy.safetensors"
+    save_checkpoint(path, net, extra={"step": 7})
+    loaded, extra = load_checkpoint(path)
+    loaded.eval()
+    assert extra == {"step": 7} and loaded.config == tiny_config
+    b = synthetic_batch(3, num_nodes=20, seed=0)
+    x, t = torch.randn(3, 8, 10), torch.tensor([1, 2, 3])
+    torch.testing.assert_close(net(b, x, t, b.planner), loaded(b, x, t, b.planner), rtol=0, atol=0)
+    assert read_metadata(path)[0].planners == tiny_config.planners
+    assert not (tmp_path / "policy.safetensors.tmp").exists()
+
+
+def test_file_is_plain_safetensors(tiny_config, tmp_path):
+    path = tmp_path / "policy.safetensors"
+    save_checkpoint(path, PolicyNetwork(tiny_config))
+    from safetensors import safe_open
+
+    with safe_open(str(path), framework="pt") as f:
+        meta = f.metadata()
+    assert set(meta) >= {"pcdp_format", "model_config"}
+    assert '"planners"' in meta["model_config"]
+
+
+def test_shape_mismatch_names_file_and_tensor(tiny_config, tmp_path):
+    path = tmp_path / "small.safetensors"
+    save_checkpoint(path, PolicyNetwork(tiny_config))
+    bigger = PolicyNetwork(replace(tiny_config, model_dim=64))
+    with pytest.raises(CheckpointError, match=r"small\.safetensors.*shape mismatch"):
+        load_weights(path, bigger)
+    with pytest.raises(CheckpointError, match=r"small\.safetensors.*model_dim: file has 32, expected 64"):
+        load_checkpoint(path, expected=bigger.config)
+
+
+def test_vocabulary_mismatch_is_an_error(tiny_config, tmp_path):
+    path = tmp_path / "p.safetensors"
+    save_checkpoint(path, PolicyNetwork(tiny_config))
+    other = list(tiny_config.planners[::-1])
+    with pytest.raises(CheckpointError, match=r"p\.safetensors: planner vocabulary"):
+        load_checkpoint(path, planners=other)
+    load_checkpoint(path, planners=list(tiny_config.planners))
+
+
+def test_unconditioned_checkpoint_does_not_fit_conditioned_model(tiny_config, tmp_path):
+    path = tmp_path / "dare.safetensors"
+    save_checkpoint(path, PolicyNetwork(replace(tiny_config, condition_on_planner=False)))
+    with pytest.raises(CheckpointError, match="unexpected|missing|shape"):
+        load_weights(path, PolicyNetwork(tiny_config))
+
+
+def test_corrupt_file_is_a_clear_error(tmp_path):
+    path = tmp_path / "junk.safetensors"
+    path.write_bytes(b"not a checkpoint at all")
+    with pytest.raises(CheckpointError, match="junk.safetensors"):
+        load_checkpoint(path)
+    with pytest.raises(FileNotFoundError):
+        load_checkpoint(tmp_path / "missing.safetensors")

@@ -1,0 +1,53 @@
+from dataclasses import replace
+
+import torch
+
+from pcdp.actions import offset_index, valid_offsets
+from pcdp.data import synthetic_batch
+from pcdp.diffusion import make_scheduler
+from pcdp.model import PolicyNetwork
+from pcdp.policy import Policy
+
+
+def test_pcdp_candidates_one_per_planner(tiny_config):
+    policy = Policy(PolicyNetwork(tiny_config), "ddpm", 100)
+    obs = synthetic_batch(4, num_nodes=25, seed=0).observation()
+    out = policy.planner_candidates(obs, torch.Generator().manual_seed(0))
+    assert out.shape == (4, 8, 8, 2) and out.dtype == torch.int64
+    assert out.min() >= -2 and out.max() <= 2
+
+
+def test_sampling_is_seeded_and_batched_consistently(tiny_config):
+    policy = Policy(PolicyNetwork(tiny_config), "ddim", 5)
+    obs = synthetic_batch(3, num_nodes=25, seed=0).observation()
+    a = policy.sample_actions(obs, torch.zeros(3, 2, dtype=torch.long), torch.Generator().manual_seed(4))
+    b = policy.sample_actions(obs, torch.zeros(3, 2, dtype=torch.long), torch.Generator().manual_seed(4))
+    assert a.shape == (3, 2, 8, 10)
+    torch.testing.assert_close(a, b)
+    assert a.abs().max() <= 1.0
+
+
+def test_dare_candidates_unconditioned(tiny_config):
+    net = PolicyNetwork(replace(tiny_config, condition_on_planner=False))
+    policy = Policy(net, "ddim", 4)
+    obs = synthetic_batch(2, num_nodes=20, seed=0).observation()
+    out = policy.unconditioned_candidates(obs, k=8, generator=torch.Generator().manual_seed(0))
+    assert out.shape == (2, 8, 8, 2)
+
+
+def test_repaired_current_move_is_an_edge(tiny_config):
+    policy = Policy(PolicyNetwork(tiny_config), "ddim", 3)
+    batch = synthetic_batch(4, num_nodes=25, seed=0)
+    obs = batch.observation()
+    valid = valid_offsets(obs.features[:, 1], obs.neighbours[:, 1], obs.current[:, 1])
+    out = policy.planner_candidates(obs, torch.Generator().manual_seed(0), valid_offsets=valid)
+    idx = offset_index(out[:, :, 1])  # [A, K]
+    assert valid.gather(1, idx).all()
+
+
+def test_schedulers_match_the_paper():
+    ddpm = make_scheduler("ddpm", 100)
+    assert ddpm.config.num_train_timesteps == 100 and ddpm.config.beta_schedule == "squaredcos_cap_v2"
+    assert ddpm.config.prediction_type == "epsilon" and ddpm.config.clip_sample
+    assert len(ddpm.timesteps) == 100
+    assert len(make_scheduler("ddim", 10).timesteps) == 10

@@ -1,0 +1,179 @@
+import numpy as np
+import pytest
+import torch
+
+from pcdp.checkpoint import load_checkpoint
+from pcdp.config import TrainConfig
+from pcdp.data import synthetic_batch
+from pcdp.train import ArraySource, BatchListSource, split_by_episode, state_path, train
+
+
+def small_train_config(**kw) -> TrainConfig:
+    base = dict(
+        steps=6, warmup_steps=2, lr=1e-3, batch_size=8, val_every=3, checkpoint_every=3, val_batches=1, seed=3
+    )
+    return TrainConfig(**{**base, **kw})
+
+
+def test_split_keeps_episodes_whole():
+    episodes = np.repeat(np.arange(20), 5)
+    tr, va = split_by_episode(episodes, 0.2, seed=0)
+    assert len(tr) + len(va) == 100 and len(va) == 20
+    assert not set(episodes[tr]) & set(episodes[va])
+    tr2, va2 = split_by_episode(episodes, 0.2, seed=0)
+    assert np.array_equal(va, va2)
+
+
+def test_array_source_trims_padding():
+    b = synthetic_batch(6, num_nodes=30, seed=0)
+    arrays = {
+        k: getattr(b, k).numpy()
+        for k in ("features", "node_mask", "neighbours", "current", "actions", "planner")
+    }
+    src = ArraySource(arrays, index=np.array([0, 2, 4]))
+    got = src.sample(4, torch.Generator().manual_seed(0))
+    assert len(got) == 4 and got.neighbours.dtype == torch.int64
+    assert got.node_mask[:, :, -1].any()  # trimmed to the largest graph in the batch
+
+
+def test_train_writes_checkpoint_and_resumes_identically(tiny_config, tmp_path):
+    batches = [synthetic_batch(8, num_nodes=16, seed=s) for s in range(3)]
+    cfg = small_train_config()
+    straight = train(
+        tiny_config,
+        cfg,
+        BatchListSource(batches),
+        tmp_path / "a.safetensors",
+        val_source=BatchListSource(batches[:1]),
+        progress=False,
+    )
+    assert straight["step"] == 6 and "val_loss" in straight
+    assert state_path(tmp_path / "a.safetensors").exists()
+    net, extra = load_checkpoint(tmp_path / "a.safetensors")
+    assert extra["step"] == 6
+
+    # Interrupted after 3 steps (checkpoint_every=3), then resumed: the same final weights.
+    with pytest.raises(_Interrupt):
+        train(
+            tiny_config,
+            cfg,
+            BatchListSource(batches),
+            tmp_path / "b.safetensors",
+            progress=False,
+            log=_interrupt_at(3),
+        )
+    assert load_checkpoint(tmp_path / "b.safetensors")[1]["step"] == 3
+    resumed = train(tiny_config, cfg, _Continue(batches, 3), tmp_path / "b.safetensors", progress=False)
+    assert resumed["step"] == 6
+    net_b, _ = load_checkpoint(tmp_path / "b.safetensors")
+    for (k, v), (_, w) in zip(net.state_dict().items(), net_b.state_dict().items(), strict=True):
+        torch.testing.assert_close(v, w, msg=k)
+
+
+class _Interrupt(Exception):
+    pass
+
+
+def _interrupt_at(step):
+    def log(metrics):
+        if metrics["step"] == step:
+            raise _Interrupt
+
+    return log
+
+
+class _Continue(BatchListSource):
+    """The batch list continuing where an interrupted run stopped."""
+
+    def __init__(self, batches, done):
+        super().__init__(batches)
+        self._next = done
+
+
+def test_resume_refuses_other_model(tiny_config, tmp_path):
+    from dataclasses import replace
+
+    batches = [synthetic_batch(8, num_nodes=16, seed=0)]
+    train(
+        tiny_config,
+        small_train_config(steps=3, checkpoint_every=3),
+        BatchListSource(batches),
+        tmp_path / "c.safetensors",
+        progress=False,
+    )
+    with pytest.raises(ValueError, match="model_dim"):
+        train(
+            replace(tiny_config, model_dim=64),
+            small_train_config(),
+            BatchListSource(batches),
+            tmp_path / "c.safetensors",
+            progress=False,
+        )
+
+
+def test_training_on_native_demonstrations(tiny_config, tmp_path):
+    core = pytest.importorskip("pcdp._core")
+    from pcdp.train import DatasetSource, load_demonstrations
+
+    demos = tmp_path / "demos"
+    core.generate_demos(
+        demos, generate=2, size_m=40.0, planners="nearest,directional_+x", episodes_per_planner=1
+    )
+    dataset, episodes = load_demonstrations(demos, None)
+    assert len(episodes) == len(dataset) > 0
+    src = DatasetSource(dataset)
+    batch = src.sample(4, torch.Generator().manual_seed(0))
+    assert batch.actions.shape == (4, 8, 2) and batch.neighbours.shape[-1] == 25
+    metrics = train(
+        tiny_config,
+        small_train_config(steps=2, warmup_steps=1, batch_size=4),
+        src,
+        tmp_path / "c.safetensors",
+        progress=False,
+    )
+    assert metrics["step"] == 2
+
+
+def test_cli_trains_on_windows_from_the_reader(tmp_path, monkeypatch):
+    import pcdp.train as tr
+
+    b = synthetic_batch(24, num_nodes=12, seed=0)
+    arrays = {
+        k: getattr(b, k).numpy()
+        for k in ("features", "node_mask", "neighbours", "current", "actions", "planner")
+    }
+    seen = {}
+
+    class FakeDataset:  # the interface of pcdp._core.Dataset that training uses
+        def __len__(self):
+            return 24
+
+        def batch(self, indices):
+            return {k: v[indices] for k, v in arrays.items()}
+
+    def fake_reader(demos, planners, include_failed=False):
+        seen["planners"] = planners
+        return FakeDataset(), np.repeat(np.arange(6), 4)
+
+    monkeypatch.setattr(tr, "load_demonstrations", fake_reader)
+    out = tmp_path / "dare.safetensors"
+    argv = [
+        "--demos",
+        str(tmp_path),
+        "--preset",
+        "cpu",
+        "--planners",
+        "ground_truth",
+        "--out",
+        str(out),
+        "--steps",
+        "2",
+        "--batch-size",
+        "4",
+        "--val-fraction",
+        "0.34",
+    ]
+    assert tr.main(argv) == 0
+    net, extra = load_checkpoint(out)
+    assert seen["planners"] == ["ground_truth"] and not net.config.condition_on_planner
+    assert extra["step"] == 2 and "val_loss" in extra["metrics"]
