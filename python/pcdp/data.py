@@ -134,7 +134,7 @@ def synthetic_batch(
 
     Each row is a ``grid x grid`` lattice (4 m spacing) with a random subset of free points as nodes
     (about ``num_nodes`` of them, so ``N`` varies per row and the batch is padded). Neighbours are the
-    nodes among the 25 lattice offsets (self included, ordered by offset index). Frame ``t`` has its
+    nodes among the 25 lattice offsets (self included, ascending node index, then -1). Frame ``t`` has its
     agent one step from frame ``t-1``. The demonstrated actions are learnable: planner ``p`` heads in
     direction ``p`` of the 8 compass directions (one or two lattice steps), and the past action is
     the move that led from ``t-1`` to ``t``.
@@ -163,6 +163,9 @@ def synthetic_batch(
             inside = ((cand >= 0) & (cand < grid)).all(-1)
             cc = np.clip(cand, 0, grid - 1)
             nbr = np.where(inside, index[cc[..., 0], cc[..., 1]], -1)
+            # As pcdp._core emits them: real neighbours first in ascending order, then -1.
+            nbr = np.sort(np.where(nbr < 0, np.iinfo(np.int64).max, nbr), axis=1)
+            nbr[nbr == np.iinfo(np.int64).max] = -1
             rel = (coords - pos) * LATTICE_M / FEATURE_SCALE_M
             feat = np.zeros((len(coords), 5), dtype=np.float32)
             feat[:, :2] = rel

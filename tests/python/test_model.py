@@ -1,3 +1,4 @@
+import pytest
 import torch
 import torch.nn.functional as F
 
@@ -5,6 +6,7 @@ from pcdp.actions import encode_actions
 from pcdp.data import Batch, synthetic_batch
 from pcdp.diffusion import diffusion_loss, make_scheduler
 from pcdp.model import GraphEncoder, PlannerEmbedding, PolicyNetwork, planner_dropout
+from pcdp.model.encoder import neighbour_mean
 
 
 def pad_nodes(b: Batch, extra: int) -> Batch:
@@ -40,8 +42,9 @@ def test_synthetic_batch_layout():
     assert b.node_mask.gather(2, b.current[..., None]).all()
 
 
-def test_encoder_shape_and_padding_invariance(tiny_config):
-    enc = GraphEncoder(5, 16, 2, 4, 32, out_dim=24).eval()
+@pytest.mark.parametrize("mixing", ["attention", "mean"])
+def test_encoder_shape_and_padding_invariance(mixing):
+    enc = GraphEncoder(5, 16, 2, 4, 32, out_dim=24, mixing=mixing).eval()
     b = synthetic_batch(3, num_nodes=25, seed=0)
     z = enc(b.features, b.node_mask, b.neighbours, b.current)
     assert z.shape == (3, 2, 24)
@@ -50,10 +53,11 @@ def test_encoder_shape_and_padding_invariance(tiny_config):
     torch.testing.assert_close(z, zp, rtol=1e-5, atol=1e-6)
 
 
-def test_encoder_is_local_per_layer():
+@pytest.mark.parametrize("mixing", ["attention", "mean"])
+def test_encoder_is_local_per_layer(mixing):
     """With one layer and no pooling of far nodes' influence through the graph, a node's embedding
     depends only on its neighbours: changing a non-neighbour leaves the current node's query alone."""
-    enc = GraphEncoder(5, 16, 1, 2, 32, out_dim=16).eval()
+    enc = GraphEncoder(5, 16, 1, 2, 32, out_dim=16, mixing=mixing).eval()
     b = synthetic_batch(1, num_nodes=60, seed=5)
     cur = int(b.current[0, 1])
     emb = {}
@@ -160,3 +164,14 @@ def test_a_few_optimisation_steps_lower_the_loss(tiny_config):
     with torch.no_grad():
         after = sum(loss_at(100 + i).item() for i in range(4)) / 4
     assert after < 0.8 * before, (before, after)
+
+
+def test_neighbour_mean_matrix_averages_valid_neighbours():
+    index = torch.tensor([[0, 1, 0], [1, 0, 2], [2, 2, 2]])
+    valid = torch.tensor([[True, True, False], [True, True, True], [True, False, False]])
+    m = neighbour_mean(index, valid).to_dense()
+    expect = torch.tensor([[0.5, 0.5, 0.0], [1 / 3, 1 / 3, 1 / 3], [0.0, 0.0, 1.0]])
+    torch.testing.assert_close(m, expect)
+    # Unsorted input gives the same matrix.
+    m2 = neighbour_mean(index.flip(-1), valid.flip(-1)).to_dense()
+    torch.testing.assert_close(m2, expect)

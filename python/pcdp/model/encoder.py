@@ -43,19 +43,37 @@ class NeighbourAttention(nn.Module):
         return self.out(y.reshape(r, d))
 
 
-class EncoderLayer(nn.Module):
-    """Pre-LayerNorm block: neighbour attention, then a feed-forward network."""
+class NeighbourMean(nn.Module):
+    """Message passing: a node's own projection plus the mean of its neighbours' projections.
 
-    def __init__(self, dim: int, heads: int, ff: int, dropout: float) -> None:
+    The mean is one product with a constant sparse matrix (rows: nodes, one entry ``1 / degree``
+    per graph neighbour), whose backward is cheap on CPU; learned per-edge weights (attention)
+    through ``torch.sparse`` are not.
+    """
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.own = nn.Linear(dim, dim)
+        self.neighbour = nn.Linear(dim, dim, bias=False)
+
+    def forward(self, x: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
+        """``x`` [R, D] packed nodes; ``mean`` sparse [R, R] neighbour-mean matrix."""
+        return self.own(x) + torch.sparse.mm(mean, self.neighbour(x))
+
+
+class EncoderLayer(nn.Module):
+    """Pre-LayerNorm block: neighbour mixing (attention or mean), then a feed-forward network."""
+
+    def __init__(self, dim: int, heads: int, ff: int, dropout: float, mixing: str = "attention") -> None:
         super().__init__()
         self.norm1 = nn.LayerNorm(dim)
-        self.attn = NeighbourAttention(dim, heads)
+        self.attn = NeighbourAttention(dim, heads) if mixing == "attention" else NeighbourMean(dim)
         self.norm2 = nn.LayerNorm(dim)
         self.ff = nn.Sequential(nn.Linear(dim, ff), nn.GELU(), nn.Dropout(dropout), nn.Linear(ff, dim))
         self.drop = nn.Dropout(dropout)
 
-    def forward(self, x: torch.Tensor, index: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-        x = x + self.drop(self.attn(self.norm1(x), index, valid))
+    def forward(self, x: torch.Tensor, graph: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        x = x + self.drop(self.attn(self.norm1(x), *graph))
         return x + self.drop(self.ff(self.norm2(x)))
 
 
@@ -76,10 +94,12 @@ class GraphEncoder(nn.Module):
         ff: int,
         out_dim: int,
         dropout: float = 0.0,
+        mixing: str = "attention",
     ) -> None:
         super().__init__()
+        self.mixing = mixing
         self.embed = nn.Linear(node_features, dim)
-        self.layers = nn.ModuleList(EncoderLayer(dim, heads, ff, dropout) for _ in range(layers))
+        self.layers = nn.ModuleList(EncoderLayer(dim, heads, ff, dropout, mixing) for _ in range(layers))
         self.norm = nn.LayerNorm(dim)
         self.pool = nn.MultiheadAttention(dim, heads, batch_first=True)
         self.proj = nn.Linear(dim, out_dim)
@@ -99,11 +119,25 @@ class GraphEncoder(nn.Module):
         valid[:, 0] |= ~valid.any(-1)  # keep softmax finite for a node without edges
         index = torch.where(valid, packed[flat_nbr], real.new_zeros(()) + packed[real][:, None])
         x = self.embed(features.reshape(g * n, f)[real])
+        graph = (index, valid) if self.mixing == "attention" else (neighbour_mean(index, valid),)
         for layer in self.layers:
-            x = layer(x, index, valid)
+            x = layer(x, graph)
         x = self.norm(x)
         dense = x.new_zeros(g * n, x.shape[-1]).index_copy(0, real, x).view(g, n, -1)
         cur = current.reshape(g)
         query = dense[torch.arange(g, device=x.device), cur][:, None]  # [G, 1, D]
         z, _ = self.pool(query, dense, dense, key_padding_mask=~node_mask.reshape(g, n), need_weights=False)
         return self.proj(z[:, 0]).view(b, t, -1)
+
+
+def neighbour_mean(index: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """The sparse [R, R] matrix averaging each packed node's valid neighbours (``index`` [R, K])."""
+    r = index.shape[0]
+    rows = torch.arange(r, device=index.device)[:, None].expand_as(index)[valid]
+    cols = index[valid]
+    degree = valid.sum(-1).to(torch.float32)
+    values = 1.0 / degree[rows]
+    key = rows * r + cols
+    if bool((key[1:] > key[:-1]).all()):  # already sorted and unique (as pcdp._core emits them)
+        return torch.sparse_coo_tensor(torch.stack([rows, cols]), values, (r, r), is_coalesced=True, check_invariants=False)
+    return torch.sparse_coo_tensor(torch.stack([rows, cols]), values, (r, r)).coalesce()

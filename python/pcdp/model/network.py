@@ -36,6 +36,7 @@ class PolicyNetwork(nn.Module):
             config.encoder_heads,
             config.encoder_ff,
             config.model_dim,
+            mixing=config.encoder_mixing,
         )
         self.planner = (
             PlannerEmbedding(config.num_planners, config.model_dim) if config.condition_on_planner else None
