@@ -139,5 +139,7 @@ def neighbour_mean(index: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
     values = 1.0 / degree[rows]
     key = rows * r + cols
     if bool((key[1:] > key[:-1]).all()):  # already sorted and unique (as pcdp._core emits them)
-        return torch.sparse_coo_tensor(torch.stack([rows, cols]), values, (r, r), is_coalesced=True, check_invariants=False)
+        return torch.sparse_coo_tensor(
+            torch.stack([rows, cols]), values, (r, r), is_coalesced=True, check_invariants=False
+        )
     return torch.sparse_coo_tensor(torch.stack([rows, cols]), values, (r, r)).coalesce()
