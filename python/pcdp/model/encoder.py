@@ -142,4 +142,6 @@ def neighbour_mean(index: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         return torch.sparse_coo_tensor(
             torch.stack([rows, cols]), values, (r, r), is_coalesced=True, check_invariants=False
         )
-    return torch.sparse_coo_tensor(torch.stack([rows, cols]), values, (r, r)).coalesce()
+    return torch.sparse_coo_tensor(
+        torch.stack([rows, cols]), values, (r, r), check_invariants=False
+    ).coalesce()
