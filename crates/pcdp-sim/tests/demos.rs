@@ -457,3 +457,19 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_episodes() {
     assert_eq!(a.len(), 80);
     assert_eq!(a, full(&whole));
 }
+
+#[test]
+fn map_count_keeps_the_first_files_in_numeric_order_and_uses_them_in_string_order() {
+    let dir = std::env::temp_dir().join(format!("pcdp-demos-mapcount-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["1.png", "2.png", "10.png", "11.png", "100.png", "notes.png"] {
+        std::fs::write(dir.join(name), b"x").unwrap();
+    }
+    match pcdp_sim::demos::MapSet::from_dir(&dir, Some(4)).unwrap() {
+        pcdp_sim::demos::MapSet::Files { names, .. } => {
+            assert_eq!(names, ["1.png", "10.png", "11.png", "2.png"])
+        }
+        other => panic!("{other:?}"),
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -7,8 +7,9 @@
 //! pcdp demos stats DIR [--json]
 //! pcdp demos windows DIR [--count-only] [--planners LIST] [--include-failed]
 //! ```
-//! For DARE's training maps use `--maps /work/shared/maps/dare-train --map-count 3900`: the
-//! files in string order, less the last 100 (the validation set).
+//! For DARE's training maps use `--maps /work/shared/maps/dare-train --map-count 3900`: files
+//! `1.png ..= 3900.png` (the first 3900 in numeric order), used in string order; `3901.png ..=
+//! 4000.png` are the validation set.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -64,7 +65,8 @@ struct GenerateArgs {
     /// Folder of PNG training maps (used in string order of file names).
     #[arg(long, conflicts_with = "generate")]
     maps: Option<PathBuf>,
-    /// Use only the first N map files in string order (3900 for dare-train).
+    /// Use only the first N map files in numeric order of their names (3900 for dare-train
+    /// leaves out the validation maps 3901-4000).
     #[arg(long)]
     map_count: Option<usize>,
     /// Generate N maps instead (map k from generator seed SEED + k).

@@ -40,8 +40,9 @@ pub enum MapSet {
 
 impl MapSet {
     /// The `.png` files of `dir` in string order of their names (DARE's order: `1.png, 10.png,
-    /// 100.png, …`), keeping the first `count` when given (for `dare-train`, 3900 leaves out the
-    /// last 100 files, the validation set).
+    /// 100.png, …`). With `count`, only the first `count` files in numeric order of their names
+    /// are kept (names that are not numbers come after): for `dare-train`, 3900 keeps
+    /// `1.png ..= 3900.png` and leaves out `3901.png ..= 4000.png`, the validation set.
     pub fn from_dir(dir: &Path, count: Option<usize>) -> Result<Self, DemoError> {
         let entries = std::fs::read_dir(dir).map_err(|e| DemoError::io(dir, e))?;
         let mut names = Vec::new();
@@ -52,7 +53,6 @@ impl MapSet {
                 names.push(name);
             }
         }
-        names.sort();
         if let Some(n) = count {
             if n > names.len() {
                 return Err(DemoError::Map {
@@ -60,8 +60,15 @@ impl MapSet {
                     problem: format!("asked for {n} maps but the folder has {}", names.len()),
                 });
             }
+            let numeric = |name: &String| {
+                name.trim_end_matches(".png")
+                    .parse::<u64>()
+                    .unwrap_or(u64::MAX)
+            };
+            names.sort_by(|a, b| numeric(a).cmp(&numeric(b)).then_with(|| a.cmp(b)));
             names.truncate(n);
         }
+        names.sort();
         if names.is_empty() {
             return Err(DemoError::Map {
                 path: dir.into(),
