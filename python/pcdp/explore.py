@@ -60,9 +60,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--agents", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--proposer", choices=PROPOSERS, default="pcdp")
-    p.add_argument(
-        "--selector", choices=["independent", "exhaustive", "branch_and_bound", "anytime"], default="exhaustive"
-    )
+    selectors = ["independent", "exhaustive", "branch_and_bound", "anytime"]
+    p.add_argument("--selector", choices=selectors, default="exhaustive")
     p.add_argument("--method", choices=["ddpm", "ddim"], default="ddim")
     p.add_argument("--steps", type=int, default=RECOMMENDED_DDIM_STEPS, help="denoising steps")
     p.add_argument("--threads", type=int, default=1)

@@ -1,0 +1,93 @@
+"""How a trained model's trajectories differ by planner id, from the same observations.
+
+Observations: single-agent episodes on held-out maps (dare-train 3901-3920 by default, the
+validation set), each started at a random node and advanced a few steps by ``nearest`` so the
+states vary. From every observation the model samples one 8-step trajectory per planner id (and
+the null id). Printed per id: the mean displacement after 8 steps (dx, dy in metres, world frame:
++x = image right, +y = image down), the share of trajectories whose displacement points along
++x / -x / +y / -y most, and the mean path length.
+
+    python benches/python/planner_behaviour.py --checkpoint CKPT [--maps DIR] [--episodes 40]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pcdp import _core
+from pcdp.checkpoint import load_checkpoint
+from pcdp.data import Batch
+from pcdp.policy import RECOMMENDED_DDIM_STEPS, Policy
+
+LATTICE_M = 4.0
+
+
+def observations(maps: Path, first: int, count: int, episodes: int, warmup: int, seed: int) -> Batch:
+    rng = np.random.default_rng(seed)
+    frames = []
+    for e in range(episodes):
+        m = _core.Map.load(maps / f"{first + e % count}.png")
+        ep = _core.Episode(m, agents=1, seed=seed + e, random_start=True)
+        for _ in range(int(rng.integers(0, warmup + 1))):
+            if ep.finished:
+                break
+            ep.observe()
+            ep.step_planner("nearest")
+        frames.append(ep.observe())
+    n = max(f["features"].shape[2] for f in frames)
+
+    def pad(a: np.ndarray, fill) -> np.ndarray:
+        width = [(0, 0)] * a.ndim
+        width[2] = (0, n - a.shape[2])
+        return np.pad(a, width, constant_values=fill)
+
+    arrays = {
+        "features": np.concatenate([pad(f["features"], 0.0) for f in frames]),
+        "node_mask": np.concatenate([pad(f["node_mask"], False) for f in frames]),
+        "neighbours": np.concatenate([pad(f["neighbours"], -1) for f in frames]),
+        "current": np.concatenate([f["current"] for f in frames]),
+    }
+    return Batch.from_numpy(arrays).observation()
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument(
+        "--maps", type=Path, default=Path(__file__).resolve().parents[3] / "shared/maps/dare-train"
+    )
+    p.add_argument("--first", type=int, default=3901)
+    p.add_argument("--count", type=int, default=20)
+    p.add_argument("--episodes", type=int, default=40)
+    p.add_argument("--warmup", type=int, default=30, help="up to this many nearest steps first")
+    p.add_argument("--steps", type=int, default=RECOMMENDED_DDIM_STEPS)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    network, _ = load_checkpoint(args.checkpoint)
+    policy = Policy(network, method="ddim", steps=args.steps)
+    obs = observations(args.maps, args.first, args.count, args.episodes, args.warmup, args.seed)
+    ids = list(range(network.config.num_planners)) + [network.config.null_planner_id]
+    names = list(network.config.planners) + ["(null)"]
+    planner = torch.tensor(ids).expand(len(obs), -1)
+    offsets = policy.sample(obs, planner, generator=torch.Generator().manual_seed(args.seed)).numpy()
+    disp = offsets.sum(axis=2) * LATTICE_M  # [A, K, 2] metres
+    length = np.linalg.norm(offsets * LATTICE_M, axis=-1).sum(axis=2)  # [A, K]
+    axes = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])
+    dominant = np.argmax(disp @ axes.T, axis=-1)  # [A, K]
+    print(f"{len(obs)} observations from maps {args.first}..{args.first + args.count - 1}, DDIM-{args.steps}")
+    header = ["planner id", "mean dx (m)", "mean dy (m)", "mostly +x", "mostly -x", "mostly +y", "mostly -y"]
+    print("| " + " | ".join(header + ["path (m)"]) + " |")
+    print("|---|---|---|---|---|---|---|---|")
+    for k, name in enumerate(names):
+        share = [f"{(dominant[:, k] == d).mean():.0%}" for d in range(4)]
+        dx, dy = disp[:, k].mean(axis=0)
+        print(f"| {name} | {dx:+.1f} | {dy:+.1f} | {' | '.join(share)} | {length[:, k].mean():.1f} |")
+
+
+if __name__ == "__main__":
+    main()
