@@ -1,7 +1,7 @@
 //! `pcdp._core.Episode`: a multi-agent episode driven from Python.
 
 use numpy::{PyReadonlyArray2, PyReadonlyArray4};
-use pcdp_graph::{Observation, observe};
+use pcdp_graph::Observation;
 use pcdp_rerank::{AnytimeConfig, Selector};
 use pcdp_sim::planners::{Planner, planner_by_name};
 use pcdp_sim::selection::{Offset, SelectionConfig, first_move};
@@ -89,18 +89,7 @@ impl PyEpisode {
     fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let step = self.ep.steps();
         let now: Vec<Observation> = (0..self.ep.agents.len())
-            .map(|a| {
-                let others: Vec<_> = self
-                    .ep
-                    .agents
-                    .iter()
-                    .enumerate()
-                    .filter(|&(b, _)| b != a)
-                    .map(|(_, &n)| n)
-                    .collect();
-                observe(&self.ep.world.graph, self.ep.agents[a], &others)
-                    .expect("agents stand on nodes")
-            })
+            .map(|a| self.ep.observe(a))
             .collect();
         let prev = match self.history.take() {
             Some(h) if h.step == step => h.prev,

@@ -12,7 +12,7 @@
 use std::time::Instant;
 
 use pcdp_graph::paths::dijkstra;
-use pcdp_graph::{GraphConfig, LatticeId};
+use pcdp_graph::{GraphConfig, LatticeId, Observation, observe};
 use pcdp_map::{CellXY, MapFile};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -228,6 +228,18 @@ impl Episode {
         }
         self.steps += 1;
         self.check_90();
+    }
+
+    /// The observation of agent `agent`, with every other agent as occupancy.
+    pub fn observe(&self, agent: usize) -> Observation {
+        let others: Vec<LatticeId> = self
+            .agents
+            .iter()
+            .enumerate()
+            .filter(|&(b, _)| b != agent)
+            .map(|(_, &n)| n)
+            .collect();
+        observe(&self.world.graph, self.agents[agent], &others).expect("agents stand on nodes")
     }
 
     /// Runs to the end with `planner` and returns the metrics.

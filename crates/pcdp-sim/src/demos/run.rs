@@ -13,7 +13,6 @@ use std::sync::mpsc;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use pcdp_graph::observation::observe;
 use rayon::prelude::*;
 
 use super::DemoError;
@@ -304,22 +303,15 @@ pub fn run_episode(
     while !ep.finished() {
         let t = ep.steps() as u32;
         let first = steps.len();
-        for (a, &at) in ep.agents.iter().enumerate() {
-            let others: Vec<_> = ep
-                .agents
-                .iter()
-                .enumerate()
-                .filter(|&(b, _)| b != a)
-                .map(|(_, &n)| n)
-                .collect();
-            let o = observe(&ep.world.graph, at, &others).expect("an agent stands on a node");
+        for a in 0..ep.agents.len() {
+            let o = ep.observe(a);
             steps.push(StepRecord {
                 episode: spec.index,
                 t,
                 agent: a as u16,
                 planner: spec.planner,
                 action: [0, 0],
-                cell: cell(at),
+                cell: cell(ep.agents[a]),
                 nodes: o.features.len() as u32,
                 observation: Some(StepObservation {
                     features: o.features,

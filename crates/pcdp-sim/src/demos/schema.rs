@@ -40,16 +40,7 @@ pub const METADATA_NAME: &str = "pcdp.demos";
 pub const VERSION_KEY: &str = "schema_version";
 
 /// The demonstrator classes; a class id is the position in this list.
-pub const PLANNER_CLASSES: [&str; 8] = [
-    "nearest",
-    "info_gain",
-    "directional_+x",
-    "directional_-x",
-    "directional_+y",
-    "directional_-y",
-    "tare",
-    "ground_truth",
-];
+pub const PLANNER_CLASSES: [&str; 8] = crate::planners::DEMONSTRATOR_CLASSES;
 
 /// The class id of a planner name, if it is a demonstrator class.
 pub fn class_id(name: &str) -> Option<u8> {

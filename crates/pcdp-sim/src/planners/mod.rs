@@ -36,6 +36,18 @@ pub trait Planner: Send + Sync {
     fn plan(&mut self, view: &TeamView) -> Vec<Vec<LatticeId>>;
 }
 
+/// The eight demonstrator classes of the paper, in class-id order.
+pub const DEMONSTRATOR_CLASSES: [&str; 8] = [
+    "nearest",
+    "info_gain",
+    "directional_+x",
+    "directional_-x",
+    "directional_+y",
+    "directional_-y",
+    "tare",
+    "ground_truth",
+];
+
 /// Names accepted by [`planner_by_name`].
 pub const PLANNER_NAMES: &[&str] = &[
     "nearest",
