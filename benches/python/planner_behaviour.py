@@ -3,9 +3,11 @@
 Observations: single-agent episodes on held-out maps (dare-train 3901-3920 by default, the
 validation set), each started at a random node and advanced a few steps by ``nearest`` so the
 states vary. From every observation the model samples one 8-step trajectory per planner id (and
-the null id). Printed per id: the mean displacement after 8 steps (dx, dy in metres, world frame:
-+x = image right, +y = image down), the share of trajectories whose displacement points along
-+x / -x / +y / -y most, and the mean path length.
+the null id), and, for comparison, each demonstrator itself drives a copy of the episode 8 steps
+from the same state. Printed per id: the mean displacement after 8 steps (dx, dy in metres, world
+frame: +x = image right, +y = image down) of the model and of the demonstrator, the share of the
+model's trajectories whose displacement points along +x / -x / +y / -y most, and its mean path
+length.
 
     python benches/python/planner_behaviour.py --checkpoint CKPT [--maps DIR] [--episodes 40]
 """
@@ -24,11 +26,14 @@ from pcdp.data import Batch
 from pcdp.policy import RECOMMENDED_DDIM_STEPS, Policy
 
 LATTICE_M = 4.0
+CELL_M = 0.4
 
 
-def observations(maps: Path, first: int, count: int, episodes: int, warmup: int, seed: int) -> Batch:
+def observations(
+    maps: Path, first: int, count: int, episodes: int, warmup: int, seed: int
+) -> tuple[Batch, list]:
     rng = np.random.default_rng(seed)
-    frames = []
+    frames, states = [], []
     for e in range(episodes):
         m = _core.Map.load(maps / f"{first + e % count}.png")
         ep = _core.Episode(m, agents=1, seed=seed + e, random_start=True)
@@ -38,6 +43,7 @@ def observations(maps: Path, first: int, count: int, episodes: int, warmup: int,
             ep.observe()
             ep.step_planner("nearest")
         frames.append(ep.observe())
+        states.append(ep)
     n = max(f["features"].shape[2] for f in frames)
 
     def pad(a: np.ndarray, fill) -> np.ndarray:
@@ -51,7 +57,22 @@ def observations(maps: Path, first: int, count: int, episodes: int, warmup: int,
         "neighbours": np.concatenate([pad(f["neighbours"], -1) for f in frames]),
         "current": np.concatenate([f["current"] for f in frames]),
     }
-    return Batch.from_numpy(arrays).observation()
+    return Batch.from_numpy(arrays).observation(), states
+
+
+def demonstrator_displacement(states: list, planner: str, steps: int) -> np.ndarray:
+    """Mean displacement (m) of the agent when ``planner`` drives a copy of each state."""
+    out = []
+    for ep in states:
+        run = ep.copy()
+        x0, y0 = run.agent_cells[0]
+        for _ in range(steps):
+            if run.finished:
+                break
+            run.step_planner(planner)
+        x1, y1 = run.agent_cells[0]
+        out.append(((x1 - x0) * CELL_M, (y1 - y0) * CELL_M))
+    return np.mean(out, axis=0)
 
 
 def main() -> None:
@@ -70,7 +91,7 @@ def main() -> None:
     torch.set_num_threads(1)
     network, _ = load_checkpoint(args.checkpoint)
     policy = Policy(network, method="ddim", steps=args.steps)
-    obs = observations(args.maps, args.first, args.count, args.episodes, args.warmup, args.seed)
+    obs, states = observations(args.maps, args.first, args.count, args.episodes, args.warmup, args.seed)
     ids = list(range(network.config.num_planners)) + [network.config.null_planner_id]
     names = list(network.config.planners) + ["(null)"]
     planner = torch.tensor(ids).expand(len(obs), -1)
@@ -80,13 +101,19 @@ def main() -> None:
     axes = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])
     dominant = np.argmax(disp @ axes.T, axis=-1)  # [A, K]
     print(f"{len(obs)} observations from maps {args.first}..{args.first + args.count - 1}, DDIM-{args.steps}")
-    header = ["planner id", "mean dx (m)", "mean dy (m)", "mostly +x", "mostly -x", "mostly +y", "mostly -y"]
+    header = ["planner id", "model dx, dy (m)", "demonstrator dx, dy (m)"]
+    header += ["mostly +x", "mostly -x", "mostly +y", "mostly -y"]
     print("| " + " | ".join(header + ["path (m)"]) + " |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---" * len(header + ["path"]) + "|")
     for k, name in enumerate(names):
         share = [f"{(dominant[:, k] == d).mean():.0%}" for d in range(4)]
         dx, dy = disp[:, k].mean(axis=0)
-        print(f"| {name} | {dx:+.1f} | {dy:+.1f} | {' | '.join(share)} | {length[:, k].mean():.1f} |")
+        demo = "-"
+        if k < network.config.num_planners:
+            ddx, ddy = demonstrator_displacement(states, name, network.config.pred_horizon)
+            demo = f"{ddx:+.1f}, {ddy:+.1f}"
+        row = [name, f"{dx:+.1f}, {dy:+.1f}", demo, *share, f"{length[:, k].mean():.1f}"]
+        print("| " + " | ".join(row) + " |")
 
 
 if __name__ == "__main__":

@@ -192,6 +192,11 @@ impl PyEpisode {
             .map_err(|e| RerankError::new_err(e.to_string()))
     }
 
+    /// An independent copy of the episode (its planner state is not copied).
+    fn copy(&self) -> Self {
+        Self { ep: self.ep.clone(), seed: self.seed, planner: None, history: None }
+    }
+
     /// Whether the episode has ended.
     #[getter]
     fn finished(&self) -> bool {
