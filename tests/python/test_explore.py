@@ -1,6 +1,7 @@
 """The policy-driven exploration loop (PCDP and DARE proposers) on a real episode."""
 
 import pytest
+
 from pcdp.explore import run_episode
 from pcdp.model import PolicyNetwork
 from pcdp.policy import Policy
