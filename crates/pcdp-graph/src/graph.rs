@@ -109,6 +109,12 @@ impl LatticeGraph {
         g
     }
 
+    /// The full-knowledge graph of a ground truth (no frontiers, so no utility), grown from
+    /// `start`.
+    pub fn full_knowledge(truth: &OccupancyGrid, start: CellXY, config: GraphConfig) -> Self {
+        Self::build(truth, &FrontierSet::new(truth, start), start, config, &[])
+    }
+
     /// Applies one sensing: `revealed` are the row-major indices of the cells it revealed (see
     /// `pcdp_map::Scan`), `frontiers` already updated with them.
     pub fn update(&mut self, belief: &OccupancyGrid, frontiers: &FrontierSet, revealed: &[u32]) {

@@ -194,7 +194,12 @@ impl PyEpisode {
 
     /// An independent copy of the episode (its planner state is not copied).
     fn copy(&self) -> Self {
-        Self { ep: self.ep.clone(), seed: self.seed, planner: None, history: None }
+        Self {
+            ep: self.ep.clone(),
+            seed: self.seed,
+            planner: None,
+            history: None,
+        }
     }
 
     /// Whether the episode has ended.

@@ -119,7 +119,7 @@ impl Episode {
                 if config.agents != 1 {
                     return Err(EpisodeError::RandomStartNeedsOneAgent(config.agents));
                 }
-                let full = pcdp_sim_full_nodes(&map, config.graph);
+                let full = full_knowledge_nodes(&map, config.graph);
                 let cell = full[rng.random_range(0..full.len())];
                 (World::starting_at(map, config.graph, cell), Vec::new())
             }
@@ -308,9 +308,8 @@ impl Episode {
 }
 
 /// Lattice cells of the full-knowledge graph's nodes (random starts draw from these).
-fn pcdp_sim_full_nodes(map: &MapFile, config: GraphConfig) -> Vec<CellXY> {
-    let frontiers = pcdp_map::FrontierSet::new(&map.truth, map.start);
-    let g = pcdp_graph::LatticeGraph::build(&map.truth, &frontiers, map.start, config, &[]);
+fn full_knowledge_nodes(map: &MapFile, config: GraphConfig) -> Vec<CellXY> {
+    let g = pcdp_graph::LatticeGraph::full_knowledge(&map.truth, map.start, config);
     g.nodes().iter().map(|&id| g.lattice().cell(id)).collect()
 }
 

@@ -1,7 +1,7 @@
 //! `pcdp maps info`: what a map file holds, including its full-knowledge graph.
 
 use pcdp_graph::{GraphConfig, LatticeGraph};
-use pcdp_map::{CELL_SIZE_M, Cell, FrontierSet, MapFile};
+use pcdp_map::{CELL_SIZE_M, Cell, MapFile};
 use serde::Serialize;
 
 /// Summary of one map.
@@ -33,8 +33,7 @@ pub struct MapInfo {
 pub fn map_info(map: &MapFile) -> MapInfo {
     let t = &map.truth;
     let free_cells = t.count(Cell::Free);
-    let frontiers = FrontierSet::new(t, map.start);
-    let graph = LatticeGraph::build(t, &frontiers, map.start, GraphConfig::default(), &[]);
+    let graph = LatticeGraph::full_knowledge(t, map.start, GraphConfig::default());
     MapInfo {
         width_cells: t.width(),
         height_cells: t.height(),

@@ -19,7 +19,7 @@ use pcdp_graph::line_of_sight::{Sight, sight};
 use pcdp_graph::paths::nearest_useful;
 use pcdp_graph::{LatticeGraph, LatticeId};
 use pcdp_map::frontier::FRONTIER_BIN_CELLS;
-use pcdp_map::{Cell, CellXY, FrontierSet, OccupancyGrid};
+use pcdp_map::{Cell, CellXY, OccupancyGrid};
 
 use super::coverage::{
     CompactGraph, CoverProblem, CoverageRouter, PathTable, route_path, signature,
@@ -78,14 +78,7 @@ impl GroundTruth {
 impl Setup {
     fn new(world: &World, key: (usize, usize, CellXY)) -> Self {
         let truth = &world.map.truth;
-        let frontiers = FrontierSet::new(truth, world.map.start);
-        let tg = LatticeGraph::build(
-            truth,
-            &frontiers,
-            world.graph.start(),
-            *world.graph.config(),
-            &[],
-        );
+        let tg = LatticeGraph::full_knowledge(truth, world.graph.start(), *world.graph.config());
         let mut table = PathTable::new(CompactGraph::new(&tg));
         table.fill_all();
         let (walls, bins) = wall_targets(truth, tg.connected_mask(), world.map.start);
