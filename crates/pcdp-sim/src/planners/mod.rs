@@ -48,18 +48,17 @@ pub const DEMONSTRATOR_CLASSES: [&str; 8] = [
     "ground_truth",
 ];
 
-/// Names accepted by [`planner_by_name`].
-pub const PLANNER_NAMES: &[&str] = &[
-    "nearest",
-    "nbvp",
-    "info_gain",
-    "directional_+x",
-    "directional_-x",
-    "directional_+y",
-    "directional_-y",
-    "tare",
-    "ground_truth",
-];
+/// Names accepted by [`planner_by_name`]: the demonstrator classes, then the `nbvp` baseline.
+pub const PLANNER_NAMES: &[&str] = &{
+    let mut names = [""; DEMONSTRATOR_CLASSES.len() + 1];
+    let mut i = 0;
+    while i < DEMONSTRATOR_CLASSES.len() {
+        names[i] = DEMONSTRATOR_CLASSES[i];
+        i += 1;
+    }
+    names[i] = "nbvp";
+    names
+};
 
 /// The planner called `name`, seeded; `None` for an unknown name.
 pub fn planner_by_name(name: &str, seed: u64) -> Option<Box<dyn Planner>> {
