@@ -18,6 +18,8 @@ pub struct World {
     pub sensor: Sensor,
     /// Free cells reachable from the start in the truth (the explored-rate denominator).
     reachable_free: usize,
+    /// Free cells of the belief (kept up to date from each scan).
+    known_free: usize,
 }
 
 impl World {
@@ -37,6 +39,7 @@ impl World {
         // Frontier bins follow the map's start; the lattice is the same from any node.
         let frontiers = FrontierSet::new(&belief, map.start);
         let graph = LatticeGraph::build(&belief, &frontiers, first, config, &[]);
+        let known_free = belief.count(Cell::Free);
         let reachable_free = map
             .truth
             .free_component(map.start)
@@ -50,6 +53,7 @@ impl World {
             graph,
             sensor,
             reachable_free,
+            known_free,
         }
     }
 
@@ -65,6 +69,11 @@ impl World {
     pub fn sense_only(&mut self, node: LatticeId) -> Scan {
         let at = self.graph.lattice().cell(node);
         let scan = self.sensor.sense(&self.map.truth, &mut self.belief, at);
+        self.known_free += scan
+            .revealed
+            .iter()
+            .filter(|&&i| self.belief.get_index(i as usize) == Cell::Free)
+            .count();
         self.frontiers.update(&self.belief, &scan.revealed);
         scan
     }
@@ -77,8 +86,7 @@ impl World {
 
     /// Known free cells over free cells reachable from the start in the truth.
     pub fn explored_rate(&self) -> f64 {
-        let known_free = self.belief.count(Cell::Free);
-        known_free as f64 / self.reachable_free.max(1) as f64
+        self.known_free as f64 / self.reachable_free.max(1) as f64
     }
 
     /// Whether exploration is done for agents at `agents`: no node they can reach by graph

@@ -76,6 +76,17 @@ fn agents_never_end_a_step_on_the_same_node() {
                 assert!(ep.world.graph.neighbours(f).any(|n| n == ep.agents[a]));
             }
             steps += 1;
+            // The explored rate, kept up to date from each scan, equals a recount of the belief.
+            let w = &ep.world;
+            let reachable = w
+                .map
+                .truth
+                .free_component(w.map.start)
+                .iter()
+                .filter(|&&b| b)
+                .count();
+            let recount = w.belief.count(pcdp_map::Cell::Free) as f64 / reachable as f64;
+            assert_eq!(w.explored_rate(), recount);
         }
         assert!(steps > 5);
     }
