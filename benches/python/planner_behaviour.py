@@ -9,7 +9,13 @@ frame: +x = image right, +y = image down) of the model and of the demonstrator, 
 model's trajectories whose displacement points along +x / -x / +y / -y most, and its mean path
 length.
 
-    python benches/python/planner_behaviour.py --checkpoint CKPT [--maps DIR] [--episodes 40]
+With ``--demos DIR`` (demonstrations on held-out maps, e.g. ``pcdp demos --maps`` a folder of the
+validation maps), it also prints the cross-conditioning matrix: the denoising loss (same noise and
+timesteps in every column) of each demonstrator's windows when the model is conditioned on each
+id. A model that uses the planner id has its row minimum on the diagonal; one that ignores it has
+flat rows.
+
+    python benches/python/planner_behaviour.py --checkpoint CKPT [--maps DIR] [--episodes 40] [--demos DIR]
 """
 
 from __future__ import annotations
@@ -21,8 +27,10 @@ import numpy as np
 import torch
 
 from pcdp import _core
+from pcdp.actions import encode_actions
 from pcdp.checkpoint import load_checkpoint
 from pcdp.data import Batch
+from pcdp.diffusion import make_scheduler
 from pcdp.policy import RECOMMENDED_DDIM_STEPS, Policy
 
 LATTICE_M = 4.0
@@ -75,6 +83,46 @@ def demonstrator_displacement(states: list, planner: str, steps: int) -> np.ndar
     return np.mean(out, axis=0)
 
 
+@torch.no_grad()
+def conditioning_losses(network, demos: Path, windows: int, seed: int) -> np.ndarray:
+    """Loss [P, P + 1]: windows of demonstrator p (rows) denoised under id q (columns, null last)."""
+    dataset = _core.Dataset(str(demos))
+    planner = np.asarray(dataset.planner_index())
+    scheduler = make_scheduler("ddpm")
+    rng = np.random.default_rng(seed)
+    p_count = network.config.num_planners
+    out = np.zeros((p_count, p_count + 1))
+    for p in range(p_count):
+        own = np.nonzero(planner == p)[0]
+        pick = np.sort(rng.choice(own, min(windows, len(own)), replace=False))
+        chunks = np.array_split(pick, max(1, len(pick) // 128))
+        for chunk in chunks:
+            batch = Batch.from_numpy(dataset.batch(chunk))
+            nodes = network.encode_nodes(batch)
+            clean = encode_actions(batch.actions)
+            g = torch.Generator().manual_seed(seed + p)
+            noise = torch.randn(clean.shape, generator=g)
+            t = torch.randint(0, scheduler.config.num_train_timesteps, (len(batch),), generator=g)
+            noisy = scheduler.add_noise(clean, noise, t)
+            for q in range(p_count + 1):
+                ids = torch.full((len(batch),), q)
+                memory = network.memory(network.pool(nodes, ids), ids)
+                err = (network.predict_noise(noisy, t, memory) - noise) ** 2
+                out[p, q] += float(err.mean()) / len(chunks)
+    return out
+
+
+def print_conditioning_table(losses: np.ndarray, names: list[str]) -> None:
+    print("\nDenoising loss of held-out windows (rows: demonstrator; columns: id conditioned on)")
+    print("| demonstrator | " + " | ".join(names) + " | own id best |")
+    print("|---" * (len(names) + 2) + "|")
+    for p, row in enumerate(losses):
+        cells = [f"**{v:.4f}**" if q == p else f"{v:.4f}" for q, v in enumerate(row)]
+        print(f"| {names[p]} | " + " | ".join(cells) + f" | {'yes' if np.argmin(row) == p else 'no'} |")
+    wins = sum(int(np.argmin(row) == p) for p, row in enumerate(losses))
+    print(f"own id gives the lowest loss in {wins} of {len(losses)} rows")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--checkpoint", required=True)
@@ -87,6 +135,8 @@ def main() -> None:
     p.add_argument("--warmup", type=int, default=30, help="up to this many nearest steps first")
     p.add_argument("--steps", type=int, default=RECOMMENDED_DDIM_STEPS)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--demos", type=Path, help="held-out demonstrations for the cross-conditioning matrix")
+    p.add_argument("--windows", type=int, default=384, help="windows per demonstrator in the matrix")
     args = p.parse_args()
     torch.set_num_threads(1)
     network, _ = load_checkpoint(args.checkpoint)
@@ -114,6 +164,8 @@ def main() -> None:
             demo = f"{ddx:+.1f}, {ddy:+.1f}"
         row = [name, f"{dx:+.1f}, {dy:+.1f}", demo, *share, f"{length[:, k].mean():.1f}"]
         print("| " + " | ".join(row) + " |")
+    if args.demos is not None:
+        print_conditioning_table(conditioning_losses(network, args.demos, args.windows, args.seed), names)
 
 
 if __name__ == "__main__":

@@ -62,7 +62,18 @@ by the neighbour mean (a constant sparse matrix product, about 17x cheaper per l
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """Sizes of the graph encoder and the denoiser, horizons, and the planner vocabulary."""
+    """Sizes of the graph encoder and the denoiser, horizons, and the planner vocabulary.
+
+    ``position_octaves``: node positions also enter the encoder as sines and cosines at this many
+    wavelengths (16 m, 32 m, ...), so a small network can tell its neighbours' offsets apart (0:
+    DARE's raw features only).
+
+    ``planner_pooling``: the planner embedding also biases the query of the encoder's pooling
+    cross-attention, so each planner id reads its own latent from the same node states (the
+    planner picks *which* frontier matters, not only how to move). Without it the latent is
+    planner-agnostic and only the denoiser sees the planner, as REFERENCE.md A states it; the
+    ``cpu`` preset turns it on (see ``benches/python/planner_behaviour.py`` for the effect).
+    """
 
     node_features: int = 5
     encoder_dim: int = 256
@@ -70,6 +81,7 @@ class ModelConfig:
     encoder_heads: int = 4
     encoder_ff: int = 512
     encoder_mixing: str = "attention"
+    position_octaves: int = 0
     max_degree: int = 25
     model_dim: int = 256
     denoiser_layers: int = 8
@@ -80,6 +92,7 @@ class ModelConfig:
     pred_horizon: int = 8
     action_dim: int = 10
     condition_on_planner: bool = True
+    planner_pooling: bool = False
     planners: tuple[str, ...] = PLANNERS
 
     def __post_init__(self) -> None:
@@ -118,6 +131,20 @@ class ModelConfig:
             isinstance(self.condition_on_planner, bool),
             f"condition_on_planner must be a bool, got {self.condition_on_planner!r}",
         )
+        _check(
+            isinstance(self.position_octaves, int)
+            and not isinstance(self.position_octaves, bool)
+            and 0 <= self.position_octaves <= 16,
+            f"position_octaves must be an integer in 0..=16, got {self.position_octaves!r}",
+        )
+        _check(
+            isinstance(self.planner_pooling, bool),
+            f"planner_pooling must be a bool, got {self.planner_pooling!r}",
+        )
+        _check(
+            self.condition_on_planner or not self.planner_pooling,
+            "planner_pooling needs condition_on_planner (the pooling query is biased by the planner)",
+        )
         planners = tuple(self.planners)
         _check(
             len(planners) > 0 and all(isinstance(p, str) and p for p in planners),
@@ -151,11 +178,16 @@ class ModelConfig:
                 denoiser_heads=4,
                 denoiser_ff=256,
                 dropout=0.1,
+                planner_pooling=True,
+                position_octaves=6,
             ),
         }
         if name not in presets:
             raise ConfigError(f"unknown model preset {name!r}; expected one of {sorted(presets)}")
-        return cls(**{**presets[name], **overrides})
+        settings = {**presets[name], **overrides}
+        if not settings.get("condition_on_planner", True) and "planner_pooling" not in overrides:
+            settings["planner_pooling"] = False  # the DARE baseline of a preset has no planner at all
+        return cls(**settings)
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)

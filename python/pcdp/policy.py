@@ -1,7 +1,8 @@
 """The policy API: K candidate trajectories per agent from one observation each.
 
-Each agent's two frames are encoded once; the latents (and the static memory rows) are repeated
-K times, and every denoising step runs one batched pass over all ``A x K`` candidates.
+Each agent's two frames are encoded once; their node states are pooled once per candidate's
+planner id (with ``planner_pooling``, else once and repeated K times), and every denoising step
+runs one batched pass over all ``A x K`` candidates.
 
 - PCDP: ``K = 8`` candidates, one per planner id (:meth:`Policy.planner_candidates`).
 - DARE baseline: ``K`` unconditioned stochastic samples (:meth:`Policy.unconditioned_candidates`):
@@ -51,8 +52,7 @@ class Policy:
         a, k = planner.shape
         if len(obs) != a:
             raise ValueError(f"planner ids are for {a} agents but the observation has {len(obs)}")
-        z = self.network.encode(obs)  # [A, T_o, D]
-        memory = self.network.memory(z.repeat_interleave(k, dim=0), planner.reshape(-1))
+        memory = self.candidate_memory(obs, planner)
         shape = (a * k, self.config.pred_horizon, self.config.action_dim)
 
         def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
@@ -60,6 +60,18 @@ class Policy:
 
         x = sample(eps, shape, self.scheduler, generator=generator, device=self.device)
         return x.view(a, k, self.config.pred_horizon, self.config.action_dim)
+
+    def candidate_memory(self, obs, planner: torch.Tensor) -> torch.Tensor:
+        """The denoiser's static memory for every (agent, candidate) pair, ``[A * K, S, D]``: the
+        agents' frames encoded once, pooled per planner id (with ``planner_pooling``, else once)."""
+        k = planner.shape[1]
+        ids = planner.reshape(-1)
+        nodes = self.network.encode_nodes(obs)
+        if self.network.pool_query is None:
+            z = self.network.pool(nodes, None).repeat_interleave(k, dim=0)
+        else:
+            z = self.network.pool(nodes.repeat_interleave(k), ids)
+        return self.network.memory(z, ids)
 
     def sample(
         self,

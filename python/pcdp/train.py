@@ -176,7 +176,7 @@ def training_loss(
     planner = None
     if network.config.condition_on_planner:
         planner = planner_dropout(batch.planner, dropout_rate, network.config.null_planner_id, generator)
-    memory = network.memory(network.encode(batch), planner)
+    memory = network.memory(network.encode(batch, planner), planner)
     actions = encode_actions(batch.actions)
     return diffusion_loss(lambda x, t: network.predict_noise(x, t, memory), actions, scheduler, generator)
 

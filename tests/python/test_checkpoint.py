@@ -54,7 +54,8 @@ def test_vocabulary_mismatch_is_an_error(tiny_config, tmp_path):
 
 def test_unconditioned_checkpoint_does_not_fit_conditioned_model(tiny_config, tmp_path):
     path = tmp_path / "dare.safetensors"
-    save_checkpoint(path, PolicyNetwork(replace(tiny_config, condition_on_planner=False)))
+    dare = replace(tiny_config, condition_on_planner=False, planner_pooling=False)
+    save_checkpoint(path, PolicyNetwork(dare))
     with pytest.raises(CheckpointError, match="unexpected|missing|shape"):
         load_weights(path, PolicyNetwork(tiny_config))
 

@@ -3,6 +3,7 @@ import torch
 import torch.nn.functional as F
 
 from pcdp.actions import encode_actions
+from pcdp.config import ConfigError, ModelConfig
 from pcdp.data import Batch, synthetic_batch
 from pcdp.diffusion import diffusion_loss, make_scheduler
 from pcdp.model import GraphEncoder, PlannerEmbedding, PolicyNetwork, planner_dropout
@@ -108,10 +109,29 @@ def test_planner_condition_changes_prediction_and_null_is_default(tiny_config):
     torch.testing.assert_close(net(b, x, t, None), net(b, x, t, torch.tensor([8, 8])))
 
 
+def test_planner_pooling_gives_each_planner_its_own_latent(tiny_config):
+    from dataclasses import replace
+
+    b = synthetic_batch(3, num_nodes=20, seed=1)
+    a, c = torch.zeros(3, dtype=torch.long), torch.full((3,), 4)
+    net = PolicyNetwork(tiny_config).eval()
+    assert tiny_config.planner_pooling
+    assert not torch.allclose(net.encode(b, a), net.encode(b, c))
+    torch.testing.assert_close(net.encode(b, None), net.encode(b, torch.full((3,), 8)))
+    plain = PolicyNetwork(replace(tiny_config, planner_pooling=False)).eval()
+    torch.testing.assert_close(plain.encode(b, a), plain.encode(b, c))
+
+
+def test_planner_pooling_needs_a_planner():
+    with pytest.raises(ConfigError, match="planner_pooling needs condition_on_planner"):
+        ModelConfig.preset("cpu", condition_on_planner=False, planner_pooling=True)
+    assert not ModelConfig.preset("cpu", condition_on_planner=False).planner_pooling
+
+
 def test_unconditioned_network_ignores_planner(tiny_config):
     from dataclasses import replace
 
-    net = PolicyNetwork(replace(tiny_config, condition_on_planner=False)).eval()
+    net = PolicyNetwork(replace(tiny_config, condition_on_planner=False, planner_pooling=False)).eval()
     assert net.planner is None
     b = synthetic_batch(2, num_nodes=20, seed=1)
     x, t = torch.randn(2, 8, 10), torch.tensor([3, 3])
@@ -151,7 +171,7 @@ def test_a_few_optimisation_steps_lower_the_loss(tiny_config):
 
     def loss_at(seed):
         g = torch.Generator().manual_seed(seed)
-        mem = net.memory(net.encode(b), b.planner)
+        mem = net.memory(net.encode(b, b.planner), b.planner)
         return diffusion_loss(lambda x, t: net.predict_noise(x, t, mem), acts, sched, g)
 
     with torch.no_grad():

@@ -1,9 +1,10 @@
 from dataclasses import replace
 
+import pytest
 import torch
 
 from pcdp.actions import offset_index, valid_offsets
-from pcdp.data import synthetic_batch
+from pcdp.data import BATCH_KEYS, Batch, synthetic_batch
 from pcdp.diffusion import make_scheduler
 from pcdp.model import PolicyNetwork
 from pcdp.policy import Policy
@@ -27,8 +28,24 @@ def test_sampling_is_seeded_and_batched_consistently(tiny_config):
     assert a.abs().max() <= 1.0
 
 
+@pytest.mark.parametrize("planner_pooling", [True, False])
+def test_candidate_memory_matches_the_training_path(tiny_config, planner_pooling):
+    """Encoding each agent once and pooling per candidate gives what training computes for the
+    agent's observation repeated per planner id."""
+    net = PolicyNetwork(replace(tiny_config, planner_pooling=planner_pooling)).eval()
+    policy = Policy(net, "ddim", 2)
+    batch = synthetic_batch(3, num_nodes=25, seed=2)
+    obs = batch.observation()
+    ids = torch.tensor([[0, 3, 8], [2, 2, 7], [8, 1, 5]])
+    repeated = Batch(**{f: getattr(obs, f).repeat_interleave(3, dim=0) for f in BATCH_KEYS[:4]})
+    with torch.no_grad():
+        expect = net.memory(net.encode(repeated, ids.reshape(-1)), ids.reshape(-1))
+        got = policy.candidate_memory(obs, ids)
+    torch.testing.assert_close(got, expect, rtol=1e-5, atol=1e-6)
+
+
 def test_dare_candidates_unconditioned(tiny_config):
-    net = PolicyNetwork(replace(tiny_config, condition_on_planner=False))
+    net = PolicyNetwork(replace(tiny_config, condition_on_planner=False, planner_pooling=False))
     policy = Policy(net, "ddim", 4)
     obs = synthetic_batch(2, num_nodes=20, seed=0).observation()
     out = policy.unconditioned_candidates(obs, k=8, generator=torch.Generator().manual_seed(0))

@@ -11,8 +11,13 @@ slots that point at a padding node are masked as well, and the cross-attention m
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import torch
 from torch import nn
+
+from ..actions import FEATURE_SCALE_M
 
 
 class NeighbourAttention(nn.Module):
@@ -77,12 +82,39 @@ class EncoderLayer(nn.Module):
         return x + self.drop(self.ff(self.norm2(x)))
 
 
+@dataclass
+class EncodedNodes:
+    """Node states of a batch of frames, before pooling: what :meth:`GraphEncoder.pool` reads."""
+
+    nodes: torch.Tensor  # [B, T, N, D]
+    padding: torch.Tensor  # [B, T, N], true for padding nodes
+    current: torch.Tensor  # [B, T, D], the state of each frame's current node
+
+    def repeat_interleave(self, k: int) -> EncodedNodes:
+        """Each row repeated ``k`` times (to pool it under ``k`` planner ids)."""
+        rows = (self.nodes, self.padding, self.current)
+        return EncodedNodes(*(v.repeat_interleave(k, dim=0) for v in rows))
+
+
+def fourier_positions(xy: torch.Tensor, octaves: int) -> torch.Tensor:
+    """Sines and cosines of node positions [R, 2] (feature units, ``dx / 192 m``) at wavelengths of
+    ``16 m * 2**k``, k < ``octaves`` -> [R, 4 * octaves]. The shortest wavelength separates the 25
+    offsets of the 5 x 5 neighbourhood (4 m apart), which the raw ``dx / 192 m`` (0.02 per lattice
+    step) leaves to the first layer's weights to resolve."""
+    wavelength = 16.0 * 2.0 ** torch.arange(octaves, dtype=xy.dtype, device=xy.device)
+    angles = (xy * FEATURE_SCALE_M)[..., None] * (2 * math.pi / wavelength)  # [R, 2, O]
+    return torch.cat([angles.sin(), angles.cos()], dim=-1).flatten(-2)
+
+
 class GraphEncoder(nn.Module):
     """Observation frames [B, T, N, F] -> latents [B, T, out_dim].
 
     Real nodes of all frames are packed into one [R, D] tensor (padding is never computed, which
     matters when early-episode graphs share a batch with full ones); neighbour indices are mapped
-    to packed rows.
+    to packed rows. With ``position_octaves`` the node positions are also given as Fourier
+    features (:func:`fourier_positions`). :meth:`encode_nodes` runs the layers, :meth:`pool` the
+    cross-attention from the current node, whose query may carry a bias (the planner's, with
+    ``planner_pooling``).
     """
 
     def __init__(
@@ -95,18 +127,20 @@ class GraphEncoder(nn.Module):
         out_dim: int,
         dropout: float = 0.0,
         mixing: str = "attention",
+        position_octaves: int = 0,
     ) -> None:
         super().__init__()
         self.mixing = mixing
-        self.embed = nn.Linear(node_features, dim)
+        self.position_octaves = position_octaves
+        self.embed = nn.Linear(node_features + 4 * position_octaves, dim)
         self.layers = nn.ModuleList(EncoderLayer(dim, heads, ff, dropout, mixing) for _ in range(layers))
         self.norm = nn.LayerNorm(dim)
-        self.pool = nn.MultiheadAttention(dim, heads, batch_first=True)
+        self.pool_attn = nn.MultiheadAttention(dim, heads, batch_first=True)
         self.proj = nn.Linear(dim, out_dim)
 
-    def forward(
+    def encode_nodes(
         self, features: torch.Tensor, node_mask: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor
-    ) -> torch.Tensor:
+    ) -> EncodedNodes:
         b, t, n, f = features.shape
         g = b * t
         mask = node_mask.reshape(g * n)
@@ -118,16 +152,36 @@ class GraphEncoder(nn.Module):
         valid = (nbr >= 0) & (nbr < n) & mask[flat_nbr]
         valid[:, 0] |= ~valid.any(-1)  # keep softmax finite for a node without edges
         index = torch.where(valid, packed[flat_nbr], real.new_zeros(()) + packed[real][:, None])
-        x = self.embed(features.reshape(g * n, f)[real])
+        x = features.reshape(g * n, f)[real]
+        if self.position_octaves:
+            x = torch.cat([x, fourier_positions(x[:, :2], self.position_octaves)], dim=-1)
+        x = self.embed(x)
         graph = (index, valid) if self.mixing == "attention" else (neighbour_mean(index, valid),)
         for layer in self.layers:
             x = layer(x, graph)
         x = self.norm(x)
         dense = x.new_zeros(g * n, x.shape[-1]).index_copy(0, real, x).view(g, n, -1)
-        cur = current.reshape(g)
-        query = dense[torch.arange(g, device=x.device), cur][:, None]  # [G, 1, D]
-        z, _ = self.pool(query, dense, dense, key_padding_mask=~node_mask.reshape(g, n), need_weights=False)
+        cur = dense[torch.arange(g, device=x.device), current.reshape(g)]  # [G, D]
+        return EncodedNodes(dense.view(b, t, n, -1), ~node_mask, cur.view(b, t, -1))
+
+    def pool(self, encoded: EncodedNodes, query_bias: torch.Tensor | None = None) -> torch.Tensor:
+        """Cross-attention from the current node (plus ``query_bias`` [B, D]) -> latents [B, T, out]."""
+        b, t, n, d = encoded.nodes.shape
+        query = encoded.current if query_bias is None else encoded.current + query_bias[:, None]
+        nodes = encoded.nodes.reshape(b * t, n, d)
+        z, _ = self.pool_attn(
+            query.reshape(b * t, 1, d),
+            nodes,
+            nodes,
+            key_padding_mask=encoded.padding.reshape(b * t, n),
+            need_weights=False,
+        )
         return self.proj(z[:, 0]).view(b, t, -1)
+
+    def forward(
+        self, features: torch.Tensor, node_mask: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor
+    ) -> torch.Tensor:
+        return self.pool(self.encode_nodes(features, node_mask, neighbours, current))
 
 
 def neighbour_mean(index: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:

@@ -7,7 +7,7 @@ Example::
     >>> from pcdp.data import synthetic_batch
     >>> net = PolicyNetwork(ModelConfig.preset("cpu")).eval()
     >>> batch = synthetic_batch(2, num_nodes=30, seed=0)
-    >>> z = net.encode(batch)
+    >>> z = net.encode(batch, batch.planner)
     >>> memory = net.memory(z, batch.planner)
     >>> noise = net.predict_noise(torch.zeros(2, 8, 10), torch.tensor([5, 5]), memory)
     >>> noise.shape
@@ -22,7 +22,7 @@ from torch import nn
 from ..config import ModelConfig
 from .conditioning import PlannerEmbedding
 from .denoiser import Denoiser
-from .encoder import GraphEncoder
+from .encoder import EncodedNodes, GraphEncoder
 
 
 class PolicyNetwork(nn.Module):
@@ -37,9 +37,13 @@ class PolicyNetwork(nn.Module):
             config.encoder_ff,
             config.model_dim,
             mixing=config.encoder_mixing,
+            position_octaves=config.position_octaves,
         )
         self.planner = (
             PlannerEmbedding(config.num_planners, config.model_dim) if config.condition_on_planner else None
+        )
+        self.pool_query = (
+            nn.Linear(config.model_dim, config.encoder_dim, bias=False) if config.planner_pooling else None
         )
         cond_tokens = 1 + config.obs_horizon + (1 if config.condition_on_planner else 0)
         self.denoiser = Denoiser(
@@ -60,18 +64,33 @@ class PolicyNetwork(nn.Module):
         for layer in self.encoder.layers:
             layer.attn.forward = torch.compile(layer.attn.forward, dynamic=True)
 
-    def encode(self, obs) -> torch.Tensor:
-        """Observation frames (a :class:`pcdp.data.Batch`) -> latents Z [B, T_o, model_dim]."""
-        return self.encoder(obs.features, obs.node_mask, obs.neighbours, obs.current)
+    def encode_nodes(self, obs) -> EncodedNodes:
+        """Observation frames (a :class:`pcdp.data.Batch`) -> node states, before pooling."""
+        return self.encoder.encode_nodes(obs.features, obs.node_mask, obs.neighbours, obs.current)
+
+    def pool(self, nodes: EncodedNodes, planner: torch.Tensor | None) -> torch.Tensor:
+        """Node states and planner ids -> latents Z [B, T_o, model_dim] (ids matter with
+        ``planner_pooling`` only; None is the null id)."""
+        if self.pool_query is None:
+            return self.encoder.pool(nodes)
+        return self.encoder.pool(nodes, self.pool_query(self.planner(self._ids(planner, len(nodes.current)))))
+
+    def encode(self, obs, planner: torch.Tensor | None = None) -> torch.Tensor:
+        """Observation frames -> latents Z [B, T_o, model_dim] under planner ids ``planner`` [B]."""
+        return self.pool(self.encode_nodes(obs), planner)
 
     def memory(self, z: torch.Tensor, planner: torch.Tensor | None) -> torch.Tensor:
         """The static memory rows for latents ``z`` and planner ids (ignored without conditioning)."""
         tokens = [z]
         if self.planner is not None:
-            if planner is None:
-                planner = torch.full((z.shape[0],), self.planner.null_id, dtype=torch.long, device=z.device)
-            tokens.append(self.planner(planner)[:, None])
+            tokens.append(self.planner(self._ids(planner, z.shape[0]))[:, None])
         return self.denoiser.static_memory(torch.cat(tokens, dim=1))
+
+    def _ids(self, planner: torch.Tensor | None, rows: int) -> torch.Tensor:
+        if planner is None:
+            device = self.denoiser.pos_emb.device
+            return torch.full((rows,), self.planner.null_id, dtype=torch.long, device=device)
+        return planner
 
     def predict_noise(
         self, sample: torch.Tensor, timesteps: torch.Tensor, memory: torch.Tensor
@@ -81,7 +100,7 @@ class PolicyNetwork(nn.Module):
     def forward(
         self, obs, sample: torch.Tensor, timesteps: torch.Tensor, planner: torch.Tensor | None
     ) -> torch.Tensor:
-        return self.predict_noise(sample, timesteps, self.memory(self.encode(obs), planner))
+        return self.predict_noise(sample, timesteps, self.memory(self.encode(obs, planner), planner))
 
 
 def count_parameters(module: nn.Module) -> int:
