@@ -27,7 +27,7 @@ from pcdp.train import training_loss
 def time_train_step(net: PolicyNetwork, batch, repeats: int) -> float:
     net.train()
     opt = torch.optim.AdamW(net.parameters(), lr=1e-4, betas=(0.9, 0.95), weight_decay=1e-3)
-    scheduler = make_scheduler("ddpm")
+    scheduler = make_scheduler("ddpm", prediction=net.config.prediction)
     gen = torch.Generator().manual_seed(0)
     times = []
     for i in range(repeats + 1):

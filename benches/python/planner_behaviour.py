@@ -88,7 +88,7 @@ def conditioning_losses(network, demos: Path, windows: int, seed: int) -> np.nda
     """Loss [P, P + 1]: windows of demonstrator p (rows) denoised under id q (columns, null last)."""
     dataset = _core.Dataset(str(demos))
     planner = np.asarray(dataset.planner_index())
-    scheduler = make_scheduler("ddpm")
+    scheduler = make_scheduler("ddpm", prediction=network.config.prediction)
     rng = np.random.default_rng(seed)
     p_count = network.config.num_planners
     out = np.zeros((p_count, p_count + 1))
@@ -107,7 +107,8 @@ def conditioning_losses(network, demos: Path, windows: int, seed: int) -> np.nda
             for q in range(p_count + 1):
                 ids = torch.full((len(batch),), q)
                 memory = network.memory(network.pool(nodes, ids), ids)
-                err = (network.predict_noise(noisy, t, memory) - noise) ** 2
+                target = noise if network.config.prediction == "epsilon" else clean
+                err = (network.predict_noise(noisy, t, memory) - target) ** 2
                 out[p, q] += float(err.mean()) / len(chunks)
     return out
 

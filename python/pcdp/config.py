@@ -55,6 +55,9 @@ def _fraction(name: str, value: Any, *, closed_top: bool = False) -> None:
     _check(ok, f"{name} must be a number in [0, {top}, got {value!r}")
 
 
+PREDICTIONS = ("epsilon", "sample")
+"""What the denoiser predicts: the noise (DARE's choice) or the clean actions (see pcdp.diffusion)."""
+
 ENCODER_MIXING = ("attention", "mean")
 """How encoder nodes combine their graph neighbours: DARE's neighbour attention, or message passing
 by the neighbour mean (a constant sparse matrix product, about 17x cheaper per layer on CPU)."""
@@ -67,6 +70,15 @@ class ModelConfig:
     ``position_octaves``: node positions also enter the encoder as sines and cosines at this many
     wavelengths (16 m, 32 m, ...), so a small network can tell its neighbours' offsets apart (0:
     DARE's raw features only).
+
+    ``prediction``: what the denoiser predicts, ``"epsilon"`` (the noise, DARE's) or ``"sample"``
+    (the clean actions); see :mod:`pcdp.diffusion`. ``action_head``: an auxiliary classifier of the
+    8 actions from the latents and planner embedding, trained with cross-entropy beside the
+    diffusion loss (``TrainConfig.action_head_weight``) so the encoder learns what the actions
+    depend on in hundreds of steps rather than through the denoiser alone; sampling never uses it.
+    On this machine's one-hour budget an ``epsilon`` model without the head did not learn to use
+    the observation (sampled current-action accuracy 16% for ``nearest`` after 8000 steps);
+    ``sample`` with the head learns it (figures in ``benches/python/planner_behaviour.py``).
 
     ``planner_pooling``: the planner embedding also biases the query of the encoder's pooling
     cross-attention, so each planner id reads its own latent from the same node states (the
@@ -93,6 +105,8 @@ class ModelConfig:
     action_dim: int = 10
     condition_on_planner: bool = True
     planner_pooling: bool = False
+    prediction: str = "epsilon"
+    action_head: bool = False
     planners: tuple[str, ...] = PLANNERS
 
     def __post_init__(self) -> None:
@@ -138,6 +152,11 @@ class ModelConfig:
             f"position_octaves must be an integer in 0..=16, got {self.position_octaves!r}",
         )
         _check(
+            self.prediction in PREDICTIONS,
+            f"prediction must be one of {list(PREDICTIONS)}, got {self.prediction!r}",
+        )
+        _check(isinstance(self.action_head, bool), f"action_head must be a bool, got {self.action_head!r}")
+        _check(
             isinstance(self.planner_pooling, bool),
             f"planner_pooling must be a bool, got {self.planner_pooling!r}",
         )
@@ -180,6 +199,8 @@ class ModelConfig:
                 dropout=0.1,
                 planner_pooling=True,
                 position_octaves=6,
+                prediction="sample",
+                action_head=True,
             ),
         }
         if name not in presets:
@@ -224,6 +245,7 @@ class TrainConfig:
     ema_decay: float = 0.9999
     ema_warmup_power: float = 0.75
     planner_dropout: float = 0.1
+    action_head_weight: float = 1.0
     grad_clip: float = 1.0
     seed: int = 0
     val_every: int = 1000
@@ -252,6 +274,10 @@ class TrainConfig:
         _fraction("ema_decay", self.ema_decay)
         _check(self.ema_warmup_power > 0, f"ema_warmup_power must be positive, got {self.ema_warmup_power!r}")
         _fraction("planner_dropout", self.planner_dropout, closed_top=True)
+        _check(
+            self.action_head_weight >= 0,
+            f"action_head_weight must be >= 0, got {self.action_head_weight!r}",
+        )
         _check(self.grad_clip > 0, f"grad_clip must be positive, got {self.grad_clip!r}")
         _check(
             isinstance(self.seed, int) and self.seed >= 0, f"seed must be an integer >= 0, got {self.seed!r}"
@@ -266,7 +292,7 @@ class TrainConfig:
         if name == "cpu":
             steps = overrides.get("steps", 10_000)
             base = dict(
-                lr=5e-4,
+                lr=1e-3,
                 steps=steps,
                 warmup_steps=max(1, steps // 20),
                 ema_decay=0.999,

@@ -38,7 +38,7 @@ class Policy:
     ) -> None:
         self.network = network.eval()
         self.config = network.config
-        self.scheduler = make_scheduler(method, steps)
+        self.scheduler = make_scheduler(method, steps, network.config.prediction)
 
     @property
     def device(self) -> torch.device:

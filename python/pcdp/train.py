@@ -29,9 +29,10 @@ from typing import Any, Protocol
 
 import numpy as np
 import torch
+from torch.nn import functional as F
 from tqdm import tqdm
 
-from .actions import CURRENT_STEP, decode_actions, encode_actions
+from .actions import CURRENT_STEP, MAX_OFFSET, decode_actions, encode_actions
 from .checkpoint import save_checkpoint
 from .config import ModelConfig, TrainConfig
 from .data import BATCH_KEYS, Batch
@@ -171,14 +172,27 @@ def cosine_with_warmup(
 
 
 def training_loss(
-    network: PolicyNetwork, batch: Batch, scheduler, generator: torch.Generator, dropout_rate: float
+    network: PolicyNetwork,
+    batch: Batch,
+    scheduler,
+    generator: torch.Generator,
+    dropout_rate: float,
+    action_head_weight: float = 1.0,
 ) -> torch.Tensor:
+    """The diffusion loss, plus ``action_head_weight`` times the action head's cross-entropy when
+    the network has one."""
     planner = None
     if network.config.condition_on_planner:
         planner = planner_dropout(batch.planner, dropout_rate, network.config.null_planner_id, generator)
-    memory = network.memory(network.encode(batch, planner), planner)
+    z = network.encode(batch, planner)
+    memory = network.memory(z, planner)
     actions = encode_actions(batch.actions)
-    return diffusion_loss(lambda x, t: network.predict_noise(x, t, memory), actions, scheduler, generator)
+    loss = diffusion_loss(lambda x, t: network.predict_noise(x, t, memory), actions, scheduler, generator)
+    if network.action_head is not None and action_head_weight > 0:
+        logits = network.action_logits(z, planner)
+        target = batch.actions + MAX_OFFSET  # [B, T_p, 2] class of each component
+        loss = loss + action_head_weight * F.cross_entropy(logits.flatten(0, 2), target.flatten())
+    return loss
 
 
 @torch.no_grad()
@@ -188,7 +202,7 @@ def validate(
     """Loss (fixed noise and timesteps) and the accuracy of the sampled current action (DDIM)."""
     network.eval()
     gen = torch.Generator().manual_seed(seed)
-    scheduler = make_scheduler("ddpm")
+    scheduler = make_scheduler("ddpm", prediction=network.config.prediction)
     n = len(source)
     losses, correct, total = [], 0, 0
     policy = Policy(network, "ddim", RECOMMENDED_DDIM_STEPS)
@@ -229,7 +243,7 @@ def train(
     )
     lr_schedule = cosine_with_warmup(optimizer, train_cfg.warmup_steps, train_cfg.steps)
     generator = torch.Generator().manual_seed(train_cfg.seed)
-    scheduler = make_scheduler("ddpm")
+    scheduler = make_scheduler("ddpm", prediction=model_cfg.prediction)
     step = 0
     if state_path(out).exists() and not fresh:
         state = torch.load(state_path(out), weights_only=True)
@@ -271,7 +285,9 @@ def train(
     while step < train_cfg.steps:
         network.train()
         batch = train_source.sample(train_cfg.batch_size, generator)
-        loss = training_loss(network, batch, scheduler, generator, train_cfg.planner_dropout)
+        loss = training_loss(
+            network, batch, scheduler, generator, train_cfg.planner_dropout, train_cfg.action_head_weight
+        )
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(network.parameters(), train_cfg.grad_clip)

@@ -166,7 +166,7 @@ def test_a_few_optimisation_steps_lower_the_loss(tiny_config):
     net = PolicyNetwork(tiny_config)
     b = synthetic_batch(16, num_nodes=20, seed=0)
     acts = encode_actions(b.actions)
-    sched = make_scheduler("ddpm")
+    sched = make_scheduler("ddpm", prediction=tiny_config.prediction)
     opt = torch.optim.AdamW(net.parameters(), lr=3e-3)
 
     def loss_at(seed):
@@ -195,3 +195,32 @@ def test_neighbour_mean_matrix_averages_valid_neighbours():
     # Unsorted input gives the same matrix.
     m2 = neighbour_mean(index.flip(-1), valid.flip(-1)).to_dense()
     torch.testing.assert_close(m2, expect)
+
+
+def test_action_head_adds_a_cross_entropy_term(tiny_config):
+    from dataclasses import replace
+
+    from pcdp.train import training_loss
+
+    torch.manual_seed(0)
+    net = PolicyNetwork(tiny_config).eval()
+    b = synthetic_batch(4, num_nodes=20, seed=1)
+    z = net.encode(b, b.planner)
+    assert net.action_logits(z, b.planner).shape == (4, 8, 2, 5)
+    sched = make_scheduler("ddpm", prediction=tiny_config.prediction)
+    losses = [
+        training_loss(net, b, sched, torch.Generator().manual_seed(3), 0.0, action_head_weight=w).item()
+        for w in (0.0, 1.0)
+    ]
+    assert losses[1] > losses[0] + 0.5  # untrained: cross-entropy near log 5 per component
+    plain = PolicyNetwork(replace(tiny_config, action_head=False))
+    assert plain.action_head is None
+    with pytest.raises(ValueError, match="no action head"):
+        plain.action_logits(z, b.planner)
+
+
+def test_prediction_type_is_validated():
+    with pytest.raises(ConfigError, match="prediction must be one of"):
+        ModelConfig.preset("cpu", prediction="velocity")
+    assert ModelConfig.preset("paper").prediction == "epsilon"
+    assert ModelConfig.preset("cpu").prediction == "sample"

@@ -3,9 +3,9 @@ from dataclasses import replace
 import pytest
 import torch
 
-from pcdp.actions import offset_index, valid_offsets
+from pcdp.actions import decode_actions, encode_actions, offset_index, valid_offsets
 from pcdp.data import BATCH_KEYS, Batch, synthetic_batch
-from pcdp.diffusion import make_scheduler
+from pcdp.diffusion import diffusion_loss, make_scheduler, sample
 from pcdp.model import PolicyNetwork
 from pcdp.policy import Policy
 
@@ -68,3 +68,38 @@ def test_schedulers_match_the_paper():
     assert ddpm.config.prediction_type == "epsilon" and ddpm.config.clip_sample
     assert len(ddpm.timesteps) == 100
     assert len(make_scheduler("ddim", 10).timesteps) == 10
+
+
+def _oracle(clean: torch.Tensor, scheduler, prediction: str):
+    """The exact prediction for known clean actions: the actions, or the noise they imply."""
+
+    def predict(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        if prediction == "sample":
+            return clean
+        ab = scheduler.alphas_cumprod[t.long()].view(-1, 1, 1)
+        return (x - ab.sqrt() * clean) / (1 - ab).sqrt()
+
+    return predict
+
+
+@pytest.mark.parametrize("prediction", ["epsilon", "sample"])
+def test_loss_target_follows_the_prediction_type(prediction):
+    clean = encode_actions(torch.randint(-2, 3, (6, 8, 2)))
+    scheduler = make_scheduler("ddpm", prediction=prediction)
+    g = torch.Generator().manual_seed(0)
+    exact = diffusion_loss(_oracle(clean, scheduler, prediction), clean, scheduler, g)
+    assert exact.item() < 1e-6
+    other = "sample" if prediction == "epsilon" else "epsilon"
+    wrong = diffusion_loss(_oracle(clean, scheduler, other), clean, scheduler, g)
+    assert wrong.item() > 0.1
+
+
+@pytest.mark.parametrize("prediction", ["epsilon", "sample"])
+@pytest.mark.parametrize("method,steps", [("ddpm", 100), ("ddim", 10)])
+def test_samplers_recover_actions_from_an_exact_prediction(prediction, method, steps):
+    offsets = torch.randint(-2, 3, (5, 8, 2))
+    clean = encode_actions(offsets)
+    scheduler = make_scheduler(method, steps, prediction)
+    train = make_scheduler("ddpm", prediction=prediction)  # alphas of the training schedule
+    out = sample(_oracle(clean, train, prediction), tuple(clean.shape), scheduler, torch.Generator())
+    assert torch.equal(decode_actions(out), offsets)

@@ -46,6 +46,15 @@ class PolicyNetwork(nn.Module):
             nn.Linear(config.model_dim, config.encoder_dim, bias=False) if config.planner_pooling else None
         )
         cond_tokens = 1 + config.obs_horizon + (1 if config.condition_on_planner else 0)
+        self.action_head = (
+            nn.Sequential(
+                nn.Linear((cond_tokens - 1) * config.model_dim, 4 * config.model_dim),
+                nn.GELU(),
+                nn.Linear(4 * config.model_dim, config.pred_horizon * config.action_dim),
+            )
+            if config.action_head
+            else None
+        )
         self.denoiser = Denoiser(
             config.action_dim,
             config.pred_horizon,
@@ -85,6 +94,16 @@ class PolicyNetwork(nn.Module):
         if self.planner is not None:
             tokens.append(self.planner(self._ids(planner, z.shape[0]))[:, None])
         return self.denoiser.static_memory(torch.cat(tokens, dim=1))
+
+    def action_logits(self, z: torch.Tensor, planner: torch.Tensor | None) -> torch.Tensor:
+        """The auxiliary head: logits ``[B, T_p, 2, 5]`` of the two offset components per step."""
+        if self.action_head is None:
+            raise ValueError("this network has no action head (ModelConfig.action_head is off)")
+        tokens = [z.flatten(1)]
+        if self.planner is not None:
+            tokens.append(self.planner(self._ids(planner, z.shape[0])))
+        cfg = self.config
+        return self.action_head(torch.cat(tokens, dim=-1)).view(-1, cfg.pred_horizon, 2, cfg.action_dim // 2)
 
     def _ids(self, planner: torch.Tensor | None, rows: int) -> torch.Tensor:
         if planner is None:
