@@ -10,10 +10,10 @@ model's trajectories whose displacement points along +x / -x / +y / -y most, and
 length.
 
 With ``--demos DIR`` (demonstrations on held-out maps, e.g. ``pcdp demos --maps`` a folder of the
-validation maps), it also prints the cross-conditioning matrix: the denoising loss (same noise and
-timesteps in every column) of each demonstrator's windows when the model is conditioned on each
-id. A model that uses the planner id has its row minimum on the diagonal; one that ignores it has
-flat rows.
+validation maps), it also prints two cross-conditioning matrices over each demonstrator's windows
+when the model is conditioned on each id: the denoising loss (same noise and timesteps in every
+column), and how often the sampled current move is the demonstrator's. A model that uses the
+planner id has its best value on the diagonal; one that ignores it has flat rows.
 
     python benches/python/planner_behaviour.py --checkpoint CKPT [--maps DIR] [--episodes 40] [--demos DIR]
 """
@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from pcdp import _core
-from pcdp.actions import encode_actions
+from pcdp.actions import CURRENT_STEP, encode_actions
 from pcdp.checkpoint import load_checkpoint
 from pcdp.data import Batch
 from pcdp.diffusion import make_scheduler
@@ -84,14 +84,16 @@ def demonstrator_displacement(states: list, planner: str, steps: int) -> np.ndar
 
 
 @torch.no_grad()
-def conditioning_losses(network, demos: Path, windows: int, seed: int) -> np.ndarray:
-    """Loss [P, P + 1]: windows of demonstrator p (rows) denoised under id q (columns, null last)."""
+def cross_conditioning(network, policy: Policy, demos: Path, windows: int, seed: int):
+    """Two [P, P + 1] matrices over windows of demonstrator p (rows) under id q (columns, null
+    last): the denoising loss (same noise and timesteps in every column), and the share of sampled
+    current moves equal to the demonstrator's."""
     dataset = _core.Dataset(str(demos))
     planner = np.asarray(dataset.planner_index())
     scheduler = make_scheduler("ddpm", prediction=network.config.prediction)
     rng = np.random.default_rng(seed)
     p_count = network.config.num_planners
-    out = np.zeros((p_count, p_count + 1))
+    loss, agree = np.zeros((p_count, p_count + 1)), np.zeros((p_count, p_count + 1))
     for p in range(p_count):
         own = np.nonzero(planner == p)[0]
         pick = np.sort(rng.choice(own, min(windows, len(own)), replace=False))
@@ -104,24 +106,28 @@ def conditioning_losses(network, demos: Path, windows: int, seed: int) -> np.nda
             noise = torch.randn(clean.shape, generator=g)
             t = torch.randint(0, scheduler.config.num_train_timesteps, (len(batch),), generator=g)
             noisy = scheduler.add_noise(clean, noise, t)
+            target = noise if network.config.prediction == "epsilon" else clean
+            ids = torch.arange(p_count + 1).expand(len(batch), -1)
+            sampled = policy.sample(batch.observation(), ids, generator=g)[:, :, CURRENT_STEP]  # [B, Q, 2]
+            same = (sampled == batch.actions[:, None, CURRENT_STEP]).all(-1).float().mean(0)
             for q in range(p_count + 1):
-                ids = torch.full((len(batch),), q)
-                memory = network.memory(network.pool(nodes, ids), ids)
-                target = noise if network.config.prediction == "epsilon" else clean
+                q_ids = torch.full((len(batch),), q)
+                memory = network.memory(network.pool(nodes, q_ids), q_ids)
                 err = (network.predict_noise(noisy, t, memory) - target) ** 2
-                out[p, q] += float(err.mean()) / len(chunks)
-    return out
+                loss[p, q] += float(err.mean()) / len(chunks)
+                agree[p, q] += float(same[q]) / len(chunks)
+    return loss, agree
 
 
-def print_conditioning_table(losses: np.ndarray, names: list[str]) -> None:
-    print("\nDenoising loss of held-out windows (rows: demonstrator; columns: id conditioned on)")
+def print_matrix(title: str, values: np.ndarray, names: list[str], best, fmt: str) -> None:
+    print(f"\n{title} (rows: demonstrator; columns: id conditioned on)")
     print("| demonstrator | " + " | ".join(names) + " | own id best |")
     print("|---" * (len(names) + 2) + "|")
-    for p, row in enumerate(losses):
-        cells = [f"**{v:.4f}**" if q == p else f"{v:.4f}" for q, v in enumerate(row)]
-        print(f"| {names[p]} | " + " | ".join(cells) + f" | {'yes' if np.argmin(row) == p else 'no'} |")
-    wins = sum(int(np.argmin(row) == p) for p, row in enumerate(losses))
-    print(f"own id gives the lowest loss in {wins} of {len(losses)} rows")
+    for p, row in enumerate(values):
+        cells = [f"**{v:{fmt}}**" if q == p else f"{v:{fmt}}" for q, v in enumerate(row)]
+        print(f"| {names[p]} | " + " | ".join(cells) + f" | {'yes' if best(row) == p else 'no'} |")
+    wins = sum(int(best(row) == p) for p, row in enumerate(values))
+    print(f"own id best in {wins} of {len(values)} rows")
 
 
 def main() -> None:
@@ -166,7 +172,9 @@ def main() -> None:
         row = [name, f"{dx:+.1f}, {dy:+.1f}", demo, *share, f"{length[:, k].mean():.1f}"]
         print("| " + " | ".join(row) + " |")
     if args.demos is not None:
-        print_conditioning_table(conditioning_losses(network, args.demos, args.windows, args.seed), names)
+        loss, agree = cross_conditioning(network, policy, args.demos, args.windows, args.seed)
+        print_matrix("Denoising loss of held-out windows", loss, names, np.argmin, ".4f")
+        print_matrix("Sampled current move = the demonstrator's", agree, names, np.argmax, ".0%")
 
 
 if __name__ == "__main__":

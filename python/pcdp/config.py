@@ -183,7 +183,10 @@ class ModelConfig:
 
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> ModelConfig:
-        """``"paper"`` (DARE's sizes, about 12.8 M parameters) or ``"cpu"`` (small, fast on 2 cores)."""
+        """``"paper"``: DARE's architecture and sizes (about 12.5 M parameters, epsilon prediction).
+        ``"cpu"``: small and fast on 2 cores (about 0.3 M): neighbour-mean encoder with Fourier
+        positions, planner-biased pooling, clean-action prediction and the auxiliary action head,
+        which is what lets it learn planner-specific behaviour within an hour on this machine."""
         presets = {
             "paper": {},
             "cpu": dict(

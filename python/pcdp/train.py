@@ -199,15 +199,18 @@ def training_loss(
 def validate(
     network: PolicyNetwork, source: BatchSource, batches: int, batch_size: int, seed: int
 ) -> dict[str, float]:
-    """Loss (fixed noise and timesteps) and the accuracy of the sampled current action (DDIM)."""
+    """Loss (fixed noise and timesteps) and the accuracy of the sampled current action (DDIM, first
+    batch), over ``batches`` batches of windows spread evenly over ``source``."""
     network.eval()
     gen = torch.Generator().manual_seed(seed)
     scheduler = make_scheduler("ddpm", prediction=network.config.prediction)
     n = len(source)
     losses, correct, total = [], 0, 0
     policy = Policy(network, "ddim", RECOMMENDED_DDIM_STEPS)
+    # Windows spread evenly over the source (consecutive windows come from one episode).
+    spread = np.linspace(0, n - 1, batches * batch_size).round().astype(np.int64)
     for i in range(batches):
-        idx = (np.arange(batch_size) + i * batch_size) % n
+        idx = spread[i * batch_size : (i + 1) * batch_size]
         batch = source.batch(idx)
         losses.append(float(training_loss(network, batch, scheduler, gen, 0.0)))
         if i == 0:
