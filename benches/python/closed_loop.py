@@ -11,12 +11,10 @@ the policy's decision time.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
 import numpy as np
 import torch
 
+import held_out
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
 from pcdp.explore import run_episode
@@ -26,13 +24,7 @@ COLUMNS = ("success", "explored_rate", "d_max", "d_sum", "overlap_ratio", "steps
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--checkpoint", required=True)
-    p.add_argument(
-        "--maps", type=Path, default=Path(__file__).resolve().parents[3] / "shared/maps/dare-train"
-    )
-    p.add_argument("--first", type=int, default=3901)
-    p.add_argument("--count", type=int, default=20)
+    p = held_out.parser(__doc__.split("\n\n")[0])
     p.add_argument("--agents", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--selector", default="exhaustive")

@@ -20,12 +20,12 @@ planner id has its best value on the diagonal; one that ignores it has flat rows
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 import torch
 
+import held_out
 from pcdp import _core
 from pcdp.actions import CURRENT_STEP, encode_actions
 from pcdp.checkpoint import load_checkpoint
@@ -131,13 +131,7 @@ def print_matrix(title: str, values: np.ndarray, names: list[str], best, fmt: st
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--checkpoint", required=True)
-    p.add_argument(
-        "--maps", type=Path, default=Path(__file__).resolve().parents[3] / "shared/maps/dare-train"
-    )
-    p.add_argument("--first", type=int, default=3901)
-    p.add_argument("--count", type=int, default=20)
+    p = held_out.parser(__doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=40)
     p.add_argument("--warmup", type=int, default=30, help="up to this many nearest steps first")
     p.add_argument("--steps", type=int, default=RECOMMENDED_DDIM_STEPS)
