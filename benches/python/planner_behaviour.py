@@ -15,6 +15,12 @@ when the model is conditioned on each id: the denoising loss (same noise and tim
 column), and how often the sampled current move is the demonstrator's. A model that uses the
 planner id has its best value on the diagonal; one that ignores it has flat rows.
 
+Measured on the 2-core development machine, ``cpu`` preset after 12,000 steps (49 min) on 1000
+demonstration episodes, 60 states and 384 held-out windows per demonstrator: directional ids move
+their way (+x: dx +8.1 m, -x: -9.1 m, +y: dy +12.1 m, -y: -6.5 m in 8 steps); the own id gives the
+lowest loss in 8 of 8 rows and the demonstrator's current move 98-100% of the time for nearest
+and the directional ids (45-73% under the other ids).
+
     python benches/python/planner_behaviour.py --checkpoint CKPT [--maps DIR] [--episodes 40] [--demos DIR]
 """
 
