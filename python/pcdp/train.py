@@ -197,7 +197,12 @@ def training_loss(
 
 @torch.no_grad()
 def validate(
-    network: PolicyNetwork, source: BatchSource, batches: int, batch_size: int, seed: int
+    network: PolicyNetwork,
+    source: BatchSource,
+    batches: int,
+    batch_size: int,
+    seed: int,
+    action_head_weight: float = 1.0,
 ) -> dict[str, float]:
     """Loss (fixed noise and timesteps) and the accuracy of the sampled current action (DDIM, first
     batch), over ``batches`` batches of windows spread evenly over ``source``."""
@@ -212,7 +217,7 @@ def validate(
     for i in range(batches):
         idx = spread[i * batch_size : (i + 1) * batch_size]
         batch = source.batch(idx)
-        losses.append(float(training_loss(network, batch, scheduler, gen, 0.0)))
+        losses.append(float(training_loss(network, batch, scheduler, gen, 0.0, action_head_weight)))
         if i == 0:
             ids = batch.planner if network.config.condition_on_planner else torch.zeros_like(batch.planner)
             sampled = decode_actions(policy.sample_actions(batch.observation(), ids[:, None], gen))[:, 0]
@@ -310,7 +315,12 @@ def train(
         if val_source is not None and len(val_source) and (step % train_cfg.val_every == 0 or last):
             metrics.update(
                 validate(
-                    ema.network, val_source, train_cfg.val_batches, train_cfg.batch_size, train_cfg.seed + 1
+                    ema.network,
+                    val_source,
+                    train_cfg.val_batches,
+                    train_cfg.batch_size,
+                    train_cfg.seed + 1,
+                    train_cfg.action_head_weight,
                 )
             )
             bar.write(json.dumps({k: round(v, 5) if isinstance(v, float) else v for k, v in metrics.items()}))

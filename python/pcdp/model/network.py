@@ -114,6 +114,8 @@ class PolicyNetwork(nn.Module):
     def predict_noise(
         self, sample: torch.Tensor, timesteps: torch.Tensor, memory: torch.Tensor
     ) -> torch.Tensor:
+        """The denoiser's output for noisy actions: the noise, or with ``prediction="sample"`` the
+        clean actions."""
         return self.denoiser(sample, timesteps, memory)
 
     def forward(
