@@ -1,13 +1,15 @@
-"""Multi-agent exploration with a trained policy: the PCDP loop and the DARE baselines.
+"""``pcdp-explore``: one multi-agent episode with a trained policy, beside a classical planner.
 
 Every step each agent's two observation frames go through the policy, which proposes K candidate
 trajectories per agent (PCDP: one per planner id; DARE: K unconditioned samples); the team then
-selects one per agent in coordination groups (``pcdp._core``: ``independent`` or the paper's joint
-``exhaustive`` reranking, or ``branch_and_bound``, which picks the same combination faster), and
-every agent executes the first move of its choice.
+selects one per agent in coordination groups and every agent executes the first move of its
+choice. ``--method`` names a row of :data:`pcdp.methods.DIFFUSION_METHODS`; without
+``--checkpoint`` the model shipped in ``models/`` is used.
 
-``pcdp-explore --checkpoint CKPT [--map MAP.png | --generate SEED --size-m 140] --agents 4`` runs one
-episode and prints its metrics as JSON.
+    pcdp-explore --generate 0 --agents 4 --gif pcdp_run.gif
+
+prints the metrics of the episode and of ``--compare`` (default ``nearest``) on the same map and
+start nodes, as JSON.
 """
 
 from __future__ import annotations
@@ -15,70 +17,89 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import torch
 
 from .checkpoint import load_checkpoint
-from .data import Batch
+from .methods import DIFFUSION_METHODS, model_path, run_diffusion_episode
 from .policy import RECOMMENDED_DDIM_STEPS, Policy
 
-#: How candidates are proposed.
-PROPOSERS = ("pcdp", "dare")
-
-
-def run_episode(
-    policy: Policy,
-    episode: Any,
-    proposer: str = "pcdp",
-    selector: str = "branch_and_bound",
-    k: int = 8,
-    seed: int = 0,
-) -> dict[str, Any]:
-    """Runs ``episode`` (a ``pcdp._core.Episode``) to its end; returns its metrics."""
-    if proposer not in PROPOSERS:
-        raise ValueError(f"proposer must be one of {list(PROPOSERS)}, got {proposer!r}")
-    generator = torch.Generator().manual_seed(seed)
-    while not episode.finished:
-        obs = Batch.from_numpy(episode.observe()).observation()
-        if proposer == "pcdp":
-            candidates = policy.planner_candidates(obs, generator=generator)
-        else:
-            candidates = policy.unconditioned_candidates(obs, k=k, generator=generator)
-        episode.step_candidates(candidates.numpy().astype("int64"), selector=selector)
-    return episode.metrics()
+#: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
+DEFAULT_METHOD = "pcdp-gain"
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="pcdp-explore", description=__doc__.split("\n\n")[0])
-    p.add_argument("--checkpoint", required=True)
+    p = argparse.ArgumentParser(
+        prog="pcdp-explore",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--checkpoint", default=None, help="model file (default: the shipped model of --method)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")
-    src.add_argument("--generate", type=int, default=0, help="seed of a generated map (default 0)")
-    p.add_argument("--size-m", type=float, default=140.0)
+    src.add_argument("--generate", type=int, default=0, help="seed of a generated map")
+    p.add_argument("--size-m", type=float, default=140.0, help="side of a generated map")
     p.add_argument("--agents", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--proposer", choices=PROPOSERS, default="pcdp")
-    selectors = ["independent", "exhaustive", "branch_and_bound", "anytime"]
-    p.add_argument("--selector", choices=selectors, default="exhaustive")
-    p.add_argument("--method", choices=["ddpm", "ddim"], default="ddim")
+    p.add_argument(
+        "--max-steps", type=int, default=None, help="decision limit (default: 128/256 by map size)"
+    )
+    p.add_argument("--method", choices=sorted(DIFFUSION_METHODS), default=DEFAULT_METHOD)
+    p.add_argument("--sampler", choices=["ddpm", "ddim"], default="ddim")
     p.add_argument("--steps", type=int, default=RECOMMENDED_DDIM_STEPS, help="denoising steps")
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument(
+        "--compare", default="nearest", help="classical planner run on the same episode ('' for none)"
+    )
+    p.add_argument("--gif", default=None, help="write the run as an animated GIF here")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     return p.parse_args(argv)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    """The episode of ``args``; returns ``{method: metrics, compare: metrics}``."""
     from . import _core
+    from .gif import GifRecorder
 
-    args = parse_args(argv)
     torch.set_num_threads(args.threads)
-    network, _ = load_checkpoint(args.checkpoint)
-    policy = Policy(network, method=args.method, steps=args.steps)
+    checkpoint = (
+        Path(args.checkpoint) if args.checkpoint else model_path(DIFFUSION_METHODS[args.method].model)
+    )
+    network, _ = load_checkpoint(checkpoint)
+    method = DIFFUSION_METHODS[args.method]
+    if method.proposer == "planner" and not network.config.condition_on_planner:
+        raise ValueError(f"{checkpoint}: not planner-conditioned, {args.method} needs planner ids")
+    policy = Policy(network, method=args.sampler, steps=args.steps)
     m = _core.Map.load(args.map) if args.map else _core.Map.generate(args.size_m, args.generate)
-    episode = _core.Episode(m, agents=args.agents, seed=args.seed)
-    metrics = run_episode(policy, episode, args.proposer, args.selector, seed=args.seed)
-    print(json.dumps(metrics, indent=2))
+    episode = _core.Episode(m, agents=args.agents, seed=args.seed, max_steps=args.max_steps)
+    baseline = episode.copy() if args.compare else None
+    recorder = GifRecorder() if args.gif else None
+    t = time.perf_counter()
+    metrics = run_diffusion_episode(
+        policy, method, episode, seed=args.seed, on_step=recorder.add if recorder else None
+    )
+    result: dict[str, Any] = {args.method: metrics, "wall_s": time.perf_counter() - t}
+    if baseline is not None:
+        result[args.compare] = baseline.run_planner(args.compare)
+    if recorder is not None:
+        result["gif"] = str(recorder.save(args.gif))
+    return result
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        result = run(args)
+    except (OSError, ValueError) as e:
+        print(f"pcdp-explore: {e}", file=sys.stderr)
+        return 2
+    try:
+        print(json.dumps(result, indent=2))
+    except BrokenPipeError:
+        sys.stderr.close()
     return 0
 
 

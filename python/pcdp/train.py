@@ -39,6 +39,7 @@ from .data import BATCH_KEYS, Batch
 from .diffusion import diffusion_loss, make_scheduler
 from .model import PolicyNetwork, count_parameters, planner_dropout
 from .policy import RECOMMENDED_DDIM_STEPS, Policy
+from .stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
 
 
 class BatchSource(Protocol):
@@ -230,6 +231,26 @@ def state_path(out: Path) -> Path:
     return out.with_name(out.name + ".state")
 
 
+def read_state(out: str | os.PathLike) -> dict[str, Any] | None:
+    """The training state saved beside checkpoint ``out`` (None when there is none)."""
+    path = state_path(Path(out))
+    if not path.exists():
+        return None
+    try:
+        return torch.load(path, weights_only=True)
+    except Exception as e:
+        raise ValueError(f"{path}: not a readable training state ({e}); use --fresh to start over") from e
+
+
+def check_run(state: dict[str, Any], run: dict[str, Any], path: Path) -> None:
+    """Errors unless the saved run configuration equals ``run`` (what shapes the data stream)."""
+    saved = json.loads(state.get("run", "{}"))
+    diffs = {k: (saved.get(k), v) for k, v in run.items() if saved.get(k) != v}
+    if diffs:
+        text = ", ".join(f"{k}: {a!r} vs {b!r}" for k, (a, b) in diffs.items())
+        raise ValueError(f"{path}: cannot resume, the run differs ({text}); use --fresh")
+
+
 def train(
     model_cfg: ModelConfig,
     train_cfg: TrainConfig,
@@ -240,9 +261,15 @@ def train(
     progress: bool = True,
     log=None,
     compile: bool = False,
+    run: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Train (or resume) and write ``out`` (EMA checkpoint) and ``out.state``; returns final metrics."""
+    """Train (or resume) and write ``out`` (EMA checkpoint) and ``out.state``; returns final metrics.
+
+    ``run`` (JSON-able settings of the data stream, e.g. the demonstration folder) is saved with
+    the state and must be equal to resume. A source with a ``position`` attribute (a
+    :class:`pcdp.stream.StreamingSource`) has it saved as ``stream_position``."""
     out = Path(out)
+    run = dict(run or {})
     torch.manual_seed(train_cfg.seed)
     network = PolicyNetwork(model_cfg)
     ema = EMA(network, train_cfg.ema_decay, train_cfg.ema_warmup_power)
@@ -254,11 +281,12 @@ def train(
     scheduler = make_scheduler("ddpm", prediction=model_cfg.prediction)
     step = 0
     if state_path(out).exists() and not fresh:
-        state = torch.load(state_path(out), weights_only=True)
+        state = read_state(out)
         saved = ModelConfig.from_dict(json.loads(state["model_config"]))
         if saved != model_cfg:
             diffs = ", ".join(f"{k}: {a!r} vs {b!r}" for k, (a, b) in saved.differences(model_cfg).items())
             raise ValueError(f"{state_path(out)}: cannot resume, model config differs ({diffs}); use --fresh")
+        check_run(state, run, state_path(out))
         network.load_state_dict(state["model"])
         ema.network.load_state_dict(state["ema"])
         optimizer.load_state_dict(state["optimizer"])
@@ -271,7 +299,7 @@ def train(
     metrics: dict[str, Any] = {"step": step}
 
     def save() -> None:
-        extra = {"step": step, "train_config": train_cfg.to_dict(), "metrics": metrics}
+        extra = {"step": step, "train_config": train_cfg.to_dict(), "metrics": metrics, "run": run}
         save_checkpoint(out, ema.network, extra=extra)
         state = {
             "model": network.state_dict(),
@@ -283,6 +311,8 @@ def train(
             "step": step,
             "model_config": json.dumps(model_cfg.to_dict()),
             "train_config": json.dumps(train_cfg.to_dict()),
+            "run": json.dumps(run),
+            "stream_position": list(getattr(train_source, "position", (0, 0, 0))),
         }
         tmp = state_path(out).with_name(state_path(out).name + ".tmp")
         torch.save(state, tmp)
@@ -333,7 +363,11 @@ def train(
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="pcdp-train", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="pcdp-train",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     p.add_argument("--demos", required=True, help="folder of demonstration files")
     p.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
     p.add_argument(
@@ -343,11 +377,29 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="all: PCDP (planner-conditioned); ground_truth: the DARE baseline (unconditioned)",
     )
     p.add_argument("--out", required=True, help="checkpoint file to write (.safetensors)")
-    p.add_argument("--steps", type=int, default=None)
+    p.add_argument("--steps", type=int, default=None, help="training steps (default: the preset's)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--val-fraction", type=float, default=0.05)
-    p.add_argument("--batch-size", type=int, default=None)
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="use only episodes of global index below this (a prefix of the run; default: all)",
+    )
+    p.add_argument(
+        "--holdout-every",
+        type=int,
+        default=DEFAULT_HOLDOUT_EVERY,
+        help="hold out one episode in N for validation (by a hash of its index)",
+    )
+    p.add_argument(
+        "--val-files", type=int, default=2, help="files whose held-out episodes form the validation set"
+    )
+    p.add_argument(
+        "--chunk-files", type=int, default=8, help="demonstration files in memory at a time (streaming)"
+    )
+    p.add_argument("--chunk-batches", type=int, default=400, help="batches drawn from each chunk")
+    p.add_argument("--batch-size", type=int, default=None, help="default: the preset's")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     p.add_argument(
         "--compile", action="store_true", help="torch.compile the neighbour attention (~3x faster)"
     )
@@ -356,7 +408,17 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parse_args(argv)
+    try:
+        return run(parse_args(argv))
+    except (OSError, ValueError) as e:
+        print(f"pcdp-train: {e}", file=sys.stderr)
+        return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    """``pcdp-train`` with parsed arguments."""
+    from . import _core
+
     if args.threads:
         torch.set_num_threads(args.threads)
     overrides: dict[str, Any] = {"seed": args.seed}
@@ -367,24 +429,54 @@ def main(argv: Sequence[str] | None = None) -> int:
     train_cfg = TrainConfig.preset(args.preset, **overrides)
     model_cfg = ModelConfig.preset(args.preset, condition_on_planner=args.planners == "all")
     planners = None if args.planners == "all" else ["ground_truth"]
-    dataset, episodes = load_demonstrations(args.demos, planners)
-    train_idx, val_idx = split_by_episode(episodes, args.val_fraction, args.seed)
-    if len(train_idx) == 0:
-        print(f"pcdp-train: no training windows in {args.demos}", file=sys.stderr)
+    files = [str(f) for f in _core.demo_files(args.demos)]
+    if not files:
+        print(f"pcdp-train: {args.demos}: no demonstration files", file=sys.stderr)
         return 2
+    run = {
+        "demos": str(Path(args.demos).resolve()),
+        "files": len(files),
+        "planners": args.planners,
+        "episodes": args.episodes,
+        "holdout_every": args.holdout_every,
+        "val_files": args.val_files,
+        "chunk_files": args.chunk_files,
+        "chunk_batches": args.chunk_batches,
+        "seed": args.seed,
+        "batch_size": train_cfg.batch_size,
+    }
+    state = None if args.fresh else read_state(args.out)
+    if state is not None:
+        check_run(state, run, state_path(Path(args.out)))
+    position = tuple(state.get("stream_position", (0, 0, 0))) if state is not None else (0, 0, 0)
+
+    def load(chunk: Sequence[str], held_out: bool = False):
+        return _core.Dataset(
+            args.demos,
+            planners=planners,
+            files=list(chunk),
+            below_index=args.episodes,
+            holdout_every=args.holdout_every,
+            holdout=held_out,
+        )
+
+    source = StreamingSource(files, load, args.chunk_files, args.chunk_batches, args.seed, position)
+    val = load(files[: args.val_files], held_out=True)
     print(
-        f"pcdp-train: {len(train_idx)} training / {len(val_idx)} validation windows from "
-        f"{len(np.unique(episodes))} episodes; {count_parameters(PolicyNetwork(model_cfg)):,} parameters",
+        f"pcdp-train: {len(files)} files streamed {source.files_per_chunk} at a time "
+        f"({len(source)} windows in the first chunk), {len(val)} validation windows; "
+        f"{count_parameters(PolicyNetwork(model_cfg)):,} parameters",
         file=sys.stderr,
     )
     metrics = train(
         model_cfg,
         train_cfg,
-        DatasetSource(dataset, train_idx),
+        source,
         args.out,
-        val_source=DatasetSource(dataset, val_idx) if len(val_idx) else None,
+        val_source=DatasetSource(val) if len(val) else None,
         fresh=args.fresh,
         compile=args.compile,
+        run=run,
     )
     print(json.dumps(metrics))
     return 0

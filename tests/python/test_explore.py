@@ -1,27 +1,101 @@
-"""The policy-driven exploration loop (PCDP and DARE proposers) on a real episode."""
+"""The policy-driven exploration loop of every diffusion method, the GIF of a run and pcdp-explore."""
 
+import json
+
+import numpy as np
 import pytest
+from PIL import Image
 
-from pcdp.explore import run_episode
+from pcdp.checkpoint import save_checkpoint
+from pcdp.gif import GifRecorder
+from pcdp.methods import DIFFUSION_METHODS, DiffusionMethod, run_diffusion_episode
 from pcdp.model import PolicyNetwork
 from pcdp.policy import Policy
 
 core = pytest.importorskip("pcdp._core")
 
 
-@pytest.mark.parametrize("proposer,selector", [("pcdp", "exhaustive"), ("dare", "independent")])
-def test_policy_episode_runs_to_its_step_limit(tiny_config, proposer, selector):
+@pytest.mark.parametrize("name", sorted(DIFFUSION_METHODS))
+def test_every_method_runs_an_episode_without_shared_nodes(tiny_config, name):
     policy = Policy(PolicyNetwork(tiny_config), method="ddim", steps=2)
     episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=4)
-    m = run_episode(policy, episode, proposer=proposer, selector=selector, seed=0)
+    m = run_diffusion_episode(policy, DIFFUSION_METHODS[name], episode, seed=0)
     assert episode.steps == 4 or m["success"]
     assert len(m["travel_m"]) == 2 and m["d_sum"] >= 0.0
-    cells = episode.agent_cells
-    assert len(set(cells)) == 2  # never two agents on one node
+    assert 0.0 <= m["stand_still_rate"] <= 1.0 and 0.0 <= m["return_rate"] <= 1.0
+    assert m["plan_ms_per_step"] > 0.0  # sampling time is counted
+    assert len(set(episode.agent_cells)) == 2  # never two agents on one node
 
 
-def test_unknown_proposer_is_an_error(tiny_config):
+def test_k_candidates_reach_the_selector(tiny_config):
     policy = Policy(PolicyNetwork(tiny_config), method="ddim", steps=2)
-    episode = core.Episode(core.Map.generate(45.0, 1), agents=1, seed=0, max_steps=2)
-    with pytest.raises(ValueError, match="proposer"):
-        run_episode(policy, episode, proposer="oracle")
+    episode = core.Episode(core.Map.generate(45.0, 1), agents=3, seed=0, max_steps=3)
+    seen = []
+    method = DiffusionMethod("dare", "null", "exhaustive", "frontier_gain", k=5)
+    run_diffusion_episode(policy, method, episode, on_step=lambda e, c, cand, ch: seen.append((cand, ch)))
+    assert len(seen) == episode.steps
+    for cand, chosen in seen:
+        assert cand.shape == (3, 5, 8, 2) and all(0 <= k < 5 for k in chosen)
+
+
+def test_each_planner_id_conditions_the_candidate_of_its_index(tiny_config):
+    import torch
+
+    from pcdp.data import Batch
+
+    policy = Policy(PolicyNetwork(tiny_config), method="ddim", steps=2)
+    episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0)
+    obs = Batch.from_numpy(episode.observe()).observation()
+    cands = policy.sample_actions(
+        obs, torch.arange(tiny_config.num_planners).expand(2, -1), torch.Generator().manual_seed(0)
+    )
+    for p in range(tiny_config.num_planners):
+        # Every column under id p, from the same noise: column p is PCDP's candidate p.
+        same = policy.sample_actions(
+            obs, torch.full((2, tiny_config.num_planners), p), torch.Generator().manual_seed(0)
+        )
+        assert torch.allclose(same[:, p], cands[:, p], atol=1e-5)
+        q = (p + 1) % tiny_config.num_planners
+        assert not torch.allclose(same[:, q], cands[:, q], atol=1e-5)
+
+
+def test_gif_has_one_frame_per_step(tiny_config, tmp_path):
+    policy = Policy(PolicyNetwork(tiny_config), method="ddim", steps=2)
+    episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=5)
+    rec = GifRecorder(scale=2)
+    run_diffusion_episode(policy, DIFFUSION_METHODS["pcdp-gain"], episode, on_step=rec.add)
+    path = rec.save(tmp_path / "run.gif")
+    with Image.open(path) as im:
+        assert im.format == "GIF" and im.n_frames == episode.steps
+        assert im.size == (2 * episode.belief().shape[1], 2 * episode.belief().shape[0])
+    assert not list(tmp_path.glob("*.partial"))
+
+
+def test_explore_cli_writes_metrics_beside_nearest_and_a_gif(tiny_config, tmp_path, capsys):
+    from pcdp.explore import main
+
+    ckpt = tmp_path / "m.safetensors"
+    save_checkpoint(ckpt, PolicyNetwork(tiny_config))
+    gif = tmp_path / "run.gif"
+    argv = ["--checkpoint", str(ckpt), "--generate", "1", "--size-m", "45", "--agents", "2"]
+    assert main(argv + ["--max-steps", "3", "--steps", "2", "--gif", str(gif)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) >= {"pcdp-gain", "nearest", "gif"} and out["pcdp-gain"]["steps"] == 3
+    with Image.open(gif) as im:
+        assert im.n_frames == 3
+
+
+def test_explore_names_a_missing_checkpoint(tmp_path, capsys):
+    from pcdp.explore import main
+
+    missing = tmp_path / "nope.safetensors"
+    assert main(["--checkpoint", str(missing), "--generate", "1", "--size-m", "45"]) == 2
+    assert str(missing) in capsys.readouterr().err
+
+
+def test_offsets_outside_the_neighbourhood_are_an_error():
+    episode = core.Episode(core.Map.generate(45.0, 1), agents=1, seed=0)
+    bad = np.zeros((1, 2, 8, 2), dtype=np.int64)
+    bad[0, 1, 3, 0] = 2**32 + 1
+    with pytest.raises(core.RerankError, match="agent 0, candidate 1, step 3"):
+        episode.step_candidates(bad)

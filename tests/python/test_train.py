@@ -134,46 +134,64 @@ def test_training_on_native_demonstrations(tiny_config, tmp_path):
     assert metrics["step"] == 2
 
 
-def test_cli_trains_on_windows_from_the_reader(tmp_path, monkeypatch):
+def _native_demos(core, path, planners="nearest,directional_+x", episodes=3):
+    core.generate_demos(path, generate=2, size_m=40.0, planners=planners, episodes_per_planner=episodes)
+    return path
+
+
+def test_cli_streams_windows_from_the_reader_and_resumes(tmp_path, capsys):
+    core = pytest.importorskip("pcdp._core")
     import pcdp.train as tr
 
-    b = synthetic_batch(24, num_nodes=12, seed=0)
-    arrays = {
-        k: getattr(b, k).numpy()
-        for k in ("features", "node_mask", "neighbours", "current", "actions", "planner")
-    }
-    seen = {}
-
-    class FakeDataset:  # the interface of pcdp._core.Dataset that training uses
-        def __len__(self):
-            return 24
-
-        def batch(self, indices):
-            return {k: v[indices] for k, v in arrays.items()}
-
-    def fake_reader(demos, planners, include_failed=False):
-        seen["planners"] = planners
-        return FakeDataset(), np.repeat(np.arange(6), 4)
-
-    monkeypatch.setattr(tr, "load_demonstrations", fake_reader)
+    demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=6)
     out = tmp_path / "dare.safetensors"
-    argv = [
-        "--demos",
-        str(tmp_path),
-        "--preset",
-        "cpu",
-        "--planners",
-        "ground_truth",
-        "--out",
-        str(out),
-        "--steps",
-        "2",
-        "--batch-size",
-        "4",
-        "--val-fraction",
-        "0.34",
-    ]
-    assert tr.main(argv) == 0
+    argv = ["--demos", str(demos), "--preset", "cpu", "--planners", "ground_truth", "--out", str(out)]
+    argv += ["--batch-size", "4", "--holdout-every", "3", "--chunk-files", "1", "--chunk-batches", "2"]
+    assert tr.main(argv + ["--steps", "2"]) == 0
     net, extra = load_checkpoint(out)
-    assert seen["planners"] == ["ground_truth"] and not net.config.condition_on_planner
+    assert not net.config.condition_on_planner
     assert extra["step"] == 2 and "val_loss" in extra["metrics"]
+    assert extra["run"]["planners"] == "ground_truth" and extra["run"]["holdout_every"] == 3
+    # Resumed with more steps: continues from step 2; another run configuration is refused.
+    assert tr.main(argv + ["--steps", "3"]) == 0
+    assert load_checkpoint(out)[1]["step"] == 3
+    assert tr.main([a if a != "4" else "8" for a in argv] + ["--steps", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "the run differs" in err and "batch_size" in err and "--fresh" in err
+
+
+def test_streaming_source_visits_every_file_and_resumes_at_its_position(tmp_path):
+    core = pytest.importorskip("pcdp._core")
+    from pcdp.stream import StreamingSource
+
+    demos = _native_demos(core, tmp_path / "demos")
+    files = [str(f) for f in core.demo_files(demos)]
+    assert files
+    loads = []
+
+    def load(chunk):
+        loads.append(list(chunk))
+        return core.Dataset(str(demos), files=list(chunk))
+
+    src = StreamingSource(files, load, files_per_chunk=1, batches_per_chunk=2, seed=0)
+    batches = [src.sample(3) for _ in range(2 * len(files) + 1)]
+    assert {f for chunk in loads for f in chunk} == set(files)
+    position = src.position
+    # A fresh source at the saved position yields the same next batch as the running one.
+    resumed = StreamingSource(files, load, files_per_chunk=1, batches_per_chunk=2, seed=0, position=position)
+    a, b = src.sample(3), resumed.sample(3)
+    assert torch.equal(a.actions, b.actions) and torch.equal(a.features, b.features)
+    assert all(batch.actions.shape == (3, 8, 2) for batch in batches)
+
+
+def test_holdout_splits_episodes_by_index_and_below_index_keeps_a_prefix(tmp_path):
+    core = pytest.importorskip("pcdp._core")
+    demos = _native_demos(core, tmp_path / "demos", episodes=6)
+    every = core.Dataset(str(demos))
+    train = core.Dataset(str(demos), holdout_every=3, holdout=False)
+    val = core.Dataset(str(demos), holdout_every=3, holdout=True)
+    tr_eps, va_eps = set(train.episode_index()), set(val.episode_index())
+    assert tr_eps and va_eps and not tr_eps & va_eps
+    assert tr_eps | va_eps == set(every.episode_index())
+    prefix = core.Dataset(str(demos), below_index=4)
+    assert set(prefix.episode_index()) == {i for i in every.episode_index() if i < 4}

@@ -206,3 +206,43 @@ pub fn astar(graph: &LatticeGraph, a: LatticeId, b: LatticeId) -> Option<(f64, V
     }
     None
 }
+
+/// Graph distance in metres from every lattice point to its nearest node with utility > 0
+/// (`f64::INFINITY` where no useful node is reachable): one multi-source Dijkstra.
+pub fn distance_to_useful(graph: &LatticeGraph) -> Vec<f64> {
+    let n = graph.lattice().len();
+    let mut dist = vec![f64::INFINITY; n];
+    let mut done = vec![false; n];
+    let mut heap = BinaryHeap::new();
+    for &id in graph.nodes() {
+        if graph.utility(id) > 0 {
+            dist[id as usize] = 0.0;
+            heap.push(Entry {
+                key: 0.0,
+                cost: 0.0,
+                id,
+            });
+        }
+    }
+    while let Some(Entry { cost, id, .. }) = heap.pop() {
+        if done[id as usize] {
+            continue;
+        }
+        done[id as usize] = true;
+        for nb in graph.neighbours(id) {
+            if nb == id || done[nb as usize] {
+                continue;
+            }
+            let d = cost + graph.lattice().hop_m(id, nb);
+            if d < dist[nb as usize] {
+                dist[nb as usize] = d;
+                heap.push(Entry {
+                    key: d,
+                    cost: d,
+                    id: nb,
+                });
+            }
+        }
+    }
+    dist
+}

@@ -6,7 +6,7 @@ use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pcdp_sim::demos::cli::parse_planners;
 use pcdp_sim::demos::plan::MapSet;
-use pcdp_sim::demos::reader::{Dataset, Detail, Filter};
+use pcdp_sim::demos::reader::{Dataset, Detail, Filter, Holdout, demo_files as list_demo_files};
 use pcdp_sim::demos::run::{GenerateConfig, generate as run_demos};
 use pcdp_sim::demos::schema::class_id;
 use pcdp_sim::demos::windows::{PRED_HORIZON, Window, build_windows};
@@ -57,6 +57,12 @@ pub fn generate_demos(
         .map_err(err)
 }
 
+/// The demonstration files of folder `path` (`*.mcap`, `*.mcap.partial`), sorted by name.
+#[pyfunction]
+pub fn demo_files(path: PathBuf) -> PyResult<Vec<PathBuf>> {
+    list_demo_files(&path).map_err(|e| DatasetError::new_err(e.to_string()))
+}
+
 /// A demonstration dataset held in memory, with its training windows.
 #[pyclass(name = "Dataset", module = "pcdp._core", frozen)]
 pub struct PyDataset {
@@ -66,16 +72,28 @@ pub struct PyDataset {
 
 #[pymethods]
 impl PyDataset {
-    /// Reads the demonstration files of `path`, keeping `planners` (names; None: all) and, unless
-    /// `include_failed`, only successful episodes.
+    /// Reads the demonstration files of `path` (a folder; or, with `files`, only those files),
+    /// keeping `planners` (names; None: all), unless `include_failed` only successful episodes,
+    /// with `below_index` only episodes of global index below it, and with `holdout_every = N`
+    /// only the validation episodes (`holdout = True`: one in N by a hash of the index) or only
+    /// the others (`holdout = False`).
     #[new]
-    #[pyo3(signature = (path, planners = None, include_failed = false))]
+    #[pyo3(signature = (path, planners = None, include_failed = false, files = None,
+        below_index = None, holdout_every = None, holdout = false))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         path: PathBuf,
         planners: Option<Vec<String>>,
         include_failed: bool,
+        files: Option<Vec<PathBuf>>,
+        below_index: Option<u64>,
+        holdout_every: Option<u64>,
+        holdout: bool,
     ) -> PyResult<Self> {
+        if holdout_every == Some(0) {
+            return Err(DatasetError::new_err("holdout_every must be at least 1"));
+        }
         let ids = planners
             .map(|names| {
                 names
@@ -91,9 +109,14 @@ impl PyDataset {
         let filter = Filter {
             planners: ids,
             success: (!include_failed).then_some(true),
+            below_index,
+            holdout: holdout_every.map(|every| (Holdout { every }, holdout)),
         };
         let data = py
-            .detach(|| Dataset::load(&path, Detail::Full, &filter))
+            .detach(|| match &files {
+                Some(list) => Dataset::load_files(list, Detail::Full, &filter),
+                None => Dataset::load(&path, Detail::Full, &filter),
+            })
             .map_err(|e| DatasetError::new_err(e.to_string()))?;
         let windows = build_windows(&data.episodes, include_failed);
         Ok(Self { data, windows })
@@ -141,29 +164,33 @@ impl PyDataset {
                 })?;
             picked.push(w);
         }
-        let mut frames = Vec::with_capacity(picked.len());
-        for w in &picked {
-            let episode = &self.data.episodes[w.position as usize];
-            let obs = w.observations(episode);
-            let f: Vec<Frame<'_>> = obs
-                .iter()
-                .map(|o| {
-                    o.map(Frame::from).ok_or_else(|| {
-                        DatasetError::new_err(format!("episode {} lacks an observation", w.episode))
-                    })
-                })
-                .collect::<PyResult<_>>()?;
-            frames.push(f);
-        }
-        let dict = PaddedBatch::new(&frames).into_dict(py, false)?;
-        let actions: Vec<i64> = picked
-            .iter()
-            .flat_map(|w| {
-                w.actions
+        // Padding and gathering are pure Rust: done with the GIL released, so a Python thread
+        // can build the next batch while torch trains on this one.
+        let episodes = &self.data.episodes;
+        let (padded, actions) = py
+            .detach(|| {
+                let mut frames = Vec::with_capacity(picked.len());
+                for w in &picked {
+                    let episode = &episodes[w.position as usize];
+                    let obs = w.observations(episode);
+                    let f: Vec<Frame<'_>> = obs
+                        .iter()
+                        .map(|o| o.map(Frame::from).ok_or(w.episode))
+                        .collect::<Result<_, u64>>()?;
+                    frames.push(f);
+                }
+                let actions: Vec<i64> = picked
                     .iter()
-                    .flat_map(|a| [i64::from(a[0]), i64::from(a[1])])
+                    .flat_map(|w| {
+                        w.actions
+                            .iter()
+                            .flat_map(|a| [i64::from(a[0]), i64::from(a[1])])
+                    })
+                    .collect();
+                Ok::<_, u64>((PaddedBatch::new(&frames), actions))
             })
-            .collect();
+            .map_err(|e| DatasetError::new_err(format!("episode {e} lacks an observation")))?;
+        let dict = padded.into_dict(py, false)?;
         let actions =
             Array3::from_shape_vec((picked.len(), PRED_HORIZON, 2), actions).expect("window shape");
         dict.set_item("actions", actions.into_pyarray(py))?;

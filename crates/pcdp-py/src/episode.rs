@@ -1,10 +1,11 @@
 //! `pcdp._core.Episode`: a multi-agent episode driven from Python.
 
-use numpy::{PyReadonlyArray2, PyReadonlyArray4};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use pcdp_graph::Observation;
 use pcdp_rerank::{AnytimeConfig, Selector};
 use pcdp_sim::planners::{Planner, planner_by_name};
-use pcdp_sim::selection::{Offset, SelectionConfig, first_move};
+use pcdp_sim::selection::{Offset, Score, SelectionConfig, first_move};
 use pcdp_sim::{Episode, EpisodeConfig, EpisodeMetrics, StartRule};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -23,7 +24,7 @@ struct Frames {
 /// One episode: a shared belief and graph, several agents.
 #[pyclass(name = "Episode", module = "pcdp._core")]
 pub struct PyEpisode {
-    ep: Episode,
+    pub(crate) ep: Episode,
     seed: u64,
     planner: Option<Box<dyn Planner>>,
     /// The frames of the last `observe` call.
@@ -152,23 +153,37 @@ impl PyEpisode {
         Ok(())
     }
 
-    /// Selects one of K candidates per agent (int [A, K, 8, 2] offsets) with `selector`
-    /// (independent, exhaustive, branch_and_bound, anytime), executes the first move of each
-    /// choice and returns the chosen indices.
-    #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = 25.0))]
+    /// Selects one of K candidates per agent (int [A, K, 8, 2] offsets in -2..=2) with
+    /// `selector` (independent, exhaustive, branch_and_bound, anytime) and `score` (`paper`:
+    /// overlap + 0.02 x travel; `frontier_gain`: predicted frontier gain, counted once per group,
+    /// against travel and cost to go), executes the first move of each choice and returns the
+    /// chosen indices.
+    #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = 25.0, score = "paper"))]
     fn step_candidates(
         &mut self,
         py: Python<'_>,
         candidates: PyReadonlyArray4<'_, i64>,
         selector: &str,
         radius_m: f64,
+        score: &str,
     ) -> PyResult<Vec<usize>> {
+        if self.ep.finished() {
+            return Err(EpisodeError::new_err(
+                "the episode has finished; no further steps",
+            ));
+        }
+        let score: Score = score.parse().map_err(RerankError::new_err)?;
         let c = candidates.as_array();
         let sh = c.shape();
         if sh[0] != self.ep.agents.len() || sh[3] != 2 || sh[1] == 0 {
             return Err(RerankError::new_err(format!(
                 "candidates must have shape [{}, K >= 1, steps, 2], got {sh:?}",
                 self.ep.agents.len()
+            )));
+        }
+        if let Some(((a, k, s, _), v)) = c.indexed_iter().find(|(_, v)| !(-2..=2).contains(*v)) {
+            return Err(RerankError::new_err(format!(
+                "candidate offset {v} of agent {a}, candidate {k}, step {s} is outside -2..=2"
             )));
         }
         let lists: Vec<Vec<Vec<Offset>>> = (0..sh[0])
@@ -185,11 +200,17 @@ impl PyEpisode {
         let config = SelectionConfig {
             selector: selector_by_name(selector, self.seed)?,
             radius_m,
-            ..SelectionConfig::default()
+            ..SelectionConfig::with_score(score)
         };
         let ep = &mut self.ep;
         py.detach(|| ep.step_with_candidates(&lists, &config))
             .map_err(|e| RerankError::new_err(e.to_string()))
+    }
+
+    /// Adds `seconds` of decision time spent outside the episode (sampling candidates) to
+    /// the planning time of the metrics (`plan_ms_per_step`).
+    fn add_plan_time(&mut self, seconds: f64) {
+        self.ep.add_plan_time(seconds);
     }
 
     /// An independent copy of the episode (its planner state is not copied).
@@ -228,6 +249,25 @@ impl PyEpisode {
             .collect()
     }
 
+    /// The shared belief as uint8 [height, width]: 0 unknown, 1 free, 2 occupied.
+    fn belief<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u8>> {
+        let b = &self.ep.world.belief;
+        let cells: Vec<u8> = b.cells().iter().map(|&c| c as u8).collect();
+        Array2::from_shape_vec((b.height(), b.width()), cells)
+            .expect("belief shape")
+            .into_pyarray(py)
+    }
+
+    /// The thinned frontier points `(x, y)` of the belief.
+    fn frontier_cells(&self) -> Vec<(i32, i32)> {
+        self.ep
+            .world
+            .frontiers
+            .points()
+            .map(|p| (p.x, p.y))
+            .collect()
+    }
+
     /// The episode's metrics so far.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         metrics_dict(py, &self.ep.metrics())
@@ -235,6 +275,16 @@ impl PyEpisode {
 }
 
 impl PyEpisode {
+    /// Wraps an episode built in Rust (`seed` seeds selectors and planners).
+    pub(crate) fn from_episode(ep: Episode, seed: u64) -> Self {
+        Self {
+            ep,
+            seed,
+            planner: None,
+            history: None,
+        }
+    }
+
     fn ensure_planner(&mut self, name: &str) -> PyResult<()> {
         if self.planner.as_ref().is_none_or(|p| p.name() != name) {
             let p = planner_by_name(name, self.seed).ok_or_else(|| {
@@ -249,7 +299,10 @@ impl PyEpisode {
     }
 }
 
-fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn metrics_dict<'py>(
+    py: Python<'py>,
+    m: &EpisodeMetrics,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("success", m.success)?;
     d.set_item("explored_rate", m.explored_rate)?;
@@ -262,5 +315,9 @@ fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> PyResult<Bound<'py,
     d.set_item("overlap_ratio", m.overlap_ratio)?;
     d.set_item("wall_s", m.wall_s)?;
     d.set_item("plan_ms_per_step", m.plan_ms_per_step)?;
+    d.set_item("stand_still_steps", m.stand_still_steps)?;
+    d.set_item("return_steps", m.return_steps)?;
+    d.set_item("stand_still_rate", m.stand_still_rate())?;
+    d.set_item("return_rate", m.return_rate())?;
     Ok(d)
 }

@@ -29,6 +29,13 @@ create_exception!(
     "A demonstration dataset cannot be read."
 );
 
+create_exception!(
+    _core,
+    EvalError,
+    PyValueError,
+    "An evaluation cannot run, resume or record an episode."
+);
+
 /// A map error as a Python exception: missing files are `FileNotFoundError`, other I/O
 /// `OSError`, everything else `MapError`.
 pub fn map_error(e: pcdp_map::MapError) -> PyErr {
@@ -48,5 +55,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("EpisodeError", py.get_type::<EpisodeError>())?;
     m.add("RerankError", py.get_type::<RerankError>())?;
     m.add("DatasetError", py.get_type::<DatasetError>())?;
+    m.add("EvalError", py.get_type::<EvalError>())?;
     Ok(())
 }

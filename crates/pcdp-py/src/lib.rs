@@ -5,6 +5,7 @@ mod batch;
 mod dataset;
 mod episode;
 mod errors;
+mod evaluation;
 mod map;
 
 use pyo3::prelude::*;
@@ -16,7 +17,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<map::PyMap>()?;
     m.add_class::<episode::PyEpisode>()?;
     m.add_class::<dataset::PyDataset>()?;
+    m.add_class::<evaluation::PyEvaluation>()?;
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

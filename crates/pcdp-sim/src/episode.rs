@@ -18,9 +18,10 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::gain::first_step;
 use crate::metrics::EpisodeMetrics;
 use crate::planners::{Planner, TeamView};
-use crate::selection::{Offset, SelectionConfig, first_move, select_candidates};
+use crate::selection::{Offset, Score, SelectionConfig, first_move, select_candidates};
 use crate::world::World;
 use pcdp_rerank::RerankError;
 
@@ -95,6 +96,10 @@ pub struct Episode {
     d_max_at_90: Option<f64>,
     plan_s: f64,
     started: Instant,
+    /// Per agent, the node it left with its last move.
+    left: Vec<Option<LatticeId>>,
+    stand_still_steps: usize,
+    return_steps: usize,
 }
 
 impl Episode {
@@ -134,6 +139,9 @@ impl Episode {
             d_max_at_90: None,
             plan_s: 0.0,
             started,
+            left: vec![None; config.agents],
+            stand_still_steps: 0,
+            return_steps: 0,
         };
         if ep.agents.is_empty() {
             let first = ep.world.graph.start();
@@ -154,6 +162,14 @@ impl Episode {
     /// Decision steps taken.
     pub fn steps(&self) -> usize {
         self.steps
+    }
+
+    /// Adds `seconds` of planning done outside the episode (e.g. sampling candidates) to the
+    /// planning time that [`EpisodeMetrics::plan_ms_per_step`] reports.
+    pub fn add_plan_time(&mut self, seconds: f64) {
+        if seconds.is_finite() && seconds > 0.0 {
+            self.plan_s += seconds;
+        }
     }
 
     /// The decision limit.
@@ -190,7 +206,8 @@ impl Episode {
 
     /// One decision step from proposals: `candidates[a]` are agent `a`'s trajectories (lattice
     /// offsets). The team selects one per agent, every agent executes the first move of its
-    /// choice (repaired if it is not an edge), and the chosen indices are returned.
+    /// choice (repaired if it is not an edge; with [`Score::FrontierGain`] the first move that
+    /// leaves its node, see [`first_step`]), and the chosen indices are returned.
     pub fn step_with_candidates(
         &mut self,
         candidates: &[Vec<Vec<Offset>>],
@@ -204,12 +221,16 @@ impl Episode {
             });
         }
         let t = Instant::now();
-        let choice = select_candidates(&self.world.graph, &self.agents, candidates, config)?;
+        let choice = select_candidates(&self.world, &self.agents, candidates, config)?;
+        let g = &self.world.graph;
         let wanted: Vec<LatticeId> = self
             .agents
             .iter()
             .zip(candidates.iter().zip(&choice))
-            .map(|(&at, (list, &k))| first_move(&self.world.graph, at, &list[k]))
+            .map(|(&at, (list, &k))| match config.score {
+                Score::Paper => first_move(g, at, &list[k]),
+                Score::FrontierGain => first_step(g, at, &list[k]),
+            })
             .collect();
         self.plan_s += t.elapsed().as_secs_f64();
         self.execute(&wanted);
@@ -219,8 +240,16 @@ impl Episode {
     /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.
     pub fn execute(&mut self, wanted: &[LatticeId]) {
         let next = resolve_conflicts(&self.world, &self.agents, wanted);
+        let useful_left = !self.world.done(&self.agents);
         for (a, &n) in next.iter().enumerate() {
-            self.travel_m[a] += self.world.graph.lattice().hop_m(self.agents[a], n);
+            let at = self.agents[a];
+            if n == at {
+                self.stand_still_steps += usize::from(useful_left);
+            } else {
+                self.return_steps += usize::from(self.left[a] == Some(n));
+                self.left[a] = Some(at);
+            }
+            self.travel_m[a] += self.world.graph.lattice().hop_m(at, n);
             self.agents[a] = n;
         }
         for a in 0..self.agents.len() {
@@ -290,6 +319,8 @@ impl Episode {
             } else {
                 1e3 * self.plan_s / self.steps as f64
             },
+            stand_still_steps: self.stand_still_steps,
+            return_steps: self.return_steps,
         }
     }
 

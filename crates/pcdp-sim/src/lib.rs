@@ -7,6 +7,7 @@ pub mod bench_step;
 pub mod demos;
 pub mod episode;
 pub mod eval;
+pub mod gain;
 pub mod map_info;
 pub mod metrics;
 pub mod planners;

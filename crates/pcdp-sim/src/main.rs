@@ -392,6 +392,9 @@ fn eval(args: EvalArgs) -> Result<()> {
         out: args.out,
         threads: args.threads,
         progress: !args.quiet,
+        first_map: 0,
+        map_count: None,
+        external_methods: Vec::new(),
     })?;
     print!("{}", markdown(&report.summary));
     eprintln!(

@@ -27,9 +27,28 @@ pub struct EpisodeMetrics {
     pub wall_s: f64,
     /// Mean planning time per decision step in milliseconds.
     pub plan_ms_per_step: f64,
+    /// Agent-steps in which an agent stayed on its node while nodes with utility remained.
+    pub stand_still_steps: usize,
+    /// Agent-steps in which an agent moved back to the node it had just left.
+    pub return_steps: usize,
 }
 
 impl EpisodeMetrics {
+    /// Stand-still agent-steps over all agent-steps (0 without steps).
+    pub fn stand_still_rate(&self) -> f64 {
+        self.per_agent_step(self.stand_still_steps)
+    }
+
+    /// Return agent-steps over all agent-steps (0 without steps).
+    pub fn return_rate(&self) -> f64 {
+        self.per_agent_step(self.return_steps)
+    }
+
+    fn per_agent_step(&self, count: usize) -> f64 {
+        let n = self.steps * self.travel_m.len();
+        if n == 0 { 0.0 } else { count as f64 / n as f64 }
+    }
+
     /// Fills the travel aggregates from per-agent travel.
     pub fn travel_stats(travel_m: &[f64]) -> (f64, f64, f64) {
         let max = travel_m.iter().copied().fold(0.0, f64::max);

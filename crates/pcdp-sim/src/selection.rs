@@ -5,15 +5,77 @@
 //! It becomes the set of cells its straight segments cross (supercover, the paper's definition)
 //! and its travel (cumulative Euclidean length, m). Agents within 25 m form groups; each group
 //! picks the combination minimising `1.0 * overlap + 0.02 * travel` (`pcdp-rerank`).
+//!
+//! [`Score::FrontierGain`] is our alternative description of the same candidates (what each
+//! would see, see [`crate::gain`]); [`Score::Paper`] is the paper's.
+
+use std::str::FromStr;
 
 use pcdp_graph::lattice::{NODE_SPACING_CELLS, bit_of_offset};
+use pcdp_graph::paths::distance_to_useful;
 use pcdp_graph::{LatticeGraph, LatticeId};
 use pcdp_rerank::{
     Candidate, DEFAULT_CELL_SIZE, DEFAULT_RADIUS, Footprint, RerankError, Selector, Weights,
 };
 
+use crate::gain::gain_candidate;
+use crate::world::World;
+
 /// One lattice offset `(di, dj)` of a trajectory, in lattice units (4 m).
 pub type Offset = (i32, i32);
+
+/// How candidates are described to the reranker, with the weights that go with it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Score {
+    /// The paper: the cells a candidate's segments cross, its length; `1.0 * overlap + 0.02 *
+    /// travel`.
+    #[default]
+    Paper,
+    /// Predicted gain ([`crate::gain`]): the frontier points a candidate would see, counted once
+    /// per group, against its length and cost to go; `1.0 * overlap − 1.0 * gain + 0.1 * travel`.
+    FrontierGain,
+}
+
+impl Score {
+    /// Every score by name.
+    pub const NAMES: [&'static str; 2] = ["paper", "frontier_gain"];
+
+    /// The name of the score.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::FrontierGain => "frontier_gain",
+        }
+    }
+
+    /// The weights the score is used with.
+    pub fn weights(self) -> Weights {
+        match self {
+            Self::Paper => Weights::default(),
+            Self::FrontierGain => Weights {
+                overlap: 1.0,
+                travel: 0.1,
+                gain: 1.0,
+                ..Weights::default()
+            },
+        }
+    }
+}
+
+impl FromStr for Score {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "paper" => Ok(Self::Paper),
+            "frontier_gain" => Ok(Self::FrontierGain),
+            other => Err(format!(
+                "unknown score {other:?}; known: {}",
+                Self::NAMES.join(", ")
+            )),
+        }
+    }
+}
 
 /// How a team picks among its candidates.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,8 +86,21 @@ pub struct SelectionConfig {
     pub weights: Weights,
     /// Selection inside each group.
     pub selector: Selector,
-    /// Cells a candidate is predicted to occupy.
+    /// Cells a candidate is predicted to occupy (with [`Score::Paper`]).
     pub footprint: Footprint,
+    /// How candidates are described.
+    pub score: Score,
+}
+
+impl SelectionConfig {
+    /// The default configuration with `score` and its weights.
+    pub fn with_score(score: Score) -> Self {
+        Self {
+            weights: score.weights(),
+            score,
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for SelectionConfig {
@@ -35,6 +110,7 @@ impl Default for SelectionConfig {
             weights: Weights::default(),
             selector: Selector::BranchAndBound,
             footprint: Footprint::Supercover,
+            score: Score::Paper,
         }
     }
 }
@@ -58,11 +134,12 @@ pub fn candidate(
 /// The chosen candidate index of every agent: `candidates[a][k]` is agent `a`'s `k`-th
 /// trajectory.
 pub fn select_candidates(
-    graph: &LatticeGraph,
+    world: &World,
     agents: &[LatticeId],
     candidates: &[Vec<Vec<Offset>>],
     config: &SelectionConfig,
 ) -> Result<Vec<usize>, RerankError> {
+    let graph = &world.graph;
     let positions: Vec<[f64; 2]> = agents
         .iter()
         .map(|&id| {
@@ -73,15 +150,29 @@ pub fn select_candidates(
             ]
         })
         .collect();
-    let cands: Vec<Vec<Candidate>> = agents
-        .iter()
-        .zip(candidates)
-        .map(|(&id, list)| {
-            list.iter()
-                .map(|t| candidate(graph, id, t, config.footprint))
-                .collect()
-        })
-        .collect();
+    let cands: Vec<Vec<Candidate>> = match config.score {
+        Score::Paper => agents
+            .iter()
+            .zip(candidates)
+            .map(|(&id, list)| {
+                list.iter()
+                    .map(|t| candidate(graph, id, t, config.footprint))
+                    .collect()
+            })
+            .collect(),
+        Score::FrontierGain => {
+            let to_useful = distance_to_useful(graph);
+            agents
+                .iter()
+                .zip(candidates)
+                .map(|(&id, list)| {
+                    list.iter()
+                        .map(|t| gain_candidate(world, id, t, &to_useful))
+                        .collect::<Result<Vec<_>, _>>()
+                })
+                .collect::<Result<_, _>>()?
+        }
+    };
     let team = pcdp_rerank::select_team(
         &positions,
         config.radius_m,

@@ -138,6 +138,7 @@ fn round_trip_keeps_every_field() {
     let f = Filter {
         planners: Some(vec![1, 2]),
         success: Some(true),
+        ..Filter::default()
     };
     let kept = Dataset::load(&dir, Detail::Actions, &f).unwrap();
     let want: Vec<u64> = episodes

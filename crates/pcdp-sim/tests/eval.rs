@@ -33,17 +33,17 @@ fn methods() -> Vec<String> {
 
 fn config(out: &Path, maps: usize, threads: Option<usize>) -> EvalConfig {
     EvalConfig {
-        maps: MapSource::Generated {
-            count: maps,
-            size_m: 50.0,
-        },
-        methods: methods(),
-        agents: 2,
-        seed: SEED,
-        max_steps: None,
-        out: out.to_path_buf(),
         threads,
-        progress: false,
+        ..EvalConfig::new(
+            MapSource::Generated {
+                count: maps,
+                size_m: 50.0,
+            },
+            methods(),
+            2,
+            SEED,
+            out.to_path_buf(),
+        )
     }
 }
 
@@ -325,4 +325,43 @@ fn command_line_rejects_bad_arguments() {
         "--quiet",
     ]);
     assert_eq!(code, Some(0));
+}
+
+#[test]
+fn a_session_records_external_methods_beside_classical_ones_and_resumes() {
+    use pcdp_sim::eval::EvalSession;
+    let dir = scratch("session");
+    let mut config = config(&dir, 2, Some(1));
+    config.methods = vec!["nearest".into(), "policy".into()];
+    config.external_methods = vec!["policy".into()];
+    // Not as a classical evaluation.
+    assert!(matches!(
+        pcdp_sim::eval::run_eval(&config),
+        Err(EvalError::ExternalMethod(_))
+    ));
+    let s = EvalSession::open(&config).unwrap();
+    assert_eq!(s.pending().len(), 4);
+    let map = s.load_map(0).unwrap();
+    s.run_classical(map.clone(), 0, 0).unwrap();
+    // The caller's episode: same map, start and seed as the session's.
+    let metrics = s.episode(map, 0).unwrap().metrics();
+    s.record(0, "policy", metrics.clone()).unwrap();
+    assert!(
+        s.record(0, "policy", metrics.clone()).is_err(),
+        "recorded twice"
+    );
+    assert!(
+        s.record(0, "other", metrics.clone()).is_err(),
+        "not a method"
+    );
+    assert!(s.record(9, "policy", metrics).is_err(), "no such map");
+    drop(s);
+    // Resumed: only map 1 is left.
+    let s = EvalSession::open(&config).unwrap();
+    assert_eq!(s.pending(), vec![(1, 0), (1, 1)]);
+    let report = s.finish().unwrap();
+    assert_eq!(report.rows.len(), 2);
+    let table = std::fs::read_to_string(dir.join("table.md")).unwrap();
+    assert!(table.contains("| policy |") && table.contains("Stand-still rate"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -75,8 +75,8 @@ fn reranking_avoids_overlap_that_independent_choice_takes() {
         ..SelectionConfig::default()
     };
     let joint = SelectionConfig::default();
-    let ind = select_candidates(g, &ep.agents, &candidates, &independent).unwrap();
-    let rer = select_candidates(g, &ep.agents, &candidates, &joint).unwrap();
+    let ind = select_candidates(&ep.world, &ep.agents, &candidates, &independent).unwrap();
+    let rer = select_candidates(&ep.world, &ep.agents, &candidates, &joint).unwrap();
     // Agent 1 alone prefers the shorter candidate 0 (which runs onto agent 0's cell);
     // jointly it picks 1 unless the detour costs more than the shared cells.
     assert_eq!(ind[1], 0);
@@ -118,4 +118,126 @@ fn steps_with_candidates_run_an_episode_without_shared_nodes() {
     }
     assert!(ep.metrics().d_sum > 0.0);
     assert!(ep.step_with_candidates(&[], &config).is_err());
+}
+
+/// Offsets from `from` to `to` (lattice units).
+fn offset(ep: &Episode, from: pcdp_graph::LatticeId, to: pcdp_graph::LatticeId) -> Offset {
+    let l = ep.world.graph.lattice();
+    let ((i0, j0), (i1, j1)) = (l.ij(from), l.ij(to));
+    (i1 - i0, j1 - j0)
+}
+
+#[test]
+fn frontier_gain_prefers_the_candidate_that_sees_frontiers_over_standing_still() {
+    use pcdp_sim::selection::Score;
+    let ep = episode(1);
+    let g = &ep.world.graph;
+    let at = ep.agents[0];
+    // The neighbour with the highest utility, and staying.
+    let best = g
+        .neighbours(at)
+        .filter(|&n| n != at)
+        .max_by_key(|&n| (g.utility(n), std::cmp::Reverse(n)))
+        .unwrap();
+    assert!(g.utility(best) > 0, "the start sees frontiers");
+    let go = vec![offset(&ep, at, best); 1]
+        .into_iter()
+        .chain(vec![(0, 0); 7])
+        .collect::<Vec<_>>();
+    let stay = vec![(0, 0); 8];
+    let candidates = vec![vec![stay.clone(), go.clone()]];
+    for selector in [Selector::Independent, Selector::Exhaustive] {
+        let paper = SelectionConfig {
+            selector,
+            ..SelectionConfig::default()
+        };
+        let gain = SelectionConfig {
+            selector,
+            ..SelectionConfig::with_score(Score::FrontierGain)
+        };
+        // The paper's score takes the free standing candidate; the gain score moves.
+        assert_eq!(
+            select_candidates(&ep.world, &ep.agents, &candidates, &paper).unwrap(),
+            vec![0]
+        );
+        assert_eq!(
+            select_candidates(&ep.world, &ep.agents, &candidates, &gain).unwrap(),
+            vec![1]
+        );
+    }
+}
+
+#[test]
+fn reached_paths_stop_where_the_offsets_leave_the_graph() {
+    use pcdp_sim::gain::reached_path;
+    let ep = episode(1);
+    let g = &ep.world.graph;
+    let at = ep.agents[0];
+    let nb = g.neighbours(at).find(|&n| n != at).unwrap();
+    let step = offset(&ep, at, nb);
+    // Repeating one step eventually leaves the known graph (the map is finite).
+    let path = reached_path(g, at, &[step; 8]);
+    assert_eq!(path[0], at);
+    assert_eq!(path[1], nb);
+    for w in path.windows(2) {
+        assert!(
+            g.neighbours(w[0]).any(|n| n == w[1]),
+            "every hop is an edge"
+        );
+    }
+    // Offsets outside the neighbourhood end the path after the first (repaired) move.
+    assert_eq!(reached_path(g, at, &[step, (7, 0), step]).len(), 2);
+}
+
+#[test]
+fn distance_to_useful_is_zero_at_useful_nodes_and_a_graph_distance_elsewhere() {
+    use pcdp_graph::paths::{dijkstra, distance_to_useful};
+    let ep = episode(1);
+    let g = &ep.world.graph;
+    let d = distance_to_useful(g);
+    let useful: Vec<_> = g
+        .nodes()
+        .iter()
+        .copied()
+        .filter(|&n| g.utility(n) > 0)
+        .collect();
+    assert!(!useful.is_empty());
+    for &n in g.nodes().iter().take(40) {
+        let sp = dijkstra(g, n);
+        let want = useful
+            .iter()
+            .filter_map(|&u| sp.distance(u))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (d[n as usize] - want).abs() < 1e-9,
+            "node {n}: {} vs {want}",
+            d[n as usize]
+        );
+    }
+}
+
+#[test]
+fn stand_still_and_return_steps_are_counted() {
+    let mut ep = episode(1);
+    let at = ep.agents[0];
+    let nb = ep.world.graph.neighbours(at).find(|&n| n != at).unwrap();
+    ep.execute(&[at]); // stands still with useful nodes left
+    ep.execute(&[nb]);
+    ep.execute(&[at]); // back to the node it just left
+    let m = ep.metrics();
+    assert_eq!((m.stand_still_steps, m.return_steps), (1, 1));
+    assert!((m.stand_still_rate() - 1.0 / 3.0).abs() < 1e-12);
+}
+
+#[test]
+fn under_frontier_gain_a_leading_stay_is_skipped() {
+    use pcdp_sim::gain::first_step;
+    let ep = episode(1);
+    let g = &ep.world.graph;
+    let at = ep.agents[0];
+    let nb = g.neighbours(at).find(|&n| n != at).unwrap();
+    let step = offset(&ep, at, nb);
+    assert_eq!(first_step(g, at, &[(0, 0), step, (0, 0)]), nb);
+    assert_eq!(first_move(g, at, &[(0, 0), step, (0, 0)]), at);
+    assert_eq!(first_step(g, at, &[(0, 0); 8]), at);
 }

@@ -158,6 +158,7 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
                 planners: planners.as_deref().map(parse_planners).transpose()?,
                 // Failed episodes give no windows by default: do not load them at all.
                 success: (!include_failed).then_some(true),
+                ..Filter::default()
             };
             let detail = if count_only {
                 Detail::Actions

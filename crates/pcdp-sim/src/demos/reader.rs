@@ -33,6 +33,30 @@ pub struct Filter {
     pub planners: Option<Vec<u8>>,
     /// Keep only episodes with this outcome (`None`: both).
     pub success: Option<bool>,
+    /// Keep only episodes with a global index below this (a prefix of a run: `None`: all).
+    pub below_index: Option<u64>,
+    /// Keep only the validation episodes (`Some(true)`) or only the others (`Some(false)`)
+    /// of [`Holdout`] `holdout`.
+    pub holdout: Option<(Holdout, bool)>,
+}
+
+/// A validation split by episode: episode `i` is held out when a hash of `i` is divisible by
+/// `every`, so the split is the same however the episodes are spread over files, and every
+/// planner of an interleaved run is held out about equally.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Holdout {
+    /// One episode in `every` (at least 1) is held out.
+    pub every: u64,
+}
+
+impl Holdout {
+    /// Whether episode `index` is held out.
+    pub fn holds_out(self, index: u64) -> bool {
+        let mut z = index.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)) % self.every.max(1) == 0
+    }
 }
 
 impl Filter {
@@ -42,6 +66,10 @@ impl Filter {
             .as_ref()
             .is_none_or(|p| p.contains(&h.planner))
             && self.success.is_none_or(|s| s == h.success)
+            && self.below_index.is_none_or(|n| h.index < n)
+            && self
+                .holdout
+                .is_none_or(|(split, held)| split.holds_out(h.index) == held)
     }
 }
 

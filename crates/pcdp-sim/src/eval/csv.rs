@@ -2,7 +2,7 @@
 //!
 //! Columns: `map, map_index, method, agents, seed, success, explored_rate, steps, d_max, d_sum,
 //! d_imbalance, travel_m_0 .. travel_m_{agents-1}, d_max_at_90, overlap_ratio, wall_s,
-//! plan_ms_per_step`. Floats are written in Rust's shortest round-trip form, so a row read back
+//! plan_ms_per_step, stand_still_steps, return_steps`. Floats are written in Rust's shortest round-trip form, so a row read back
 //! and written again is byte-identical; `d_max_at_90` is empty when 90% was never reached.
 //! `wall_s` and `plan_ms_per_step` are timings and vary between runs; every other column is a
 //! function of the arguments alone.
@@ -62,12 +62,14 @@ impl EpisodeRow {
         f.push(m.overlap_ratio.to_string());
         f.push(m.wall_s.to_string());
         f.push(m.plan_ms_per_step.to_string());
+        f.push(m.stand_still_steps.to_string());
+        f.push(m.return_steps.to_string());
         f
     }
 
     fn parse(r: &StringRecord, agents: usize) -> Result<Self, String> {
-        if r.len() != 15 + agents {
-            return Err(format!("{} fields, expected {}", r.len(), 15 + agents));
+        if r.len() != 17 + agents {
+            return Err(format!("{} fields, expected {}", r.len(), 17 + agents));
         }
         fn num<T: std::str::FromStr>(r: &StringRecord, i: usize) -> Result<T, String> {
             r[i].parse()
@@ -104,6 +106,8 @@ impl EpisodeRow {
                 overlap_ratio: num(r, t + 1)?,
                 wall_s: num(r, t + 2)?,
                 plan_ms_per_step: num(r, t + 3)?,
+                stand_still_steps: num(r, t + 4)?,
+                return_steps: num(r, t + 5)?,
             },
         })
     }
@@ -127,7 +131,17 @@ pub fn header(agents: usize) -> Vec<String> {
     .map(String::from)
     .to_vec();
     h.extend((0..agents).map(|a| format!("travel_m_{a}")));
-    h.extend(["d_max_at_90", "overlap_ratio", "wall_s", "plan_ms_per_step"].map(String::from));
+    h.extend(
+        [
+            "d_max_at_90",
+            "overlap_ratio",
+            "wall_s",
+            "plan_ms_per_step",
+            "stand_still_steps",
+            "return_steps",
+        ]
+        .map(String::from),
+    );
     h
 }
 
@@ -302,6 +316,8 @@ mod tests {
                 overlap_ratio: 0.25,
                 wall_s: 0.5,
                 plan_ms_per_step: 1.5,
+                stand_still_steps: i,
+                return_steps: 2 * i,
             },
         }
     }

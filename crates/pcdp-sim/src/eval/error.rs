@@ -23,6 +23,29 @@ pub enum EvalError {
         /// Comma-separated registered planner names.
         known: String,
     },
+    /// `--first` / `--count` select no map file.
+    #[error("map folder {folder}: --first {first} leaves no map of its {total} PNG files")]
+    EmptyMapRange {
+        /// The folder.
+        folder: PathBuf,
+        /// Files skipped.
+        first: usize,
+        /// PNG files in the folder.
+        total: usize,
+    },
+    /// A method is run by the caller, not by the Rust evaluation.
+    #[error("method {0:?} is not a classical planner; it is run and recorded by the caller")]
+    ExternalMethod(String),
+    /// A recorded episode does not belong to the evaluation.
+    #[error("cannot record {method:?} on map index {map_index}: {reason}")]
+    BadRecord {
+        /// Method.
+        method: String,
+        /// Map index.
+        map_index: usize,
+        /// What is wrong.
+        reason: String,
+    },
     /// A method was named twice.
     #[error("method {0:?} is named twice")]
     DuplicateMethod(String),

@@ -9,6 +9,7 @@ pub mod csv;
 pub mod error;
 pub mod plan;
 pub mod run;
+pub mod session;
 pub mod stats;
 pub mod table;
 
@@ -17,5 +18,6 @@ pub use compare::{Comparison, PairCount, RankCount, compare};
 pub use error::EvalError;
 pub use plan::{EvalConfig, EvalPlan, Manifest, MapSource, episode_seed};
 pub use run::{EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD, run_eval};
+pub use session::EvalSession;
 pub use stats::{MethodSummary, PRIVILEGED_METHODS, Stat, summarize};
 pub use table::{EvalSummary, TIMING_HEADING, markdown};

@@ -44,6 +44,38 @@ pub struct EvalConfig {
     pub threads: Option<usize>,
     /// Draw a progress bar on standard error (only when it is a terminal).
     pub progress: bool,
+    /// Folder maps: skip this many files of the sorted list.
+    pub first_map: usize,
+    /// Folder maps: keep at most this many files after `first_map` (`None`: all).
+    pub map_count: Option<usize>,
+    /// Methods run by the caller (e.g. the diffusion policies of `pcdp-eval`) and recorded
+    /// through [`crate::eval::EvalSession::record`]; accepted beside the planners.
+    pub external_methods: Vec<String>,
+}
+
+impl EvalConfig {
+    /// A configuration with every optional setting at its default.
+    pub fn new(
+        maps: MapSource,
+        methods: Vec<String>,
+        agents: usize,
+        seed: u64,
+        out: PathBuf,
+    ) -> Self {
+        Self {
+            maps,
+            methods,
+            agents,
+            seed,
+            max_steps: None,
+            out,
+            threads: None,
+            progress: false,
+            first_map: 0,
+            map_count: None,
+            external_methods: Vec::new(),
+        }
+    }
 }
 
 /// The seed of every method's episode on map `map_index` (also given to the planner): the
@@ -167,6 +199,22 @@ enum MapOrigin {
 }
 
 impl PlannedMap {
+    /// The map file, for a folder map.
+    pub fn file(&self) -> Option<&std::path::Path> {
+        match &self.source {
+            MapOrigin::File { path, .. } => Some(path),
+            MapOrigin::Generated { .. } => None,
+        }
+    }
+
+    /// Side in metres and generator seed, for a generated map.
+    pub fn generated(&self) -> Option<(f64, u64)> {
+        match self.source {
+            MapOrigin::Generated { size_m, seed } => Some((size_m, seed)),
+            MapOrigin::File { .. } => None,
+        }
+    }
+
     /// Decodes or generates the map.
     pub fn load(&self) -> Result<MapFile, EvalError> {
         match &self.source {
@@ -193,6 +241,8 @@ pub struct EvalPlan {
     pub max_steps: Option<usize>,
     /// The configuration to save as `eval.json`.
     pub manifest: Manifest,
+    /// The output folder.
+    pub out: PathBuf,
 }
 
 impl EvalPlan {
@@ -203,7 +253,8 @@ impl EvalPlan {
             return Err(EvalError::NoMethods { known: known() });
         }
         for (i, m) in config.methods.iter().enumerate() {
-            if !PLANNER_NAMES.contains(&m.as_str()) || planner_by_name(m, 0).is_none() {
+            let classical = PLANNER_NAMES.contains(&m.as_str()) && planner_by_name(m, 0).is_some();
+            if !classical && !config.external_methods.contains(m) {
                 return Err(EvalError::UnknownMethod {
                     name: m.clone(),
                     known: known(),
@@ -220,7 +271,7 @@ impl EvalPlan {
             return Err(EvalError::ZeroThreads);
         }
         let (maps, maps_manifest) = match &config.maps {
-            MapSource::Folder(folder) => folder_maps(folder)?,
+            MapSource::Folder(folder) => folder_maps(folder, config.first_map, config.map_count)?,
             &MapSource::Generated { count, size_m } => {
                 if count == 0 {
                     return Err(EvalError::NoGeneratedMaps);
@@ -257,6 +308,7 @@ impl EvalPlan {
                 maps: maps_manifest,
                 methods: config.methods.clone(),
             },
+            out: config.out.clone(),
         })
     }
 
@@ -272,7 +324,11 @@ impl EvalPlan {
 }
 
 /// The `*.png` files of `folder` in string-sorted order, with their bytes.
-fn folder_maps(folder: &std::path::Path) -> Result<(Vec<PlannedMap>, MapsManifest), EvalError> {
+fn folder_maps(
+    folder: &std::path::Path,
+    first: usize,
+    count: Option<usize>,
+) -> Result<(Vec<PlannedMap>, MapsManifest), EvalError> {
     let folder_err = |source| EvalError::MapFolder {
         path: folder.to_path_buf(),
         source,
@@ -295,6 +351,19 @@ fn folder_maps(folder: &std::path::Path) -> Result<(Vec<PlannedMap>, MapsManifes
         return Err(EvalError::NoPngMaps(folder.to_path_buf()));
     }
     paths.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
+    let total = paths.len();
+    let paths: Vec<PathBuf> = paths
+        .into_iter()
+        .skip(first)
+        .take(count.unwrap_or(usize::MAX))
+        .collect();
+    if paths.is_empty() {
+        return Err(EvalError::EmptyMapRange {
+            folder: folder.to_path_buf(),
+            first,
+            total,
+        });
+    }
     let mut maps = Vec::with_capacity(paths.len());
     let mut files = Vec::with_capacity(paths.len());
     for path in paths {

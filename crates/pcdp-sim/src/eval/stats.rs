@@ -63,6 +63,10 @@ pub struct MethodSummary {
     pub overlap_ratio: Stat,
     /// Decision steps.
     pub steps: Stat,
+    /// Stand-still agent-steps per agent-step (see [`crate::EpisodeMetrics::stand_still_steps`]).
+    pub stand_still_rate: Stat,
+    /// Return agent-steps per agent-step (see [`crate::EpisodeMetrics::return_steps`]).
+    pub return_rate: Stat,
     /// Episode wall time (s); a timing, varies between runs.
     pub wall_s: Stat,
     /// Planning time per step (ms); a timing, varies between runs.
@@ -97,6 +101,8 @@ pub fn summarize(rows: &[EpisodeRow], methods: &[String]) -> Vec<MethodSummary> 
                 d_max_at_90: Stat::of(r.iter().filter_map(|m| m.d_max_at_90)),
                 overlap_ratio: stat(|m| m.overlap_ratio),
                 steps: stat(|m| m.steps as f64),
+                stand_still_rate: stat(crate::EpisodeMetrics::stand_still_rate),
+                return_rate: stat(crate::EpisodeMetrics::return_rate),
                 wall_s: stat(|m| m.wall_s),
                 plan_ms_per_step: stat(|m| m.plan_ms_per_step),
             }

@@ -98,20 +98,22 @@ pub fn markdown(s: &EvalSummary) -> String {
     let _ = writeln!(t, "\n## Diagnostics\n");
     let _ = writeln!(
         t,
-        "| Method | Travel per agent (m) | D_max at 90% explored (m) | Reached 90% | Overlap ratio | Steps |"
+        "| Method | Travel per agent (m) | D_max at 90% explored (m) | Reached 90% | Overlap ratio | Steps | Stand-still rate | Return rate |"
     );
-    let _ = writeln!(t, "|---|---|---|---|---|---|");
+    let _ = writeln!(t, "|---|---|---|---|---|---|---|---|");
     for m in &s.methods {
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {}/{} | {} | {} |",
+            "| {} | {} | {} | {}/{} | {} | {} | {} | {} |",
             name(m),
             pm(&m.travel_per_agent, 2),
             pm(&m.d_max_at_90, 2),
             m.d_max_at_90.n,
             m.episodes,
             pm(&m.overlap_ratio, 3),
-            pm(&m.steps, 1)
+            pm(&m.steps, 1),
+            pm(&m.stand_still_rate, 4),
+            pm(&m.return_rate, 4)
         );
     }
     if s.methods.len() > 1 {

@@ -1,0 +1,205 @@
+"""``pcdp-eval``: the paper's experiment as one command and one table.
+
+Every method on the same maps, agents' start nodes and seeds; classical planners run in Rust, the
+diffusion methods (:mod:`pcdp.methods`) in Python worker processes (each loads its models once);
+one writer, the Rust evaluation behind ``pcdp._core.Evaluation``, appends each finished episode to
+``results.csv`` (so an interrupted run resumes where it stopped) and writes ``table.md`` (the
+paper's columns, per-agent travel, stand-still and return rates, decision time, episode-level wins,
+best/worst counts) and ``summary.json``. ``pcdp eval`` is the fast classical-only path.
+
+    pcdp-eval --generate 100 --size-m 140 --agents 4 --seed 0 --out runs/table1
+    pcdp-eval --maps ../shared/maps/dare-train --first 3900 --count 100 --out runs/val
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from .methods import (
+    CLASSICAL_METHODS,
+    DEFAULT_METHODS,
+    DIFFUSION_METHODS,
+    MODELS,
+    model_path,
+    run_diffusion_episode,
+)
+
+#: ``--sampler`` values: DDIM with few steps (fast) or the paper's DDPM-100.
+SAMPLERS = {"ddim": "ddim", "ddpm": "ddpm"}
+
+
+def parse_sampler(text: str) -> tuple[str, int]:
+    """``ddim:10`` -> ("ddim", 10)."""
+    name, _, steps = text.partition(":")
+    if name not in SAMPLERS or not steps.isdigit() or int(steps) < 1:
+        raise argparse.ArgumentTypeError(f"sampler must be ddim:N or ddpm:N (N >= 1), got {text!r}")
+    return name, int(steps)
+
+
+# Worker state: the policies of this process, loaded once.
+_POLICIES: dict[str, Any] = {}
+_SETTINGS: dict[str, Any] = {}
+
+
+def _init_worker(models: dict[str, str], sampler: tuple[str, int], threads: int) -> None:
+    import torch
+
+    torch.set_num_threads(threads)
+    _SETTINGS.update(models=models, sampler=sampler)
+
+
+def _policy(model: str):
+    from .checkpoint import load_checkpoint
+    from .policy import Policy
+
+    if model not in _POLICIES:
+        network, _ = load_checkpoint(_SETTINGS["models"][model])
+        method, steps = _SETTINGS["sampler"]
+        _POLICIES[model] = Policy(network, method=method, steps=steps)
+    return _POLICIES[model]
+
+
+def _run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
+    """One diffusion episode; returns (map index, method, metrics JSON)."""
+    from . import _core
+
+    map_index, name, spec = task
+    if spec["map_file"] is not None:
+        m = _core.Map.load(spec["map_file"])
+    else:
+        m = _core.Map.generate(spec["size_m"], spec["map_seed"])
+    episode = _core.Episode(m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"])
+    method = DIFFUSION_METHODS[name]
+    metrics = run_diffusion_episode(_policy(method.model), method, episode, seed=spec["seed"])
+    return map_index, name, json.dumps(metrics)
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog="pcdp-eval",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--maps", help="folder of DARE-format PNG maps (string-sorted, as DARE)")
+    src.add_argument("--generate", type=int, help="number of generated maps (seeds SEED, SEED+1, ...)")
+    p.add_argument("--first", type=int, default=0, help="--maps: skip this many files")
+    p.add_argument("--count", type=int, default=None, help="--maps: use at most this many files")
+    p.add_argument("--size-m", type=float, default=140.0, help="side of generated maps")
+    p.add_argument("--agents", type=int, default=4)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--max-steps", type=int, default=None, help="decision limit (default: 128/256 by map size)"
+    )
+    p.add_argument("--methods", default=",".join(DEFAULT_METHODS), help="comma-separated table rows")
+    p.add_argument("--sampler", type=parse_sampler, default=("ddim", 10), help="ddim:N or ddpm:N")
+    for model in MODELS:
+        p.add_argument(
+            f"--{model}-model", default=str(model_path(model)), help=f"checkpoint of the {model} model"
+        )
+    p.add_argument(
+        "--until-map",
+        type=int,
+        default=None,
+        help="run only maps of index below this now (the table covers what is finished; rerun to go on)",
+    )
+    p.add_argument("--workers", type=int, default=2, help="processes for the diffusion episodes")
+    p.add_argument("--out", required=True, help="output folder (resumable)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from . import _core
+    from .checkpoint import CheckpointError, read_metadata
+
+    args = parse_args(argv)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    known = set(_core.PLANNER_NAMES) | set(DIFFUSION_METHODS)
+    unknown = [m for m in methods if m not in known]
+    if unknown:
+        choices = ", ".join(list(CLASSICAL_METHODS) + list(DIFFUSION_METHODS))
+        print(f"pcdp-eval: unknown methods {unknown}; known: {choices}", file=sys.stderr)
+        return 2
+    if len(set(methods)) != len(methods):
+        print(f"pcdp-eval: a method is named twice in {methods}", file=sys.stderr)
+        return 2
+    external = [m for m in methods if m in DIFFUSION_METHODS]
+    models = {model: getattr(args, f"{model}_model") for model in MODELS}
+    for model in sorted({DIFFUSION_METHODS[m].model for m in external}):
+        try:
+            config, _ = read_metadata(models[model])
+        except (CheckpointError, OSError) as e:
+            print(f"pcdp-eval: --{model}-model: {e}", file=sys.stderr)
+            return 2
+        needs_ids = any(
+            DIFFUSION_METHODS[m].model == model and DIFFUSION_METHODS[m].proposer == "planner"
+            for m in external
+        )
+        if needs_ids and not config.condition_on_planner:
+            print(
+                f"pcdp-eval: {models[model]}: not planner-conditioned (needed by {model} rows)",
+                file=sys.stderr,
+            )
+            return 2
+    try:
+        ev = _core.Evaluation(
+            args.out,
+            methods,
+            external,
+            maps_dir=args.maps,
+            generate=args.generate,
+            size_m=args.size_m,
+            first=args.first,
+            count=args.count,
+            agents=args.agents,
+            seed=args.seed,
+            max_steps=args.max_steps,
+        )
+    except (_core.EvalError, OSError, ValueError) as e:
+        print(f"pcdp-eval: {e}", file=sys.stderr)
+        return 2
+    pending = [(m, k) for m, k in ev.pending() if args.until_map is None or m < args.until_map]
+    (Path(args.out) / "pcdp_eval.json").write_text(
+        json.dumps(
+            {
+                "sampler": list(args.sampler),
+                "models": {k: str(Path(v).resolve()) for k, v in models.items()},
+                "methods": {m: DIFFUSION_METHODS[m].describe() for m in external},
+            },
+            indent=2,
+        )
+        + "\n"
+    )
+    bar = tqdm(total=len(pending), disable=args.quiet, unit="episode", dynamic_ncols=True)
+    for map_index, method in [(m, k) for m, k in pending if k not in DIFFUSION_METHODS]:
+        ev.run_classical(map_index, method)
+        bar.update(1)
+    tasks = [(m, k, ev.spec(m)) for m, k in pending if k in DIFFUSION_METHODS]
+    init = (models, args.sampler, 1)
+    if args.workers <= 1 or len(tasks) <= 1:
+        _init_worker(*init)
+        results = map(_run_task, tasks)
+        for map_index, method, metrics in results:
+            ev.record(map_index, method, metrics)
+            bar.update(1)
+    else:
+        with mp.get_context("spawn").Pool(args.workers, _init_worker, init) as pool:
+            for map_index, method, metrics in pool.imap_unordered(_run_task, tasks):
+                ev.record(map_index, method, metrics)
+                bar.update(1)
+    bar.close()
+    print(ev.finish())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

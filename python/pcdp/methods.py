@@ -1,0 +1,136 @@
+"""The evaluation methods of the paper's Table 1 (and ours beside them), by name.
+
+A diffusion method is a model (``pcdp``, ``dare`` or ``dare8k``), a way of proposing candidates,
+a selector and a score:
+
+- proposer ``planner``: one candidate per planner id (PCDP); ``null``: ``K`` samples under the
+  null id (the same network, unconditioned); ``sample``: ``K`` samples of an unconditioned model
+  (DARE);
+- selector ``independent``: every agent alone; ``exhaustive``: the paper's joint reranking in
+  coordination groups (25 m);
+- score ``paper``: overlap + 0.02 x travel of the cells each candidate crosses (the paper's);
+  ``frontier_gain``: the frontier points each candidate would see, counted once per group, against
+  its travel and cost to go (ours, :mod:`pcdp_sim::gain` in Rust).
+
+The paper's rows keep the paper's names (``dare-independent`` is DARE as published: one sample
+per agent and decision); every other configuration has a name of its own. Classical methods
+(``nearest``, ``nbvp``, ``tare``, ``ground_truth``, ...) run in Rust.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from .data import Batch
+from .policy import Policy
+
+#: The models a diffusion method can use, with their shipped files (in ``models/``).
+MODELS = {
+    "pcdp": "pcdp-cpu.safetensors",
+    "dare": "dare-cpu.safetensors",
+    "dare8k": "dare8k-cpu.safetensors",
+}
+
+
+def model_path(model: str) -> Path:
+    """The shipped file of ``model``: in ``$PCDP_MODELS`` if set, else the repository's ``models/``."""
+    folder = os.environ.get("PCDP_MODELS") or Path(__file__).resolve().parents[2] / "models"
+    return Path(folder) / MODELS[model]
+
+
+@dataclass(frozen=True)
+class DiffusionMethod:
+    """How one table row proposes and selects candidates."""
+
+    model: str
+    proposer: str
+    selector: str
+    score: str
+    k: int = 8
+    paper: bool = False
+
+    def describe(self) -> str:
+        return f"{self.model} model, {self.proposer} x{self.k}, {self.selector}, {self.score} score"
+
+
+#: Every diffusion method by name (the paper's rows are marked ``paper=True``).
+DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
+    "dare-independent": DiffusionMethod("dare", "sample", "independent", "paper", k=1, paper=True),
+    "dare-rerank": DiffusionMethod("dare", "sample", "exhaustive", "paper", paper=True),
+    "dare8k-rerank": DiffusionMethod("dare8k", "sample", "exhaustive", "paper", paper=True),
+    "pcdp-independent": DiffusionMethod("pcdp", "planner", "independent", "paper", paper=True),
+    "pcdp-rerank": DiffusionMethod("pcdp", "planner", "exhaustive", "paper", paper=True),
+    "pcdp-null-rerank": DiffusionMethod("pcdp", "null", "exhaustive", "paper"),
+    "pcdp-gain": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain"),
+    "pcdp-null-gain": DiffusionMethod("pcdp", "null", "exhaustive", "frontier_gain"),
+    "dare-gain": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain"),
+    "dare8k-gain": DiffusionMethod("dare8k", "sample", "exhaustive", "frontier_gain"),
+}
+
+#: Classical methods of the paper's table (any name of ``pcdp._core.PLANNER_NAMES`` works).
+CLASSICAL_METHODS = ("nearest", "nbvp", "tare", "ground_truth")
+
+#: The paper's Table 1 rows, then ours.
+DEFAULT_METHODS = (
+    "nearest",
+    "nbvp",
+    "tare",
+    "ground_truth",
+    "dare-independent",
+    "dare-rerank",
+    "dare8k-rerank",
+    "pcdp-independent",
+    "pcdp-rerank",
+    "pcdp-null-rerank",
+    "pcdp-gain",
+    "dare-gain",
+)
+
+
+def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torch.Generator) -> torch.Tensor:
+    """Candidate offsets ``[A, K, T_p, 2]`` for one decision of every agent."""
+    if method.proposer == "planner":
+        if not policy.config.condition_on_planner:
+            raise ValueError(f"{method.describe()}: the model is not planner-conditioned")
+        return policy.planner_candidates(obs, generator=generator)
+    if method.proposer in ("null", "sample"):
+        return policy.unconditioned_candidates(obs, k=method.k, generator=generator)
+    raise ValueError(f"unknown proposer {method.proposer!r}")
+
+
+#: Called after every decision with (the episode after the move, every agent's cell before it,
+#: the candidates ``[A, K, T_p, 2]``, the chosen index per agent).
+StepHook = Callable[[Any, list[tuple[int, int]], np.ndarray, list[int]], None]
+
+
+def run_diffusion_episode(
+    policy: Policy,
+    method: DiffusionMethod,
+    episode: Any,
+    seed: int = 0,
+    on_step: StepHook | None = None,
+) -> dict[str, Any]:
+    """Runs ``episode`` (a ``pcdp._core.Episode``) to its end with ``method``; returns its metrics.
+
+    The time spent sampling candidates is added to the episode's planning time, so
+    ``plan_ms_per_step`` is the whole decision time (sampling and selection) per step.
+    """
+    generator = torch.Generator().manual_seed(seed)
+    while not episode.finished:
+        t = time.perf_counter()
+        obs = Batch.from_numpy(episode.observe()).observation()
+        candidates = propose(policy, method, obs, generator).numpy().astype(np.int64)
+        episode.add_plan_time(time.perf_counter() - t)
+        cells = episode.agent_cells
+        chosen = episode.step_candidates(candidates, selector=method.selector, score=method.score)
+        if on_step is not None:
+            on_step(episode, cells, candidates, chosen)
+    return episode.metrics()

@@ -1,0 +1,72 @@
+"""pcdp-eval end to end: every method on one small map with tiny models, resume, bad models."""
+
+import csv
+from dataclasses import replace
+
+import pytest
+
+from pcdp.checkpoint import save_checkpoint
+from pcdp.methods import DEFAULT_METHODS, DIFFUSION_METHODS
+from pcdp.model import PolicyNetwork
+
+core = pytest.importorskip("pcdp._core")
+
+
+@pytest.fixture
+def tiny_models(tiny_config, tmp_path):
+    paths = {}
+    for name, conditioned in (("pcdp", True), ("dare", False), ("dare8k", False)):
+        path = tmp_path / f"{name}.safetensors"
+        save_checkpoint(path, PolicyNetwork(replace(tiny_config, condition_on_planner=conditioned)))
+        paths[name] = path
+    return paths
+
+
+def _argv(tiny_models, out, methods):
+    argv = ["--generate", "1", "--size-m", "45", "--agents", "2", "--max-steps", "4", "--out", str(out)]
+    argv += ["--methods", ",".join(methods), "--sampler", "ddim:2", "--workers", "1", "--quiet"]
+    for name, path in tiny_models.items():
+        argv += [f"--{name}-model", str(path)]
+    return argv
+
+
+def test_every_method_on_one_map_writes_a_table_and_resume_skips_finished_episodes(
+    tiny_models, tmp_path, capsys
+):
+    from pcdp.evaluate import main
+
+    methods = list(dict.fromkeys(list(DEFAULT_METHODS) + sorted(DIFFUSION_METHODS)))
+    out = tmp_path / "eval"
+    assert main(_argv(tiny_models, out, methods)) == 0
+    table = (out / "table.md").read_text()
+    for m in methods:
+        assert f"| {m}" in table
+    assert "Stand-still rate" in table and "Planning per step (ms)" in table
+    with open(out / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert sorted(r["method"] for r in rows) == sorted(methods)
+    assert len({r["seed"] for r in rows}) == 1  # the same episode for every method
+    before = (out / "results.csv").read_bytes()
+    capsys.readouterr()
+    # Everything is finished: a rerun runs nothing and leaves the results as they were.
+    assert main(_argv(tiny_models, out, methods)) == 0
+    assert (out / "results.csv").read_bytes() == before
+
+
+def test_a_missing_or_mismatched_checkpoint_is_a_clear_error(tiny_models, tmp_path, capsys):
+    from pcdp.evaluate import main
+
+    missing = dict(tiny_models, pcdp=tmp_path / "nope.safetensors")
+    assert main(_argv(missing, tmp_path / "a", ["pcdp-rerank"])) == 2
+    assert "nope.safetensors" in capsys.readouterr().err
+    swapped = dict(tiny_models, pcdp=tiny_models["dare"])
+    assert main(_argv(swapped, tmp_path / "b", ["pcdp-rerank"])) == 2
+    err = capsys.readouterr().err
+    assert "dare.safetensors" in err and "not planner-conditioned" in err
+
+
+def test_unknown_methods_are_refused(tiny_models, tmp_path, capsys):
+    from pcdp.evaluate import main
+
+    assert main(_argv(tiny_models, tmp_path / "c", ["nearest", "oracle"])) == 2
+    assert "oracle" in capsys.readouterr().err
