@@ -17,7 +17,8 @@ def tiny_models(tiny_config, tmp_path):
     paths = {}
     for name, conditioned in (("pcdp", True), ("dare", False), ("dare8k", False)):
         path = tmp_path / f"{name}.safetensors"
-        save_checkpoint(path, PolicyNetwork(replace(tiny_config, condition_on_planner=conditioned)))
+        config = replace(tiny_config, condition_on_planner=conditioned, planner_pooling=conditioned)
+        save_checkpoint(path, PolicyNetwork(config))
         paths[name] = path
     return paths
 

@@ -26,14 +26,18 @@ pub struct EvalSession {
     /// The resolved plan.
     pub plan: EvalPlan,
     done: Mutex<HashSet<(usize, String)>>,
-    appender: Mutex<Appender>,
+    /// Opened (and `eval.json` written) with the first recorded episode, so arguments that fail
+    /// before any episode leave the folder untouched.
+    appender: Mutex<Option<Appender>>,
+    /// Bytes of the results CSV up to its last complete line.
+    valid_len: u64,
     reused: usize,
     ran: Mutex<usize>,
 }
 
 impl EvalSession {
-    /// Resolves `config`, checks the folder's earlier results against it (`eval.json`), and
-    /// opens the results CSV for appending.
+    /// Resolves `config` and checks the folder's earlier results against it (`eval.json`);
+    /// the results CSV is opened for appending with the first recorded episode.
     pub fn open(config: &EvalConfig) -> Result<Self, EvalError> {
         let plan = EvalPlan::resolve(config)?;
         let out = config.out.as_path();
@@ -65,12 +69,11 @@ impl EvalSession {
             .episodes()
             .filter(|&(m, k)| done.contains(&(m, plan.methods[k].clone())))
             .count();
-        write_json(&manifest_path, &plan.manifest)?;
-        let appender = Appender::open(&csv_path, existing.valid_len, plan.agents)?;
         Ok(Self {
             plan,
             done: Mutex::new(done),
-            appender: Mutex::new(appender),
+            appender: Mutex::new(None),
+            valid_len: existing.valid_len,
             reused,
             ran: Mutex::new(0),
         })
@@ -175,10 +178,17 @@ impl EvalSession {
             seed: self.plan.episode_seed(map_index),
             metrics,
         };
-        self.appender
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .append(&row)?;
+        let mut appender = self.appender.lock().unwrap_or_else(PoisonError::into_inner);
+        if appender.is_none() {
+            let out = &self.plan.out;
+            write_json(&out.join(MANIFEST_JSON), &self.plan.manifest)?;
+            *appender = Some(Appender::open(
+                &out.join(RESULTS_CSV),
+                self.valid_len,
+                self.plan.agents,
+            )?);
+        }
+        appender.as_mut().expect("opened above").append(&row)?;
         *self.ran.lock().unwrap_or_else(PoisonError::into_inner) += 1;
         Ok(row)
     }
@@ -186,9 +196,10 @@ impl EvalSession {
     /// Rewrites the CSV sorted by (map index, method) and writes `table.md` and `summary.json`
     /// over every recorded episode of the plan's methods.
     pub fn finish(self) -> Result<EvalReport, EvalError> {
-        let out = self.plan_out();
+        let out = self.plan.out.clone();
         drop(self.appender);
         let plan = self.plan;
+        write_json(&out.join(MANIFEST_JSON), &plan.manifest)?;
         let csv_path = out.join(RESULTS_CSV);
         let mut all = read_results(&csv_path, plan.agents)?.rows;
         check_rows(&all, &plan, &csv_path)?;
@@ -222,10 +233,6 @@ impl EvalSession {
             reused: self.reused,
             out,
         })
-    }
-
-    fn plan_out(&self) -> std::path::PathBuf {
-        self.plan.out.clone()
     }
 
     fn episode_error(&self, m: usize, source: EpisodeError) -> EvalError {
