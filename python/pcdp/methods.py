@@ -56,9 +56,12 @@ class DiffusionMethod:
     score: str
     k: int = 8
     paper: bool = False
+    #: Weight per metre of travel, if not the score's own (paper 0.02, frontier_gain 0.1).
+    travel: float | None = None
 
     def describe(self) -> str:
-        return f"{self.model} model, {self.proposer} x{self.k}, {self.selector}, {self.score} score"
+        travel = "" if self.travel is None else f", travel weight {self.travel}"
+        return f"{self.model} model, {self.proposer} x{self.k}, {self.selector}, {self.score} score{travel}"
 
 
 #: Every diffusion method by name (the paper's rows are marked ``paper=True``).
@@ -130,7 +133,9 @@ def run_diffusion_episode(
         candidates = propose(policy, method, obs, generator).numpy().astype(np.int64)
         episode.add_plan_time(time.perf_counter() - t)
         cells = episode.agent_cells
-        chosen = episode.step_candidates(candidates, selector=method.selector, score=method.score)
+        chosen = episode.step_candidates(
+            candidates, selector=method.selector, score=method.score, travel_weight=method.travel
+        )
         if on_step is not None:
             on_step(episode, cells, candidates, chosen)
     return episode.metrics()

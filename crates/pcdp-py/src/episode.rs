@@ -158,7 +158,9 @@ impl PyEpisode {
     /// overlap + 0.02 x travel; `frontier_gain`: predicted frontier gain, counted once per group,
     /// against travel and cost to go), executes the first move of each choice and returns the
     /// chosen indices.
-    #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = 25.0, score = "paper"))]
+    /// `travel_weight` overrides the score's weight per metre of travel.
+    #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = 25.0, score = "paper",
+        travel_weight = None))]
     fn step_candidates(
         &mut self,
         py: Python<'_>,
@@ -166,6 +168,7 @@ impl PyEpisode {
         selector: &str,
         radius_m: f64,
         score: &str,
+        travel_weight: Option<f64>,
     ) -> PyResult<Vec<usize>> {
         if self.ep.finished() {
             return Err(EpisodeError::new_err(
@@ -197,11 +200,18 @@ impl PyEpisode {
                     .collect()
             })
             .collect();
-        let config = SelectionConfig {
+        let mut config = SelectionConfig {
             selector: selector_by_name(selector, self.seed)?,
             radius_m,
             ..SelectionConfig::with_score(score)
         };
+        if let Some(w) = travel_weight {
+            config.weights.travel = w;
+        }
+        config
+            .weights
+            .validate()
+            .map_err(|e| RerankError::new_err(e.to_string()))?;
         let ep = &mut self.ep;
         py.detach(|| ep.step_with_candidates(&lists, &config))
             .map_err(|e| RerankError::new_err(e.to_string()))
