@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 ## Build everything (Rust binary, Python package with torch) and run the main job: one 4-agent
 ## PCDP episode with the shipped model on generated 140 m map 0, beside nearest, as pcdp_run.gif.
 run: build venv
-	$(VENV)/bin/pcdp-explore --generate 0 --size-m 140 --agents 4 --gif pcdp_run.gif
+	PCDP_MODELS=$(CURDIR)/models $(VENV)/bin/pcdp-explore --generate 0 --size-m 140 --agents 4 --gif pcdp_run.gif
 
 build:
 	cargo build --release --bin pcdp

@@ -14,6 +14,7 @@ best/worst counts) and ``summary.json``. ``pcdp eval`` is the fast classical-onl
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import multiprocessing as mp
 import sys
@@ -80,6 +81,40 @@ def _run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
     method = DIFFUSION_METHODS[name]
     metrics = run_diffusion_episode(_policy(method.model), method, episode, seed=spec["seed"])
     return map_index, name, json.dumps(metrics)
+
+
+#: The diffusion settings of an evaluation folder (a resumed run must match them).
+SETTINGS_JSON = "pcdp_eval.json"
+
+
+def _sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _settings_mismatch(path: Path, settings: dict[str, Any]) -> str | None:
+    """Why ``settings`` cannot extend the results in ``path``'s folder (None if they can)."""
+    if not path.exists():
+        return None
+    try:
+        saved = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        return f"{path}: unreadable ({e})"
+    if saved.get("sampler") != settings["sampler"]:
+        sampler = saved.get("sampler")
+        return f"{path}: results were sampled with {sampler}, not {settings['sampler']}; use another --out"
+    for model, digest in settings["model_sha256"].items():
+        old = saved.get("model_sha256", {}).get(model)
+        if old is not None and old != digest:
+            return (
+                f"{path}: the {model} model file changed since these results "
+                f"(sha256 {old[:12]}...); use another --out"
+            )
+    settings["model_sha256"] = {**saved.get("model_sha256", {}), **settings["model_sha256"]}
+    for name, describe in settings["methods"].items():
+        if name in saved.get("methods", {}) and saved["methods"][name] != describe:
+            return f"{path}: {name} was {saved['methods'][name]!r}, now {describe!r}"
+    settings["methods"] = {**saved.get("methods", {}), **settings["methods"]}
+    return None
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -168,17 +203,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pcdp-eval: {e}", file=sys.stderr)
         return 2
     pending = [(m, k) for m, k in ev.pending() if args.until_map is None or m < args.until_map]
-    (Path(args.out) / "pcdp_eval.json").write_text(
-        json.dumps(
-            {
-                "sampler": list(args.sampler),
-                "models": {k: str(Path(v).resolve()) for k, v in models.items()},
-                "methods": {m: DIFFUSION_METHODS[m].describe() for m in external},
-            },
-            indent=2,
-        )
-        + "\n"
-    )
+    settings = {
+        "sampler": list(args.sampler),
+        "models": {k: str(Path(v).resolve()) for k, v in models.items()},
+        "model_sha256": {
+            k: _sha256(models[k]) for k in sorted({DIFFUSION_METHODS[m].model for m in external})
+        },
+        "methods": {m: DIFFUSION_METHODS[m].describe() for m in external},
+    }
+    problem = _settings_mismatch(Path(args.out) / SETTINGS_JSON, settings)
+    if problem:
+        print(f"pcdp-eval: {problem}", file=sys.stderr)
+        return 2
+    (Path(args.out) / SETTINGS_JSON).write_text(json.dumps(settings, indent=2) + "\n")
     bar = tqdm(total=len(pending), disable=args.quiet, unit="episode", dynamic_ncols=True)
     for map_index, method in [(m, k) for m, k in pending if k not in DIFFUSION_METHODS]:
         ev.run_classical(map_index, method)

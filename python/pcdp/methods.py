@@ -41,9 +41,12 @@ MODELS = {
 
 
 def model_path(model: str) -> Path:
-    """The shipped file of ``model``: in ``$PCDP_MODELS`` if set, else the repository's ``models/``."""
-    folder = os.environ.get("PCDP_MODELS") or Path(__file__).resolve().parents[2] / "models"
-    return Path(folder) / MODELS[model]
+    """The shipped file of ``model``: in ``$PCDP_MODELS`` if set, else in the repository's
+    ``models/`` (an editable install), else in ``./models``."""
+    if folder := os.environ.get("PCDP_MODELS"):
+        return Path(folder) / MODELS[model]
+    repo = Path(__file__).resolve().parents[2] / "models"
+    return (repo if repo.is_dir() else Path.cwd() / "models") / MODELS[model]
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,12 @@ def tiny_models(tiny_config, tmp_path):
     return paths
 
 
+def _config(tiny_models):
+    from pcdp.checkpoint import read_metadata
+
+    return read_metadata(tiny_models["dare"])[0]
+
+
 def _argv(tiny_models, out, methods):
     argv = ["--generate", "1", "--size-m", "45", "--agents", "2", "--max-steps", "4", "--out", str(out)]
     argv += ["--methods", ",".join(methods), "--sampler", "ddim:2", "--workers", "1", "--quiet"]
@@ -52,6 +58,12 @@ def test_every_method_on_one_map_writes_a_table_and_resume_skips_finished_episod
     # Everything is finished: a rerun runs nothing and leaves the results as they were.
     assert main(_argv(tiny_models, out, methods)) == 0
     assert (out / "results.csv").read_bytes() == before
+    # Another sampler, or a changed model file, cannot extend these results.
+    other = [a if a != "ddim:2" else "ddpm:3" for a in _argv(tiny_models, out, methods)]
+    assert main(other) == 2 and "sampled with" in capsys.readouterr().err
+    save_checkpoint(tiny_models["dare"], PolicyNetwork(replace(_config(tiny_models), model_dim=64)))
+    assert main(_argv(tiny_models, out, methods)) == 2
+    assert "dare model file changed" in capsys.readouterr().err
 
 
 def test_a_missing_or_mismatched_checkpoint_is_a_clear_error(tiny_models, tmp_path, capsys):

@@ -99,3 +99,15 @@ def test_offsets_outside_the_neighbourhood_are_an_error():
     bad[0, 1, 3, 0] = 2**32 + 1
     with pytest.raises(core.RerankError, match="agent 0, candidate 1, step 3"):
         episode.step_candidates(bad)
+
+
+def test_the_shipped_models_load_with_their_conditioning():
+    from pathlib import Path
+
+    from pcdp.checkpoint import load_checkpoint
+
+    models = Path(__file__).resolve().parents[2] / "models"
+    pcdp, extra = load_checkpoint(models / "pcdp-cpu.safetensors")
+    assert pcdp.config.condition_on_planner and extra["run"]["planners"] == "all"
+    dare, extra = load_checkpoint(models / "dare-cpu.safetensors")
+    assert not dare.config.condition_on_planner and extra["run"]["episodes"] == 4000
