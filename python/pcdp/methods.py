@@ -10,7 +10,7 @@ a selector and a score:
   coordination groups (25 m);
 - score ``paper``: overlap + 0.02 x travel of the cells each candidate crosses (the paper's);
   ``frontier_gain``: the frontier points each candidate would see, counted once per group, against
-  its travel and cost to go (ours, :mod:`pcdp_sim::gain` in Rust).
+  its travel and cost to go (ours; `crates/pcdp-sim/src/gain.rs`).
 
 The paper's rows keep the paper's names (``dare-independent`` is DARE as published: one sample
 per agent and decision); every other configuration has a name of its own. Classical methods
