@@ -2,7 +2,8 @@
 
 Each agent's two frames are encoded once; their node states are pooled once per candidate's
 planner id (with ``planner_pooling``, else once and repeated K times), and every denoising step
-runs one batched pass over all ``A x K`` candidates.
+runs one batched pass over all ``A x K`` candidates, with the memory's attention keys and values
+projected once per decision (:meth:`pcdp.model.denoiser.Denoiser.forward_cached`).
 
 - PCDP: ``K = 8`` candidates, one per planner id (:meth:`Policy.planner_candidates`).
 - DARE baseline: ``K`` unconditioned stochastic samples (:meth:`Policy.unconditioned_candidates`):
@@ -52,11 +53,11 @@ class Policy:
         a, k = planner.shape
         if len(obs) != a:
             raise ValueError(f"planner ids are for {a} agents but the observation has {len(obs)}")
-        memory = self.candidate_memory(obs, planner)
+        cache = self.network.denoiser.cache(self.candidate_memory(obs, planner))
         shape = (a * k, self.config.pred_horizon, self.config.action_dim)
 
         def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-            return self.network.predict_noise(x, t.expand(x.shape[0]), memory)
+            return self.network.denoiser.forward_cached(x, t, cache)
 
         x = sample(eps, shape, self.scheduler, generator=generator, device=self.device)
         return x.view(a, k, self.config.pred_horizon, self.config.action_dim)
@@ -70,7 +71,8 @@ class Policy:
         if self.network.pool_query is None:
             z = self.network.pool(nodes, None).repeat_interleave(k, dim=0)
         else:
-            z = self.network.pool(nodes.repeat_interleave(k), ids)
+            bias = self.network.pool_query(self.network.planner(ids)).view(len(obs), k, -1)
+            z = self.network.encoder.pool_candidates(nodes, bias)
         return self.network.memory(z, ids)
 
     def sample(

@@ -44,6 +44,26 @@ def test_candidate_memory_matches_the_training_path(tiny_config, planner_pooling
     torch.testing.assert_close(got, expect, rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.parametrize("planner_pooling", [True, False])
+def test_cached_denoiser_matches_the_module_path(tiny_config, planner_pooling):
+    """Sampling's cached cross-attention and written-out layers compute the same noise prediction
+    as the nn.TransformerDecoder that training runs, at every timestep."""
+    net = PolicyNetwork(replace(tiny_config, planner_pooling=planner_pooling)).eval()
+    torch.nn.init.normal_(net.denoiser.pos_emb, std=0.5)  # non-trivial positions and memory
+    torch.nn.init.normal_(net.denoiser.cond_pos_emb, std=0.5)
+    policy = Policy(net, "ddim", 2)
+    obs = synthetic_batch(3, num_nodes=25, seed=5).observation()
+    ids = torch.tensor([[0, 3], [2, 8], [7, 1]])
+    x = torch.randn(6, 8, 10, generator=torch.Generator().manual_seed(1))
+    with torch.no_grad():
+        memory = policy.candidate_memory(obs, ids)
+        cache = net.denoiser.cache(memory)
+        for t in (0, 37, 99):
+            expect = net.predict_noise(x, torch.full((6,), t), memory)
+            got = net.denoiser.forward_cached(x, torch.tensor(t), cache)
+            torch.testing.assert_close(got, expect, rtol=1e-5, atol=1e-5)
+
+
 def test_dare_candidates_unconditioned(tiny_config):
     net = PolicyNetwork(replace(tiny_config, condition_on_planner=False, planner_pooling=False))
     policy = Policy(net, "ddim", 4)

@@ -9,15 +9,22 @@ planner token must reach the current action at index 1; Diffusion Policy's memor
 fourth token from the first two actions).
 
 The memory is token-wise, so everything but the time token is computed once per observation
-(:meth:`Denoiser.static_memory`) and reused at every denoising step.
+(:meth:`Denoiser.static_memory`) and reused at every denoising step. Sampling goes further
+(:meth:`Denoiser.cache` and :meth:`Denoiser.forward_cached`): the cross-attention keys and values
+of those static rows are projected once per decision, and the time token, the same for every
+row of a denoising step, once per step; the layers' arithmetic is written out with plain
+products, which on CPU for 8 action tokens costs a fraction of ``nn.TransformerDecoder``'s
+dispatch. Both paths compute the same function (tests/python/test_policy.py compares them).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 
 class SinusoidalTimeEmbedding(nn.Module):
@@ -30,6 +37,34 @@ class SinusoidalTimeEmbedding(nn.Module):
     def forward(self, timesteps: torch.Tensor) -> torch.Tensor:
         args = timesteps.float()[:, None] * self.freqs[None]
         return torch.cat([args.sin(), args.cos()], dim=-1)
+
+
+@dataclass
+class MemoryCache:
+    """Per decoder layer, the cross-attention keys and values of the static memory rows,
+    ``[B, H, S-1, hd]`` each (see :meth:`Denoiser.cache`)."""
+
+    keys: list[torch.Tensor]
+    values: list[torch.Tensor]
+
+
+def _split_heads(x: torch.Tensor, heads: int) -> torch.Tensor:
+    """[B, L, D] -> [B, H, L, D / H]."""
+    b, length, d = x.shape
+    return x.view(b, length, heads, d // heads).transpose(1, 2)
+
+
+def _merge_heads(x: torch.Tensor) -> torch.Tensor:
+    """[B, H, L, hd] -> [B, L, H * hd]."""
+    b, h, length, hd = x.shape
+    return x.transpose(1, 2).reshape(b, length, h * hd)
+
+
+def _softmax_keys(scores: torch.Tensor) -> torch.Tensor:
+    """Softmax over the last dimension (a handful of keys), computed with that dimension leading:
+    CPU softmax over a short innermost dimension costs several times more per element."""
+    moved = scores.movedim(-1, 0).contiguous()
+    return moved.softmax(0).movedim(0, -1)
 
 
 class Denoiser(nn.Module):
@@ -81,4 +116,47 @@ class Denoiser(nn.Module):
         x = self.drop(self.input_emb(sample) + self.pos_emb[:, : sample.shape[1]])
         t = sample.shape[1]
         x = self.decoder(x, memory, tgt_mask=self.causal_mask[:t, :t], tgt_is_causal=True)
+        return self.head(self.ln_f(x))
+
+    def cache(self, memory: torch.Tensor) -> MemoryCache:
+        """Static memory rows [B, S-1, D] -> their cross-attention keys and values per layer."""
+        keys, values = [], []
+        for layer in self.decoder.layers:
+            attn = layer.multihead_attn
+            d = attn.embed_dim
+            w, b = attn.in_proj_weight, attn.in_proj_bias
+            keys.append(_split_heads(F.linear(memory, w[d : 2 * d], b[d : 2 * d]), attn.num_heads))
+            values.append(_split_heads(F.linear(memory, w[2 * d :], b[2 * d :]), attn.num_heads))
+        return MemoryCache(keys, values)
+
+    def forward_cached(
+        self, sample: torch.Tensor, timestep: torch.Tensor, cache: MemoryCache
+    ) -> torch.Tensor:
+        """:meth:`forward` at inference (no dropout) for one timestep shared by every row, with the
+        static memory given as its :meth:`cache`."""
+        t = sample.shape[1]
+        t_tok = self.cond_encoder(self.time_emb(timestep.reshape(1)) + self.cond_pos_emb[0, :1])  # [1, D]
+        x = self.input_emb(sample) + self.pos_emb[:, :t]
+        mask = self.causal_mask[:t, :t]
+        for layer, k_static, v_static in zip(self.decoder.layers, cache.keys, cache.values, strict=True):
+            sa, ca = layer.self_attn, layer.multihead_attn
+            heads, d = sa.num_heads, sa.embed_dim
+            scale = (d // heads) ** -0.5
+            # causal self-attention
+            q, k, v = F.linear(layer.norm1(x), sa.in_proj_weight, sa.in_proj_bias).chunk(3, dim=-1)
+            q, k, v = (_split_heads(y, heads) for y in (q, k, v))
+            att = torch.baddbmm(mask, (q * scale).flatten(0, 1), k.flatten(0, 1).transpose(1, 2))
+            y = torch.bmm(_softmax_keys(att), v.flatten(0, 1)).view_as(q)
+            x = x + sa.out_proj(_merge_heads(y))
+            # cross-attention over [time token, static rows]
+            w, b = ca.in_proj_weight, ca.in_proj_bias
+            q = _split_heads(F.linear(layer.norm2(x), w[:d], b[:d]), heads) * scale  # [B, H, T, hd]
+            k_time = F.linear(t_tok, w[d : 2 * d], b[d : 2 * d]).view(1, heads, 1, d // heads)
+            v_time = F.linear(t_tok, w[2 * d :], b[2 * d :]).view(1, heads, 1, d // heads)
+            scores = torch.cat([(q * k_time).sum(-1, keepdim=True), q @ k_static.transpose(-1, -2)], -1)
+            att = _softmax_keys(scores)
+            y = att[..., :1] * v_time + att[..., 1:] @ v_static
+            x = x + ca.out_proj(_merge_heads(y))
+            # feed-forward
+            x = x + layer.linear2(F.gelu(layer.linear1(layer.norm3(x))))
         return self.head(self.ln_f(x))

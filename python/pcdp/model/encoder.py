@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from ..actions import FEATURE_SCALE_M
 
@@ -177,6 +178,25 @@ class GraphEncoder(nn.Module):
             need_weights=False,
         )
         return self.proj(z[:, 0]).view(b, t, -1)
+
+    def pool_candidates(self, encoded: EncodedNodes, query_bias: torch.Tensor) -> torch.Tensor:
+        """:meth:`pool` of each of B frames under K query biases [B, K, D] -> latents [B * K, T, out].
+
+        The nodes' keys and values are projected once per frame, not once per bias (what
+        ``pool(encoded.repeat_interleave(K), query_bias.flatten(0, 1))`` computes)."""
+        b, t, n, d = encoded.nodes.shape
+        k = query_bias.shape[1]
+        attn = self.pool_attn
+        heads = attn.num_heads
+        w, bias = attn.in_proj_weight, attn.in_proj_bias
+        keys = F.linear(encoded.nodes, w[d : 2 * d], bias[d : 2 * d]).view(b, t, n, heads, -1)
+        values = F.linear(encoded.nodes, w[2 * d :], bias[2 * d :]).view(b, t, n, heads, -1)
+        query = encoded.current[:, None] + query_bias[:, :, None]  # [B, K, T, D]
+        q = F.linear(query, w[:d], bias[:d]).view(b, k, t, heads, -1) * (d // heads) ** -0.5
+        scores = torch.einsum("bkthe,btnhe->bkthn", q, keys)
+        scores = scores.masked_fill(encoded.padding[:, None, :, None], float("-inf"))
+        y = torch.einsum("bkthn,btnhe->bkthe", scores.softmax(-1), values).reshape(b * k, t, d)
+        return self.proj(attn.out_proj(y))
 
     def forward(
         self, features: torch.Tensor, node_mask: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor
