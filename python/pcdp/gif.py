@@ -89,7 +89,7 @@ class GifRecorder:
             x, y = self._xy(now[a])
             draw.ellipse((x - r, y - r, x + r, y + r), fill=colour, outline=(0, 0, 0))
         # The step number (also keeps every frame distinct: GIF writers merge equal frames).
-        draw.text((4, 2), f"step {len(self.frames) + 1}", fill=(0, 0, 0))
+        draw.text((4, 2), f"step {episode.steps}", fill=(0, 0, 0))
         self.frames.append(img)
 
     def save(self, path: str | os.PathLike) -> Path:

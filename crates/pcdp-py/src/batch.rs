@@ -56,8 +56,13 @@ pub struct PaddedBatch {
 }
 
 impl PaddedBatch {
-    /// Pads `frames` (each item holds `T` observations).
+    /// Pads `frames` (each item holds `T` observations) to their largest node count.
     pub fn new(frames: &[Vec<Frame<'_>>]) -> Self {
+        Self::with_min_nodes(frames, 1)
+    }
+
+    /// Pads `frames` to their largest node count or `min_nodes`, whichever is more.
+    pub fn with_min_nodes(frames: &[Vec<Frame<'_>>], min_nodes: usize) -> Self {
         let batch = frames.len();
         let t = frames.first().map_or(0, Vec::len);
         let nodes = frames
@@ -66,7 +71,7 @@ impl PaddedBatch {
             .map(|o| o.features.len())
             .max()
             .unwrap_or(0)
-            .max(1);
+            .max(min_nodes.max(1));
         let mut p = Self {
             batch,
             frames: t,

@@ -86,8 +86,15 @@ impl PyEpisode {
     }
 
     /// Every agent's current and previous observation as one padded batch [A, 2, N, ...]
-    /// (the first call repeats the current frame, as the training windows pad).
-    fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    /// (the first call repeats the current frame, as the training windows pad): `features`
+    /// float32 [A, 2, N, 5], `node_mask` bool [A, 2, N], `neighbours` int64 [A, 2, N, 25]
+    /// (-1 padded), `current` int64 [A, 2]. N is the largest graph, or `pad_to` if more.
+    #[pyo3(signature = (pad_to = None))]
+    fn observe<'py>(
+        &mut self,
+        py: Python<'py>,
+        pad_to: Option<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let step = self.ep.steps();
         let now: Vec<Observation> = (0..self.ep.agents.len())
             .map(|a| self.ep.observe(a))
@@ -102,7 +109,8 @@ impl PyEpisode {
             .zip(&now)
             .map(|(p, n)| vec![p.into(), n.into()])
             .collect();
-        let dict = PaddedBatch::new(&frames).into_dict(py, false)?;
+        let dict =
+            PaddedBatch::with_min_nodes(&frames, pad_to.unwrap_or(1)).into_dict(py, false)?;
         self.history = Some(Frames { step, prev, now });
         Ok(dict)
     }
@@ -127,6 +135,43 @@ impl PyEpisode {
             }
         });
         self.metrics(py)
+    }
+
+    /// The lattice offset (di, dj) of every agent's next hop under the classical planner `name`
+    /// (kept across calls), as int64 [A, 2], without moving: `step_actions` of the result is
+    /// `step_planner(name)`. (0, 0) means stay.
+    fn planner_moves<'py>(
+        &mut self,
+        py: Python<'py>,
+        name: &str,
+    ) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        self.ensure_planner(name)?;
+        let planner = self.planner.as_mut().expect("planner set");
+        let ep = &mut self.ep;
+        let wanted = py.detach(|| ep.plan(planner.as_mut()));
+        let lattice = self.ep.world.graph.lattice();
+        let mut out = Array2::<i64>::zeros((wanted.len(), 2));
+        for (a, (&at, &to)) in self.ep.agents.iter().zip(&wanted).enumerate() {
+            let ((i0, j0), (i1, j1)) = (lattice.ij(at), lattice.ij(to));
+            out[[a, 0]] = i64::from(i1 - i0);
+            out[[a, 1]] = i64::from(j1 - j0);
+        }
+        Ok(out.into_pyarray(py))
+    }
+
+    /// Which of the 25 lattice offsets (index `(dj + 2) * 5 + (di + 2)`) are edges of each
+    /// agent's node, as bool [A, 25] (the stay offset 12 always is).
+    fn action_masks<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<bool>> {
+        let g = &self.ep.world.graph;
+        let mut out = Array2::<bool>::from_elem((self.ep.agents.len(), 25), false);
+        for (a, &at) in self.ep.agents.iter().enumerate() {
+            let mask = g.edge_mask(at);
+            for k in 0..25 {
+                out[[a, k]] = mask & (1 << k) != 0;
+            }
+            out[[a, 12]] = true;
+        }
+        out.into_pyarray(py)
     }
 
     /// Executes one lattice move per agent: int [A, 2] offsets (di, dj) in -2..=2, repaired to
@@ -237,6 +282,31 @@ impl PyEpisode {
     #[getter]
     fn finished(&self) -> bool {
         self.ep.finished()
+    }
+
+    /// Whether no node the agents can reach has utility left (exploration is done; `finished`
+    /// is also true at the step limit).
+    #[getter]
+    fn exploration_done(&self) -> bool {
+        self.ep.exploration_done()
+    }
+
+    /// The decision limit of the episode.
+    #[getter]
+    fn max_steps(&self) -> usize {
+        self.ep.max_steps()
+    }
+
+    /// Free cells of the shared belief (each `cell_size_m` squared; 0.4 m cells in DARE's maps).
+    #[getter]
+    fn known_free_cells(&self) -> usize {
+        self.ep.world.known_free()
+    }
+
+    /// Every agent's travel so far, in metres.
+    #[getter]
+    fn travel_m(&self) -> Vec<f64> {
+        self.ep.travel_m().to_vec()
     }
 
     /// Decision steps taken.

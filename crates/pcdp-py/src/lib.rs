@@ -21,6 +21,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
+    m.add("CELL_SIZE_M", pcdp_map::CELL_SIZE_M)?;
+    m.add(
+        "NODE_SPACING_CELLS",
+        pcdp_graph::lattice::NODE_SPACING_CELLS,
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -184,6 +184,15 @@ impl Episode {
 
     /// One decision step with `planner`; returns the nodes the agents moved from.
     pub fn step(&mut self, planner: &mut dyn Planner) -> Vec<LatticeId> {
+        let wanted = self.plan(planner);
+        let from = self.agents.clone();
+        self.execute(&wanted);
+        from
+    }
+
+    /// The node every agent's next hop under `planner` leads to (its own node to stay), without
+    /// moving; the planning time counts. [`Self::step`] is `plan` then [`Self::execute`].
+    pub fn plan(&mut self, planner: &mut dyn Planner) -> Vec<LatticeId> {
         let t = Instant::now();
         let paths = planner.plan(&TeamView {
             world: &self.world,
@@ -199,9 +208,7 @@ impl Episode {
                 _ => at,
             })
             .collect();
-        let from = self.agents.clone();
-        self.execute(&wanted);
-        from
+        wanted
     }
 
     /// One decision step from proposals: `candidates[a]` are agent `a`'s trajectories (lattice
@@ -269,6 +276,17 @@ impl Episode {
             .map(|(_, &n)| n)
             .collect();
         observe(&self.world.graph, self.agents[agent], &others).expect("agents stand on nodes")
+    }
+
+    /// Every agent's travel so far, in metres.
+    pub fn travel_m(&self) -> &[f64] {
+        &self.travel_m
+    }
+
+    /// Whether exploration is done: no node the agents can reach has utility (the episode may
+    /// also end at the step limit, see [`Self::finished`]).
+    pub fn exploration_done(&self) -> bool {
+        self.world.done(&self.agents)
     }
 
     /// Runs to the end with `planner` and returns the metrics.

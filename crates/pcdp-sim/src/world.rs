@@ -84,6 +84,11 @@ impl World {
             .update(&self.belief, &self.frontiers, &scan.revealed);
     }
 
+    /// Free cells of the belief (the explored area, in cells).
+    pub fn known_free(&self) -> usize {
+        self.known_free
+    }
+
     /// Known free cells over free cells reachable from the start in the truth.
     pub fn explored_rate(&self) -> f64 {
         self.known_free as f64 / self.reachable_free.max(1) as f64
