@@ -174,6 +174,7 @@ class ModelConfig:
 
     @property
     def num_planners(self) -> int:
+        """The number of planner classes (the null id is this number)."""
         return len(self.planners)
 
     @property
@@ -214,12 +215,14 @@ class ModelConfig:
         return cls(**settings)
 
     def to_dict(self) -> dict[str, Any]:
+        """The config as plain JSON-ready values (what a checkpoint stores)."""
         d = dataclasses.asdict(self)
         d["planners"] = list(self.planners)
         return d
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
+        """The config of :meth:`to_dict`'s output; unknown fields are an error."""
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
@@ -306,6 +309,7 @@ class TrainConfig:
         raise ConfigError(f"unknown training preset {name!r}; expected one of ['cpu', 'paper']")
 
     def to_dict(self) -> dict[str, Any]:
+        """The config as plain JSON-ready values (saved with a training run)."""
         d = dataclasses.asdict(self)
         d["betas"] = list(self.betas)
         return d

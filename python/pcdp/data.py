@@ -16,7 +16,7 @@ Example::
 
     >>> b = synthetic_batch(4, num_nodes=40, seed=0)
     >>> b.features.shape[:2], b.actions.shape
-    ((4, 2), torch.Size([4, 8, 2]))
+    (torch.Size([4, 2]), torch.Size([4, 8, 2]))
 """
 
 from __future__ import annotations
@@ -75,9 +75,11 @@ class Batch:
 
     @property
     def num_nodes(self) -> int:
+        """Padded node count N of the frames."""
         return self.features.shape[2]
 
     def to(self, device: torch.device | str) -> Batch:
+        """The batch with every tensor on ``device``."""
         return Batch(
             **{f.name: None if (v := getattr(self, f.name)) is None else v.to(device) for f in fields(self)}
         )

@@ -140,6 +140,7 @@ class _Task:
         return m.width, m.height
 
     def reset(self, seed: int | None, options: dict[str, Any] | None) -> tuple[list[dict], dict]:
+        """A new episode (map, start) from the seed and options; the agents' observations and info."""
         core = _core()
         unknown = sorted(set(options or {}) - set(self.defaults))
         if unknown:  # ignored, as environment APIs do, but said
@@ -191,6 +192,7 @@ class _Task:
         ]
 
     def step(self, actions: list[Any]) -> tuple[list[dict], np.ndarray, bool, bool, dict]:
+        """Executes one action per agent; observations, rewards [A], terminated, truncated, info."""
         ep = self.episode
         if ep is None:
             raise RuntimeError("call reset() before step()")
@@ -307,11 +309,16 @@ class ExplorationParallelEnv(ParallelEnv):
         return self._task.action_space
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Starts a new episode: ``seed`` seeds the start (and the generated map unless ``map_seed``),
+        ``options`` may set ``map_file``, ``size_m``, ``map_seed``; returns observations and infos per
+        agent."""
         obs, info = self._task.reset(seed, options)
         self.agents = list(self.possible_agents)
         return dict(zip(self.agents, obs, strict=True)), {a: dict(info) for a in self.agents}
 
     def step(self, actions: dict[str, Any]):
+        """One decision for every live agent (``actions``: agent -> action); returns observations,
+        rewards, terminations, truncations and infos per agent. At the end ``agents`` becomes empty."""
         if not self.agents:
             raise RuntimeError("the episode has ended; call reset()")
         missing = [a for a in self.agents if a not in actions]
@@ -335,9 +342,12 @@ class ExplorationParallelEnv(ParallelEnv):
         return dict(zip(self.agents, self._task.planner_actions(name), strict=True))
 
     def render(self) -> np.ndarray | None:
+        """The belief, frontiers, agents and trails as RGB uint8 [H, W, 3] with
+        ``render_mode="rgb_array"``, else None."""
         return self._task.render() if self.render_mode == "rgb_array" else None
 
     def close(self) -> None:
+        """Drops the episode."""
         self._task.episode = None
 
 
@@ -381,11 +391,15 @@ class ExplorationEnv(gymnasium.Env):
         self.action_space = self._task.action_space
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Starts a new episode (see :meth:`ExplorationParallelEnv.reset`); returns the observation and
+        info."""
         super().reset(seed=seed)
         obs, info = self._task.reset(seed, options)
         return obs[0], info
 
     def step(self, action):
+        """One move (or trajectories with ``candidates``); returns observation, reward, terminated,
+        truncated, info."""
         actions = [action] if self._task.candidates is None else [np.asarray(action)]
         obs, rewards, terminated, truncated, info = self._task.step(actions)
         return obs[0], float(rewards[0]), terminated, truncated, info
@@ -395,6 +409,8 @@ class ExplorationEnv(gymnasium.Env):
         return self._task.planner_actions(name)[0]
 
     def render(self) -> np.ndarray | None:
+        """The belief, frontiers and the agent's trail as RGB uint8 [H, W, 3] with
+        ``render_mode="rgb_array"``, else None."""
         return self._task.render() if self.render_mode == "rgb_array" else None
 
 

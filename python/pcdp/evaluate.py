@@ -118,6 +118,7 @@ def _settings_mismatch(path: Path, settings: dict[str, Any]) -> str | None:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line of ``pcdp-eval`` (``--help`` lists every option with its default)."""
     p = argparse.ArgumentParser(
         prog="pcdp-eval",
         description=__doc__.split("\n\n")[0],
@@ -129,7 +130,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--first", type=int, default=0, help="--maps: skip this many files")
     p.add_argument("--count", type=int, default=None, help="--maps: use at most this many files")
     p.add_argument("--size-m", type=float, default=140.0, help="side of generated maps")
-    p.add_argument("--agents", type=int, default=4)
+    p.add_argument("--agents", type=int, default=4, help="agents per episode")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--max-steps", type=int, default=None, help="decision limit (default: 128/256 by map size)"
@@ -153,6 +154,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """``pcdp-eval``: runs the pending episodes of the table and prints it; returns the exit status."""
     from . import _core
     from .checkpoint import CheckpointError, read_metadata
 

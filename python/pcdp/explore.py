@@ -33,6 +33,7 @@ DEFAULT_METHOD = "pcdp-gain"
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line of ``pcdp-explore`` (``--help`` lists every option with its default)."""
     p = argparse.ArgumentParser(
         prog="pcdp-explore",
         description=__doc__.split("\n\n")[0],
@@ -43,13 +44,20 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     src.add_argument("--map", help="a DARE-format map file")
     src.add_argument("--generate", type=int, default=0, help="seed of a generated map")
     p.add_argument("--size-m", type=float, default=140.0, help="side of a generated map")
-    p.add_argument("--agents", type=int, default=4)
+    p.add_argument("--agents", type=int, default=4, help="agents in the team")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--max-steps", type=int, default=None, help="decision limit (default: 128/256 by map size)"
     )
-    p.add_argument("--method", choices=sorted(DIFFUSION_METHODS), default=DEFAULT_METHOD)
-    p.add_argument("--sampler", choices=["ddpm", "ddim"], default="ddim")
+    p.add_argument(
+        "--method",
+        choices=sorted(DIFFUSION_METHODS),
+        default=DEFAULT_METHOD,
+        help="diffusion method (see pcdp.methods)",
+    )
+    p.add_argument(
+        "--sampler", choices=["ddpm", "ddim"], default="ddim", help="sampler of the diffusion policy"
+    )
     p.add_argument("--steps", type=int, default=RECOMMENDED_DDIM_STEPS, help="denoising steps")
     p.add_argument(
         "--compare", default="nearest", help="classical planner run on the same episode ('' for none)"
@@ -90,6 +98,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """``pcdp-explore``: one episode with a method beside a classical planner; prints both metrics as JSON."""
     args = parse_args(argv)
     try:
         result = run(args)

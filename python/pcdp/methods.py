@@ -63,6 +63,7 @@ class DiffusionMethod:
     travel: float | None = None
 
     def describe(self) -> str:
+        """One line: model, proposer x K, selector, score (and a travel weight if set)."""
         travel = "" if self.travel is None else f", travel weight {self.travel}"
         return f"{self.model} model, {self.proposer} x{self.k}, {self.selector}, {self.score} score{travel}"
 

@@ -34,6 +34,9 @@ RECOMMENDED_DDIM_STEPS = 10
 
 
 class Policy:
+    """Samples candidate trajectories from a :class:`PolicyNetwork` with a DDPM or DDIM sampler of
+    ``steps`` steps."""
+
     def __init__(
         self, network: PolicyNetwork, method: str = "ddpm", steps: int = NUM_TRAIN_TIMESTEPS
     ) -> None:
@@ -43,6 +46,7 @@ class Policy:
 
     @property
     def device(self) -> torch.device:
+        """The device of the network's parameters."""
         return next(self.network.parameters()).device
 
     @torch.inference_mode()

@@ -92,6 +92,7 @@ class StreamingSource:
 
     @property
     def chunks_per_pass(self) -> int:
+        """Chunks (groups of ``chunk_files`` files) in one pass over the files."""
         return -(-len(self.files) // self.files_per_chunk)
 
     @property
@@ -146,6 +147,7 @@ class StreamingSource:
         return len(self.dataset)
 
     def batch(self, index: np.ndarray) -> Batch:
+        """The windows of the current chunk at ``index`` as one padded batch."""
         return Batch.from_numpy(self.dataset.batch(np.asarray(index, np.int64)))
 
     def _submit(self, batch_size: int) -> tuple[Future, tuple[int, int, int]]:

@@ -45,9 +45,11 @@ from .stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
 class BatchSource(Protocol):
     def __len__(self) -> int: ...
 
-    def sample(self, batch_size: int, generator: torch.Generator) -> Batch: ...
+    def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
+        """``batch_size`` windows drawn with ``generator`` as one padded batch."""
 
-    def batch(self, index: np.ndarray) -> Batch: ...
+    def batch(self, index: np.ndarray) -> Batch:
+        """The windows at ``index`` as one padded batch."""
 
 
 class ArraySource:
@@ -61,10 +63,12 @@ class ArraySource:
         return len(self.index)
 
     def batch(self, index: np.ndarray) -> Batch:
+        """The windows at ``index`` as one padded batch."""
         rows = self.index[np.asarray(index)]
         return Batch.from_numpy({k: self.arrays[k][rows] for k in BATCH_KEYS if k in self.arrays}).trimmed()
 
     def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
+        """``batch_size`` windows drawn uniformly with ``generator``."""
         pick = torch.randint(0, len(self), (batch_size,), generator=generator).numpy()
         return self.batch(pick)
 
@@ -89,9 +93,11 @@ class BatchListSource:
         return sum(len(b) for b in self.batches)
 
     def batch(self, index: np.ndarray) -> Batch:
+        """The windows at ``index`` as one padded batch."""
         return self.batches[int(index[0]) % len(self.batches)]
 
     def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
+        """``batch_size`` windows drawn uniformly with ``generator``."""
         b = self.batches[self._next % len(self.batches)]
         self._next += 1
         return b
@@ -108,9 +114,11 @@ class DatasetSource:
         return len(self.index)
 
     def batch(self, index: np.ndarray) -> Batch:
+        """The windows at ``index`` as one padded batch."""
         return Batch.from_numpy(self.dataset.batch(self.index[np.asarray(index)]))
 
     def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
+        """``batch_size`` windows drawn uniformly with ``generator``."""
         return self.batch(torch.randint(0, len(self), (batch_size,), generator=generator).numpy())
 
 
@@ -149,10 +157,12 @@ class EMA:
         self.power = power
 
     def decay(self, step: int) -> float:
+        """The EMA decay after ``step`` optimiser steps (warm-up ``1 - (1 + step)^-power``, capped)."""
         return min(self.max_decay, max(0.0, 1.0 - (1.0 + step) ** -self.power))
 
     @torch.no_grad()
     def update(self, network: PolicyNetwork, step: int) -> None:
+        """Moves the averaged weights towards ``network``'s (buffers are copied)."""
         d = self.decay(step)
         for e, p in zip(self.network.parameters(), network.parameters(), strict=True):
             e.lerp_(p.detach(), 1.0 - d)
@@ -163,6 +173,8 @@ class EMA:
 def cosine_with_warmup(
     optimizer: torch.optim.Optimizer, warmup: int, total: int
 ) -> torch.optim.lr_scheduler.LambdaLR:
+    """A LambdaLR: linear warm-up over ``warmup`` steps, then cosine decay to 0 at ``total``."""
+
     def factor(step: int) -> float:
         if step < warmup:
             return (step + 1) / max(1, warmup)
@@ -228,6 +240,7 @@ def validate(
 
 
 def state_path(out: Path) -> Path:
+    """The training-state file beside the checkpoint ``out`` (``CKPT.state``)."""
     return out.with_name(out.name + ".state")
 
 
@@ -363,13 +376,19 @@ def train(
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line of ``pcdp-train`` (``--help`` lists every option with its default)."""
     p = argparse.ArgumentParser(
         prog="pcdp-train",
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--demos", required=True, help="folder of demonstration files")
-    p.add_argument("--preset", choices=["cpu", "paper"], default="cpu")
+    p.add_argument(
+        "--preset",
+        choices=["cpu", "paper"],
+        default="cpu",
+        help="model size (cpu: 0.3 M parameters; paper: DARE's 12.5 M)",
+    )
     p.add_argument(
         "--planners",
         choices=["all", "ground_truth"],
@@ -408,6 +427,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """``pcdp-train``: trains (or resumes) a policy and writes the checkpoint; returns the exit status."""
     try:
         return run(parse_args(argv))
     except (OSError, ValueError) as e:

@@ -10,7 +10,17 @@ mod map;
 
 use pyo3::prelude::*;
 
-/// The extension module.
+/// Runs the `pcdp` command line with `argv` (without the program name) and returns its exit
+/// status (`python -m pcdp` and the `pcdp` console script of the wheel).
+#[pyfunction]
+fn cli(py: Python<'_>, argv: Vec<String>) -> u8 {
+    let args = std::iter::once("pcdp".to_string()).chain(argv);
+    py.detach(|| pcdp_sim::cli::main_with(args))
+}
+
+/// The native core of pcdp: maps (`Map`), multi-agent episodes (`Episode`), demonstration
+/// datasets (`Dataset`, `generate_demos`), evaluations (`Evaluation`) and the `pcdp` command
+/// line (`cli`). Cells are `CELL_SIZE_M` metres; lattice nodes `NODE_SPACING_CELLS` cells apart.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
@@ -20,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<evaluation::PyEvaluation>()?;
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
+    m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
     m.add("CELL_SIZE_M", pcdp_map::CELL_SIZE_M)?;
     m.add(

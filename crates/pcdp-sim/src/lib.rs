@@ -4,6 +4,7 @@
 
 pub mod bench_rerank;
 pub mod bench_step;
+pub mod cli;
 pub mod demos;
 pub mod episode;
 pub mod eval;

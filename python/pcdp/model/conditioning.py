@@ -44,9 +44,11 @@ class PlannerEmbedding(nn.Module):
 
     @property
     def null_id(self) -> int:
+        """The id of the null (planner-agnostic) condition."""
         return self.num_planners
 
     def forward(self, planner: torch.Tensor) -> torch.Tensor:
+        """Embeddings [B, dim] of ids [B] (0..=num_planners)."""
         if planner.numel() and (int(planner.min()) < 0 or int(planner.max()) > self.num_planners):
             raise ValueError(
                 f"planner ids must be in 0..={self.num_planners} (null = {self.null_id}), got range "

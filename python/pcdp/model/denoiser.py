@@ -35,6 +35,7 @@ class SinusoidalTimeEmbedding(nn.Module):
         self.register_buffer("freqs", freqs, persistent=False)
 
     def forward(self, timesteps: torch.Tensor) -> torch.Tensor:
+        """Sinusoidal features [B, dim] of timesteps [B]."""
         args = timesteps.float()[:, None] * self.freqs[None]
         return torch.cat([args.sin(), args.cos()], dim=-1)
 
@@ -108,6 +109,8 @@ class Denoiser(nn.Module):
         return self.cond_encoder(self.drop(cond + self.cond_pos_emb[:, 1:]))
 
     def forward(self, sample: torch.Tensor, timesteps: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
+        """The prediction [B, T, A] for noisy actions [B, T, A] at ``timesteps`` [B] (or one shared) with
+        the static memory [B, S-1, D]."""
         b = sample.shape[0]
         if timesteps.ndim == 0:
             timesteps = timesteps.expand(b)

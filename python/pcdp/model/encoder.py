@@ -79,6 +79,7 @@ class EncoderLayer(nn.Module):
         self.drop = nn.Dropout(dropout)
 
     def forward(self, x: torch.Tensor, graph: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        """One block over packed nodes [R, D] and the graph (attention index and mask, or the mean matrix)."""
         x = x + self.drop(self.attn(self.norm1(x), *graph))
         return x + self.drop(self.ff(self.norm2(x)))
 
@@ -142,6 +143,8 @@ class GraphEncoder(nn.Module):
     def encode_nodes(
         self, features: torch.Tensor, node_mask: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor
     ) -> EncodedNodes:
+        """Frames (features [B, T, N, F], node mask, neighbour indices, current index [B, T]) -> node
+        states before pooling."""
         b, t, n, f = features.shape
         g = b * t
         mask = node_mask.reshape(g * n)
@@ -201,6 +204,7 @@ class GraphEncoder(nn.Module):
     def forward(
         self, features: torch.Tensor, node_mask: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor
     ) -> torch.Tensor:
+        """Frames -> latents [B, T, out_dim] (:meth:`encode_nodes`, then :meth:`pool` without a bias)."""
         return self.pool(self.encode_nodes(features, node_mask, neighbours, current))
 
 

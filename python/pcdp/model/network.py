@@ -121,8 +121,11 @@ class PolicyNetwork(nn.Module):
     def forward(
         self, obs, sample: torch.Tensor, timesteps: torch.Tensor, planner: torch.Tensor | None
     ) -> torch.Tensor:
+        """The prediction for noisy actions ``sample`` at ``timesteps`` given observations and planner ids
+        (the training path)."""
         return self.predict_noise(sample, timesteps, self.memory(self.encode(obs, planner), planner))
 
 
 def count_parameters(module: nn.Module) -> int:
+    """The number of parameters of ``module``."""
     return sum(p.numel() for p in module.parameters())

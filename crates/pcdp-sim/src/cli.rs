@@ -1,0 +1,441 @@
+//! The `pcdp` command-line tool: [`main_with`] runs it on an argument list (the binary's
+//! `main`, and `python -m pcdp` through the extension).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use pcdp_map::MapFile;
+use crate::bench_rerank::{StageResult, bench_rerank};
+use crate::bench_step::{StageTimes, bench_step};
+use crate::map_info::map_info;
+use crate::planners::{PLANNER_NAMES, planner_by_name};
+use crate::{Episode, EpisodeConfig};
+
+#[derive(Parser)]
+#[command(
+    name = "pcdp",
+    version,
+    about = "Planner-conditioned diffusion for multi-agent exploration"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Map files: generate and inspect.
+    Maps {
+        #[command(subcommand)]
+        command: MapsCommand,
+    },
+    /// One exploration episode with a planner; prints its metrics.
+    Run {
+        #[command(flatten)]
+        source: MapSource,
+        /// Planner name.
+        #[arg(long, default_value = "nearest")]
+        planner: String,
+        /// Number of agents.
+        #[arg(long, default_value_t = 4)]
+        agents: usize,
+        /// Episode seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Decision limit (default: 128 on 100 m maps, 256 on larger ones).
+        #[arg(long)]
+        max_steps: Option<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Speed figures.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
+    /// Evaluate methods on the same maps: per-episode CSV (resumable), Markdown table.
+    Eval(EvalArgs),
+    /// Demonstration datasets: generate (MCAP), `stats`, `windows`.
+    Demos(crate::demos::cli::DemosArgs),
+}
+
+/// Arguments of `pcdp eval`.
+#[derive(Args)]
+struct EvalArgs {
+    #[command(flatten)]
+    source: EvalMaps,
+    /// Side in metres of generated maps (with --generate).
+    #[arg(long, default_value_t = 140.0)]
+    size_m: f64,
+    /// Comma-separated planner names, e.g. nearest,nbvp,tare,ground_truth.
+    #[arg(long, value_delimiter = ',', required = true)]
+    methods: Vec<String>,
+    /// Agents per episode.
+    #[arg(long, default_value_t = 4)]
+    agents: usize,
+    /// Evaluation seed S: episode seeds derive from (S, map index); generated maps use S + index.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Decision limit per episode (default: the episode's).
+    #[arg(long)]
+    max_steps: Option<usize>,
+    /// Output folder; a re-run with the same arguments resumes what is in it.
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The maps of `pcdp eval`: a folder or generated ones.
+#[derive(Args)]
+#[group(required = true, multiple = false)]
+struct EvalMaps {
+    /// Folder of *.png maps, taken in string-sorted file order (1.png, 10.png, 100.png, 11.png).
+    #[arg(long)]
+    maps: Option<PathBuf>,
+    /// Generate N maps instead, from seeds S, S+1, ..., S+N-1.
+    #[arg(long, value_name = "N")]
+    generate: Option<usize>,
+}
+
+#[derive(Subcommand)]
+enum MapsCommand {
+    /// Generate DARE-style maps (rooms and corridors on a 5 m tile grid) as PNG files.
+    Generate {
+        /// Map side in metres (100 for training maps, 140 for evaluation maps).
+        #[arg(long, default_value_t = 140.0)]
+        size_m: f64,
+        /// Number of maps.
+        #[arg(long, default_value_t = 1)]
+        count: u64,
+        /// Seed of the first map; map k uses seed + k.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output folder (created if missing); files are named SEED.png.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Size, start, free space and full-knowledge graph of a map file.
+    Info {
+        /// The map file.
+        map: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Where a command's map comes from.
+#[derive(Args, Clone)]
+struct MapSource {
+    /// A map file.
+    #[arg(long, conflicts_with = "generate")]
+    map: Option<PathBuf>,
+    /// Generate a map from this seed instead.
+    #[arg(long)]
+    generate: Option<u64>,
+    /// Side in metres of a generated map (140: the paper's evaluation size).
+    #[arg(long, default_value_t = 140.0)]
+    size_m: f64,
+}
+
+impl MapSource {
+    /// What the source names: the file's path or `generated:SIZE_m:seed=SEED`.
+    fn describe(&self) -> String {
+        match (&self.map, self.generate) {
+            (Some(path), _) => path.display().to_string(),
+            (None, Some(seed)) => format!("generated:{}m:seed={seed}", self.size_m),
+            (None, None) => String::new(),
+        }
+    }
+}
+
+impl MapSource {
+    fn load(&self) -> Result<MapFile> {
+        match (&self.map, self.generate) {
+            (Some(path), _) => Ok(MapFile::read(path)?),
+            (None, Some(seed)) => generate(self.size_m, seed),
+            (None, None) => bail!("give a map: --map MAP.png or --generate SEED"),
+        }
+    }
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Time sense + graph update + observation per step of one guidepost-following agent.
+    Step {
+        #[command(flatten)]
+        source: MapSource,
+        /// Decision limit.
+        #[arg(long, default_value_t = 1000)]
+        max_steps: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time joint candidate selection for one coordination group on realistic candidates.
+    Rerank {
+        /// Agents in the group.
+        #[arg(long, default_value_t = 4)]
+        agents: usize,
+        /// Candidates per agent.
+        #[arg(long, default_value_t = 8)]
+        k: usize,
+        /// Seed of the map and the candidates.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Timings per stage (median reported).
+        #[arg(long, default_value_t = 51)]
+        repeats: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn generate(size_m: f64, seed: u64) -> Result<MapFile> {
+    let params = pcdp_map::generator::GeneratorParams::for_size(size_m)?;
+    Ok(pcdp_map::generator::generate(&params, seed)?)
+}
+
+/// Runs `pcdp` with `args` (the program name first) and returns its exit status: 0 on
+/// success and for `--help`/`--version`, 2 for a bad command line, 1 when the command fails
+/// (the error is printed to stderr).
+pub fn main_with<I, T>(args: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    match run(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            1
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Eval(args) => eval(args)?,
+        Command::Demos(args) => crate::demos::cli::run(args)?,
+        Command::Maps {
+            command:
+                MapsCommand::Generate {
+                    size_m,
+                    count,
+                    seed,
+                    out,
+                },
+        } => {
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("{}: cannot create folder", out.display()))?;
+            for k in 0..count {
+                let s = seed + k;
+                let path = out.join(format!("{s}.png"));
+                generate(size_m, s)?.write(&path)?;
+            }
+            println!("wrote {count} maps of {size_m} m to {}", out.display());
+        }
+        Command::Maps {
+            command: MapsCommand::Info { map, json },
+        } => print_info(&map, json)?,
+        Command::Run {
+            source,
+            planner,
+            agents,
+            seed,
+            max_steps,
+            json,
+        } => {
+            let mut p = planner_by_name(&planner, seed).with_context(|| {
+                format!(
+                    "unknown planner {planner:?}; known: {}",
+                    PLANNER_NAMES.join(", ")
+                )
+            })?;
+            let config = EpisodeConfig {
+                agents,
+                seed,
+                max_steps,
+                ..EpisodeConfig::default()
+            };
+            let m = Episode::new(source.load()?, &config)?.run(p.as_mut());
+            if json {
+                let mut value = serde_json::to_value(&m)?;
+                if let serde_json::Value::Object(fields) = &mut value {
+                    fields.insert("planner".into(), planner.clone().into());
+                    fields.insert("agents".into(), agents.into());
+                    fields.insert("seed".into(), seed.into());
+                    fields.insert("map".into(), source.describe().into());
+                }
+                println!("{}", serde_json::to_string_pretty(&value)?);
+            } else {
+                let travel: Vec<String> = m.travel_m.iter().map(|t| format!("{t:.1}")).collect();
+                println!("planner {planner}, {agents} agents, seed {seed}");
+                println!(
+                    "success {}  explored {:.4}  steps {}",
+                    m.success, m.explored_rate, m.steps
+                );
+                println!(
+                    "D_max {:.1} m  D_sum {:.1} m  D_imbalance {:.1} m",
+                    m.d_max, m.d_sum, m.d_imbalance
+                );
+                println!("travel per agent [{}] m", travel.join(", "));
+                let at90 = m
+                    .d_max_at_90
+                    .map_or("never".to_string(), |d| format!("{d:.1} m"));
+                println!(
+                    "D_max at 90% explored {at90}  overlap ratio {:.3}",
+                    m.overlap_ratio
+                );
+                println!(
+                    "wall {:.3} s  planning {:.3} ms per step",
+                    m.wall_s, m.plan_ms_per_step
+                );
+            }
+        }
+        Command::Bench {
+            command:
+                BenchCommand::Step {
+                    source,
+                    max_steps,
+                    json,
+                },
+        } => {
+            let r = bench_step(source.load()?, max_steps);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                let row = |name: &str, t: &StageTimes| {
+                    println!("{name:<14} {:>9.1} {:>9.1}", t.median_us, t.p95_us)
+                };
+                println!("{:<14} {:>9} {:>9}", "stage (us)", "median", "p95");
+                row("sense", &r.sense);
+                row("graph update", &r.graph_update);
+                row("observation", &r.observation);
+                row("total", &r.total);
+                println!(
+                    "steps {}  travel {:.1} m  explored {:.4}  complete {}  nodes {}",
+                    r.steps, r.travel_m, r.explored_rate, r.complete, r.nodes
+                );
+            }
+        }
+        Command::Bench {
+            command:
+                BenchCommand::Rerank {
+                    agents,
+                    k,
+                    seed,
+                    repeats,
+                    json,
+                },
+        } => {
+            let r = bench_rerank(agents, k, seed, repeats)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "group of {} agents, K = {} ({:.3e} combinations)",
+                    r.agents, r.k, r.combinations
+                );
+                println!("overlap table        {:>12.1} us", r.overlap_table_us);
+                let row = |name: &str, s: &StageResult| {
+                    let gap = s.gap.map_or("unknown".into(), |g| format!("{g:.4}"));
+                    println!(
+                        "{name:<20} {:>12.1} us  score {:>10.4}  gap {gap}",
+                        s.median_us, s.score
+                    );
+                };
+                row("independent", &r.independent);
+                if let Some(s) = &r.exhaustive {
+                    row("exhaustive", s);
+                }
+                if let Some(s) = &r.branch_and_bound {
+                    row("branch and bound", s);
+                }
+                row("anytime", &r.anytime);
+                if let (Some(p), Some(x)) = (r.python_s, r.speedup_vs_python) {
+                    let same = r.python_same_choice.unwrap_or(false);
+                    println!(
+                        "plain Python         {:>12.1} us  ({x:.0}x slower than exhaustive; same choice: {same})",
+                        p * 1e6
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn print_info(path: &Path, json: bool) -> Result<()> {
+    let info = map_info(&MapFile::read(path)?);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&info)?);
+    } else {
+        println!("map            {}", path.display());
+        println!(
+            "size           {} x {} cells ({} x {} m)",
+            info.width_cells, info.height_cells, info.width_m, info.height_m
+        );
+        println!("start          ({}, {})", info.start[0], info.start[1]);
+        println!(
+            "free cells     {} ({:.4} of the map)",
+            info.free_cells, info.free_fraction
+        );
+        println!("connected free {}", info.connected_free_cells);
+        println!(
+            "lattice        {} nodes, {} edges",
+            info.lattice_nodes, info.lattice_edges
+        );
+    }
+    Ok(())
+}
+
+fn eval(args: EvalArgs) -> Result<()> {
+    use crate::eval::{EvalConfig, MapSource as EvalSource, markdown, run_eval};
+    let maps = match (args.source.maps, args.source.generate) {
+        (Some(folder), _) => EvalSource::Folder(folder),
+        (None, Some(count)) => EvalSource::Generated {
+            count,
+            size_m: args.size_m,
+        },
+        (None, None) => bail!("give maps: --maps DIR or --generate N"),
+    };
+    let started = std::time::Instant::now();
+    let report = run_eval(&EvalConfig {
+        maps,
+        methods: args.methods,
+        agents: args.agents,
+        seed: args.seed,
+        max_steps: args.max_steps,
+        out: args.out,
+        threads: args.threads,
+        progress: !args.quiet,
+        first_map: 0,
+        map_count: None,
+        external_methods: Vec::new(),
+    })?;
+    print!("{}", markdown(&report.summary));
+    eprintln!(
+        "ran {} episodes ({} already done) in {:.1} s; results in {}",
+        report.ran,
+        report.reused,
+        started.elapsed().as_secs_f64(),
+        report.out.display()
+    );
+    Ok(())
+}

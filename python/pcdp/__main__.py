@@ -1,0 +1,20 @@
+"""``python -m pcdp`` (and the wheel's ``pcdp`` console script): the Rust ``pcdp`` command line
+(``maps``, ``run``, ``demos``, ``eval``, ``bench``), run inside the extension, so a ``pip
+install`` of the wheel has the whole tool without a Rust toolchain."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs ``pcdp`` with ``argv`` (default: the process arguments); returns its exit status."""
+    from . import _core
+
+    sys.stdout.flush()
+    return _core.cli(list(sys.argv[1:] if argv is None else argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
