@@ -3,14 +3,14 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
-use clap::{Args, Parser, Subcommand};
-use pcdp_map::MapFile;
 use crate::bench_rerank::{StageResult, bench_rerank};
 use crate::bench_step::{StageTimes, bench_step};
 use crate::map_info::map_info;
 use crate::planners::{PLANNER_NAMES, planner_by_name};
 use crate::{Episode, EpisodeConfig};
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use pcdp_map::MapFile;
 
 #[derive(Parser)]
 #[command(

@@ -9,13 +9,26 @@ fn run_json(args: &[&str]) -> serde_json::Value {
         .args(args)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
 #[test]
 fn run_json_names_the_planner_agents_seed_and_map() {
-    let v = run_json(&["--generate", "3", "--size-m", "40", "--agents", "2", "--seed", "5"]);
+    let v = run_json(&[
+        "--generate",
+        "3",
+        "--size-m",
+        "40",
+        "--agents",
+        "2",
+        "--seed",
+        "5",
+    ]);
     assert_eq!(v["planner"], "nearest");
     assert_eq!(v["agents"], 2);
     assert_eq!(v["seed"], 5);
