@@ -11,6 +11,7 @@ pub mod eval;
 pub mod gain;
 pub mod map_info;
 pub mod metrics;
+pub mod physics;
 pub mod planners;
 pub mod selection;
 pub mod world;
