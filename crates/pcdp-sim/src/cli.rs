@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use crate::bench_rerank::{StageResult, bench_rerank};
 use crate::bench_step::{StageTimes, bench_step};
 use crate::map_info::map_info;
+use crate::physics::PhysicsConfig;
 use crate::planners::{PLANNER_NAMES, planner_by_name};
 use crate::{Episode, EpisodeConfig};
 use anyhow::{Context, Result, bail};
@@ -46,6 +47,9 @@ enum Command {
         /// Decision limit (default: 128 on 100 m maps, 256 on larger ones).
         #[arg(long)]
         max_steps: Option<usize>,
+        /// Execute every hop with mecanum robots under rapier physics.
+        #[arg(long)]
+        physics: bool,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -179,6 +183,24 @@ enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Physics speed: one episode of `--agents` mecanum robots following `--planner`, simulated
+    /// seconds per wall second spent driving them (`real_time_factor`).
+    Physics {
+        #[command(flatten)]
+        source: MapSource,
+        /// Planner whose hops the robots drive.
+        #[arg(long, default_value = "nearest")]
+        planner: String,
+        /// Robots.
+        #[arg(long, default_value_t = 4)]
+        agents: usize,
+        /// Decision limit.
+        #[arg(long, default_value_t = 60)]
+        max_steps: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Time joint candidate selection for one coordination group on realistic candidates.
     Rerank {
         /// Agents in the group.
@@ -259,6 +281,7 @@ fn run(cli: Cli) -> Result<()> {
             agents,
             seed,
             max_steps,
+            physics,
             json,
         } => {
             let mut p = planner_by_name(&planner, seed).with_context(|| {
@@ -271,6 +294,7 @@ fn run(cli: Cli) -> Result<()> {
                 agents,
                 seed,
                 max_steps,
+                physics: physics.then(PhysicsConfig::default),
                 ..EpisodeConfig::default()
             };
             let m = Episode::new(source.load()?, &config)?.run(p.as_mut());
@@ -305,6 +329,40 @@ fn run(cli: Cli) -> Result<()> {
                 println!(
                     "wall {:.3} s  planning {:.3} ms per step",
                     m.wall_s, m.plan_ms_per_step
+                );
+                if let Some(ph) = &m.physics {
+                    let driven: Vec<String> =
+                        ph.driven_m.iter().map(|d| format!("{d:.1}")).collect();
+                    println!(
+                        "physics: makespan {:.1} s  driven [{}] m  collisions {}  wall contacts {}  \
+                         near misses {}  blocked hops {}",
+                        ph.makespan_s,
+                        driven.join(", "),
+                        ph.collisions,
+                        ph.wall_contacts,
+                        ph.near_misses,
+                        ph.blocked_hops
+                    );
+                }
+            }
+        }
+        Command::Bench {
+            command:
+                BenchCommand::Physics {
+                    source,
+                    planner,
+                    agents,
+                    max_steps,
+                    json,
+                },
+        } => {
+            let r = bench_physics(source.load()?, &planner, agents, max_steps)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "{} robots, {} steps: {:.1} simulated s in {:.3} wall s driving, real-time factor {:.0}x",
+                    r.robots, r.steps, r.simulated_s, r.wall_s, r.real_time_factor
                 );
             }
         }
@@ -438,4 +496,50 @@ fn eval(args: EvalArgs) -> Result<()> {
         report.out.display()
     );
     Ok(())
+}
+
+/// What `pcdp bench physics` measures.
+#[derive(serde::Serialize)]
+struct PhysicsBench {
+    robots: usize,
+    steps: usize,
+    walls: usize,
+    simulated_s: f64,
+    wall_s: f64,
+    real_time_factor: f64,
+    collisions: usize,
+    blocked_hops: usize,
+}
+
+fn bench_physics(
+    map: MapFile,
+    planner: &str,
+    agents: usize,
+    max_steps: usize,
+) -> Result<PhysicsBench> {
+    let mut p =
+        planner_by_name(planner, 0).with_context(|| format!("unknown planner {planner:?}"))?;
+    let config = EpisodeConfig {
+        agents,
+        max_steps: Some(max_steps),
+        physics: Some(PhysicsConfig::default()),
+        ..EpisodeConfig::default()
+    };
+    let mut ep = Episode::new(map, &config)?;
+    while !ep.finished() {
+        ep.step(p.as_mut());
+    }
+    let m = ep.metrics();
+    let robots = ep.robots().expect("physics is on");
+    let ph = m.physics.expect("physics is on");
+    Ok(PhysicsBench {
+        robots: agents,
+        steps: m.steps,
+        walls: robots.wall_count(),
+        simulated_s: robots.time_s(),
+        wall_s: robots.wall_s(),
+        real_time_factor: robots.time_s() / robots.wall_s().max(1e-12),
+        collisions: ph.collisions,
+        blocked_hops: ph.blocked_hops,
+    })
 }

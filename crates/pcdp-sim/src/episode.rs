@@ -19,7 +19,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::gain::first_step;
-use crate::metrics::EpisodeMetrics;
+use crate::metrics::{EpisodeMetrics, PhysicsMetrics};
+use crate::physics::{PhysicsConfig, RobotWorld, cell_centre_m};
 use crate::planners::{Planner, TeamView};
 use crate::selection::{Offset, Score, SelectionConfig, first_move, select_candidates};
 use crate::world::World;
@@ -48,6 +49,9 @@ pub struct EpisodeConfig {
     pub start: StartRule,
     /// Graph settings.
     pub graph: GraphConfig,
+    /// Execute every hop with mecanum robots under rapier (None: hops are instantaneous). The
+    /// graph then keeps only edges the footprint clears (its circumradius plus 5 cm).
+    pub physics: Option<PhysicsConfig>,
 }
 
 impl Default for EpisodeConfig {
@@ -58,6 +62,7 @@ impl Default for EpisodeConfig {
             max_steps: None,
             start: StartRule::NearStart,
             graph: GraphConfig::default(),
+            physics: None,
         }
     }
 }
@@ -100,6 +105,9 @@ pub struct Episode {
     left: Vec<Option<LatticeId>>,
     stand_still_steps: usize,
     return_steps: usize,
+    /// The robots, when hops run under physics.
+    robots: Option<RobotWorld>,
+    blocked_hops: usize,
 }
 
 impl Episode {
@@ -114,9 +122,15 @@ impl Episode {
         let max_steps = config
             .max_steps
             .unwrap_or(if side <= 250 { 128 } else { 256 });
+        let mut graph = config.graph;
+        if let Some(physics) = &config.physics {
+            // Keep only edges the robot's footprint (plus 5 cm) clears.
+            let needed = physics.footprint_radius_m() + 0.05;
+            graph.clearance.radius_m = graph.clearance.radius_m.max(needed);
+        }
         let (world, agents) = match config.start {
             StartRule::NearStart => {
-                let world = World::new(map, config.graph);
+                let world = World::new(map, graph);
                 let agents = near_start_nodes(&world, config.agents, &mut rng)?;
                 (world, agents)
             }
@@ -124,9 +138,9 @@ impl Episode {
                 if config.agents != 1 {
                     return Err(EpisodeError::RandomStartNeedsOneAgent(config.agents));
                 }
-                let full = full_knowledge_nodes(&map, config.graph);
+                let full = full_knowledge_nodes(&map, graph);
                 let cell = full[rng.random_range(0..full.len())];
-                (World::starting_at(map, config.graph, cell), Vec::new())
+                (World::starting_at(map, graph, cell), Vec::new())
             }
         };
         let mut ep = Self {
@@ -142,6 +156,8 @@ impl Episode {
             left: vec![None; config.agents],
             stand_still_steps: 0,
             return_steps: 0,
+            robots: None,
+            blocked_hops: 0,
         };
         if ep.agents.is_empty() {
             let first = ep.world.graph.start();
@@ -151,6 +167,18 @@ impl Episode {
                     .node_at(first)
                     .expect("the first sensing cell is a node"),
             );
+        }
+        if let Some(physics) = config.physics {
+            let lattice = ep.world.graph.lattice();
+            let starts: Vec<[f64; 2]> = ep
+                .agents
+                .iter()
+                .map(|&n| {
+                    let c = lattice.cell(n);
+                    cell_centre_m(c.x, c.y)
+                })
+                .collect();
+            ep.robots = Some(RobotWorld::new(&ep.world.map.truth, &starts, physics));
         }
         for a in 0..ep.agents.len() {
             ep.sense(a);
@@ -246,7 +274,25 @@ impl Episode {
 
     /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.
     pub fn execute(&mut self, wanted: &[LatticeId]) {
-        let next = resolve_conflicts(&self.world, &self.agents, wanted);
+        let mut next = resolve_conflicts(&self.world, &self.agents, wanted);
+        if let Some(robots) = &mut self.robots {
+            // Drive every hop; a robot that is blocked keeps its node (and its real pose).
+            let lattice = self.world.graph.lattice();
+            let waypoints: Vec<[f64; 2]> = next
+                .iter()
+                .map(|&n| {
+                    let c = lattice.cell(n);
+                    cell_centre_m(c.x, c.y)
+                })
+                .collect();
+            let hop = robots.drive(&waypoints);
+            for (a, reached) in hop.reached.into_iter().enumerate() {
+                if !reached && next[a] != self.agents[a] {
+                    next[a] = self.agents[a];
+                    self.blocked_hops += 1;
+                }
+            }
+        }
         let useful_left = !self.world.done(&self.agents);
         for (a, &n) in next.iter().enumerate() {
             let at = self.agents[a];
@@ -339,11 +385,36 @@ impl Episode {
             },
             stand_still_steps: self.stand_still_steps,
             return_steps: self.return_steps,
+            physics: self.robots.as_ref().map(|r| {
+                let c = r.counts();
+                PhysicsMetrics {
+                    makespan_s: r.time_s(),
+                    driven_m: r.driven_m().to_vec(),
+                    collisions: c.collisions,
+                    wall_contacts: c.wall_contacts,
+                    near_misses: c.near_misses,
+                    blocked_hops: self.blocked_hops,
+                }
+            }),
         }
     }
 
+    /// The robots of an episode run with physics.
+    pub fn robots(&self) -> Option<&RobotWorld> {
+        self.robots.as_ref()
+    }
+
     fn sense(&mut self, agent: usize) {
-        let scan = self.world.sense_at(self.agents[agent]);
+        let node = self.agents[agent];
+        let scan = match &self.robots {
+            Some(robots) => {
+                let [x, y] = robots.position(agent);
+                let s = pcdp_map::CELL_SIZE_M;
+                let at = CellXY::new((x / s).floor() as i32, (y / s).floor() as i32);
+                self.world.sense_from(at, node)
+            }
+            None => self.world.sense_at(node),
+        };
         for &i in &scan.observed {
             self.sensed[agent][i as usize / 64] |= 1 << (i % 64);
         }

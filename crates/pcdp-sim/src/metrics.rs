@@ -31,6 +31,9 @@ pub struct EpisodeMetrics {
     pub stand_still_steps: usize,
     /// Agent-steps in which an agent moved back to the node it had just left.
     pub return_steps: usize,
+    /// Continuous-time execution figures, for episodes run with physics.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub physics: Option<PhysicsMetrics>,
 }
 
 impl EpisodeMetrics {
@@ -56,4 +59,21 @@ impl EpisodeMetrics {
         let sum = travel_m.iter().sum();
         (max, sum, if travel_m.is_empty() { 0.0 } else { max - min })
     }
+}
+
+/// What executing an episode's hops with mecanum robots under rapier measured.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PhysicsMetrics {
+    /// Simulated time until the last hop ended (s).
+    pub makespan_s: f64,
+    /// Distance each robot drove (m), beside the lattice `travel_m`.
+    pub driven_m: Vec<f64>,
+    /// Robot-robot contacts (each pair once until it separates).
+    pub collisions: usize,
+    /// Robot-wall contacts.
+    pub wall_contacts: usize,
+    /// Robot pairs closer than the safety distance.
+    pub near_misses: usize,
+    /// Hops that did not reach their waypoint in time (the agent stays on its node).
+    pub blocked_hops: usize,
 }

@@ -65,9 +65,21 @@ impl World {
         scan
     }
 
+    /// Senses from cell `at` (a robot off its node under physics), then updates the graph and
+    /// marks `node`, the robot's node, visited.
+    pub fn sense_from(&mut self, at: CellXY, node: LatticeId) -> Scan {
+        let scan = self.sense_cell(at);
+        self.update_graph(&scan);
+        self.graph.mark_visited(node);
+        scan
+    }
+
     /// Senses from a node into the belief and updates the frontiers (no graph update).
     pub fn sense_only(&mut self, node: LatticeId) -> Scan {
-        let at = self.graph.lattice().cell(node);
+        self.sense_cell(self.graph.lattice().cell(node))
+    }
+
+    fn sense_cell(&mut self, at: CellXY) -> Scan {
         let scan = self.sensor.sense(&self.map.truth, &mut self.belief, at);
         self.known_free += scan
             .revealed

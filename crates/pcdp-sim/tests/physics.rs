@@ -69,6 +69,21 @@ fn a_hop_into_a_wall_is_blocked_and_reported() {
 
 #[test]
 fn two_robots_driven_into_each_other_count_one_collision() {
+    let blind = PhysicsConfig {
+        yield_m: None,
+        ..PhysicsConfig::default()
+    };
+    let mut world = RobotWorld::new(&empty(100), &[[10.0, 20.0], [20.0, 20.0]], blind);
+    let hop = world.drive(&[[20.0, 20.0], [10.0, 20.0]]);
+    assert_eq!(hop.reached, vec![false, false]);
+    let c = world.counts();
+    assert_eq!(c.collisions, 1, "{c:?}");
+    assert_eq!(c.near_misses, 1, "{c:?}");
+    assert_eq!(c.wall_contacts, 0);
+}
+
+#[test]
+fn yielding_robots_stop_short_of_each_other() {
     let mut world = RobotWorld::new(
         &empty(100),
         &[[10.0, 20.0], [20.0, 20.0]],
@@ -77,9 +92,9 @@ fn two_robots_driven_into_each_other_count_one_collision() {
     let hop = world.drive(&[[20.0, 20.0], [10.0, 20.0]]);
     assert_eq!(hop.reached, vec![false, false]);
     let c = world.counts();
-    assert_eq!(c.collisions, 1, "{c:?}");
-    assert_eq!(c.near_misses, 1, "{c:?}");
-    assert_eq!(c.wall_contacts, 0);
+    assert_eq!(c.collisions, 0, "{c:?}");
+    let (a, b) = (world.position(0), world.position(1));
+    assert!(b[0] - a[0] > 0.5, "they keep apart: {a:?} {b:?}");
 }
 
 #[test]
@@ -106,4 +121,28 @@ fn the_same_inputs_give_the_same_motion_bit_for_bit() {
     assert_eq!(a.1.map(f64::to_bits), b.1.map(f64::to_bits));
     assert_eq!(a.2.to_bits(), b.2.to_bits());
     assert_eq!(a.3, b.3);
+}
+
+#[test]
+fn physics_episodes_complete_and_drive_about_their_lattice_travel() {
+    use pcdp_sim::planners::planner_by_name;
+    use pcdp_sim::{Episode, EpisodeConfig};
+
+    let map = pcdp_map::generate(&pcdp_map::GeneratorParams::for_size(60.0).unwrap(), 1).unwrap();
+    let config = EpisodeConfig {
+        agents: 2,
+        physics: Some(PhysicsConfig::default()),
+        ..EpisodeConfig::default()
+    };
+    let mut planner = planner_by_name("nearest", 0).unwrap();
+    let m = Episode::new(map, &config).unwrap().run(planner.as_mut());
+    assert!(m.success, "{m:?}");
+    let ph = m.physics.expect("physics metrics");
+    assert!(ph.makespan_s > 0.0);
+    for (driven, travel) in ph.driven_m.iter().zip(&m.travel_m) {
+        assert!(
+            (driven - travel).abs() <= 0.1 * travel + 1.0,
+            "driven {driven} vs lattice {travel}"
+        );
+    }
 }

@@ -108,6 +108,7 @@ impl EpisodeRow {
                 plan_ms_per_step: num(r, t + 3)?,
                 stand_still_steps: num(r, t + 4)?,
                 return_steps: num(r, t + 5)?,
+                physics: None,
             },
         })
     }
@@ -318,6 +319,7 @@ mod tests {
                 plan_ms_per_step: 1.5,
                 stand_still_steps: i,
                 return_steps: 2 * i,
+                physics: None,
             },
         }
     }

@@ -5,7 +5,8 @@
 //! Every physics step a tracking controller asks for a velocity towards the robot's waypoint
 //! (bounded so it can stop in time), the wheel kinematics turn it into wheel speeds within their
 //! speed and acceleration limits, and the twist those wheels produce is the body's velocity;
-//! rapier resolves contacts. Contacts between robots (collisions) and with walls, and robots
+//! rapier resolves contacts. A robot waits while another one is close ahead of it
+//! ([`PhysicsConfig::yield_m`]). Contacts between robots (collisions) and with walls, and robots
 //! closer than a safety distance (near misses), are counted once per encounter.
 
 use std::collections::BTreeSet;
@@ -32,6 +33,17 @@ pub struct PhysicsConfig {
     pub safety_m: f64,
     /// Proportional gain of the tracking controller (1/s).
     pub gain: f64,
+    /// A robot waits while another robot's centre is closer than this (m) plus twice its own
+    /// stopping distance ahead of it (in its direction of travel); None drives blindly (robots
+    /// then push each other).
+    pub yield_m: Option<f64>,
+}
+
+impl PhysicsConfig {
+    /// The radius of the circle around the footprint (m): the edge clearance a robot needs.
+    pub fn footprint_radius_m(&self) -> f64 {
+        self.footprint_m[0].hypot(self.footprint_m[1]) / 2.0
+    }
 }
 
 impl Default for PhysicsConfig {
@@ -43,6 +55,7 @@ impl Default for PhysicsConfig {
             tolerance_m: 0.03,
             safety_m: 0.8,
             gain: 3.0,
+            yield_m: Some(0.9),
         }
     }
 }
@@ -87,6 +100,7 @@ pub struct RobotWorld {
     touching: BTreeSet<(u32, u32)>,
     near: BTreeSet<(usize, usize)>,
     counts: ContactCounts,
+    wall_s: f64,
 }
 
 impl RobotWorld {
@@ -142,6 +156,7 @@ impl RobotWorld {
             touching: BTreeSet::new(),
             near: BTreeSet::new(),
             counts: ContactCounts::default(),
+            wall_s: 0.0,
         }
     }
 
@@ -186,6 +201,11 @@ impl RobotWorld {
         self.time_s
     }
 
+    /// Wall-clock seconds spent in [`Self::drive`] (for speed figures only).
+    pub fn wall_s(&self) -> f64 {
+        self.wall_s
+    }
+
     /// Contacts and near misses so far.
     pub fn counts(&self) -> ContactCounts {
         self.counts
@@ -196,20 +216,44 @@ impl RobotWorld {
         let dt = self.config.dt_s;
         let m = self.config.mecanum;
         let before: Vec<[f64; 2]> = (0..self.robots()).map(|i| self.position(i)).collect();
+        let speeds: Vec<f64> = (0..self.robots()).map(|i| self.speed(i)).collect();
         for (i, target) in targets.iter().enumerate() {
             let p = before[i];
             let wanted = match target {
                 Some(t) => {
                     let (ex, ey) = (t[0] - p[0], t[1] - p[1]);
                     let d = ex.hypot(ey);
-                    // Fast enough to arrive, slow enough to stop within the acceleration limit.
-                    let v = (self.config.gain * d)
-                        .min((2.0 * 0.8 * m.max_accel_m_s2() * d).sqrt())
-                        .min(m.max_speed_m_s());
-                    if d > 1e-9 {
-                        Vector3::new(ex / d * v, ey / d * v, 0.0)
+                    // A wheel turns (|ux| + |uy|) / r per m/s along the unit direction u, so
+                    // diagonal motion is slower: fast enough to arrive, slow enough to stop
+                    // within that direction's acceleration limit.
+                    let per_m = if d > 1e-9 {
+                        (ex.abs() + ey.abs()) / d
                     } else {
+                        1.0
+                    };
+                    let v = (self.config.gain * d)
+                        .min((2.0 * 0.8 * m.max_accel_m_s2() / per_m * d).sqrt())
+                        .min(m.max_speed_m_s() / per_m);
+                    let (ux, uy) = if d > 1e-9 {
+                        (ex / d, ey / d)
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    // Room to brake: this robot's stopping distance twice over (the other
+                    // may be coming the opposite way).
+                    let speed = speeds[i];
+                    let braking = speed * speed / (m.max_accel_m_s2() / per_m);
+                    let blocked = self.config.yield_m.is_some_and(|gap| {
+                        let gap = gap + braking;
+                        before.iter().enumerate().any(|(j, q)| {
+                            let (rx, ry) = (q[0] - p[0], q[1] - p[1]);
+                            j != i && rx.hypot(ry) < gap && rx * ux + ry * uy > 0.0
+                        })
+                    });
+                    if blocked {
                         Vector3::zeros()
+                    } else {
+                        Vector3::new(ux * v, uy * v, 0.0)
                     }
                 }
                 None => Vector3::zeros(),
@@ -270,6 +314,7 @@ impl RobotWorld {
     /// one that has not arrived within twice the time a free straight hop needs plus 2 s is
     /// blocked and stops where it is. Returns once every robot has arrived or given up.
     pub fn drive(&mut self, waypoints: &[[f64; 2]]) -> HopOutcome {
+        let clock = std::time::Instant::now();
         let n = self.robots();
         let m = self.config.mecanum;
         let start = self.time_s;
@@ -310,6 +355,7 @@ impl RobotWorld {
             }
             self.step(&vec![None; n]);
         }
+        self.wall_s += clock.elapsed().as_secs_f64();
         HopOutcome {
             reached: state.into_iter().map(|s| s == Some(true)).collect(),
             duration_s: self.time_s - start,
@@ -333,6 +379,7 @@ impl Clone for RobotWorld {
         copy.touching.clone_from(&self.touching);
         copy.near.clone_from(&self.near);
         copy.counts = self.counts;
+        copy.wall_s = self.wall_s;
         copy
     }
 }
