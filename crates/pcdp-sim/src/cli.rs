@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::bench_rerank::{StageResult, bench_rerank};
 use crate::bench_step::{StageTimes, bench_step};
+use crate::episode_log::EpisodeLog;
 use crate::map_info::map_info;
 use crate::physics::PhysicsConfig;
 use crate::planners::{PLANNER_NAMES, planner_by_name};
@@ -50,6 +51,9 @@ enum Command {
         /// Execute every hop with mecanum robots under rapier physics.
         #[arg(long)]
         physics: bool,
+        /// Write the run as an MCAP log that Foxglove opens (docs/foxglove_layout.json).
+        #[arg(long, value_name = "RUN.mcap")]
+        log: Option<PathBuf>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -282,6 +286,7 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             max_steps,
             physics,
+            log,
             json,
         } => {
             let mut p = planner_by_name(&planner, seed).with_context(|| {
@@ -297,7 +302,29 @@ fn run(cli: Cli) -> Result<()> {
                 physics: physics.then(PhysicsConfig::default),
                 ..EpisodeConfig::default()
             };
-            let m = Episode::new(source.load()?, &config)?.run(p.as_mut());
+            let mut ep = Episode::new(source.load()?, &config)?;
+            let log = match &log {
+                Some(path) => Some(EpisodeLog::create(
+                    path,
+                    agents,
+                    PhysicsConfig::default().footprint_m,
+                )?),
+                None => None,
+            };
+            let time = |ep: &Episode| ep.robots().map_or(ep.steps() as f64, |r| r.time_s());
+            if let Some(log) = &log {
+                log.record(&ep, time(&ep));
+            }
+            while !ep.finished() {
+                ep.step(p.as_mut());
+                if let Some(log) = &log {
+                    log.record(&ep, time(&ep));
+                }
+            }
+            let m = ep.metrics();
+            if let Some(log) = log {
+                log.finish(&m)?;
+            }
             if json {
                 let mut value = serde_json::to_value(&m)?;
                 if let serde_json::Value::Object(fields) = &mut value {

@@ -7,6 +7,7 @@ pub mod bench_step;
 pub mod cli;
 pub mod demos;
 pub mod episode;
+pub mod episode_log;
 pub mod eval;
 pub mod gain;
 pub mod map_info;

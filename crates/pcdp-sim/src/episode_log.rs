@@ -1,0 +1,279 @@
+//! Episode logs that Foxglove opens: MCAP files with the foxglove crate's schemas.
+//!
+//! One message per decision step on each topic, stamped with the step's time (the simulated
+//! makespan under physics, else one second per step from 0):
+//!
+//! - `/belief` (`foxglove.Grid`): the shared belief, one uint8 per 0.4 m cell (0 unknown,
+//!   1 free, 2 occupied), frame `map`;
+//! - `/scene` (`foxglove.SceneUpdate`): robots (their footprints, one colour each), frontier
+//!   points and the graph's edges;
+//! - `/robot_<i>/pose` (`foxglove.PoseInFrame`): each robot's pose (its lattice node, or under
+//!   physics its body).
+//!
+//! The episode's final metrics are the file's `metrics` metadata record (`json`: the
+//! `EpisodeMetrics` as JSON, without the wall-clock timings). Logs are deterministic: the same
+//! episode gives the same bytes.
+//! `docs/foxglove_layout.json` is a Foxglove layout showing these topics.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use foxglove::schemas::{
+    Color, CubePrimitive, Grid, LinePrimitive, PackedElementField, Point3, Pose, PoseInFrame,
+    Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector2, Vector3,
+    line_primitive, packed_element_field,
+};
+use foxglove::{Channel, ChannelBuilder, Context, McapWriteOptions, McapWriter, McapWriterHandle};
+use pcdp_map::CELL_SIZE_M;
+
+use crate::episode::Episode;
+use crate::metrics::EpisodeMetrics;
+
+/// Robot colours (RGB), repeated for larger teams.
+const COLOURS: [[f64; 3]; 6] = [
+    [0.86, 0.20, 0.18],
+    [0.15, 0.55, 0.82],
+    [0.52, 0.60, 0.0],
+    [0.83, 0.21, 0.51],
+    [0.71, 0.54, 0.0],
+    [0.16, 0.63, 0.60],
+];
+
+/// Why a log cannot be written.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: cannot write the episode log: {message}")]
+pub struct LogError {
+    /// The log file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub message: String,
+}
+
+/// An open episode log.
+pub struct EpisodeLog {
+    path: PathBuf,
+    _context: Arc<Context>,
+    writer: McapWriterHandle<BufWriter<File>>,
+    belief: Channel<Grid>,
+    scene: Channel<SceneUpdate>,
+    poses: Vec<Channel<PoseInFrame>>,
+    footprint_m: [f64; 2],
+}
+
+fn point(x: f64, y: f64) -> Point3 {
+    Point3 { x, y, z: 0.0 }
+}
+
+fn colour(rgb: [f64; 3], a: f64) -> Color {
+    Color {
+        r: rgb[0],
+        g: rgb[1],
+        b: rgb[2],
+        a,
+    }
+}
+
+fn pose(x: f64, y: f64) -> Pose {
+    Pose {
+        position: Some(Vector3 { x, y, z: 0.0 }),
+        orientation: Some(Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }),
+    }
+}
+
+impl EpisodeLog {
+    /// Creates `path` (replacing it) for an episode of `agents` robots; `footprint_m` is the
+    /// robots' drawn size (length, width).
+    pub fn create(path: &Path, agents: usize, footprint_m: [f64; 2]) -> Result<Self, LogError> {
+        let err = |message: String| LogError {
+            path: path.to_path_buf(),
+            message,
+        };
+        let context = Context::new();
+        let file = File::create(path).map_err(|e| err(e.to_string()))?;
+        let writer = McapWriter::with_options(McapWriteOptions::default())
+            .context(&context)
+            .create(BufWriter::new(file))
+            .map_err(|e| err(e.to_string()))?;
+        let belief = ChannelBuilder::new("/belief").context(&context).build();
+        let scene = ChannelBuilder::new("/scene").context(&context).build();
+        let poses = (0..agents)
+            .map(|i| {
+                ChannelBuilder::new(format!("/robot_{i}/pose"))
+                    .context(&context)
+                    .build()
+            })
+            .collect();
+        Ok(Self {
+            path: path.to_path_buf(),
+            _context: context,
+            writer,
+            belief,
+            scene,
+            poses,
+            footprint_m,
+        })
+    }
+
+    /// Logs the episode's state after a step, at `time_s`.
+    pub fn record(&self, ep: &Episode, time_s: f64) {
+        let nanos = (time_s * 1e9).round() as u64;
+        let stamp = Timestamp::new(
+            (nanos / 1_000_000_000) as u32,
+            (nanos % 1_000_000_000) as u32,
+        );
+        let belief = &ep.world.belief;
+        let data: Vec<u8> = belief.cells().iter().map(|&c| c as u8).collect();
+        self.belief.log_with_time(
+            &Grid {
+                timestamp: Some(stamp),
+                frame_id: "map".into(),
+                pose: Some(pose(0.0, 0.0)),
+                column_count: belief.width() as u32,
+                cell_size: Some(Vector2 {
+                    x: CELL_SIZE_M,
+                    y: CELL_SIZE_M,
+                }),
+                row_stride: belief.width() as u32,
+                cell_stride: 1,
+                fields: vec![PackedElementField {
+                    name: "belief".into(),
+                    offset: 0,
+                    r#type: packed_element_field::NumericType::Uint8 as i32,
+                }],
+                data: data.into(),
+            },
+            nanos,
+        );
+        let positions = robot_positions(ep);
+        let [len, width] = self.footprint_m;
+        let robots = positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| CubePrimitive {
+                pose: Some(pose(p[0], p[1])),
+                size: Some(Vector3 {
+                    x: len,
+                    y: width,
+                    z: 0.3,
+                }),
+                color: Some(colour(COLOURS[i % COLOURS.len()], 1.0)),
+            })
+            .collect();
+        let s = CELL_SIZE_M;
+        let centre = |x: i32, y: i32| point((f64::from(x) + 0.5) * s, (f64::from(y) + 0.5) * s);
+        let frontiers = ep
+            .world
+            .frontiers
+            .points()
+            .map(|f| SpherePrimitive {
+                pose: Some(pose((f64::from(f.x) + 0.5) * s, (f64::from(f.y) + 0.5) * s)),
+                size: Some(Vector3 {
+                    x: 0.3,
+                    y: 0.3,
+                    z: 0.3,
+                }),
+                color: Some(colour([1.0, 0.55, 0.0], 1.0)),
+            })
+            .collect();
+        let graph = &ep.world.graph;
+        let lattice = graph.lattice();
+        let mut edges = Vec::new();
+        for &id in graph.nodes() {
+            for nb in graph.neighbours(id).filter(|&n| n > id) {
+                let (a, b) = (lattice.cell(id), lattice.cell(nb));
+                edges.push(centre(a.x, a.y));
+                edges.push(centre(b.x, b.y));
+            }
+        }
+        let entity = |id: &str| SceneEntity {
+            timestamp: Some(stamp),
+            frame_id: "map".into(),
+            id: id.into(),
+            ..SceneEntity::default()
+        };
+        self.scene.log_with_time(
+            &SceneUpdate {
+                deletions: Vec::new(),
+                entities: vec![
+                    SceneEntity {
+                        cubes: robots,
+                        ..entity("robots")
+                    },
+                    SceneEntity {
+                        spheres: frontiers,
+                        ..entity("frontiers")
+                    },
+                    SceneEntity {
+                        lines: vec![LinePrimitive {
+                            r#type: line_primitive::Type::LineList as i32,
+                            pose: Some(pose(0.0, 0.0)),
+                            thickness: 0.05,
+                            scale_invariant: false,
+                            points: edges,
+                            color: Some(colour([0.3, 0.3, 0.3], 0.6)),
+                            colors: Vec::new(),
+                            indices: Vec::new(),
+                        }],
+                        ..entity("graph")
+                    },
+                ],
+            },
+            nanos,
+        );
+        for (channel, p) in self.poses.iter().zip(&positions) {
+            channel.log_with_time(
+                &PoseInFrame {
+                    timestamp: Some(stamp),
+                    frame_id: "map".into(),
+                    pose: Some(pose(p[0], p[1])),
+                },
+                nanos,
+            );
+        }
+    }
+
+    /// Writes the final metrics as the `metrics` metadata record and closes the file.
+    pub fn finish(self, metrics: &EpisodeMetrics) -> Result<(), LogError> {
+        let err = |message: String| LogError {
+            path: self.path.clone(),
+            message,
+        };
+        // Timings vary between runs; the log keeps what the seed determines.
+        let mut value = serde_json::to_value(metrics).map_err(|e| err(e.to_string()))?;
+        if let serde_json::Value::Object(fields) = &mut value {
+            fields.remove("wall_s");
+            fields.remove("plan_ms_per_step");
+        }
+        let json = value.to_string();
+        self.writer
+            .write_metadata("metrics", BTreeMap::from([("json".to_string(), json)]))
+            .map_err(|e| err(e.to_string()))?;
+        self.writer.close().map_err(|e| err(e.to_string()))?;
+        Ok(())
+    }
+}
+
+/// Every robot's position (m): its body under physics, else its node's centre.
+fn robot_positions(ep: &Episode) -> Vec<[f64; 2]> {
+    match ep.robots() {
+        Some(r) => (0..r.robots()).map(|i| r.position(i)).collect(),
+        None => {
+            let lattice = ep.world.graph.lattice();
+            ep.agents
+                .iter()
+                .map(|&n| {
+                    let c = lattice.cell(n);
+                    crate::physics::cell_centre_m(c.x, c.y)
+                })
+                .collect()
+        }
+    }
+}
