@@ -27,7 +27,9 @@ class EvalError(ValueError): ...
 Observation = dict[str, npt.NDArray[Any]]
 #: Episode metrics: ``success`` bool, ``explored_rate``, ``steps``, ``travel_m`` (per agent),
 #: ``d_max``, ``d_sum``, ``d_imbalance``, ``d_max_at_90`` (None if never reached), ``overlap_ratio``,
-#: ``wall_s``, ``plan_ms_per_step``, ``stand_still_steps``, ``return_steps``, and their rates.
+#: ``wall_s``, ``plan_ms_per_step``, ``stand_still_steps``, ``return_steps``, and their rates;
+#: with physics also ``physics``: ``makespan_s``, ``driven_m``, ``collisions``, ``wall_contacts``,
+#: ``near_misses``, ``blocked_hops``.
 Metrics = dict[str, Any]
 
 class Map:
@@ -57,6 +59,7 @@ class Episode:
         seed: int = 0,
         max_steps: int | None = None,
         random_start: bool = False,
+        physics: bool = False,
     ) -> None: ...
     def observe(self, pad_to: int | None = None) -> Observation: ...
     def step_planner(self, name: str) -> None: ...

@@ -101,3 +101,15 @@ def test_demonstrations_to_training_windows(tmp_path):
         core.Dataset(tmp_path / "missing")
     only = core.Dataset(out, planners=["directional_+x"])
     assert set(only.planner_index()) == {2}
+
+
+def test_physics_episodes_report_their_robots():
+    from pcdp import _core
+
+    ep = _core.Episode(_core.Map.generate(40.0, 1), agents=2, seed=0, physics=True)
+    m = ep.run_planner("nearest")
+    ph = m["physics"]
+    assert m["success"] and ph["makespan_s"] > 0 and len(ph["driven_m"]) == 2
+    assert set(ph) == {"makespan_s", "driven_m", "collisions", "wall_contacts", "near_misses", "blocked_hops"}
+    plain = _core.Episode(_core.Map.generate(40.0, 1), agents=2, seed=0).run_planner("nearest")
+    assert "physics" not in plain

@@ -4,6 +4,7 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use pcdp_graph::Observation;
 use pcdp_rerank::{AnytimeConfig, Selector};
+use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::planners::{Planner, planner_by_name};
 use pcdp_sim::selection::{Offset, Score, SelectionConfig, first_move};
 use pcdp_sim::{Episode, EpisodeConfig, EpisodeMetrics, StartRule};
@@ -50,9 +51,12 @@ fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
 
 #[pymethods]
 impl PyEpisode {
-    /// An episode on `map` with `agents` agents near the start (or one at a random node).
+    /// An episode on `map` with `agents` agents near the start (or one at a random node);
+    /// with `physics`, every hop is driven by mecanum robots under rapier (see `pcdp run
+    /// --physics`) and the metrics gain a `physics` dict.
     #[new]
-    #[pyo3(signature = (map, agents = 1, seed = 0, max_steps = None, random_start = false))]
+    #[pyo3(signature = (map, agents = 1, seed = 0, max_steps = None, random_start = false,
+        physics = false))]
     fn new(
         py: Python<'_>,
         map: &PyMap,
@@ -60,6 +64,7 @@ impl PyEpisode {
         seed: u64,
         max_steps: Option<usize>,
         random_start: bool,
+        physics: bool,
     ) -> PyResult<Self> {
         let start = if random_start {
             StartRule::RandomNode
@@ -71,6 +76,7 @@ impl PyEpisode {
             seed,
             max_steps,
             start,
+            physics: physics.then(PhysicsConfig::default),
             ..EpisodeConfig::default()
         };
         let map = map.inner.clone();
@@ -399,5 +405,15 @@ pub(crate) fn metrics_dict<'py>(
     d.set_item("return_steps", m.return_steps)?;
     d.set_item("stand_still_rate", m.stand_still_rate())?;
     d.set_item("return_rate", m.return_rate())?;
+    if let Some(ph) = &m.physics {
+        let p = PyDict::new(py);
+        p.set_item("makespan_s", ph.makespan_s)?;
+        p.set_item("driven_m", ph.driven_m.clone())?;
+        p.set_item("collisions", ph.collisions)?;
+        p.set_item("wall_contacts", ph.wall_contacts)?;
+        p.set_item("near_misses", ph.near_misses)?;
+        p.set_item("blocked_hops", ph.blocked_hops)?;
+        d.set_item("physics", p)?;
+    }
     Ok(d)
 }
