@@ -82,18 +82,18 @@ class _Task:
 
     def __init__(
         self,
-        agents: int,
-        map_file: str | None,
-        size_m: float,
-        map_seed: int | None,
-        max_nodes: int | None,
-        max_steps: int | None,
-        random_start: bool,
-        area_weight: float,
-        travel_weight: float,
-        candidates: int | None,
-        selector: str,
-        score: str,
+        agents: int = 4,
+        map_file: str | None = None,
+        size_m: float = 140.0,
+        map_seed: int | None = None,
+        max_nodes: int | None = None,
+        max_steps: int | None = None,
+        random_start: bool = False,
+        area_weight: float = 0.01,
+        travel_weight: float = 0.1,
+        candidates: int | None = None,
+        selector: str = "exhaustive",
+        score: str = "paper",
     ) -> None:
         if agents < 1:
             raise ValueError(f"agents must be at least 1, got {agents}")
@@ -252,8 +252,8 @@ class _Task:
 class ExplorationParallelEnv(ParallelEnv):
     """PettingZoo ``ParallelEnv``: ``agents`` robots explore one map with a shared belief.
 
-    Parameters: ``agents`` (team size), ``map_file`` (a DARE-format PNG) or a generated map of
-    ``size_m`` metres (seed ``map_seed``, else the ``reset`` seed), ``max_nodes`` (observation
+    Options (keywords; an unknown one is a TypeError): ``agents`` (team size), ``map_file`` (a
+    DARE-format PNG) or a generated map of ``size_m`` metres (seed ``map_seed``, else the ``reset`` seed), ``max_nodes`` (observation
     padding; default: every lattice point of the first map), ``max_steps``, ``random_start``
     (one agent at a random node instead of DARE's start), ``area_weight`` (reward per m² newly
     explored), ``travel_weight`` (cost per m travelled), ``candidates`` (None: ``Discrete(25)``
@@ -264,39 +264,11 @@ class ExplorationParallelEnv(ParallelEnv):
 
     metadata = {"name": "pcdp_exploration_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
-    def __init__(
-        self,
-        agents: int = 4,
-        map_file: str | None = None,
-        size_m: float = 140.0,
-        map_seed: int | None = None,
-        max_nodes: int | None = None,
-        max_steps: int | None = None,
-        random_start: bool = False,
-        area_weight: float = 0.01,
-        travel_weight: float = 0.1,
-        candidates: int | None = None,
-        selector: str = "exhaustive",
-        score: str = "paper",
-        render_mode: str | None = None,
-    ) -> None:
+    def __init__(self, agents: int = 4, render_mode: str | None = None, **options: Any) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
-        self._task = _Task(
-            agents,
-            map_file,
-            size_m,
-            map_seed,
-            max_nodes,
-            max_steps,
-            random_start,
-            area_weight,
-            travel_weight,
-            candidates,
-            selector,
-            score,
-        )
+        self._task = _Task(agents, **options)
         self.possible_agents = [f"agent_{i}" for i in range(agents)]
         self.agents: list[str] = []
 
@@ -353,40 +325,16 @@ class ExplorationParallelEnv(ParallelEnv):
 
 class ExplorationEnv(gymnasium.Env):
     """Gymnasium ``Env``: one agent explores a map (:class:`ExplorationParallelEnv` with one
-    agent; same parameters but ``agents``). Registered as ``pcdp/Exploration-v0``."""
+    agent; the same options but ``agents``, selector ``independent``). Registered as
+    ``pcdp/Exploration-v0``."""
 
     metadata = {"render_modes": ["rgb_array"]}
 
-    def __init__(
-        self,
-        map_file: str | None = None,
-        size_m: float = 140.0,
-        map_seed: int | None = None,
-        max_nodes: int | None = None,
-        max_steps: int | None = None,
-        random_start: bool = False,
-        area_weight: float = 0.01,
-        travel_weight: float = 0.1,
-        candidates: int | None = None,
-        render_mode: str | None = None,
-    ) -> None:
+    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
-        self._task = _Task(
-            1,
-            map_file,
-            size_m,
-            map_seed,
-            max_nodes,
-            max_steps,
-            random_start,
-            area_weight,
-            travel_weight,
-            candidates,
-            "independent",
-            "paper",
-        )
+        self._task = _Task(1, **{"selector": "independent", **options})
         self.observation_space = self._task.observation_space
         self.action_space = self._task.action_space
 
