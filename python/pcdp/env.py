@@ -252,14 +252,15 @@ class _Task:
 class ExplorationParallelEnv(ParallelEnv):
     """PettingZoo ``ParallelEnv``: ``agents`` robots explore one map with a shared belief.
 
-    Options (keywords; an unknown one is a TypeError): ``agents`` (team size), ``map_file`` (a
-    DARE-format PNG) or a generated map of ``size_m`` metres (seed ``map_seed``, else the ``reset`` seed), ``max_nodes`` (observation
-    padding; default: every lattice point of the first map), ``max_steps``, ``random_start``
-    (one agent at a random node instead of DARE's start), ``area_weight`` (reward per m² newly
-    explored), ``travel_weight`` (cost per m travelled), ``candidates`` (None: ``Discrete(25)``
-    moves; K: K 8-step trajectories per agent resolved by the joint selection ``selector`` with
-    ``score``), ``render_mode`` (None or ``"rgb_array"``). ``reset(options=...)`` may override
-    ``map_file``, ``size_m`` and ``map_seed``. See the module documentation for the spaces.
+    Options (keywords; an unknown one is a TypeError): ``agents`` (team size), ``map_file`` (a DARE-
+    format PNG) or a generated map of ``size_m`` metres (seed ``map_seed``, else the ``reset`` seed),
+    ``max_nodes`` (observation padding; default: every lattice point of the first map), ``max_steps``,
+    ``random_start`` (one agent at a random node instead of DARE's start), ``area_weight`` (reward per
+    m² newly explored), ``travel_weight`` (cost per m travelled), ``candidates`` (None:
+    ``Discrete(25)`` moves; K: K 8-step trajectories per agent resolved by the joint selection
+    ``selector`` with ``score``), ``render_mode`` (None or ``"rgb_array"``). ``reset(options=...)``
+    may override ``map_file``, ``size_m`` and ``map_seed``. See the module documentation for the
+    spaces.
     """
 
     metadata = {"name": "pcdp_exploration_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
