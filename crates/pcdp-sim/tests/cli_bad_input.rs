@@ -26,15 +26,16 @@ fn write_png(path: &Path, w: u32, h: u32, depth: png::BitDepth, data: &[u8]) {
     enc.write_header().unwrap().write_image_data(data).unwrap();
 }
 
-fn scratch() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pcdp-cli-bad-{}", std::process::id()));
+/// A folder of this test's own (tests run in parallel and clean up after themselves).
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pcdp-cli-bad-{}-{test}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
 
 #[test]
 fn bad_map_files_are_clear_errors() {
-    let dir = scratch();
+    let dir = scratch("bad-maps");
     let good = generate(&GeneratorParams::for_size(40.0).unwrap(), 1).unwrap();
     let (w, h, px) = good.to_pixels();
     type Make = Box<dyn Fn(&Path)>;
@@ -107,7 +108,8 @@ fn bad_map_files_are_clear_errors() {
 
 #[test]
 fn generated_maps_round_trip_through_the_cli() {
-    let dir = scratch().join("gen");
+    let root = scratch("round-trip");
+    let dir = root.join("gen");
     let (ok, stderr) = pcdp(&[
         "maps",
         "generate",
@@ -139,4 +141,5 @@ fn generated_maps_round_trip_through_the_cli() {
     );
     assert_eq!(info["free_cells"], info["connected_free_cells"]);
     assert!(info["lattice_nodes"].as_u64().unwrap() > 5);
+    std::fs::remove_dir_all(&root).ok();
 }
