@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::gain::first_step;
 use crate::metrics::{EpisodeMetrics, PhysicsMetrics};
-use crate::physics::{PhysicsConfig, RobotWorld, cell_centre_m};
+use crate::physics::{PhysicsConfig, RobotWorld, node_centres_m};
 use crate::planners::{Planner, TeamView};
 use crate::selection::{Offset, Score, SelectionConfig, first_move, select_candidates};
 use crate::world::World;
@@ -169,15 +169,7 @@ impl Episode {
             );
         }
         if let Some(physics) = config.physics {
-            let lattice = ep.world.graph.lattice();
-            let starts: Vec<[f64; 2]> = ep
-                .agents
-                .iter()
-                .map(|&n| {
-                    let c = lattice.cell(n);
-                    cell_centre_m(c.x, c.y)
-                })
-                .collect();
+            let starts = node_centres_m(ep.world.graph.lattice(), &ep.agents);
             ep.robots = Some(RobotWorld::new(&ep.world.map.truth, &starts, physics));
         }
         for a in 0..ep.agents.len() {
@@ -277,14 +269,7 @@ impl Episode {
         let mut next = resolve_conflicts(&self.world, &self.agents, wanted);
         if let Some(robots) = &mut self.robots {
             // Drive every hop; a robot that is blocked keeps its node (and its real pose).
-            let lattice = self.world.graph.lattice();
-            let waypoints: Vec<[f64; 2]> = next
-                .iter()
-                .map(|&n| {
-                    let c = lattice.cell(n);
-                    cell_centre_m(c.x, c.y)
-                })
-                .collect();
+            let waypoints = node_centres_m(self.world.graph.lattice(), &next);
             let hop = robots.drive(&waypoints);
             for (a, reached) in hop.reached.into_iter().enumerate() {
                 if !reached && next[a] != self.agents[a] {

@@ -265,15 +265,6 @@ impl EpisodeLog {
 fn robot_positions(ep: &Episode) -> Vec<[f64; 2]> {
     match ep.robots() {
         Some(r) => (0..r.robots()).map(|i| r.position(i)).collect(),
-        None => {
-            let lattice = ep.world.graph.lattice();
-            ep.agents
-                .iter()
-                .map(|&n| {
-                    let c = lattice.cell(n);
-                    crate::physics::cell_centre_m(c.x, c.y)
-                })
-                .collect()
-        }
+        None => crate::physics::node_centres_m(ep.world.graph.lattice(), &ep.agents),
     }
 }

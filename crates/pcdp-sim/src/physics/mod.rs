@@ -10,5 +10,7 @@ pub mod robots;
 pub mod walls;
 
 pub use mecanum::{Mecanum, Twist, WheelSpeeds};
-pub use robots::{ContactCounts, HopOutcome, PhysicsConfig, RobotWorld, cell_centre_m};
+pub use robots::{
+    ContactCounts, HopOutcome, PhysicsConfig, RobotWorld, cell_centre_m, node_centres_m,
+};
 pub use walls::{CellRect, wall_rects};

@@ -12,6 +12,8 @@
 use std::collections::BTreeSet;
 
 use nalgebra::Vector3;
+use pcdp_graph::LatticeId;
+use pcdp_graph::lattice::Lattice;
 use pcdp_map::{CELL_SIZE_M, OccupancyGrid};
 use rapier2d::prelude::*;
 
@@ -86,6 +88,17 @@ pub fn cell_centre_m(x: i32, y: i32) -> [f64; 2] {
         (f64::from(x) + 0.5) * CELL_SIZE_M,
         (f64::from(y) + 0.5) * CELL_SIZE_M,
     ]
+}
+
+/// The centres (m) of lattice nodes: where robots stand on them.
+pub fn node_centres_m(lattice: &Lattice, nodes: &[LatticeId]) -> Vec<[f64; 2]> {
+    nodes
+        .iter()
+        .map(|&n| {
+            let c = lattice.cell(n);
+            cell_centre_m(c.x, c.y)
+        })
+        .collect()
 }
 
 /// Robots and walls in one rapier world.
