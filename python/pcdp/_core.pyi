@@ -154,4 +154,10 @@ def generate_demos(
     episodes_per_planner: int = 10,
     seed: int = 0,
     resume: bool = False,
-) -> int: ...
+    shard: tuple[int, int] = (1, 1),
+    agents: int = 1,
+    threads: int | None = None,
+    max_steps: int = 256,
+    rotate_mb: int = 64,
+) -> dict[str, Any]: ...
+def demo_episode_bytes(path: str | PathLike[str]) -> list[tuple[int, bytes]]: ...

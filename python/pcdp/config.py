@@ -291,10 +291,12 @@ class TrainConfig:
 
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> TrainConfig:
-        """``"paper"``: DARE's schedule. ``"cpu"``: same optimiser, warm-up scaled to a short run
-        (``warmup_steps = 5%`` of ``steps`` unless given) and a higher learning rate."""
+        """``"paper"``: DARE's schedule (a run shorter than 40,000 steps warms up for 5% of them).
+        ``"cpu"``: same optimiser, warm-up scaled to a short run (``warmup_steps = 5%`` of
+        ``steps`` unless given) and a higher learning rate."""
         if name == "paper":
-            return cls(**overrides)
+            steps = overrides.get("steps", cls.steps)
+            return cls(**{"warmup_steps": min(cls.warmup_steps, max(1, steps // 20)), **overrides})
         if name == "cpu":
             steps = overrides.get("steps", 10_000)
             base = dict(

@@ -9,6 +9,7 @@ best/worst counts) and ``summary.json``. ``pcdp eval`` is the fast classical-onl
 
     pcdp-eval --generate 100 --size-m 140 --agents 4 --seed 0 --out runs/table1
     pcdp-eval --maps ../shared/maps/dare-train --first 3900 --count 100 --out runs/val
+    pcdp-eval --generate 100 --ray auto --out runs/table1     # every episode a Ray task
 """
 
 from __future__ import annotations
@@ -50,7 +51,8 @@ _POLICIES: dict[str, Any] = {}
 _SETTINGS: dict[str, Any] = {}
 
 
-def _init_worker(models: dict[str, str], sampler: tuple[str, int], threads: int) -> None:
+def init_worker(models: dict[str, str], sampler: tuple[str, int], threads: int) -> None:
+    """Sets up a worker process: torch threads and the model files and sampler of its tasks."""
     import torch
 
     torch.set_num_threads(threads)
@@ -68,7 +70,7 @@ def _policy(model: str):
     return _POLICIES[model]
 
 
-def _run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
+def run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
     """One diffusion episode; returns (map index, method, metrics JSON)."""
     from . import _core
 
@@ -148,6 +150,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="run only maps of index below this now (the table covers what is finished; rerun to go on)",
     )
     p.add_argument("--workers", type=int, default=2, help="processes for the diffusion episodes")
+    p.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help="run every episode as a task on this Ray cluster (auto, HOST:PORT, or local); see pcdp.cluster",
+    )
+    p.add_argument("--retries", type=int, default=3, help="--ray: retries of a task whose worker died")
     p.add_argument("--out", required=True, help="output folder (resumable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
@@ -219,22 +228,40 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     (Path(args.out) / SETTINGS_JSON).write_text(json.dumps(settings, indent=2) + "\n")
     bar = tqdm(total=len(pending), disable=args.quiet, unit="episode", dynamic_ncols=True)
-    for map_index, method in [(m, k) for m, k in pending if k not in DIFFUSION_METHODS]:
-        ev.run_classical(map_index, method)
-        bar.update(1)
+    classical = [(m, k, ev.spec(m)) for m, k in pending if k not in DIFFUSION_METHODS]
     tasks = [(m, k, ev.spec(m)) for m, k in pending if k in DIFFUSION_METHODS]
     init = (models, args.sampler, 1)
-    if args.workers <= 1 or len(tasks) <= 1:
-        _init_worker(*init)
-        results = map(_run_task, tasks)
-        for map_index, method, metrics in results:
-            ev.record(map_index, method, metrics)
-            bar.update(1)
-    else:
-        with mp.get_context("spawn").Pool(args.workers, _init_worker, init) as pool:
-            for map_index, method, metrics in pool.imap_unordered(_run_task, tasks):
+    if args.ray is not None:
+        from .cluster import ClusterError, connect, run_episodes
+
+        try:
+            ray = connect(args.ray)
+        except ClusterError as e:
+            print(f"pcdp-eval: {e}", file=sys.stderr)
+            return 2
+        try:
+            for map_index, method, metrics in run_episodes(
+                ray, classical, tasks, models, args.sampler, args.retries
+            ):
                 ev.record(map_index, method, metrics)
                 bar.update(1)
+        except ClusterError as e:
+            print(f"pcdp-eval: {e} (finished episodes are kept; rerun to resume)", file=sys.stderr)
+            return 1
+    else:
+        for map_index, method, _ in classical:
+            ev.run_classical(map_index, method)
+            bar.update(1)
+        if args.workers <= 1 or len(tasks) <= 1:
+            init_worker(*init)
+            for map_index, method, metrics in map(run_task, tasks):
+                ev.record(map_index, method, metrics)
+                bar.update(1)
+        else:
+            with mp.get_context("spawn").Pool(args.workers, init_worker, init) as pool:
+                for map_index, method, metrics in pool.imap_unordered(run_task, tasks):
+                    ev.record(map_index, method, metrics)
+                    bar.update(1)
     bar.close()
     print(ev.finish())
     return 0

@@ -32,11 +32,13 @@ import torch
 from torch.nn import functional as F
 from tqdm import tqdm
 
+from . import distributed
 from .actions import CURRENT_STEP, MAX_OFFSET, decode_actions, encode_actions
 from .checkpoint import save_checkpoint
 from .config import ModelConfig, TrainConfig
 from .data import BATCH_KEYS, Batch
 from .diffusion import diffusion_loss, make_scheduler
+from .distributed import Ranks
 from .model import PolicyNetwork, count_parameters, planner_dropout
 from .policy import RECOMMENDED_DDIM_STEPS, Policy
 from .stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
@@ -216,11 +218,12 @@ def validate(
     batch_size: int,
     seed: int,
     action_head_weight: float = 1.0,
+    device: torch.device | str = "cpu",
 ) -> dict[str, float]:
     """Loss (fixed noise and timesteps) and the accuracy of the sampled current action (DDIM, first
     batch), over ``batches`` batches of windows spread evenly over ``source``."""
     network.eval()
-    gen = torch.Generator().manual_seed(seed)
+    gen = torch.Generator(torch.device(device)).manual_seed(seed)
     scheduler = make_scheduler("ddpm", prediction=network.config.prediction)
     n = len(source)
     losses, correct, total = [], 0, 0
@@ -229,7 +232,7 @@ def validate(
     spread = np.linspace(0, n - 1, batches * batch_size).round().astype(np.int64)
     for i in range(batches):
         idx = spread[i * batch_size : (i + 1) * batch_size]
-        batch = source.batch(idx)
+        batch = source.batch(idx).to(device)
         losses.append(float(training_loss(network, batch, scheduler, gen, 0.0, action_head_weight)))
         if i == 0:
             ids = batch.planner if network.config.condition_on_planner else torch.zeros_like(batch.planner)
@@ -258,10 +261,41 @@ def read_state(out: str | os.PathLike) -> dict[str, Any] | None:
 def check_run(state: dict[str, Any], run: dict[str, Any], path: Path) -> None:
     """Errors unless the saved run configuration equals ``run`` (what shapes the data stream)."""
     saved = json.loads(state.get("run", "{}"))
-    diffs = {k: (saved.get(k), v) for k, v in run.items() if saved.get(k) != v}
+    keys = sorted({*saved, *run})
+    diffs = {k: (saved.get(k), run.get(k)) for k in keys if saved.get(k) != run.get(k)}
     if diffs:
         text = ", ".join(f"{k}: {a!r} vs {b!r}" for k, (a, b) in diffs.items())
         raise ValueError(f"{path}: cannot resume, the run differs ({text}); use --fresh")
+
+
+class Objective(torch.nn.Module):
+    """:func:`training_loss` of ``network`` as a module's forward, so that
+    ``DistributedDataParallel`` can wrap it and average the gradients of every rank."""
+
+    def __init__(self, network: PolicyNetwork, scheduler, dropout_rate: float, action_head_weight: float):
+        super().__init__()
+        self.network = network
+        self.scheduler = scheduler
+        self.dropout_rate = dropout_rate
+        self.action_head_weight = action_head_weight
+
+    def forward(self, batch: Batch, generator: torch.Generator) -> torch.Tensor:
+        """The loss of ``batch`` with noise, timesteps and planner dropout from ``generator``."""
+        return training_loss(
+            self.network, batch, self.scheduler, generator, self.dropout_rate, self.action_head_weight
+        )
+
+
+def _rank_state(source, generator: torch.Generator, noise: torch.Generator) -> dict[str, Any]:
+    """What one rank must save to resume exactly: its data position and random streams."""
+    state = {
+        "stream_position": list(getattr(source, "position", (0, 0, 0))),
+        "generator": generator.get_state(),
+        "torch_rng": torch.get_rng_state(),
+    }
+    if noise is not generator:
+        state["noise_generator"] = noise.get_state()
+    return state
 
 
 def train(
@@ -275,22 +309,42 @@ def train(
     log=None,
     compile: bool = False,
     run: dict[str, Any] | None = None,
+    device: torch.device | str = "cpu",
+    ranks: Ranks | None = None,
+    amp: str | None = None,
 ) -> dict[str, Any]:
     """Train (or resume) and write ``out`` (EMA checkpoint) and ``out.state``; returns final metrics.
 
     ``run`` (JSON-able settings of the data stream, e.g. the demonstration folder) is saved with
     the state and must be equal to resume. A source with a ``position`` attribute (a
-    :class:`pcdp.stream.StreamingSource`) has it saved as ``stream_position``."""
+    :class:`pcdp.stream.StreamingSource`) has it saved as ``stream_position``.
+
+    ``device`` is where the network trains (batches are moved to it); ``amp="bf16"`` runs the
+    forward pass under bfloat16 autocast. With ``ranks`` of a ``torchrun`` world (see
+    :mod:`pcdp.distributed`, process group joined), ``train_source`` is this rank's share, each
+    step draws ``batch_size / world`` windows per rank and DistributedDataParallel averages the
+    gradients; rank 0 alone validates and writes."""
     out = Path(out)
     run = dict(run or {})
+    ranks = ranks or Ranks()
+    device = torch.device(device)
+    if train_cfg.batch_size % ranks.world:
+        raise ValueError(f"batch size {train_cfg.batch_size} is not divisible by the {ranks.world} ranks")
+    if amp not in (None, "bf16"):
+        raise ValueError(f"amp must be None or 'bf16', got {amp!r}")
+    local_batch = train_cfg.batch_size // ranks.world
     torch.manual_seed(train_cfg.seed)
-    network = PolicyNetwork(model_cfg)
+    network = PolicyNetwork(model_cfg).to(device)
     ema = EMA(network, train_cfg.ema_decay, train_cfg.ema_warmup_power)
     optimizer = torch.optim.AdamW(
         network.parameters(), lr=train_cfg.lr, betas=train_cfg.betas, weight_decay=train_cfg.weight_decay
     )
     lr_schedule = cosine_with_warmup(optimizer, train_cfg.warmup_steps, train_cfg.steps)
-    generator = torch.Generator().manual_seed(train_cfg.seed)
+    # One CPU stream for data and noise (rank r: seed + r); on a GPU the noise has its own there.
+    generator = torch.Generator().manual_seed(train_cfg.seed + ranks.rank)
+    noise = generator
+    if device.type != "cpu":
+        noise = torch.Generator(device).manual_seed(train_cfg.seed + ranks.rank)
     scheduler = make_scheduler("ddpm", prediction=model_cfg.prediction)
     step = 0
     if state_path(out).exists() and not fresh:
@@ -304,14 +358,30 @@ def train(
         ema.network.load_state_dict(state["ema"])
         optimizer.load_state_dict(state["optimizer"])
         lr_schedule.load_state_dict(state["lr_schedule"])
-        generator.set_state(state["generator"])
-        torch.set_rng_state(state["torch_rng"])
+        mine = state["ranks"][ranks.rank] if "ranks" in state else state
+        generator.set_state(mine["generator"])
+        if noise is not generator and "noise_generator" in mine:
+            noise.set_state(mine["noise_generator"])
+        torch.set_rng_state(mine["torch_rng"])
         step = int(state["step"])
     if compile:
         network.compile_neighbour_attention()
+    objective: torch.nn.Module = Objective(
+        network, scheduler, train_cfg.planner_dropout, train_cfg.action_head_weight
+    )
+    if ranks.world > 1:
+        from torch.nn.parallel import DistributedDataParallel
+
+        objective = DistributedDataParallel(
+            objective, device_ids=[device.index] if device.type == "cuda" else None
+        )
+    autocast = torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp == "bf16")
     metrics: dict[str, Any] = {"step": step}
 
     def save() -> None:
+        per_rank = distributed.gather(_rank_state(train_source, generator, noise), ranks)
+        if not ranks.main:
+            return
         extra = {"step": step, "train_config": train_cfg.to_dict(), "metrics": metrics, "run": run}
         save_checkpoint(out, ema.network, extra=extra)
         state = {
@@ -319,26 +389,25 @@ def train(
             "ema": ema.network.state_dict(),
             "optimizer": optimizer.state_dict(),
             "lr_schedule": lr_schedule.state_dict(),
-            "generator": generator.get_state(),
-            "torch_rng": torch.get_rng_state(),
+            **per_rank[0],
             "step": step,
             "model_config": json.dumps(model_cfg.to_dict()),
             "train_config": json.dumps(train_cfg.to_dict()),
             "run": json.dumps(run),
-            "stream_position": list(getattr(train_source, "position", (0, 0, 0))),
         }
+        if ranks.world > 1:
+            state["ranks"] = per_rank
         tmp = state_path(out).with_name(state_path(out).name + ".tmp")
         torch.save(state, tmp)
         os.replace(tmp, state_path(out))
 
-    bar = tqdm(total=train_cfg.steps, initial=step, disable=not progress, dynamic_ncols=True)
+    bar = tqdm(total=train_cfg.steps, initial=step, disable=not (progress and ranks.main), dynamic_ncols=True)
     t_last, n_last = time.perf_counter(), 0
     while step < train_cfg.steps:
         network.train()
-        batch = train_source.sample(train_cfg.batch_size, generator)
-        loss = training_loss(
-            network, batch, scheduler, generator, train_cfg.planner_dropout, train_cfg.action_head_weight
-        )
+        batch = train_source.sample(local_batch, generator).to(device)
+        with autocast:
+            loss = objective(batch, noise)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(network.parameters(), train_cfg.grad_clip)
@@ -346,8 +415,8 @@ def train(
         lr_schedule.step()
         ema.update(network, step)
         step += 1
-        n_last += len(batch)
-        metrics.update(step=step, loss=loss.item())
+        n_last += len(batch) * ranks.world
+        metrics.update(step=step, loss=distributed.mean(loss.item(), ranks, device))
         now = time.perf_counter()
         bar.update(1)
         if now - t_last > 2.0 or step == train_cfg.steps:
@@ -355,7 +424,8 @@ def train(
             t_last, n_last = now, 0
         bar.set_postfix(loss=f"{metrics['loss']:.4f}", sps=f"{metrics.get('samples_per_s', 0.0):.0f}")
         last = step == train_cfg.steps
-        if val_source is not None and len(val_source) and (step % train_cfg.val_every == 0 or last):
+        validating = val_source is not None and len(val_source) and (step % train_cfg.val_every == 0 or last)
+        if validating and ranks.main:
             metrics.update(
                 validate(
                     ema.network,
@@ -364,6 +434,7 @@ def train(
                     train_cfg.batch_size,
                     train_cfg.seed + 1,
                     train_cfg.action_head_weight,
+                    device,
                 )
             )
             bar.write(json.dumps({k: round(v, 5) if isinstance(v, float) else v for k, v in metrics.items()}))
@@ -423,6 +494,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--compile", action="store_true", help="torch.compile the neighbour attention (~3x faster)"
     )
     p.add_argument("--fresh", action="store_true", help="ignore CKPT.state and start over")
+    p.add_argument(
+        "--device", default="cpu", help="cpu, cuda (this rank's GPU) or auto (cuda when available)"
+    )
+    p.add_argument("--amp", choices=["bf16"], default=None, help="bfloat16 autocast of the forward pass")
     return p.parse_args(argv)
 
 
@@ -436,9 +511,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``pcdp-train`` with parsed arguments."""
+    """``pcdp-train`` with parsed arguments (under ``torchrun``, one rank of a data-parallel run)."""
     from . import _core
 
+    ranks = distributed.from_env()
+    device = distributed.resolve_device(args.device, ranks)
     if args.threads:
         torch.set_num_threads(args.threads)
     overrides: dict[str, Any] = {"seed": args.seed}
@@ -449,10 +526,19 @@ def run(args: argparse.Namespace) -> int:
     train_cfg = TrainConfig.preset(args.preset, **overrides)
     model_cfg = ModelConfig.preset(args.preset, condition_on_planner=args.planners == "all")
     planners = None if args.planners == "all" else ["ground_truth"]
+    if train_cfg.batch_size % ranks.world:
+        raise ValueError(f"--batch-size {train_cfg.batch_size} is not divisible by {ranks.world} ranks")
+    out = Path(args.out)
+    if out.is_dir():
+        raise ValueError(f"--out {out}: is a directory (give the checkpoint file to write)")
+    if not out.parent.is_dir():
+        raise ValueError(f"--out {out}: folder {out.parent} does not exist")
     files = [str(f) for f in _core.demo_files(args.demos)]
     if not files:
         print(f"pcdp-train: {args.demos}: no demonstration files", file=sys.stderr)
         return 2
+    if len(files) < ranks.world:
+        raise ValueError(f"{args.demos}: {len(files)} demonstration files for {ranks.world} ranks")
     run = {
         "demos": str(Path(args.demos).resolve()),
         "files": len(files),
@@ -465,10 +551,13 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "batch_size": train_cfg.batch_size,
     }
+    if ranks.world > 1:  # a one-process run keeps the keys it always had, so old states resume
+        run["world_size"] = ranks.world
     state = None if args.fresh else read_state(args.out)
     if state is not None:
-        check_run(state, run, state_path(Path(args.out)))
-    position = tuple(state.get("stream_position", (0, 0, 0))) if state is not None else (0, 0, 0)
+        check_run(state, run, state_path(out))
+    mine = (state.get("ranks") or [state])[ranks.rank] if state is not None else {}
+    position = tuple(mine.get("stream_position", (0, 0, 0)))
 
     def load(chunk: Sequence[str], held_out: bool = False):
         return _core.Dataset(
@@ -480,25 +569,38 @@ def run(args: argparse.Namespace) -> int:
             holdout=held_out,
         )
 
-    source = StreamingSource(files, load, args.chunk_files, args.chunk_batches, args.seed, position)
-    val = load(files[: args.val_files], held_out=True)
-    print(
-        f"pcdp-train: {len(files)} files streamed {source.files_per_chunk} at a time "
-        f"({len(source)} windows in the first chunk), {len(val)} validation windows; "
-        f"{count_parameters(PolicyNetwork(model_cfg)):,} parameters",
-        file=sys.stderr,
-    )
-    metrics = train(
-        model_cfg,
-        train_cfg,
-        source,
-        args.out,
-        val_source=DatasetSource(val) if len(val) else None,
-        fresh=args.fresh,
-        compile=args.compile,
-        run=run,
-    )
-    print(json.dumps(metrics))
+    distributed.init(ranks, device)
+    try:
+        # Rank r streams every world-th file; the seed of its index stream differs by rank.
+        source = StreamingSource(
+            ranks.share(files), load, args.chunk_files, args.chunk_batches, args.seed + ranks.rank, position
+        )
+        val = load(files[: args.val_files], held_out=True) if ranks.main else None
+        if ranks.main:
+            print(
+                f"pcdp-train: {len(files)} files streamed {source.files_per_chunk} at a time "
+                f"({len(source)} windows in the first chunk), {len(val)} validation windows; "
+                f"{count_parameters(PolicyNetwork(model_cfg)):,} parameters; "
+                f"{ranks.world} rank(s) on {device}",
+                file=sys.stderr,
+            )
+        metrics = train(
+            model_cfg,
+            train_cfg,
+            source,
+            out,
+            val_source=DatasetSource(val) if val is not None and len(val) else None,
+            fresh=args.fresh,
+            compile=args.compile,
+            run=run,
+            device=device,
+            ranks=ranks,
+            amp=args.amp,
+        )
+    finally:
+        distributed.shutdown(ranks)
+    if ranks.main:
+        print(json.dumps(metrics))
     return 0
 
 

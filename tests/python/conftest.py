@@ -23,3 +23,20 @@ def tiny_config() -> ModelConfig:
         denoiser_ff=64,
         dropout=0.0,
     )
+
+
+@pytest.fixture
+def tiny_models(tiny_config, tmp_path):
+    """Untrained tiny checkpoints of the three evaluation models (pcdp conditioned, dare not)."""
+    from dataclasses import replace
+
+    from pcdp.checkpoint import save_checkpoint
+    from pcdp.model import PolicyNetwork
+
+    paths = {}
+    for name, conditioned in (("pcdp", True), ("dare", False), ("dare8k", False)):
+        path = tmp_path / f"{name}.safetensors"
+        config = replace(tiny_config, condition_on_planner=conditioned, planner_pooling=conditioned)
+        save_checkpoint(path, PolicyNetwork(config))
+        paths[name] = path
+    return paths

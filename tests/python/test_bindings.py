@@ -80,10 +80,10 @@ def test_classical_planner_episode_metrics(small_map):
 
 def test_demonstrations_to_training_windows(tmp_path):
     out = tmp_path / "demos"
-    n = core.generate_demos(
+    report = core.generate_demos(
         out, generate=3, size_m=40.0, planners="nearest,directional_+x", episodes_per_planner=2
     )
-    assert n == 4
+    assert report["generated"] == 4 and report["already_done"] == 0 and report["files"]
     ds = core.Dataset(out)
     assert ds.episodes == 4 and len(ds) > 4
     planners = ds.planner_index()

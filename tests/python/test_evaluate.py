@@ -12,17 +12,6 @@ from pcdp.model import PolicyNetwork
 core = pytest.importorskip("pcdp._core")
 
 
-@pytest.fixture
-def tiny_models(tiny_config, tmp_path):
-    paths = {}
-    for name, conditioned in (("pcdp", True), ("dare", False), ("dare8k", False)):
-        path = tmp_path / f"{name}.safetensors"
-        config = replace(tiny_config, condition_on_planner=conditioned, planner_pooling=conditioned)
-        save_checkpoint(path, PolicyNetwork(config))
-        paths[name] = path
-    return paths
-
-
 def _config(tiny_models):
     from pcdp.checkpoint import read_metadata
 

@@ -4,27 +4,33 @@ use std::path::PathBuf;
 
 use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
-use pcdp_sim::demos::cli::parse_planners;
-use pcdp_sim::demos::plan::MapSet;
-use pcdp_sim::demos::reader::{Dataset, Detail, Filter, Holdout, demo_files as list_demo_files};
-use pcdp_sim::demos::run::{GenerateConfig, generate as run_demos};
-use pcdp_sim::demos::schema::class_id;
+use pcdp_sim::demos::plan::{MapSet, Shard};
+use pcdp_sim::demos::reader::{
+    Dataset, Detail, Filter, Holdout, demo_files as list_demo_files, read_file,
+};
+use pcdp_sim::demos::run::{DEMO_MAX_STEPS, GenerateConfig, generate as run_demos};
+use pcdp_sim::demos::schema::{class_id, parse_planners};
 use pcdp_sim::demos::windows::{PRED_HORIZON, Window, build_windows};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 use crate::batch::{Frame, PaddedBatch};
 use crate::errors::DatasetError;
 
 /// Generates demonstrations into `out` (as `pcdp demos`): on the PNG maps of `maps_dir` (the
 /// first `map_count` in string order) or on `generate` generated maps of `size_m` metres.
-/// Returns the number of episodes run.
+/// `shard = (K, N)` runs only episodes `i` with `i mod N == K - 1` (files `shard{K}of{N}-*`, so
+/// the shards of one run can write into one folder at the same time); `resume` continues what
+/// the folder holds of this shard. The GIL is released while it runs. Returns the run's report:
+/// `generated`, `already_done` (episodes of the shard found done), `repaired` (cut files
+/// rewritten), `files` (written now), `wall_s`.
 #[pyfunction]
 #[pyo3(signature = (out, maps_dir = None, map_count = None, generate = 20, size_m = 100.0,
-    planners = "all", episodes_per_planner = 10, seed = 0, resume = false))]
+    planners = "all", episodes_per_planner = 10, seed = 0, resume = false, shard = (1, 1),
+    agents = 1, threads = None, max_steps = DEMO_MAX_STEPS, rotate_mb = 64))]
 #[allow(clippy::too_many_arguments)]
-pub fn generate_demos(
-    py: Python<'_>,
+pub fn generate_demos<'py>(
+    py: Python<'py>,
     out: PathBuf,
     maps_dir: Option<PathBuf>,
     map_count: Option<usize>,
@@ -34,7 +40,12 @@ pub fn generate_demos(
     episodes_per_planner: u64,
     seed: u64,
     resume: bool,
-) -> PyResult<u64> {
+    shard: (u64, u64),
+    agents: usize,
+    threads: Option<usize>,
+    max_steps: usize,
+    rotate_mb: u64,
+) -> PyResult<Bound<'py, PyDict>> {
     let err = |e: pcdp_sim::demos::DemoError| DatasetError::new_err(e.to_string());
     let maps = match maps_dir {
         Some(dir) => MapSet::from_dir(&dir, map_count).map_err(err)?,
@@ -51,10 +62,47 @@ pub fn generate_demos(
         seed,
         &out,
     );
+    config.shard = Shard::parse(&format!("{}/{}", shard.0, shard.1)).map_err(err)?;
     config.resume = resume;
-    py.detach(|| run_demos(&config))
-        .map(|r| r.generated)
-        .map_err(err)
+    config.agents = agents;
+    config.threads = threads;
+    config.max_steps = Some(max_steps);
+    config.rotate_bytes = rotate_mb.clamp(1, 1 << 20) << 20;
+    let r = py.detach(|| run_demos(&config)).map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item("generated", r.generated)?;
+    d.set_item("already_done", r.already_done)?;
+    d.set_item("repaired", r.repaired.len())?;
+    d.set_item("files", r.files)?;
+    d.set_item("wall_s", r.wall_s)?;
+    Ok(d)
+}
+
+/// Every complete episode in the demonstration files of folder `path`, as `(index, bytes)`
+/// sorted by index, an episode written twice (in two files) listed twice: the bytes its
+/// messages encode (see `EpisodeRecord::encoded`), so two datasets hold the same episodes
+/// exactly when these lists are equal, however they were sharded.
+#[pyfunction]
+pub fn demo_episode_bytes<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+) -> PyResult<Vec<(u64, Bound<'py, PyBytes>)>> {
+    let episodes = py
+        .detach(|| {
+            let mut all: Vec<(u64, Vec<u8>)> = Vec::new();
+            for file in list_demo_files(&path)? {
+                read_file(&file, Detail::Full, &Filter::default(), |e| {
+                    all.push((e.header.index, e.encoded()))
+                })?;
+            }
+            all.sort();
+            Ok::<_, pcdp_sim::demos::DemoError>(all)
+        })
+        .map_err(|e| DatasetError::new_err(e.to_string()))?;
+    Ok(episodes
+        .into_iter()
+        .map(|(i, b)| (i, PyBytes::new(py, &b)))
+        .collect())
 }
 
 /// The demonstration files of folder `path` (`*.mcap`, `*.mcap.partial`), sorted by name.

@@ -30,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<evaluation::PyEvaluation>()?;
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::demo_episode_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
     m.add("CELL_SIZE_M", pcdp_map::CELL_SIZE_M)?;

@@ -20,7 +20,7 @@ use super::DemoError;
 use super::plan::{MapSet, Shard};
 use super::reader::{Dataset, Detail, Filter, demo_files};
 use super::run::{GenerateConfig, generate};
-use super::schema::{PLANNER_CLASSES, class_id};
+use super::schema::parse_planners;
 use super::stats::DatasetStats;
 use super::windows::build_windows;
 
@@ -105,23 +105,6 @@ struct GenerateArgs {
     /// Rotate files at this many MB.
     #[arg(long, default_value_t = 64)]
     rotate_mb: u64,
-}
-
-/// Parses `all` or a comma-separated list of class names into class ids.
-pub fn parse_planners(s: &str) -> Result<Vec<u8>, DemoError> {
-    if s.trim() == "all" {
-        return Ok((0..PLANNER_CLASSES.len() as u8).collect());
-    }
-    s.split(',')
-        .map(|n| {
-            class_id(n.trim()).ok_or_else(|| {
-                DemoError::Config(format!(
-                    "unknown planner class {n:?}; classes: {}",
-                    PLANNER_CLASSES.join(", ")
-                ))
-            })
-        })
-        .collect()
 }
 
 /// Runs `pcdp demos …`, printing to stdout.

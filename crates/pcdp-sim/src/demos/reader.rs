@@ -88,6 +88,18 @@ impl EpisodeRecord {
         let a = self.header.agents();
         self.steps.get(t as usize * a + agent as usize)
     }
+
+    /// The episode as its messages encode it: the header, then every step in (step, agent)
+    /// order. Two runs made the same episode exactly when these bytes are equal, whatever
+    /// files, shards or machines it was written by.
+    pub fn encoded(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        self.header.encode(&mut out);
+        for s in &self.steps {
+            s.encode(&mut out);
+        }
+        out
+    }
 }
 
 /// What reading one file found.

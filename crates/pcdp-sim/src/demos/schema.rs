@@ -55,6 +55,23 @@ pub fn class_name(id: u8) -> &'static str {
     PLANNER_CLASSES.get(id as usize).copied().unwrap_or("?")
 }
 
+/// Parses `all` or a comma-separated list of class names into class ids.
+pub fn parse_planners(s: &str) -> Result<Vec<u8>, super::DemoError> {
+    if s.trim() == "all" {
+        return Ok((0..PLANNER_CLASSES.len() as u8).collect());
+    }
+    s.split(',')
+        .map(|n| {
+            class_id(n.trim()).ok_or_else(|| {
+                super::DemoError::Config(format!(
+                    "unknown planner class {n:?}; classes: {}",
+                    PLANNER_CLASSES.join(", ")
+                ))
+            })
+        })
+        .collect()
+}
+
 /// Where an episode's map came from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MapRef {

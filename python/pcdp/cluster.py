@@ -1,0 +1,135 @@
+"""pcdp's jobs on a Ray cluster: demonstration shards and evaluation episodes as Ray tasks.
+
+Ray is an optional dependency (``pip install 'pcdp[ray]'``; ``make`` installs it). Nothing here
+is a scheduler of its own: Ray places the tasks, retries those whose worker process died
+(``max_retries``), and this module only says what a task is and gathers the results.
+
+- **Demonstrations** (``pcdp-demos --ray ADDRESS --shards N``): shard ``K`` of ``N`` is one task
+  that runs the Rust generator (``pcdp._core.generate_demos``, GIL released) on the episodes
+  ``i`` with ``i mod N == K - 1`` and writes its own files (``shard{K}of{N}-*``) into the shared
+  output folder. Tasks always resume, so a retried task keeps what its killed attempt finished
+  and rewrites only its own cut file; the set equals a local run episode for episode.
+- **Evaluation** (``pcdp-eval --ray ADDRESS``): every pending (map, method) episode is one task;
+  a worker process keeps the models it has loaded for the next task. The driver alone writes the
+  CSV and the table, as in a local run.
+
+``ADDRESS`` is what ``ray.init`` takes (``auto``, ``HOST:PORT``, ``ray://HOST:PORT``), or ``local``
+to start a one-machine cluster for this run.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+
+class ClusterError(RuntimeError):
+    """Ray is missing, or the cluster cannot be reached."""
+
+
+def connect(address: str):
+    """Connects to the Ray cluster at ``address`` (``local``: starts one here); returns ``ray``."""
+    try:
+        import ray
+    except ImportError as e:
+        raise ClusterError("--ray needs Ray: pip install 'pcdp[ray]'") from e
+    try:
+        if address == "local":
+            ray.init(ignore_reinit_error=True, log_to_driver=False)
+        else:
+            ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    except (ConnectionError, RuntimeError, ValueError) as e:
+        raise ClusterError(f"cannot reach the Ray cluster at {address!r}: {e}") from e
+    return ray
+
+
+def as_completed(ray, refs: list) -> Iterator[Any]:
+    """The results of ``refs`` in the order they finish (a failed task raises its error)."""
+    pending = list(refs)
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        try:
+            result = ray.get(done[0])
+        except ray.exceptions.RayTaskError:
+            raise  # the task's own error (an instance of its class, e.g. DatasetError)
+        except ray.exceptions.RayError as e:  # a worker died more often than it was retried
+            raise ClusterError(f"a task failed on the cluster: {e}") from e
+        yield result
+
+
+# ---- demonstrations ---------------------------------------------------------------------------
+
+
+def demo_shard(settings: dict[str, Any], shard: int, shards: int) -> dict[str, Any]:
+    """Task body: generates (or resumes) shard ``shard`` of ``shards`` with ``settings`` (the
+    keyword arguments of ``pcdp._core.generate_demos``); returns its report and the shard."""
+    from . import _core
+
+    report = _core.generate_demos(**settings, shard=(shard, shards), resume=True)
+    return {**report, "shard": shard, "files": [str(f) for f in report["files"]]}
+
+
+def run_demo_shards(
+    ray,
+    settings: dict[str, Any],
+    shards: int,
+    retries: int = 3,
+    cpus_per_task: int = 1,
+    on_done: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Runs the ``shards`` shards of a demonstration run as Ray tasks; returns their reports in
+    shard order. A task whose worker dies is retried up to ``retries`` times."""
+    task = ray.remote(num_cpus=cpus_per_task, max_retries=retries)(demo_shard)
+    refs = [task.remote(settings, k, shards) for k in range(1, shards + 1)]
+    reports = []
+    for report in as_completed(ray, refs):
+        reports.append(report)
+        if on_done is not None:
+            on_done(report)
+    return sorted(reports, key=lambda r: r["shard"])
+
+
+# ---- evaluation -------------------------------------------------------------------------------
+
+
+def classical_episode(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
+    """Task body: classical planner ``method`` on the episode ``spec`` (from
+    ``Evaluation.spec``); returns (map index, method, metrics JSON) for ``Evaluation.record``."""
+    from . import _core
+
+    map_index, method, spec = task
+    if spec["map_file"] is not None:
+        m = _core.Map.load(spec["map_file"])
+    else:
+        m = _core.Map.generate(spec["size_m"], spec["map_seed"])
+    episode = _core.Episode(m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"])
+    return map_index, method, json.dumps(episode.run_planner(method))
+
+
+def diffusion_episode(
+    task: tuple[int, str, dict[str, Any]], models: dict[str, str], sampler: tuple[str, int]
+) -> tuple[int, str, str]:
+    """Task body: one diffusion episode (:func:`pcdp.evaluate.run_task`), with the models this
+    worker process loaded for an earlier task kept."""
+    from . import evaluate
+
+    evaluate.init_worker(models, sampler, 1)
+    return evaluate.run_task(task)
+
+
+def run_episodes(
+    ray,
+    classical: Iterable[tuple[int, str, dict[str, Any]]],
+    diffusion: Iterable[tuple[int, str, dict[str, Any]]],
+    models: dict[str, str],
+    sampler: tuple[str, int],
+    retries: int = 3,
+) -> Iterator[tuple[int, str, str]]:
+    """Runs the evaluation episodes as Ray tasks; yields (map index, method, metrics JSON) as
+    they finish."""
+    run_classical = ray.remote(num_cpus=1, max_retries=retries)(classical_episode)
+    run_diffusion = ray.remote(num_cpus=1, max_retries=retries)(diffusion_episode)
+    refs = [run_classical.remote(t) for t in classical]
+    refs += [run_diffusion.remote(t, models, sampler) for t in diffusion]
+    yield from as_completed(ray, refs)
