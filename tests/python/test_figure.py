@@ -1,0 +1,51 @@
+"""pcdp-figure diversity: a PNG of eight planner-conditioned trajectories beside eight DARE samples."""
+
+import json
+
+import pytest
+from PIL import Image
+
+pytest.importorskip("pcdp._core")
+
+
+def _argv(tiny_models, out, **extra):
+    argv = ["diversity", "--generate", "1", "--size-m", "40", "--warmup", "2", "--sampler", "ddim:2"]
+    argv += ["--pcdp-model", str(tiny_models["pcdp"]), "--dare-model", str(tiny_models["dare"])]
+    argv += ["--out", str(out), "--scale", "2", "--window-m", "30"]
+    for k, v in extra.items():
+        argv += [f"--{k.replace('_', '-')}", str(v)]
+    return argv
+
+
+def test_the_diversity_figure_is_two_panels_with_eight_trajectories_each(tiny_models, tmp_path, capsys):
+    from pcdp.figure import PLANNER_COLOURS, main
+
+    out = tmp_path / "diversity.png"
+    assert main(_argv(tiny_models, out)) == 0
+    result = json.loads(capsys.readouterr().out)
+    img = Image.open(out)
+    img.verify()
+    img = Image.open(out).convert("RGB")
+    panel = 75 * 2  # 30 m / 0.4 m cells at scale 2
+    assert img.width == 2 * panel + 12 and img.height > panel
+    colours = {c for _, c in img.getcolors(maxcolors=1 << 20)}
+    # Every planner colour is drawn (a trajectory, or at least its legend entry).
+    assert set(PLANNER_COLOURS) <= colours
+    for name in ("pcdp", "dare"):
+        assert 1 <= result[name]["distinct"] <= 8 and result[name]["mean_end_distance_m"] >= 0
+    assert result["step"] == 2
+    assert not list(tmp_path.glob("*.partial"))
+
+
+def test_an_unconditioned_or_missing_pcdp_model_is_a_one_line_error(tiny_models, tmp_path, capsys):
+    from pcdp.figure import main
+
+    argv = _argv(tiny_models, tmp_path / "f.png")
+    argv[argv.index(str(tiny_models["pcdp"]))] = str(tiny_models["dare"])
+    assert main(argv) == 2
+    assert "not planner-conditioned" in capsys.readouterr().err
+    argv = _argv(tiny_models, tmp_path / "f.png")
+    argv[argv.index(str(tiny_models["pcdp"]))] = str(tmp_path / "missing.safetensors")
+    assert main(argv) == 2
+    assert "missing.safetensors" in capsys.readouterr().err
+    assert not (tmp_path / "f.png").exists()
