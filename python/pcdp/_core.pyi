@@ -131,6 +131,7 @@ class Evaluation:
         agents: int = 4,
         seed: int = 0,
         max_steps: int | None = None,
+        physics: bool = False,
     ) -> None: ...
     def pending(self) -> list[tuple[int, str]]: ...
     @property

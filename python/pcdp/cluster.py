@@ -103,7 +103,9 @@ def classical_episode(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, 
         m = _core.Map.load(spec["map_file"])
     else:
         m = _core.Map.generate(spec["size_m"], spec["map_seed"])
-    episode = _core.Episode(m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"])
+    episode = _core.Episode(
+        m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"], physics=spec["physics"]
+    )
     return map_index, method, json.dumps(episode.run_planner(method))
 
 

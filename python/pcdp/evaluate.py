@@ -79,7 +79,9 @@ def run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
         m = _core.Map.load(spec["map_file"])
     else:
         m = _core.Map.generate(spec["size_m"], spec["map_seed"])
-    episode = _core.Episode(m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"])
+    episode = _core.Episode(
+        m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"], physics=spec["physics"]
+    )
     method = DIFFUSION_METHODS[name]
     metrics = run_diffusion_episode(_policy(method.model), method, episode, seed=spec["seed"])
     return map_index, name, json.dumps(metrics)
@@ -149,6 +151,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         default=None,
         help="run only maps of index below this now (the table covers what is finished; rerun to go on)",
     )
+    p.add_argument(
+        "--physics",
+        action="store_true",
+        help="execute every hop with mecanum robots under rapier (adds makespan, driven distance, "
+        "collisions, near misses, blocked hops)",
+    )
     p.add_argument("--workers", type=int, default=2, help="processes for the diffusion episodes")
     p.add_argument(
         "--ray",
@@ -209,6 +217,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             agents=args.agents,
             seed=args.seed,
             max_steps=args.max_steps,
+            physics=args.physics,
         )
     except (_core.EvalError, OSError, ValueError) as e:
         print(f"pcdp-eval: {e}", file=sys.stderr)

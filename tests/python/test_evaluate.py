@@ -72,3 +72,20 @@ def test_unknown_methods_are_refused(tiny_models, tmp_path, capsys):
 
     assert main(_argv(tiny_models, tmp_path / "c", ["nearest", "oracle"])) == 2
     assert "oracle" in capsys.readouterr().err
+
+
+def test_physics_evaluation_drives_every_row_and_adds_its_columns(tiny_models, tmp_path, capsys):
+    from pcdp.evaluate import main
+
+    out = tmp_path / "physics"
+    assert main(_argv(tiny_models, out, ["nearest", "dare-independent"]) + ["--physics"]) == 0
+    with open(out / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert sorted(r["method"] for r in rows) == ["dare-independent", "nearest"]
+    for r in rows:
+        assert float(r["makespan_s"]) > 0 and r["collisions"].isdigit() and "driven_m_1" in r
+    assert "## Physics" in (out / "table.md").read_text()
+    capsys.readouterr()
+    # The same folder without --physics is another evaluation.
+    assert main(_argv(tiny_models, out, ["nearest"])) == 2
+    assert "physics" in capsys.readouterr().err

@@ -34,10 +34,11 @@ impl PyEvaluation {
 impl PyEvaluation {
     /// Opens (or resumes) the evaluation in `out`: the PNG maps of `maps_dir` in string order
     /// (`first`, `count` select a range) or `generate` generated maps of `size_m` metres (seeds
-    /// `seed ..`); `methods` in table order, of which `external` are run by the caller.
+    /// `seed ..`); `methods` in table order, of which `external` are run by the caller; with
+    /// `physics` every hop runs under rapier and the results gain the physics columns.
     #[new]
     #[pyo3(signature = (out, methods, external, maps_dir = None, generate = None, size_m = 140.0,
-        first = 0, count = None, agents = 4, seed = 0, max_steps = None))]
+        first = 0, count = None, agents = 4, seed = 0, max_steps = None, physics = false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -52,6 +53,7 @@ impl PyEvaluation {
         agents: usize,
         seed: u64,
         max_steps: Option<usize>,
+        physics: bool,
     ) -> PyResult<Self> {
         let maps = match (maps_dir, generate) {
             (Some(dir), None) => MapSource::Folder(dir),
@@ -63,6 +65,7 @@ impl PyEvaluation {
             first_map: first,
             map_count: count,
             external_methods: external,
+            physics,
             ..EvalConfig::new(maps, methods, agents, seed, out)
         };
         let session = py.detach(|| EvalSession::open(&config)).map_err(eval_err)?;
@@ -98,7 +101,8 @@ impl PyEvaluation {
 
     /// How to rebuild the episode of map `map_index` elsewhere (another process): `map_file`
     /// (a folder map) or `size_m` and `map_seed` (a generated one), and the episode's `seed`,
-    /// `agents` and `max_steps`, as `Episode(map, agents, seed, max_steps)` takes them.
+    /// `agents`, `max_steps` and `physics`, as `Episode(map, agents, seed, max_steps,
+    /// physics=physics)` takes them.
     fn spec<'py>(&self, py: Python<'py>, map_index: usize) -> PyResult<Bound<'py, PyDict>> {
         let s = self.session()?;
         let m = s
@@ -114,6 +118,7 @@ impl PyEvaluation {
         d.set_item("seed", s.plan.episode_seed(map_index))?;
         d.set_item("agents", s.plan.agents)?;
         d.set_item("max_steps", s.plan.max_steps)?;
+        d.set_item("physics", s.plan.physics)?;
         Ok(d)
     }
 

@@ -14,9 +14,11 @@ pub mod map_info;
 pub mod metrics;
 pub mod physics;
 pub mod planners;
+pub mod proposals;
+pub mod safety;
 pub mod selection;
 pub mod world;
 
 pub use episode::{Episode, EpisodeConfig, EpisodeError, StartRule};
-pub use metrics::EpisodeMetrics;
+pub use metrics::{EpisodeMetrics, PhysicsMetrics};
 pub use world::World;

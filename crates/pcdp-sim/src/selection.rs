@@ -173,6 +173,11 @@ pub fn select_candidates(
                 .collect::<Result<_, _>>()?
         }
     };
+    let cands = if config.weights.conflict > 0.0 {
+        with_half_steps(cands)?
+    } else {
+        cands
+    };
     let team = pcdp_rerank::select_team(
         &positions,
         config.radius_m,
@@ -181,6 +186,30 @@ pub fn select_candidates(
         &config.selector,
     )?;
     Ok(team.choice)
+}
+
+/// The candidates with a sample point in the middle of every hop besides its nodes, so the
+/// conflict term also sees two agents that swap or cross within one step.
+fn with_half_steps(cands: Vec<Vec<Candidate>>) -> Result<Vec<Vec<Candidate>>, RerankError> {
+    cands
+        .into_iter()
+        .map(|list| {
+            list.into_iter()
+                .map(|c| {
+                    let w = c.waypoints();
+                    let mut dense = Vec::with_capacity(2 * w.len());
+                    for (i, p) in w.iter().enumerate() {
+                        if i > 0 {
+                            let q = w[i - 1];
+                            dense.push([(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]);
+                        }
+                        dense.push(*p);
+                    }
+                    c.with_waypoints(dense)
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// The node the first move of `offsets` leads to from `node`.

@@ -54,7 +54,7 @@ fn table_without_timing(out: &Path) -> String {
 }
 
 fn csv_without_timing(out: &Path) -> Vec<pcdp_sim::eval::EpisodeRow> {
-    let r = read_results(&out.join(RESULTS_CSV), 2).unwrap();
+    let r = read_results(&out.join(RESULTS_CSV), 2, false).unwrap();
     r.rows.iter().map(|r| r.without_timing()).collect()
 }
 
@@ -364,4 +364,38 @@ fn a_session_records_external_methods_beside_classical_ones_and_resumes() {
     let table = std::fs::read_to_string(dir.join("table.md")).unwrap();
     assert!(table.contains("| policy |") && table.contains("Stand-still rate"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn physics_evaluations_add_their_columns_resume_and_refuse_a_plain_rerun() {
+    let out = scratch("physics");
+    let physics = |threads| EvalConfig {
+        physics: true,
+        methods: vec!["nearest".into()],
+        ..config(&out, 2, threads)
+    };
+    let first = run_eval(&physics(Some(2))).unwrap();
+    assert_eq!(first.rows.len(), 2);
+    for r in &first.rows {
+        let p = r.metrics.physics.as_ref().expect("physics metrics");
+        assert!(p.makespan_s > 0.0 && p.driven_m.len() == 2);
+    }
+    let rows = read_results(&out.join(RESULTS_CSV), 2, true).unwrap().rows;
+    assert_eq!(
+        no_timing(&first),
+        rows.iter().map(|r| r.without_timing()).collect::<Vec<_>>()
+    );
+    let table = std::fs::read_to_string(out.join(TABLE_MD)).unwrap();
+    assert!(table.contains("## Physics") && table.contains("every hop under physics"));
+    // Resumed: nothing left to run, the same rows (physics is deterministic across threads).
+    let again = run_eval(&physics(Some(1))).unwrap();
+    assert_eq!(again.ran, 0);
+    assert_eq!(no_timing(&again), no_timing(&first));
+    // The same folder without --physics is another evaluation.
+    let plain = EvalConfig {
+        methods: vec!["nearest".into()],
+        ..config(&out, 2, Some(1))
+    };
+    let err = run_eval(&plain).unwrap_err().to_string();
+    assert!(err.contains("physics"), "{err}");
 }

@@ -2,7 +2,9 @@
 //!
 //! Columns: `map, map_index, method, agents, seed, success, explored_rate, steps, d_max, d_sum,
 //! d_imbalance, travel_m_0 .. travel_m_{agents-1}, d_max_at_90, overlap_ratio, wall_s,
-//! plan_ms_per_step, stand_still_steps, return_steps`. Floats are written in Rust's shortest round-trip form, so a row read back
+//! plan_ms_per_step, stand_still_steps, return_steps`, and under physics (`--physics`) also
+//! `makespan_s, driven_m_0 .. driven_m_{agents-1}, collisions, wall_contacts, near_misses,
+//! blocked_hops`. Floats are written in Rust's shortest round-trip form, so a row read back
 //! and written again is byte-identical; `d_max_at_90` is empty when 90% was never reached.
 //! `wall_s` and `plan_ms_per_step` are timings and vary between runs; every other column is a
 //! function of the arguments alone.
@@ -14,7 +16,7 @@ use std::path::{Path, PathBuf};
 use csv::StringRecord;
 
 use super::error::EvalError;
-use crate::metrics::EpisodeMetrics;
+use crate::metrics::{EpisodeMetrics, PhysicsMetrics};
 
 /// One finished episode.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,12 +66,21 @@ impl EpisodeRow {
         f.push(m.plan_ms_per_step.to_string());
         f.push(m.stand_still_steps.to_string());
         f.push(m.return_steps.to_string());
+        if let Some(p) = &m.physics {
+            f.push(p.makespan_s.to_string());
+            f.extend(p.driven_m.iter().map(f64::to_string));
+            f.extend(
+                [p.collisions, p.wall_contacts, p.near_misses, p.blocked_hops]
+                    .map(|n| n.to_string()),
+            );
+        }
         f
     }
 
-    fn parse(r: &StringRecord, agents: usize) -> Result<Self, String> {
-        if r.len() != 17 + agents {
-            return Err(format!("{} fields, expected {}", r.len(), 17 + agents));
+    fn parse(r: &StringRecord, agents: usize, physics: bool) -> Result<Self, String> {
+        let fields = 17 + agents + if physics { 5 + agents } else { 0 };
+        if r.len() != fields {
+            return Err(format!("{} fields, expected {fields}", r.len()));
         }
         fn num<T: std::str::FromStr>(r: &StringRecord, i: usize) -> Result<T, String> {
             r[i].parse()
@@ -108,14 +119,28 @@ impl EpisodeRow {
                 plan_ms_per_step: num(r, t + 3)?,
                 stand_still_steps: num(r, t + 4)?,
                 return_steps: num(r, t + 5)?,
-                physics: None,
+                physics: if physics {
+                    let p = t + 6;
+                    Some(PhysicsMetrics {
+                        makespan_s: num(r, p)?,
+                        driven_m: (0..agents)
+                            .map(|a| num(r, p + 1 + a))
+                            .collect::<Result<Vec<f64>, _>>()?,
+                        collisions: num(r, p + 1 + agents)?,
+                        wall_contacts: num(r, p + 2 + agents)?,
+                        near_misses: num(r, p + 3 + agents)?,
+                        blocked_hops: num(r, p + 4 + agents)?,
+                    })
+                } else {
+                    None
+                },
             },
         })
     }
 }
 
-/// The CSV header for `agents` agents.
-pub fn header(agents: usize) -> Vec<String> {
+/// The CSV header for `agents` agents (with the physics columns when `physics`).
+pub fn header(agents: usize, physics: bool) -> Vec<String> {
     let mut h: Vec<String> = [
         "map",
         "map_index",
@@ -143,6 +168,11 @@ pub fn header(agents: usize) -> Vec<String> {
         ]
         .map(String::from),
     );
+    if physics {
+        h.push("makespan_s".into());
+        h.extend((0..agents).map(|a| format!("driven_m_{a}")));
+        h.extend(["collisions", "wall_contacts", "near_misses", "blocked_hops"].map(String::from));
+    }
     h
 }
 
@@ -157,7 +187,7 @@ pub struct ResultsFile {
 
 /// Reads the results CSV at `path` (no file: no rows). A last line without its newline, left by
 /// an interrupted write, is ignored; any other bad line is an error.
-pub fn read_results(path: &Path, agents: usize) -> Result<ResultsFile, EvalError> {
+pub fn read_results(path: &Path, agents: usize, physics: bool) -> Result<ResultsFile, EvalError> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(ResultsFile::default()),
@@ -179,7 +209,7 @@ pub fn read_results(path: &Path, agents: usize) -> Result<ResultsFile, EvalError
             source,
         };
         let found = reader.headers().map_err(csv_err)?.clone();
-        let expected = header(agents);
+        let expected = header(agents, physics);
         if found.iter().ne(expected.iter().map(String::as_str)) {
             if bytes[..valid_len].iter().filter(|&&b| b == b'\n').count() == 1 {
                 // A header of other arguments and no rows: nothing to keep.
@@ -198,10 +228,12 @@ pub fn read_results(path: &Path, agents: usize) -> Result<ResultsFile, EvalError
         for record in reader.records() {
             let record = record.map_err(csv_err)?;
             let line = record.position().map_or(0, |p| p.line());
-            let row = EpisodeRow::parse(&record, agents).map_err(|reason| EvalError::BadRow {
-                path: path.into(),
-                line,
-                reason,
+            let row = EpisodeRow::parse(&record, agents, physics).map_err(|reason| {
+                EvalError::BadRow {
+                    path: path.into(),
+                    line,
+                    reason,
+                }
             })?;
             rows.push(row);
         }
@@ -221,7 +253,12 @@ pub struct Appender {
 impl Appender {
     /// Opens `path` for appending after its first `valid_len` bytes (dropping a torn last line);
     /// writes the header when the file holds no complete line.
-    pub fn open(path: &Path, valid_len: u64, agents: usize) -> Result<Self, EvalError> {
+    pub fn open(
+        path: &Path,
+        valid_len: u64,
+        agents: usize,
+        physics: bool,
+    ) -> Result<Self, EvalError> {
         let io = |source| EvalError::Io {
             path: path.into(),
             source,
@@ -239,7 +276,7 @@ impl Appender {
                 .from_writer(file),
         };
         if valid_len == 0 {
-            a.write(&header(agents))?;
+            a.write(&header(agents, physics))?;
         }
         Ok(a)
     }
@@ -264,11 +301,11 @@ impl Appender {
 }
 
 /// The whole CSV text of `rows` (header first).
-pub fn to_csv(rows: &[EpisodeRow], agents: usize) -> Result<Vec<u8>, csv::Error> {
+pub fn to_csv(rows: &[EpisodeRow], agents: usize, physics: bool) -> Result<Vec<u8>, csv::Error> {
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_writer(Vec::new());
-    w.write_record(header(agents))?;
+    w.write_record(header(agents, physics))?;
     for r in rows {
         w.write_record(r.record())?;
     }
@@ -330,19 +367,44 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("results.csv");
         let _ = std::fs::remove_file(&path);
-        let mut a = Appender::open(&path, 0, 2).unwrap();
+        let mut a = Appender::open(&path, 0, 2, false).unwrap();
         a.append(&row(0)).unwrap();
         a.append(&row(1)).unwrap();
         drop(a);
         let full = std::fs::read(&path).unwrap();
-        assert_eq!(full, to_csv(&[row(0), row(1)], 2).unwrap());
+        assert_eq!(full, to_csv(&[row(0), row(1)], 2, false).unwrap());
         std::fs::write(&path, &full[..full.len() - 5]).unwrap();
-        let r = read_results(&path, 2).unwrap();
+        let r = read_results(&path, 2, false).unwrap();
         assert_eq!(r.rows, vec![row(0)]);
-        let mut a = Appender::open(&path, r.valid_len, 2).unwrap();
+        let mut a = Appender::open(&path, r.valid_len, 2, false).unwrap();
         a.append(&row(1)).unwrap();
         drop(a);
         assert_eq!(std::fs::read(&path).unwrap(), full);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn physics_columns_round_trip_and_a_plain_file_is_not_read_as_physics() {
+        let dir = std::env::temp_dir().join(format!("pcdp-eval-csv-ph-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("results.csv");
+        let mut r = row(1);
+        r.metrics.physics = Some(PhysicsMetrics {
+            makespan_s: 12.25,
+            driven_m: vec![1.0 / 3.0, 2.0],
+            collisions: 1,
+            wall_contacts: 2,
+            near_misses: 3,
+            blocked_hops: 4,
+        });
+        std::fs::write(&path, to_csv(std::slice::from_ref(&r), 2, true).unwrap()).unwrap();
+        assert_eq!(read_results(&path, 2, true).unwrap().rows, vec![r]);
+        assert!(header(2, true).contains(&"driven_m_1".to_string()));
+        // The same file read as a plain evaluation: its header does not match.
+        assert!(matches!(
+            read_results(&path, 2, false),
+            Err(EvalError::BadRow { line: 1, .. })
+        ));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -51,6 +51,9 @@ pub struct EvalConfig {
     /// Methods run by the caller (e.g. the diffusion policies of `pcdp-eval`) and recorded
     /// through [`crate::eval::EvalSession::record`]; accepted beside the planners.
     pub external_methods: Vec<String>,
+    /// Execute every hop with mecanum robots under rapier physics (see [`crate::physics`]);
+    /// the results gain the physics columns.
+    pub physics: bool,
 }
 
 impl EvalConfig {
@@ -74,6 +77,7 @@ impl EvalConfig {
             first_map: 0,
             map_count: None,
             external_methods: Vec::new(),
+            physics: false,
         }
     }
 }
@@ -134,6 +138,9 @@ pub struct Manifest {
     pub maps: MapsManifest,
     /// Methods of the latest run (informational: methods may be added to a folder later).
     pub methods: Vec<String>,
+    /// Hops executed under physics (absent in folders of plain evaluations).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub physics: bool,
 }
 
 impl Manifest {
@@ -147,6 +154,9 @@ impl Manifest {
         }
         if self.seed != other.seed {
             return Some(format!("seed {} vs {}", other.seed, self.seed));
+        }
+        if self.physics != other.physics {
+            return Some(format!("physics {} vs {}", other.physics, self.physics));
         }
         if self.max_steps != other.max_steps {
             return Some(format!(
@@ -239,6 +249,8 @@ pub struct EvalPlan {
     pub seed: u64,
     /// Decision limit per episode.
     pub max_steps: Option<usize>,
+    /// Hops executed under physics.
+    pub physics: bool,
     /// The configuration to save as `eval.json`.
     pub manifest: Manifest,
     /// The output folder.
@@ -300,6 +312,7 @@ impl EvalPlan {
             agents: config.agents,
             seed: config.seed,
             max_steps: config.max_steps,
+            physics: config.physics,
             manifest: Manifest {
                 format: 1,
                 agents: config.agents,
@@ -307,6 +320,7 @@ impl EvalPlan {
                 max_steps: config.max_steps,
                 maps: maps_manifest,
                 methods: config.methods.clone(),
+                physics: config.physics,
             },
             out: config.out.clone(),
         })

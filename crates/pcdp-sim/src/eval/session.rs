@@ -19,6 +19,7 @@ use super::run::{EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD}
 use super::stats::summarize;
 use super::table::{EvalSummary, markdown};
 use crate::episode::{Episode, EpisodeConfig, EpisodeError};
+use crate::physics::PhysicsConfig;
 use crate::planners::{PLANNER_NAMES, planner_by_name};
 
 /// An open evaluation folder.
@@ -47,7 +48,7 @@ impl EvalSession {
         })?;
         let csv_path = out.join(RESULTS_CSV);
         let manifest_path = out.join(MANIFEST_JSON);
-        let existing = match read_results(&csv_path, plan.agents) {
+        let existing = match read_results(&csv_path, plan.agents, plan.physics) {
             Ok(e) => e,
             // A CSV of other arguments (e.g. another agent count) fails to parse: say why.
             Err(e) => {
@@ -94,6 +95,7 @@ impl EvalSession {
             agents: self.plan.agents,
             seed: self.plan.episode_seed(map_index),
             max_steps: self.plan.max_steps,
+            physics: self.plan.physics.then(PhysicsConfig::default),
             ..EpisodeConfig::default()
         }
     }
@@ -154,6 +156,13 @@ impl EvalSession {
         if !self.plan.methods.iter().any(|m| m == method) {
             return Err(bad("the method is not in the evaluation".into()));
         }
+        if metrics.physics.is_some() != self.plan.physics {
+            return Err(bad(if self.plan.physics {
+                "the evaluation runs under physics, the episode did not".into()
+            } else {
+                "the episode ran under physics, the evaluation does not".into()
+            }));
+        }
         if metrics.travel_m.len() != self.plan.agents {
             return Err(bad(format!(
                 "{} agents, the evaluation has {}",
@@ -186,6 +195,7 @@ impl EvalSession {
                 &out.join(RESULTS_CSV),
                 self.valid_len,
                 self.plan.agents,
+                self.plan.physics,
             )?);
         }
         appender.as_mut().expect("opened above").append(&row)?;
@@ -201,15 +211,16 @@ impl EvalSession {
         let plan = self.plan;
         write_json(&out.join(MANIFEST_JSON), &plan.manifest)?;
         let csv_path = out.join(RESULTS_CSV);
-        let mut all = read_results(&csv_path, plan.agents)?.rows;
+        let mut all = read_results(&csv_path, plan.agents, plan.physics)?.rows;
         check_rows(&all, &plan, &csv_path)?;
         let mut seen = HashSet::new();
         all.retain(|r| seen.insert((r.map_index, r.method.clone())));
         all.sort_by(|a, b| (a.map_index, &a.method).cmp(&(b.map_index, &b.method)));
-        let csv_bytes = to_csv(&all, plan.agents).map_err(|source| EvalError::Csv {
-            path: csv_path.clone(),
-            source,
-        })?;
+        let csv_bytes =
+            to_csv(&all, plan.agents, plan.physics).map_err(|source| EvalError::Csv {
+                path: csv_path.clone(),
+                source,
+            })?;
         write_atomic(&csv_path, &csv_bytes)?;
 
         let order = |r: &EpisodeRow| plan.methods.iter().position(|m| *m == r.method);

@@ -71,6 +71,49 @@ pub struct MethodSummary {
     pub wall_s: Stat,
     /// Planning time per step (ms); a timing, varies between runs.
     pub plan_ms_per_step: Stat,
+    /// Under physics: what the robots did (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub physics: Option<PhysicsSummary>,
+}
+
+/// One method's physics aggregates (episodes run under `--physics`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PhysicsSummary {
+    /// Simulated time until the last hop ended (s).
+    pub makespan_s: Stat,
+    /// Distance the team drove over its lattice travel (`sum driven_m / d_sum`).
+    pub driven_over_travel: Stat,
+    /// Robot-robot contacts per episode.
+    pub collisions: Stat,
+    /// Robot pairs closer than the safety distance, per episode.
+    pub near_misses: Stat,
+    /// Robot-wall contacts per episode.
+    pub wall_contacts: Stat,
+    /// Hops that did not reach their waypoint in time, per episode.
+    pub blocked_hops: Stat,
+}
+
+fn physics_summary(rows: &[&crate::EpisodeMetrics]) -> Option<PhysicsSummary> {
+    let p: Vec<_> = rows
+        .iter()
+        .filter_map(|m| Some((m.physics.as_ref()?, m.d_sum)))
+        .collect();
+    if p.is_empty() {
+        return None;
+    }
+    let stat = |f: fn(&crate::PhysicsMetrics) -> f64| Stat::of(p.iter().map(|(m, _)| f(m)));
+    Some(PhysicsSummary {
+        makespan_s: stat(|m| m.makespan_s),
+        driven_over_travel: Stat::of(
+            p.iter()
+                .filter(|(_, d_sum)| *d_sum > 0.0)
+                .map(|(m, d_sum)| m.driven_m.iter().sum::<f64>() / d_sum),
+        ),
+        collisions: stat(|m| m.collisions as f64),
+        near_misses: stat(|m| m.near_misses as f64),
+        wall_contacts: stat(|m| m.wall_contacts as f64),
+        blocked_hops: stat(|m| m.blocked_hops as f64),
+    })
 }
 
 /// Aggregates `rows` (sorted by map index) per method, in `methods` order.
@@ -105,6 +148,7 @@ pub fn summarize(rows: &[EpisodeRow], methods: &[String]) -> Vec<MethodSummary> 
                 return_rate: stat(crate::EpisodeMetrics::return_rate),
                 wall_s: stat(|m| m.wall_s),
                 plan_ms_per_step: stat(|m| m.plan_ms_per_step),
+                physics: physics_summary(&r),
             }
         })
         .collect()

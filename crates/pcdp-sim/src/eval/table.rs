@@ -68,10 +68,15 @@ pub fn markdown(s: &EvalSummary) -> String {
         format!("at most {n} steps")
     });
     let _ = writeln!(t, "# Evaluation\n");
+    let physics = if c.physics {
+        "; every hop under physics"
+    } else {
+        ""
+    };
     let _ = writeln!(
         t,
-        "{maps}; {} agents; seed {}; {steps}. Every method on the same maps; mean ± std \
-         (population) over episodes.\n",
+        "{maps}; {} agents; seed {}; {steps}{physics}. Every method on the same maps; mean ± \
+         std (population) over episodes.\n",
         c.agents, c.seed
     );
     let _ = writeln!(
@@ -115,6 +120,33 @@ pub fn markdown(s: &EvalSummary) -> String {
             pm(&m.stand_still_rate, 4),
             pm(&m.return_rate, 4)
         );
+    }
+    if s.methods.iter().any(|m| m.physics.is_some()) {
+        let _ = writeln!(t, "\n## Physics\n");
+        let _ = writeln!(
+            t,
+            "Every hop driven by mecanum robots under rapier; counts per episode.\n"
+        );
+        let _ = writeln!(
+            t,
+            "| Method | Makespan (s) | Driven / lattice travel | Collisions | Near misses | Wall contacts | Blocked hops |"
+        );
+        let _ = writeln!(t, "|---|---|---|---|---|---|---|");
+        for m in &s.methods {
+            if let Some(p) = &m.physics {
+                let _ = writeln!(
+                    t,
+                    "| {} | {} | {} | {} | {} | {} | {} |",
+                    name(m),
+                    pm(&p.makespan_s, 1),
+                    pm(&p.driven_over_travel, 3),
+                    pm(&p.collisions, 2),
+                    pm(&p.near_misses, 2),
+                    pm(&p.wall_contacts, 2),
+                    pm(&p.blocked_hops, 1)
+                );
+            }
+        }
     }
     if s.methods.len() > 1 {
         let _ = writeln!(t, "\n## Episode-level comparison\n");
