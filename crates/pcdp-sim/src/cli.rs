@@ -70,6 +70,56 @@ enum Command {
     /// The collision-aware selection study: planner-style candidates under physics, with and
     /// without the reranker's conflict term (one table).
     Safety(SafetyArgs),
+    /// The paper's two-robot scenario: two robots starting inside and outside the 25 m range,
+    /// with joint and with independent selection; do they diverge to different frontiers?
+    TwoRobots(TwoRobotsArgs),
+}
+
+#[derive(Args)]
+struct TwoRobotsArgs {
+    #[command(flatten)]
+    source: MapSource,
+    /// Distances between the two starts in metres (inside and outside the 25 m range).
+    #[arg(long, value_delimiter = ',', default_value = "8,40")]
+    apart: Vec<f64>,
+    /// Decisions per run.
+    #[arg(long, default_value_t = 40)]
+    steps: usize,
+    /// Episode seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print JSON (with the separation after every step).
+    #[arg(long)]
+    json: bool,
+}
+
+fn two_robots(args: TwoRobotsArgs) -> Result<()> {
+    use crate::scenario::{markdown, two_robot_run};
+    if args.steps == 0 || args.steps > 100_000 {
+        bail!("--steps must be in 1..=100000, got {}", args.steps);
+    }
+    if args.apart.iter().any(|a| !a.is_finite() || *a < 0.0) {
+        bail!("--apart must be distances >= 0 m, got {:?}", args.apart);
+    }
+    let map = args.source.load()?;
+    let mut runs = Vec::new();
+    for &apart in &args.apart {
+        for coordinated in [true, false] {
+            runs.push(two_robot_run(
+                &map,
+                apart,
+                coordinated,
+                args.steps,
+                args.seed,
+            )?);
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&runs)?);
+    } else {
+        print!("{}", markdown(&runs));
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -331,6 +381,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Eval(args) => eval(args)?,
         Command::Safety(args) => safety(args)?,
+        Command::TwoRobots(args) => two_robots(args)?,
         Command::Demos(args) => crate::demos::cli::run(args)?,
         Command::Maps {
             command:

@@ -27,13 +27,21 @@ use crate::world::World;
 use pcdp_rerank::RerankError;
 
 /// How agents are placed at the start.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StartRule {
     /// On the distinct nodes nearest the start cell by graph distance (agent 0 on the start's
     /// node; equal distances ordered by the seed).
     NearStart,
     /// A single agent on a random node of the full-knowledge graph (training-style episodes).
     RandomNode,
+    /// Two agents of the paper's two-robot scenario: agent 0 on the start's node, agent 1 on
+    /// the node reachable from it (in the true map; it may lie in unknown space) nearest to
+    /// `apart_m` metres away (straight-line distance, ties by node id), so a pair starts inside
+    /// or outside the 25 m coordination range on purpose.
+    Apart {
+        /// Distance between the two starts in metres.
+        apart_m: f64,
+    },
 }
 
 /// Settings of one episode.
@@ -84,6 +92,9 @@ pub enum EpisodeError {
     /// Random starts are single-agent.
     #[error("random-node starts are for single-agent episodes, got {0} agents")]
     RandomStartNeedsOneAgent(usize),
+    /// The two-robot start is for two agents.
+    #[error("apart starts are for two agents, got {0}")]
+    ApartNeedsTwoAgents(usize),
 }
 
 /// One episode in progress.
@@ -132,6 +143,14 @@ impl Episode {
             StartRule::NearStart => {
                 let world = World::new(map, graph);
                 let agents = near_start_nodes(&world, config.agents, &mut rng)?;
+                (world, agents)
+            }
+            StartRule::Apart { apart_m } => {
+                if config.agents != 2 {
+                    return Err(EpisodeError::ApartNeedsTwoAgents(config.agents));
+                }
+                let world = World::new(map, graph);
+                let agents = apart_nodes(&world, apart_m, graph);
                 (world, agents)
             }
             StartRule::RandomNode => {
@@ -416,6 +435,31 @@ impl Episode {
 fn full_knowledge_nodes(map: &MapFile, config: GraphConfig) -> Vec<CellXY> {
     let g = pcdp_graph::LatticeGraph::full_knowledge(&map.truth, map.start, config);
     g.nodes().iter().map(|&id| g.lattice().cell(id)).collect()
+}
+
+/// The start's node and the node of the full-knowledge graph (reachable from the start, maybe
+/// not yet seen) whose straight-line distance from it is nearest `apart_m` (ties by node id).
+fn apart_nodes(world: &World, apart_m: f64, config: GraphConfig) -> Vec<LatticeId> {
+    let g = &world.graph;
+    let start = g
+        .node_at(world.map.start)
+        .expect("the start cell is a node");
+    let lattice = g.lattice();
+    let c0 = lattice.cell(start);
+    let distance =
+        |c: CellXY| f64::from(c.x - c0.x).hypot(f64::from(c.y - c0.y)) * pcdp_map::CELL_SIZE_M;
+    let other = full_knowledge_nodes(&world.map, config)
+        .into_iter()
+        .filter_map(|c| lattice.id_of_cell(c).map(|id| (id, distance(c))))
+        .filter(|&(id, _)| id != start)
+        .min_by(|a, b| {
+            (a.1 - apart_m)
+                .abs()
+                .total_cmp(&(b.1 - apart_m).abs())
+                .then(a.0.cmp(&b.0))
+        })
+        .map_or(start, |(id, _)| id);
+    vec![start, other]
 }
 
 fn near_start_nodes(

@@ -16,6 +16,7 @@ pub mod physics;
 pub mod planners;
 pub mod proposals;
 pub mod safety;
+pub mod scenario;
 pub mod selection;
 pub mod world;
 
