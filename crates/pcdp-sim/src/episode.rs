@@ -75,6 +75,9 @@ impl Default for EpisodeConfig {
     }
 }
 
+/// Blocked hops in a row after which an agent under physics steps aside ([`Episode::execute`]).
+pub const STEP_ASIDE_AFTER: usize = 2;
+
 /// Why an episode cannot start.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
 pub enum EpisodeError {
@@ -119,6 +122,8 @@ pub struct Episode {
     /// The robots, when hops run under physics.
     robots: Option<RobotWorld>,
     blocked_hops: usize,
+    /// Per agent: decisions in a row whose hop was blocked (physics only).
+    blocked_streak: Vec<usize>,
 }
 
 impl Episode {
@@ -177,6 +182,7 @@ impl Episode {
             return_steps: 0,
             robots: None,
             blocked_hops: 0,
+            blocked_streak: vec![0; config.agents],
         };
         if ep.agents.is_empty() {
             let first = ep.world.graph.start();
@@ -286,6 +292,9 @@ impl Episode {
     /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.
     pub fn execute(&mut self, wanted: &[LatticeId]) {
         let mut next = resolve_conflicts(&self.world, &self.agents, wanted);
+        if self.robots.is_some() {
+            self.step_aside(&mut next);
+        }
         if let Some(robots) = &mut self.robots {
             // Drive every hop; a robot that is blocked keeps its node (and its real pose).
             let waypoints = node_centres_m(self.world.graph.lattice(), &next);
@@ -294,6 +303,9 @@ impl Episode {
                 if !reached && next[a] != self.agents[a] {
                     next[a] = self.agents[a];
                     self.blocked_hops += 1;
+                    self.blocked_streak[a] += 1;
+                } else {
+                    self.blocked_streak[a] = 0;
                 }
             }
         }
@@ -314,6 +326,43 @@ impl Episode {
         }
         self.steps += 1;
         self.check_90();
+    }
+
+    /// Breaks deadlocks under physics (two robots that keep yielding to each other, e.g. head on
+    /// in a corridor): an agent whose hop was blocked [`STEP_ASIDE_AFTER`] decisions in a row
+    /// moves instead to the neighbour farthest from the nearest other robot that no robot holds
+    /// or wants (ties by node id), and plans from there on the next decision.
+    fn step_aside(&self, next: &mut [LatticeId]) {
+        let lattice = self.world.graph.lattice();
+        let dist2 = |a: LatticeId, b: LatticeId| {
+            let (p, q) = (lattice.cell(a), lattice.cell(b));
+            i64::from(p.x - q.x).pow(2) + i64::from(p.y - q.y).pow(2)
+        };
+        for a in 0..self.agents.len() {
+            let at = self.agents[a];
+            if self.blocked_streak[a] < STEP_ASIDE_AFTER || next[a] == at {
+                continue;
+            }
+            let Some(other) = (0..self.agents.len())
+                .filter(|&b| b != a)
+                .map(|b| self.agents[b])
+                .min_by_key(|&n| (dist2(at, n), n))
+            else {
+                continue;
+            };
+            let taken = |n: LatticeId| {
+                (0..self.agents.len()).any(|b| b != a && (self.agents[b] == n || next[b] == n))
+            };
+            if let Some(aside) = self
+                .world
+                .graph
+                .neighbours(at)
+                .filter(|&n| !taken(n))
+                .max_by_key(|&n| (dist2(n, other), std::cmp::Reverse(n)))
+            {
+                next[a] = aside;
+            }
+        }
     }
 
     /// The observation of agent `agent`, with every other agent as occupancy.

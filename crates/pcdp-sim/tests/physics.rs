@@ -146,3 +146,26 @@ fn physics_episodes_complete_and_drive_about_their_lattice_travel() {
         );
     }
 }
+
+#[test]
+fn robots_that_keep_yielding_to_each_other_step_aside_and_finish() {
+    use pcdp_map::generator::{GeneratorParams, generate};
+    use pcdp_sim::planners::planner_by_name;
+    use pcdp_sim::{Episode, EpisodeConfig};
+
+    // Generated 140 m map 18: two of four `nearest` robots start head on in a corridor and,
+    // without stepping aside, yielded to each other for the whole episode (850 blocked hops).
+    let map = generate(&GeneratorParams::for_size(140.0).unwrap(), 18).unwrap();
+    let config = EpisodeConfig {
+        agents: 4,
+        physics: Some(PhysicsConfig::default()),
+        ..EpisodeConfig::default()
+    };
+    let m = Episode::new(map, &config)
+        .unwrap()
+        .run(planner_by_name("nearest", 0).unwrap().as_mut());
+    let p = m.physics.expect("physics metrics");
+    assert!(m.success, "explored {}", m.explored_rate);
+    assert!(p.blocked_hops < 50, "{} blocked hops", p.blocked_hops);
+    assert!(m.travel_m.iter().all(|&t| t > 50.0), "{:?}", m.travel_m);
+}
