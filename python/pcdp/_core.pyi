@@ -115,6 +115,19 @@ class Dataset:
     def planner_index(self) -> npt.NDArray[np.int64]: ...
     def batch(self, indices: npt.NDArray[np.int64]) -> dict[str, npt.NDArray[Any]]: ...
 
+class EpisodeLog:
+    """An MCAP episode log that Foxglove opens (``docs/foxglove_layout.json``)."""
+
+    def __init__(self, path: str | PathLike[str], agents: int) -> None: ...
+    def record(
+        self,
+        episode: Episode,
+        candidates: npt.NDArray[np.int64] | None = None,
+        chosen: Sequence[int] | None = None,
+        cells_before: Sequence[tuple[int, int]] | None = None,
+    ) -> None: ...
+    def finish(self, episode: Episode) -> None: ...
+
 class Evaluation:
     """A resumable evaluation folder (plan, per-episode CSV, table) shared with ``pcdp eval``."""
 

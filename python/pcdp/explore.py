@@ -63,6 +63,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--compare", default="nearest", help="classical planner run on the same episode ('' for none)"
     )
     p.add_argument("--gif", default=None, help="write the run as an animated GIF here")
+    p.add_argument(
+        "--log",
+        default=None,
+        metavar="RUN.mcap",
+        help="write the run as an MCAP log Foxglove opens (docs/foxglove_layout.json), candidates included",
+    )
+    p.add_argument("--physics", action="store_true", help="drive every hop with mecanum robots under rapier")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     return p.parse_args(argv)
 
@@ -82,18 +89,31 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         raise ValueError(f"{checkpoint}: not planner-conditioned, {args.method} needs planner ids")
     policy = Policy(network, method=args.sampler, steps=args.steps)
     m = _core.Map.load(args.map) if args.map else _core.Map.generate(args.size_m, args.generate)
-    episode = _core.Episode(m, agents=args.agents, seed=args.seed, max_steps=args.max_steps)
+    episode = _core.Episode(
+        m, agents=args.agents, seed=args.seed, max_steps=args.max_steps, physics=args.physics
+    )
     baseline = episode.copy() if args.compare else None
     recorder = GifRecorder() if args.gif else None
+    log = _core.EpisodeLog(args.log, args.agents) if args.log else None
+    if log is not None:
+        log.record(episode)
+
+    def on_step(ep, cells, candidates, chosen) -> None:
+        if recorder is not None:
+            recorder.add(ep, cells, candidates, chosen)
+        if log is not None:
+            log.record(ep, candidates=candidates, chosen=list(chosen), cells_before=list(cells))
+
     t = time.perf_counter()
-    metrics = run_diffusion_episode(
-        policy, method, episode, seed=args.seed, on_step=recorder.add if recorder else None
-    )
+    metrics = run_diffusion_episode(policy, method, episode, seed=args.seed, on_step=on_step)
     result: dict[str, Any] = {args.method: metrics, "wall_s": time.perf_counter() - t}
     if baseline is not None:
         result[args.compare] = baseline.run_planner(args.compare)
     if recorder is not None:
         result["gif"] = str(recorder.save(args.gif))
+    if log is not None:
+        log.finish(episode)
+        result["log"] = args.log
     return result
 
 

@@ -111,3 +111,34 @@ def test_the_shipped_models_load_with_their_conditioning():
     assert pcdp.config.condition_on_planner and extra["run"]["planners"] == "all"
     dare, extra = load_checkpoint(models / "dare-cpu.safetensors")
     assert not dare.config.condition_on_planner and extra["run"]["episodes"] == 4000
+
+
+def test_explore_writes_a_foxglove_log_with_every_step_and_the_same_bytes_again(tiny_models, tmp_path):
+    from pcdp.explore import main
+
+    def run(name):
+        log = tmp_path / name
+        argv = ["--method", "pcdp-rerank", "--checkpoint", str(tiny_models["pcdp"]), "--generate", "1"]
+        argv += ["--size-m", "40", "--agents", "2", "--max-steps", "3", "--steps", "2", "--compare", ""]
+        assert main([*argv, "--log", str(log)]) == 0
+        return log.read_bytes()
+
+    first = run("a.mcap")
+    assert first.startswith(b"\x89MCAP0\r\n") and first.endswith(b"\x89MCAP0\r\n")
+    assert run("b.mcap") == first  # same seed, same log
+
+
+def test_a_log_refuses_candidates_it_cannot_draw(tmp_path):
+    episode = core.Episode(core.Map.generate(40.0, 1), agents=2, seed=0)
+    log = core.EpisodeLog(tmp_path / "x.mcap", 2)
+    cells = list(episode.agent_cells)
+    bad = np.full((2, 3, 8, 2), 7, dtype=np.int64)
+    with pytest.raises(ValueError, match="outside -2..=2"):
+        log.record(episode, candidates=bad, chosen=[0, 0], cells_before=cells)
+    with pytest.raises(ValueError, match="chose candidate 3"):
+        log.record(episode, candidates=np.zeros((2, 3, 8, 2), np.int64), chosen=[3, 0], cells_before=cells)
+    with pytest.raises(ValueError, match="together"):
+        log.record(episode, candidates=np.zeros((2, 3, 8, 2), np.int64))
+    log.finish(episode)
+    with pytest.raises(ValueError, match="finished"):
+        log.record(episode)

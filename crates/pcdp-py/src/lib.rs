@@ -6,6 +6,7 @@ mod dataset;
 mod episode;
 mod errors;
 mod evaluation;
+mod log;
 mod map;
 
 use pyo3::prelude::*;
@@ -28,6 +29,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<episode::PyEpisode>()?;
     m.add_class::<dataset::PyDataset>()?;
     m.add_class::<evaluation::PyEvaluation>()?;
+    m.add_class::<log::PyEpisodeLog>()?;
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_episode_bytes, m)?)?;

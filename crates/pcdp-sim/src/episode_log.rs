@@ -6,7 +6,8 @@
 //! - `/belief` (`foxglove.Grid`): the shared belief, one uint8 per 0.4 m cell (0 unknown,
 //!   1 free, 2 occupied), frame `map`;
 //! - `/scene` (`foxglove.SceneUpdate`): robots (their footprints, one colour each), frontier
-//!   points and the graph's edges;
+//!   points, the graph's edges and, for policies that propose them, every robot's candidate
+//!   trajectories of the step (thin) and the chosen one (thick), in the robot's colour;
 //! - `/robot_<i>/pose` (`foxglove.PoseInFrame`): each robot's pose (its lattice node, or under
 //!   physics its body).
 //!
@@ -31,6 +32,8 @@ use pcdp_map::CELL_SIZE_M;
 
 use crate::episode::Episode;
 use crate::metrics::EpisodeMetrics;
+use crate::selection::Offset;
+use pcdp_graph::lattice::NODE_SPACING_CELLS;
 
 /// Robot colours (RGB), repeated for larger teams.
 const COLOURS: [[f64; 3]; 6] = [
@@ -50,6 +53,18 @@ pub struct LogError {
     pub path: PathBuf,
     /// What went wrong.
     pub message: String,
+}
+
+/// The candidates of one decision: per agent, the cell it decided from, its trajectories
+/// (lattice offsets) and the index it chose.
+#[derive(Clone, Copy, Debug)]
+pub struct StepCandidates<'a> {
+    /// Every agent's cell before the step.
+    pub from_cells: &'a [(i32, i32)],
+    /// `offsets[a][k]`: agent `a`'s `k`-th trajectory.
+    pub offsets: &'a [Vec<Vec<Offset>>],
+    /// The chosen index per agent.
+    pub chosen: &'a [usize],
 }
 
 /// An open episode log.
@@ -124,6 +139,11 @@ impl EpisodeLog {
 
     /// Logs the episode's state after a step, at `time_s`.
     pub fn record(&self, ep: &Episode, time_s: f64) {
+        self.record_step(ep, time_s, None);
+    }
+
+    /// Logs the episode's state after a step, at `time_s`, with the step's candidates.
+    pub fn record_step(&self, ep: &Episode, time_s: f64, candidates: Option<StepCandidates<'_>>) {
         let nanos = (time_s * 1e9).round() as u64;
         let stamp = Timestamp::new(
             (nanos / 1_000_000_000) as u32,
@@ -224,6 +244,10 @@ impl EpisodeLog {
                         }],
                         ..entity("graph")
                     },
+                    SceneEntity {
+                        lines: candidates.map_or_else(Vec::new, candidate_lines),
+                        ..entity("candidates")
+                    },
                 ],
             },
             nanos,
@@ -259,6 +283,37 @@ impl EpisodeLog {
         self.writer.close().map_err(|e| err(e.to_string()))?;
         Ok(())
     }
+}
+
+/// One line strip per candidate from its agent's cell: thin and light, the chosen one thick.
+fn candidate_lines(c: StepCandidates<'_>) -> Vec<LinePrimitive> {
+    let s = CELL_SIZE_M;
+    let mut lines = Vec::new();
+    for (a, ((from, list), &chosen)) in c.from_cells.iter().zip(c.offsets).zip(c.chosen).enumerate()
+    {
+        let rgb = COLOURS[a % COLOURS.len()];
+        for (k, offsets) in list.iter().enumerate() {
+            let (mut x, mut y) = *from;
+            let mut points = vec![point((f64::from(x) + 0.5) * s, (f64::from(y) + 0.5) * s)];
+            for &(di, dj) in offsets {
+                x += di * NODE_SPACING_CELLS;
+                y += dj * NODE_SPACING_CELLS;
+                points.push(point((f64::from(x) + 0.5) * s, (f64::from(y) + 0.5) * s));
+            }
+            let best = k == chosen;
+            lines.push(LinePrimitive {
+                r#type: line_primitive::Type::LineStrip as i32,
+                pose: Some(pose(0.0, 0.0)),
+                thickness: if best { 0.25 } else { 0.08 },
+                scale_invariant: false,
+                points,
+                color: Some(colour(rgb, if best { 1.0 } else { 0.45 })),
+                colors: Vec::new(),
+                indices: Vec::new(),
+            });
+        }
+    }
+    lines
 }
 
 /// Every robot's position (m): its body under physics, else its node's centre.

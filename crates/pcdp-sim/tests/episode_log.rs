@@ -73,3 +73,65 @@ fn logs_have_every_topic_with_its_schema_one_message_per_step() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_step_logged_with_candidates_draws_each_one_and_the_chosen_thick() {
+    use foxglove::Decode;
+    use foxglove::schemas::SceneUpdate;
+    use pcdp_map::generator::{GeneratorParams, generate};
+    use pcdp_sim::episode_log::{EpisodeLog, StepCandidates};
+    use pcdp_sim::{Episode, EpisodeConfig};
+
+    let dir = std::env::temp_dir().join(format!("pcdp-log-cands-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("c.mcap");
+    let map = generate(&GeneratorParams::for_size(40.0).unwrap(), 2).unwrap();
+    let config = EpisodeConfig {
+        agents: 2,
+        ..EpisodeConfig::default()
+    };
+    let ep = Episode::new(map, &config).unwrap();
+    let log = EpisodeLog::create(&path, 2, [0.5, 0.4]).unwrap();
+    let offsets = vec![vec![vec![(1, 0); 8], vec![(0, 1); 8], vec![(-1, 0); 8]]; 2];
+    let cells: Vec<(i32, i32)> = ep
+        .agents
+        .iter()
+        .map(|&a| {
+            let c = ep.world.graph.lattice().cell(a);
+            (c.x, c.y)
+        })
+        .collect();
+    log.record(&ep, 0.0);
+    log.record_step(
+        &ep,
+        1.0,
+        Some(StepCandidates {
+            from_cells: &cells,
+            offsets: &offsets,
+            chosen: &[2, 0],
+        }),
+    );
+    log.finish(&ep.metrics()).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let scenes: Vec<SceneUpdate> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/scene")
+        .map(|m| SceneUpdate::decode(&m.data[..]).unwrap())
+        .collect();
+    let lines = |s: &SceneUpdate| {
+        s.entities
+            .iter()
+            .find(|e| e.id == "candidates")
+            .map(|e| e.lines.clone())
+            .unwrap()
+    };
+    assert_eq!(scenes.len(), 2);
+    assert!(lines(&scenes[0]).is_empty());
+    let drawn = lines(&scenes[1]);
+    assert_eq!(drawn.len(), 6);
+    assert!(drawn.iter().all(|l| l.points.len() == 9));
+    let thick: Vec<usize> = (0..6).filter(|&i| drawn[i].thickness > 0.2).collect();
+    assert_eq!(thick, vec![2, 3], "agent 0 chose 2, agent 1 chose 0");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

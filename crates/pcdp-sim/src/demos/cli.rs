@@ -6,6 +6,7 @@
 //!            [--agents 1] [--threads T] [--max-steps N] [--rotate-mb 64]
 //! pcdp demos stats DIR [--json]
 //! pcdp demos windows DIR [--count-only] [--planners LIST] [--include-failed]
+//! pcdp demos log DIR --episode I [--maps DIR] --out RUN.mcap
 //! ```
 //! For DARE's training maps use `--maps /work/shared/maps/dare-train --map-count 3900`: files
 //! `1.png ..= 3900.png` (the first 3900 in numeric order), used in string order; `3901.png ..=
@@ -57,6 +58,20 @@ enum DemosCommand {
         /// Keep failed episodes (step limit reached) too.
         #[arg(long)]
         include_failed: bool,
+    },
+    /// Replay one episode into an MCAP log Foxglove opens (docs/foxglove_layout.json).
+    Log {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// Global index of the episode.
+        #[arg(long)]
+        episode: u64,
+        /// Folder of the episode's map file (not needed for generated maps).
+        #[arg(long)]
+        maps: Option<PathBuf>,
+        /// The log to write.
+        #[arg(long, value_name = "RUN.mcap")]
+        out: PathBuf,
     },
 }
 
@@ -157,6 +172,20 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
                 windows.len(),
                 data.episodes.len(),
                 data.steps()
+            );
+        }
+        Some(DemosCommand::Log {
+            dir,
+            episode,
+            maps,
+            out,
+        }) => {
+            let r = super::replay::replay_to_log(&dir, episode, maps.as_deref(), &out)?;
+            println!(
+                "episode {episode} ({}, {} steps) replayed into {}",
+                r.planner,
+                r.steps,
+                out.display()
             );
         }
         None => {

@@ -56,6 +56,7 @@
 pub mod cli;
 pub mod plan;
 pub mod reader;
+pub mod replay;
 pub mod run;
 pub mod schema;
 pub mod stats;

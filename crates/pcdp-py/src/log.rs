@@ -1,0 +1,119 @@
+//! `pcdp._core.EpisodeLog`: Foxglove episode logs (MCAP) written from Python, as `pcdp run
+//! --log` writes them, with the candidates of policies that propose them.
+
+use std::path::PathBuf;
+
+use numpy::PyReadonlyArray4;
+use pcdp_sim::episode_log::{EpisodeLog, StepCandidates};
+use pcdp_sim::physics::PhysicsConfig;
+use pcdp_sim::selection::Offset;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::episode::PyEpisode;
+
+fn log_err(e: pcdp_sim::episode_log::LogError) -> PyErr {
+    pyo3::exceptions::PyOSError::new_err(e.to_string())
+}
+
+/// An MCAP log that Foxglove opens (`docs/foxglove_layout.json`): the belief, robots,
+/// frontiers, graph, candidates and poses after every recorded step, the metrics at the end.
+#[pyclass(name = "EpisodeLog", module = "pcdp._core", unsendable)]
+pub struct PyEpisodeLog {
+    log: Option<EpisodeLog>,
+}
+
+#[pymethods]
+impl PyEpisodeLog {
+    /// Creates `path` (replacing it) for an episode of `agents` robots.
+    #[new]
+    fn new(path: PathBuf, agents: usize) -> PyResult<Self> {
+        let log = EpisodeLog::create(&path, agents, PhysicsConfig::default().footprint_m)
+            .map_err(log_err)?;
+        Ok(Self { log: Some(log) })
+    }
+
+    /// Records `episode`'s state now (its simulated time under physics, else its step count
+    /// in seconds); with `candidates` int64 [A, K, T, 2] (lattice offsets in -2..=2), `chosen`
+    /// (one index per agent) and `cells_before` (every agent's cell before the step) also
+    /// the step's candidate trajectories.
+    #[pyo3(signature = (episode, candidates = None, chosen = None, cells_before = None))]
+    fn record(
+        &self,
+        episode: &PyEpisode,
+        candidates: Option<PyReadonlyArray4<'_, i64>>,
+        chosen: Option<Vec<usize>>,
+        cells_before: Option<Vec<(i32, i32)>>,
+    ) -> PyResult<()> {
+        let log = self
+            .log
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("the log has been finished"))?;
+        let ep = &episode.ep;
+        let time = ep.robots().map_or(ep.steps() as f64, |r| r.time_s());
+        let offsets: Option<Vec<Vec<Vec<Offset>>>> = match (&candidates, &chosen, &cells_before) {
+            (None, None, None) => None,
+            (Some(c), Some(chosen), Some(cells)) => {
+                let c = c.as_array();
+                let sh = c.shape();
+                let agents = ep.agents.len();
+                if sh[0] != agents || sh[3] != 2 || chosen.len() != agents || cells.len() != agents
+                {
+                    return Err(PyValueError::new_err(format!(
+                        "candidates must be [{agents}, K, T, 2] with {agents} chosen indices and \
+                         cells, got {sh:?}, {} and {}",
+                        chosen.len(),
+                        cells.len()
+                    )));
+                }
+                if let Some(a) = (0..agents).find(|&a| chosen[a] >= sh[1]) {
+                    return Err(PyValueError::new_err(format!(
+                        "agent {a} chose candidate {} of {}",
+                        chosen[a], sh[1]
+                    )));
+                }
+                if let Some(((a, k, s, _), v)) =
+                    c.indexed_iter().find(|(_, v)| !(-2..=2).contains(*v))
+                {
+                    return Err(PyValueError::new_err(format!(
+                        "candidate offset {v} of agent {a}, candidate {k}, step {s} is outside -2..=2"
+                    )));
+                }
+                Some(
+                    (0..sh[0])
+                        .map(|a| {
+                            (0..sh[1])
+                                .map(|k| {
+                                    (0..sh[2])
+                                        .map(|t| (c[[a, k, t, 0]] as i32, c[[a, k, t, 1]] as i32))
+                                        .collect()
+                                })
+                                .collect()
+                        })
+                        .collect(),
+                )
+            }
+            _ => {
+                return Err(PyValueError::new_err(
+                    "give candidates, chosen and cells_before together",
+                ));
+            }
+        };
+        let step = offsets.as_ref().map(|o| StepCandidates {
+            from_cells: cells_before.as_deref().unwrap_or(&[]),
+            offsets: o,
+            chosen: chosen.as_deref().unwrap_or(&[]),
+        });
+        log.record_step(ep, time, step);
+        Ok(())
+    }
+
+    /// Writes `episode`'s metrics into the log and closes it.
+    fn finish(&mut self, episode: &PyEpisode) -> PyResult<()> {
+        let log = self
+            .log
+            .take()
+            .ok_or_else(|| PyValueError::new_err("the log has been finished"))?;
+        log.finish(&episode.ep.metrics()).map_err(log_err)
+    }
+}
