@@ -96,16 +96,10 @@ def run_demo_shards(
 def classical_episode(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
     """Task body: classical planner ``method`` on the episode ``spec`` (from
     ``Evaluation.spec``); returns (map index, method, metrics JSON) for ``Evaluation.record``."""
-    from . import _core
+    from .evaluate import episode_from_spec
 
     map_index, method, spec = task
-    if spec["map_file"] is not None:
-        m = _core.Map.load(spec["map_file"])
-    else:
-        m = _core.Map.generate(spec["size_m"], spec["map_seed"])
-    episode = _core.Episode(
-        m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"], physics=spec["physics"]
-    )
+    episode = episode_from_spec(spec)
     return map_index, method, json.dumps(episode.run_planner(method))
 
 

@@ -70,18 +70,23 @@ def _policy(model: str):
     return _POLICIES[model]
 
 
-def run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
-    """One diffusion episode; returns (map index, method, metrics JSON)."""
+def episode_from_spec(spec: dict[str, Any]):
+    """The episode that ``Evaluation.spec`` describes, rebuilt (in any process)."""
     from . import _core
 
-    map_index, name, spec = task
     if spec["map_file"] is not None:
         m = _core.Map.load(spec["map_file"])
     else:
         m = _core.Map.generate(spec["size_m"], spec["map_seed"])
-    episode = _core.Episode(
+    return _core.Episode(
         m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"], physics=spec["physics"]
     )
+
+
+def run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
+    """One diffusion episode; returns (map index, method, metrics JSON)."""
+    map_index, name, spec = task
+    episode = episode_from_spec(spec)
     method = DIFFUSION_METHODS[name]
     metrics = run_diffusion_episode(_policy(method.model), method, episode, seed=spec["seed"])
     return map_index, name, json.dumps(metrics)
