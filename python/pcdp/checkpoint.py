@@ -62,6 +62,8 @@ def save_checkpoint(
 
 def read_metadata(path: str | os.PathLike) -> tuple[ModelConfig, dict[str, Any]]:
     """The model config and extra metadata of a checkpoint, without loading weights."""
+    if os.path.isdir(path):
+        raise CheckpointError(f"{path}: is a directory, not a checkpoint file")
     try:
         with safe_open(str(path), framework="pt") as f:
             meta = f.metadata() or {}
@@ -113,16 +115,20 @@ def load_weights(
     with safe_open(str(path), framework="pt", device=str(map_location)) as f:
         keys = set(f.keys())
         missing, unexpected = sorted(set(own) - keys), sorted(keys - set(own))
-        wrong = []
+        wrong, nonfinite = [], []
         tensors = {}
         for k in sorted(keys & set(own)):
             t = f.get_tensor(k)
             if tuple(t.shape) != tuple(own[k].shape):
                 wrong.append(f"{k}: file {tuple(t.shape)}, model {tuple(own[k].shape)}")
+            elif t.is_floating_point() and not bool(torch.isfinite(t).all()):
+                nonfinite.append(k)
             tensors[k] = t
     problems = []
     if wrong:
         problems.append("shape mismatch " + "; ".join(wrong[:5]) + (" ..." if len(wrong) > 5 else ""))
+    if nonfinite:
+        problems.append(f"NaN or infinite values in {nonfinite[:5]}" + (" ..." if len(nonfinite) > 5 else ""))
     if missing:
         problems.append(f"missing {missing[:5]}" + (" ..." if len(missing) > 5 else ""))
     if unexpected:

@@ -67,3 +67,17 @@ def test_corrupt_file_is_a_clear_error(tmp_path):
         load_checkpoint(path)
     with pytest.raises(FileNotFoundError):
         load_checkpoint(tmp_path / "missing.safetensors")
+
+
+def test_non_finite_weights_and_a_folder_are_refused_naming_the_file(tiny_config, tmp_path):
+    import torch
+
+    net = PolicyNetwork(tiny_config)
+    with torch.no_grad():
+        next(iter(net.parameters())).view(-1)[0] = float("nan")
+    path = tmp_path / "nan.safetensors"
+    save_checkpoint(path, net)
+    with pytest.raises(CheckpointError, match=r"nan\.safetensors.*NaN or infinite values"):
+        load_checkpoint(path)
+    with pytest.raises(CheckpointError, match="is a directory"):
+        load_checkpoint(tmp_path)
