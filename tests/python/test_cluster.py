@@ -15,7 +15,7 @@ core = pytest.importorskip("pcdp._core")
 ray = pytest.importorskip("ray")
 from ray.cluster_utils import Cluster  # noqa: E402
 
-DEMOS = ["--generate", "3", "--size-m", "100", "--planners", "all", "--episodes-per-planner", "3"]
+DEMOS = ["--generate", "3", "--size-m", "100", "--planners", "all", "--episodes-per-planner", "5"]
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +76,7 @@ def test_demos_over_ray_equal_a_local_run_and_survive_a_killed_worker(cluster, t
     assert sorted(f.name for f in remote.iterdir() if f.name.endswith(".partial")) == []
     want = core.demo_episode_bytes(local)
     got = core.demo_episode_bytes(remote)
-    assert [i for i, _ in want] == list(range(24))
+    assert [i for i, _ in want] == list(range(40))
     # Every episode once (nothing lost, nothing written twice), each byte for byte the local one.
     assert [i for i, _ in got] == [i for i, _ in want]
     assert got == want
