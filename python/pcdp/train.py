@@ -494,6 +494,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--compile", action="store_true", help="torch.compile the neighbour attention (~3x faster)"
     )
     p.add_argument("--fresh", action="store_true", help="ignore CKPT.state and start over")
+    p.add_argument("--force", action="store_true", help="replace an existing CKPT that is not being resumed")
     p.add_argument(
         "--device", default="cpu", help="cpu, cuda (this rank's GPU) or auto (cuda when available)"
     )
@@ -533,6 +534,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out}: is a directory (give the checkpoint file to write)")
     if not out.parent.is_dir():
         raise ValueError(f"--out {out}: folder {out.parent} does not exist")
+    resuming = state_path(out).exists() and not args.fresh
+    if out.exists() and not resuming and not args.force:
+        raise ValueError(f"--out {out}: exists and would be replaced by a new run; use --force")
     files = [str(f) for f in _core.demo_files(args.demos)]
     if not files:
         print(f"pcdp-train: {args.demos}: no demonstration files", file=sys.stderr)

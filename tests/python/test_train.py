@@ -195,3 +195,20 @@ def test_holdout_splits_episodes_by_index_and_below_index_keeps_a_prefix(tmp_pat
     assert tr_eps | va_eps == set(every.episode_index())
     prefix = core.Dataset(str(demos), below_index=4)
     assert set(prefix.episode_index()) == {i for i in every.episode_index() if i < 4}
+
+
+def test_cli_refuses_to_replace_a_model_it_is_not_resuming(tmp_path, capsys):
+    core = pytest.importorskip("pcdp._core")
+    import pcdp.train as tr
+
+    demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=2)
+    out = tmp_path / "model.safetensors"
+    out.write_bytes(b"someone's model")
+    argv = ["--demos", str(demos), "--planners", "ground_truth", "--out", str(out)]
+    argv += ["--batch-size", "4", "--holdout-every", "3", "--steps", "2"]
+    assert tr.main(argv) == 2
+    assert "exists" in capsys.readouterr().err and out.read_bytes() == b"someone's model"
+    assert tr.main([*argv, "--force"]) == 0
+    assert load_checkpoint(out)[1]["step"] == 2
+    assert tr.main([*argv, "--steps", "3"]) == 0  # a resume replaces it without --force
+    assert tr.main([*argv, "--fresh"]) == 2  # starting over does not

@@ -123,6 +123,7 @@ impl PyEpisode {
 
     /// Executes one step with the classical planner `name` (kept across calls).
     fn step_planner(&mut self, py: Python<'_>, name: &str) -> PyResult<()> {
+        self.ensure_running()?;
         self.ensure_planner(name)?;
         let planner = self.planner.as_mut().expect("planner set");
         let ep = &mut self.ep;
@@ -183,6 +184,7 @@ impl PyEpisode {
     /// Executes one lattice move per agent: int [A, 2] offsets (di, dj) in -2..=2, repaired to
     /// an edge when they are not one.
     fn step_actions(&mut self, actions: PyReadonlyArray2<'_, i64>) -> PyResult<()> {
+        self.ensure_running()?;
         let a = actions.as_array();
         if a.shape() != [self.ep.agents.len(), 2] {
             return Err(EpisodeError::new_err(format!(
@@ -369,6 +371,15 @@ impl PyEpisode {
             planner: None,
             history: None,
         }
+    }
+
+    fn ensure_running(&self) -> PyResult<()> {
+        if self.ep.finished() {
+            return Err(EpisodeError::new_err(
+                "the episode has finished; no further steps",
+            ));
+        }
+        Ok(())
     }
 
     fn ensure_planner(&mut self, name: &str) -> PyResult<()> {

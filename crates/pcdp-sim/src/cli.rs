@@ -251,6 +251,9 @@ enum MapsCommand {
         /// Output folder (created if missing); files are named SEED.png.
         #[arg(long)]
         out: PathBuf,
+        /// Replace map files that already exist (refused otherwise).
+        #[arg(long)]
+        force: bool,
     },
     /// Size, start, free space and full-knowledge graph of a map file.
     Info {
@@ -390,14 +393,25 @@ fn run(cli: Cli) -> Result<()> {
                     count,
                     seed,
                     out,
+                    force,
                 },
         } => {
+            if seed.checked_add(count).is_none() {
+                bail!("--seed {seed} + --count {count} overflows the seed range");
+            }
             std::fs::create_dir_all(&out)
                 .with_context(|| format!("{}: cannot create folder", out.display()))?;
-            for k in 0..count {
-                let s = seed + k;
-                let path = out.join(format!("{s}.png"));
-                generate(size_m, s)?.write(&path)?;
+            let paths: Vec<PathBuf> = (0..count)
+                .map(|k| out.join(format!("{}.png", seed + k)))
+                .collect();
+            if let Some(existing) = paths.iter().find(|p| p.exists()).filter(|_| !force) {
+                bail!(
+                    "{}: exists; refusing to overwrite maps (use --force to replace them)",
+                    existing.display()
+                );
+            }
+            for (k, path) in (0..count).zip(&paths) {
+                generate(size_m, seed + k)?.write(path)?;
             }
             println!("wrote {count} maps of {size_m} m to {}", out.display());
         }

@@ -143,3 +143,57 @@ fn generated_maps_round_trip_through_the_cli() {
     assert!(info["lattice_nodes"].as_u64().unwrap() > 5);
     std::fs::remove_dir_all(&root).ok();
 }
+
+#[test]
+fn existing_maps_are_not_overwritten_and_a_planner_named_twice_is_refused() {
+    let root = scratch("no-overwrite");
+    let _ = std::fs::remove_dir_all(root.join("gen"));
+    let dir = root.join("gen");
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "maps", "generate", "--size-m", "40", "--count", "2", "--seed", "3",
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    let d = dir.to_str().unwrap().to_string();
+    let with_out = |extra: &[&'static str]| {
+        let mut a: Vec<String> = args(extra).into_iter().map(String::from).collect();
+        a.extend(["--out".to_string(), d.clone()]);
+        a
+    };
+    let run = |a: Vec<String>| pcdp(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(run(with_out(&[])).0);
+    let before = std::fs::read(dir.join("3.png")).unwrap();
+    std::fs::write(dir.join("4.png"), b"keep me").unwrap();
+    let (ok, stderr) = run(with_out(&[]));
+    assert!(
+        !ok && stderr.contains("3.png") && stderr.contains("--force"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(dir.join("4.png")).unwrap(), b"keep me");
+    assert!(run(with_out(&["--force"])).0);
+    assert_eq!(std::fs::read(dir.join("3.png")).unwrap(), before);
+    let (ok, stderr) = pcdp(&[
+        "maps",
+        "generate",
+        "--seed",
+        "18446744073709551615",
+        "--count",
+        "2",
+        "--out",
+        &d,
+    ]);
+    assert!(!ok && stderr.contains("overflows"), "{stderr}");
+    let (ok, stderr) = pcdp(&[
+        "demos",
+        "--generate",
+        "1",
+        "--planners",
+        "nearest,nearest",
+        "--out",
+        root.join("demos").to_str().unwrap(),
+    ]);
+    assert!(!ok && stderr.contains("named twice"), "{stderr}");
+    std::fs::remove_dir_all(&root).ok();
+}

@@ -40,6 +40,7 @@ fn run_json_names_the_planner_agents_seed_and_map() {
 #[test]
 fn generated_maps_default_to_140_m() {
     let dir = std::env::temp_dir().join(format!("pcdp-cli-run-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
         .args(["maps", "generate", "--out"])
         .arg(&dir)

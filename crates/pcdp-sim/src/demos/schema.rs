@@ -60,7 +60,8 @@ pub fn parse_planners(s: &str) -> Result<Vec<u8>, super::DemoError> {
     if s.trim() == "all" {
         return Ok((0..PLANNER_CLASSES.len() as u8).collect());
     }
-    s.split(',')
+    let ids: Vec<u8> = s
+        .split(',')
         .map(|n| {
             class_id(n.trim()).ok_or_else(|| {
                 super::DemoError::Config(format!(
@@ -69,7 +70,14 @@ pub fn parse_planners(s: &str) -> Result<Vec<u8>, super::DemoError> {
                 ))
             })
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    if let Some(k) = (1..ids.len()).find(|&k| ids[..k].contains(&ids[k])) {
+        return Err(super::DemoError::Config(format!(
+            "planner class {} is named twice in {s:?}",
+            class_name(ids[k])
+        )));
+    }
+    Ok(ids)
 }
 
 /// Where an episode's map came from.
