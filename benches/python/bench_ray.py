@@ -49,8 +49,10 @@ def main() -> None:
     out: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        out["demos_local_1_thread_eps"] = episodes / run([*demos, "--threads", "1", "--out", str(tmp / "l1")])
-        out["eval_local_1_worker_eps"] = eval_episodes / run([*ev, "--workers", "1", "--out", str(tmp / "e1")])
+        local_demos = run([*demos, "--threads", "1", "--out", str(tmp / "l1")])
+        out["demos_local_1_thread_eps"] = episodes / local_demos
+        local_eval = run([*ev, "--workers", "1", "--out", str(tmp / "e1")])
+        out["eval_local_1_worker_eps"] = eval_episodes / local_eval
         for workers in (1, 2):
             cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
             for _ in range(workers):
