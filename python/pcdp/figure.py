@@ -25,9 +25,8 @@ import numpy as np
 import torch
 from PIL import Image, ImageDraw
 
-from .actions import LATTICE_M
 from .config import PLANNERS
-from .gif import BELIEF_GREY
+from .gif import BELIEF_GREY, CELL_M, trajectory_cells
 
 #: One colour per planner id (the eight demonstrator classes), also used for the DARE samples.
 PLANNER_COLOURS = [
@@ -40,18 +39,6 @@ PLANNER_COLOURS = [
     (108, 113, 196),
     (203, 75, 22),
 ]
-_CELL_M = 0.4
-_CELLS_PER_STEP = round(LATTICE_M / _CELL_M)
-
-
-def trajectory_cells(start: tuple[int, int], offsets: np.ndarray) -> list[tuple[int, int]]:
-    """The cells of the lattice nodes a trajectory of offsets ``[T_p, 2]`` visits from ``start``."""
-    x, y = start
-    cells = [(x, y)]
-    for di, dj in offsets:
-        x, y = x + int(di) * _CELLS_PER_STEP, y + int(dj) * _CELLS_PER_STEP
-        cells.append((x, y))
-    return cells
 
 
 def diversity(start: tuple[int, int], candidates: np.ndarray) -> dict[str, float]:
@@ -60,7 +47,7 @@ def diversity(start: tuple[int, int], candidates: np.ndarray) -> dict[str, float
     ends = [trajectory_cells(start, c)[-1] for c in candidates]
     pairs = list(itertools.combinations(ends, 2))
     mean = float(np.mean([np.hypot(a[0] - b[0], a[1] - b[1]) for a, b in pairs])) if pairs else 0.0
-    return {"distinct": len({c.tobytes() for c in candidates}), "mean_end_distance_m": mean * _CELL_M}
+    return {"distinct": len({c.tobytes() for c in candidates}), "mean_end_distance_m": mean * CELL_M}
 
 
 def draw_panel(
@@ -150,7 +137,7 @@ def diversity_figure(args: argparse.Namespace) -> dict[str, Any]:
         sets[name] = cands[0].numpy().astype(np.int64)
     belief = np.asarray(ep.belief())
     frontiers = ep.frontier_cells()
-    window = round(args.window_m / _CELL_M)
+    window = round(args.window_m / CELL_M)
     left = draw_panel(
         belief, frontiers, start, sets["pcdp"], "PCDP: one trajectory per planner id",
         list(PLANNERS[: len(sets["pcdp"])]),

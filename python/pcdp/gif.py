@@ -30,7 +30,20 @@ from .actions import LATTICE_M
 COLOURS = [(220, 50, 47), (38, 139, 210), (133, 153, 0), (211, 54, 130), (181, 137, 0), (42, 161, 152)]
 #: Belief codes (0 unknown, 1 free, 2 occupied) as grey levels.
 BELIEF_GREY = np.array([150, 255, 20], dtype=np.uint8)
-_CELLS_PER_STEP = round(LATTICE_M / 0.4)
+#: Side of a map cell in metres (DARE's 0.4 m).
+CELL_M = 0.4
+_CELLS_PER_STEP = round(LATTICE_M / CELL_M)
+
+
+def trajectory_cells(start: tuple[int, int], offsets) -> list[tuple[int, int]]:
+    """The cells of the lattice nodes a trajectory of offsets ``[T_p, 2]`` visits from ``start``
+    (``start`` first)."""
+    x, y = start
+    cells = [(x, y)]
+    for di, dj in offsets:
+        x, y = x + int(di) * _CELLS_PER_STEP, y + int(dj) * _CELLS_PER_STEP
+        cells.append((x, y))
+    return cells
 
 
 class GifRecorder:
@@ -75,11 +88,7 @@ class GifRecorder:
             colour = COLOURS[a % len(COLOURS)]
             if candidates is not None:
                 for k, offsets in enumerate(candidates[a]):
-                    path = [self._xy(before)]
-                    x, y = before
-                    for di, dj in offsets:
-                        x, y = x + int(di) * _CELLS_PER_STEP, y + int(dj) * _CELLS_PER_STEP
-                        path.append(self._xy((x, y)))
+                    path = [self._xy(c) for c in trajectory_cells(tuple(before), offsets)]
                     best = chosen is not None and k == chosen[a]
                     light = tuple(int(0.45 * v + 0.55 * 255) for v in colour)
                     draw.line(path, fill=colour if best else light, width=3 if best else 1)

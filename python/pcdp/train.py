@@ -534,8 +534,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out}: is a directory (give the checkpoint file to write)")
     if not out.parent.is_dir():
         raise ValueError(f"--out {out}: folder {out.parent} does not exist")
-    resuming = state_path(out).exists() and not args.fresh
-    if out.exists() and not resuming and not args.force:
+    state = None if args.fresh else read_state(out)
+    if out.exists() and state is None and not args.force:
         raise ValueError(f"--out {out}: exists and would be replaced by a new run; use --force")
     files = [str(f) for f in _core.demo_files(args.demos)]
     if not files:
@@ -557,7 +557,6 @@ def run(args: argparse.Namespace) -> int:
     }
     if ranks.world > 1:  # a one-process run keeps the keys it always had, so old states resume
         run["world_size"] = ranks.world
-    state = None if args.fresh else read_state(args.out)
     if state is not None:
         check_run(state, run, state_path(out))
     mine = (state.get("ranks") or [state])[ranks.rank] if state is not None else {}

@@ -29,8 +29,12 @@ def test_the_diversity_figure_is_two_panels_with_eight_trajectories_each(tiny_mo
     panel = 75 * 2  # 30 m / 0.4 m cells at scale 2
     assert img.width == 2 * panel + 12 and img.height > panel
     colours = {c for _, c in img.getcolors(maxcolors=1 << 20)}
-    # Every planner colour is drawn (a trajectory, or at least its legend entry).
-    assert set(PLANNER_COLOURS) <= colours
+    assert set(PLANNER_COLOURS) <= colours  # the legend names every planner
+    # Above the legends, over the belief, both panels draw trajectories in planner colours.
+    for x0 in (0, panel + 12):
+        area = img.crop((x0, 18, x0 + panel, 18 + panel))
+        drawn = {c for _, c in area.getcolors(maxcolors=1 << 20)}
+        assert drawn & set(PLANNER_COLOURS), f"no trajectory in the panel at x={x0}"
     for name in ("pcdp", "dare"):
         assert 1 <= result[name]["distinct"] <= 8 and result[name]["mean_end_distance_m"] >= 0
     assert result["step"] == 2

@@ -223,36 +223,9 @@ impl PyEpisode {
         score: &str,
         travel_weight: Option<f64>,
     ) -> PyResult<Vec<usize>> {
-        if self.ep.finished() {
-            return Err(EpisodeError::new_err(
-                "the episode has finished; no further steps",
-            ));
-        }
+        self.ensure_running()?;
         let score: Score = score.parse().map_err(RerankError::new_err)?;
-        let c = candidates.as_array();
-        let sh = c.shape();
-        if sh[0] != self.ep.agents.len() || sh[3] != 2 || sh[1] == 0 {
-            return Err(RerankError::new_err(format!(
-                "candidates must have shape [{}, K >= 1, steps, 2], got {sh:?}",
-                self.ep.agents.len()
-            )));
-        }
-        if let Some(((a, k, s, _), v)) = c.indexed_iter().find(|(_, v)| !(-2..=2).contains(*v)) {
-            return Err(RerankError::new_err(format!(
-                "candidate offset {v} of agent {a}, candidate {k}, step {s} is outside -2..=2"
-            )));
-        }
-        let lists: Vec<Vec<Vec<Offset>>> = (0..sh[0])
-            .map(|a| {
-                (0..sh[1])
-                    .map(|k| {
-                        (0..sh[2])
-                            .map(|s| (c[[a, k, s, 0]] as i32, c[[a, k, s, 1]] as i32))
-                            .collect()
-                    })
-                    .collect()
-            })
-            .collect();
+        let lists = candidate_offsets(&candidates, self.ep.agents.len())?;
         let mut config = SelectionConfig {
             selector: selector_by_name(selector, self.seed)?,
             radius_m,
@@ -394,6 +367,37 @@ impl PyEpisode {
         }
         Ok(())
     }
+}
+
+/// Candidates int64 `[agents, K >= 1, T, 2]` as offset lists `[agent][candidate][step]`; an
+/// offset outside -2..=2 is an error naming its agent, candidate and step.
+pub(crate) fn candidate_offsets(
+    candidates: &PyReadonlyArray4<'_, i64>,
+    agents: usize,
+) -> PyResult<Vec<Vec<Vec<Offset>>>> {
+    let c = candidates.as_array();
+    let sh = c.shape();
+    if sh[0] != agents || sh[3] != 2 || sh[1] == 0 {
+        return Err(RerankError::new_err(format!(
+            "candidates must have shape [{agents}, K >= 1, steps, 2], got {sh:?}"
+        )));
+    }
+    if let Some(((a, k, s, _), v)) = c.indexed_iter().find(|(_, v)| !(-2..=2).contains(*v)) {
+        return Err(RerankError::new_err(format!(
+            "candidate offset {v} of agent {a}, candidate {k}, step {s} is outside -2..=2"
+        )));
+    }
+    Ok((0..sh[0])
+        .map(|a| {
+            (0..sh[1])
+                .map(|k| {
+                    (0..sh[2])
+                        .map(|s| (c[[a, k, s, 0]] as i32, c[[a, k, s, 1]] as i32))
+                        .collect()
+                })
+                .collect()
+        })
+        .collect())
 }
 
 pub(crate) fn metrics_dict<'py>(

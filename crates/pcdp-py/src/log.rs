@@ -10,7 +10,7 @@ use pcdp_sim::selection::Offset;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::episode::PyEpisode;
+use crate::episode::{PyEpisode, candidate_offsets};
 
 fn log_err(e: pcdp_sim::episode_log::LogError) -> PyErr {
     pyo3::exceptions::PyOSError::new_err(e.to_string())
@@ -54,44 +54,23 @@ impl PyEpisodeLog {
         let offsets: Option<Vec<Vec<Vec<Offset>>>> = match (&candidates, &chosen, &cells_before) {
             (None, None, None) => None,
             (Some(c), Some(chosen), Some(cells)) => {
-                let c = c.as_array();
-                let sh = c.shape();
                 let agents = ep.agents.len();
-                if sh[0] != agents || sh[3] != 2 || chosen.len() != agents || cells.len() != agents
-                {
+                let offsets = candidate_offsets(c, agents)?;
+                if chosen.len() != agents || cells.len() != agents {
                     return Err(PyValueError::new_err(format!(
-                        "candidates must be [{agents}, K, T, 2] with {agents} chosen indices and \
-                         cells, got {sh:?}, {} and {}",
+                        "{agents} chosen indices and cells are needed, got {} and {}",
                         chosen.len(),
                         cells.len()
                     )));
                 }
-                if let Some(a) = (0..agents).find(|&a| chosen[a] >= sh[1]) {
+                if let Some(a) = (0..agents).find(|&a| chosen[a] >= offsets[a].len()) {
                     return Err(PyValueError::new_err(format!(
                         "agent {a} chose candidate {} of {}",
-                        chosen[a], sh[1]
+                        chosen[a],
+                        offsets[a].len()
                     )));
                 }
-                if let Some(((a, k, s, _), v)) =
-                    c.indexed_iter().find(|(_, v)| !(-2..=2).contains(*v))
-                {
-                    return Err(PyValueError::new_err(format!(
-                        "candidate offset {v} of agent {a}, candidate {k}, step {s} is outside -2..=2"
-                    )));
-                }
-                Some(
-                    (0..sh[0])
-                        .map(|a| {
-                            (0..sh[1])
-                                .map(|k| {
-                                    (0..sh[2])
-                                        .map(|t| (c[[a, k, t, 0]] as i32, c[[a, k, t, 1]] as i32))
-                                        .collect()
-                                })
-                                .collect()
-                        })
-                        .collect(),
-                )
+                Some(offsets)
             }
             _ => {
                 return Err(PyValueError::new_err(
