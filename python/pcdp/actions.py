@@ -26,17 +26,16 @@ from __future__ import annotations
 
 import torch
 
-#: Lattice offsets per axis, in lattice steps (one step is ``LATTICE_M`` metres).
-MAX_OFFSET = 2
-NUM_BINS = 2 * MAX_OFFSET + 1
-ACTION_DIM = 2 * NUM_BINS
-LATTICE_M = 4.0
-#: Feature scale of ``dx``, ``dy`` in the observation (``dx / 192 m``).
-FEATURE_SCALE_M = 192.0
-NUM_OFFSETS = NUM_BINS * NUM_BINS
-SELF_OFFSET = NUM_OFFSETS // 2
-#: The current action sits at index ``T_o - 1 = 1`` of the window.
-CURRENT_STEP = 1
+from .constants import (  # noqa: F401  (re-exported: the action encoding's constants)
+    ACTION_DIM,
+    CURRENT_STEP,
+    FEATURE_SCALE_M,
+    LATTICE_M,
+    MAX_OFFSET,
+    NUM_BINS,
+    NUM_OFFSETS,
+    SELF_OFFSET,
+)
 
 
 def encode_actions(offsets: torch.Tensor) -> torch.Tensor:

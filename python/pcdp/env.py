@@ -63,7 +63,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from .actions import NUM_OFFSETS
+from .constants import NUM_OFFSETS
 
 #: Offsets (di, dj) of the 25 actions, in action order.
 OFFSETS = np.array([(k % 5 - 2, k // 5 - 2) for k in range(NUM_OFFSETS)], dtype=np.int64)

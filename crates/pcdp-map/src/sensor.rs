@@ -45,20 +45,23 @@ pub fn bounds(cells: impl IntoIterator<Item = CellXY>) -> Option<(CellXY, CellXY
     })
 }
 
-/// One cell of the ray tree: its offset from the robot and the range of its children.
+/// One cell of the ray tree: its offset from the robot, its slot in the sensing window and the
+/// end of its subtree in the depth-first layout.
 #[derive(Clone, Copy, Debug)]
 struct RayNode {
     dx: i16,
     dy: i16,
-    first_child: u32,
-    child_count: u32,
+    /// Row-major index of the offset in the `(2 radius + 1)^2` window around the robot.
+    slot: u32,
+    /// One past the last node of this node's subtree: where a ray that stops here resumes.
+    subtree_end: u32,
 }
 
 /// A precomputed range sensor.
 #[derive(Clone, Debug)]
 pub struct Sensor {
     range_cells: i32,
-    /// Breadth-first prefix tree of all rays; node 0 is the robot's cell.
+    /// Depth-first (pre-order) prefix tree of all rays; node 0 is the robot's cell.
     nodes: Vec<RayNode>,
     /// Largest offset per axis a ray reaches.
     radius_cells: i32,
@@ -70,12 +73,17 @@ impl Default for Sensor {
     }
 }
 
+/// Window states of one sensing: not reached, reached, reached and revealed.
+const REACHED: u8 = 1;
+const REVEALED: u8 = 2;
+
 impl Sensor {
     /// A sensor of `range_m` metres with `rays` evenly spaced rays (the first along +x).
     pub fn new(range_m: f64, rays: usize) -> Self {
         let range_cells = (range_m / CELL_SIZE_M).round() as i32;
-        // Build a trie of offset sequences, then lay it out breadth-first.
-        let mut children: Vec<Vec<(i16, i16, usize)>> = vec![Vec::new()];
+        let radius_cells = range_cells + 1;
+        // Build a trie of offset sequences, then lay it out depth-first.
+        let mut children: Vec<Vec<usize>> = vec![Vec::new()];
         let mut offsets: Vec<(i16, i16)> = vec![(0, 0)];
         for k in 0..rays {
             let angle = k as f64 * std::f64::consts::TAU / rays as f64;
@@ -88,41 +96,49 @@ impl Sensor {
                 if c.x == 0 && c.y == 0 {
                     return true;
                 }
-                let (dx, dy) = (c.x as i16, c.y as i16);
-                at = match children[at].iter().find(|&&(x, y, _)| (x, y) == (dx, dy)) {
-                    Some(&(_, _, n)) => n,
+                let d = (c.x as i16, c.y as i16);
+                at = match children[at].iter().find(|&&n| offsets[n] == d) {
+                    Some(&n) => n,
                     None => {
                         let n = offsets.len();
-                        offsets.push((dx, dy));
+                        offsets.push(d);
                         children.push(Vec::new());
-                        children[at].push((dx, dy, n));
+                        children[at].push(n);
                         n
                     }
                 };
                 true
             });
         }
+        let side = 2 * radius_cells + 1;
         let mut nodes = Vec::with_capacity(offsets.len());
-        let mut order = vec![0usize];
-        let mut head = 0;
-        while head < order.len() {
-            let n = order[head];
-            head += 1;
-            let first_child = (order.len()) as u32;
-            for &(_, _, c) in &children[n] {
-                order.push(c);
+        // Pre-order: a node, then each child's subtree in insertion order.
+        let mut stack = vec![(0usize, false)];
+        let mut open: Vec<usize> = Vec::new(); // layout index of each node on the current path
+        while let Some((n, done)) = stack.pop() {
+            if done {
+                let at = open.pop().expect("a node opened before it closes");
+                nodes[at] = RayNode {
+                    subtree_end: nodes.len() as u32,
+                    ..nodes[at]
+                };
+                continue;
             }
+            let (dx, dy) = offsets[n];
+            open.push(nodes.len());
             nodes.push(RayNode {
-                dx: offsets[n].0,
-                dy: offsets[n].1,
-                first_child,
-                child_count: children[n].len() as u32,
+                dx,
+                dy,
+                slot: ((i32::from(dy) + radius_cells) * side + i32::from(dx) + radius_cells) as u32,
+                subtree_end: 0,
             });
+            stack.push((n, true));
+            stack.extend(children[n].iter().rev().map(|&c| (c, false)));
         }
         Self {
             range_cells,
             nodes,
-            radius_cells: range_cells + 1,
+            radius_cells,
         }
     }
 
@@ -145,41 +161,54 @@ impl Sensor {
             (belief.width(), belief.height())
         );
         assert!(truth.contains(at), "sensing from {at:?} outside the map");
-        let mut scan = Scan::default();
-        let mut seen = vec![false; self.nodes.len()];
-        // The tree is breadth-first, so a parent always comes before its children: one pass
-        // marks which nodes the rays reach.
-        seen[0] = true;
-        let side = 2 * self.radius_cells + 1;
-        let mut visited_cell = vec![false; (side * side) as usize];
-        for (n, node) in self.nodes.iter().enumerate() {
-            if !seen[n] {
-                continue;
-            }
+        let r = self.radius_cells;
+        let side = (2 * r + 1) as usize;
+        let mut window = vec![0u8; side * side];
+        let inside = truth.contains(CellXY::new(at.x - r, at.y - r))
+            && truth.contains(CellXY::new(at.x + r, at.y + r));
+        // Walk the tree depth-first; a ray that ends (an obstacle, the map edge) skips its subtree.
+        let mut n = 0;
+        while let Some(node) = self.nodes.get(n) {
             let c = CellXY::new(at.x + i32::from(node.dx), at.y + i32::from(node.dy));
-            if !truth.contains(c) {
+            if !inside && !truth.contains(c) {
+                n = node.subtree_end as usize;
                 continue;
             }
             let i = truth.index(c);
-            let slot = ((i32::from(node.dy) + self.radius_cells) * side
-                + i32::from(node.dx)
-                + self.radius_cells) as usize;
-            if !visited_cell[slot] {
-                visited_cell[slot] = true;
-                scan.observed.push(i as u32);
-            }
             let t = truth.get_index(i);
-            if belief.get_index(i) == Cell::Unknown {
-                belief.set(c, t);
-                scan.revealed.push(i as u32);
+            let state = &mut window[node.slot as usize];
+            if *state == 0 {
+                *state = REACHED;
+                if belief.get_index(i) == Cell::Unknown {
+                    belief.set(c, t);
+                    *state = REVEALED;
+                }
             }
-            if t != Cell::Occupied {
-                let first = node.first_child as usize;
-                seen[first..first + node.child_count as usize].fill(true);
+            n = if t == Cell::Occupied {
+                node.subtree_end as usize
+            } else {
+                n + 1
+            };
+        }
+        // The window in row order is the grid in row-major order: both lists come out sorted.
+        let mut scan = Scan::default();
+        let width = truth.width() as i64;
+        for (row, states) in window.chunks_exact(side).enumerate() {
+            if states.iter().all(|&s| s == 0) {
+                continue;
+            }
+            let y = i64::from(at.y - r) + row as i64;
+            let x0 = i64::from(at.x - r);
+            for (col, &s) in states.iter().enumerate() {
+                if s != 0 {
+                    let i = (y * width + x0 + col as i64) as u32;
+                    scan.observed.push(i);
+                    if s == REVEALED {
+                        scan.revealed.push(i);
+                    }
+                }
             }
         }
-        scan.revealed.sort_unstable();
-        scan.observed.sort_unstable();
         scan
     }
 }
@@ -218,6 +247,76 @@ mod tests {
         let again = s.sense(&truth, &mut belief, at);
         assert!(again.revealed.is_empty());
         assert_eq!(again.observed, scan.observed);
+    }
+
+    /// The sensor's definition, ray by ray, without the tree: each ray copies cells until it
+    /// leaves the map or passes its first obstacle.
+    fn reference_sense(
+        truth: &OccupancyGrid,
+        belief: &mut OccupancyGrid,
+        at: CellXY,
+        range_cells: i32,
+    ) -> Scan {
+        let mut observed = std::collections::BTreeSet::new();
+        let mut revealed = std::collections::BTreeSet::new();
+        for k in 0..SENSOR_RAYS {
+            let angle = k as f64 * std::f64::consts::TAU / SENSOR_RAYS as f64;
+            let end = CellXY::new(
+                at.x + (f64::from(range_cells) * angle.cos()).round() as i32,
+                at.y + (f64::from(range_cells) * angle.sin()).round() as i32,
+            );
+            supercover(at, end, |c| {
+                let Some(t) = truth.get(c) else {
+                    return false;
+                };
+                let i = truth.index(c) as u32;
+                observed.insert(i);
+                if belief.get(c) == Some(Cell::Unknown) {
+                    belief.set(c, t);
+                    revealed.insert(i);
+                }
+                t != Cell::Occupied
+            });
+        }
+        Scan {
+            revealed: revealed.into_iter().collect(),
+            observed: observed.into_iter().collect(),
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// The tree walk equals the ray-by-ray definition: same belief, same sorted lists, also
+        /// near the map's edges and with part of the map already known.
+        #[test]
+        fn tree_walk_equals_ray_by_ray_sensing(
+            seed in 0u64..u64::MAX,
+            w in 20usize..140,
+            h in 20usize..140,
+            density in 0.0f64..0.5,
+            known in 0.0f64..0.6,
+        ) {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let cells = (0..w * h)
+                .map(|_| if rng.random_bool(density) { Cell::Occupied } else { Cell::Free })
+                .collect();
+            let truth = OccupancyGrid::from_cells(w, h, cells).unwrap();
+            let mut belief = OccupancyGrid::filled(w, h, Cell::Unknown);
+            for i in 0..w * h {
+                if rng.random_bool(known) {
+                    let c = truth.cell_at(i);
+                    belief.set(c, truth.get_index(i));
+                }
+            }
+            let at = CellXY::new(rng.random_range(0..w as i32), rng.random_range(0..h as i32));
+            let sensor = Sensor::default();
+            let mut expected_belief = belief.clone();
+            let expected = reference_sense(&truth, &mut expected_belief, at, sensor.range_cells());
+            let scan = sensor.sense(&truth, &mut belief, at);
+            proptest::prop_assert_eq!(&scan, &expected);
+            proptest::prop_assert!(belief == expected_belief);
+        }
     }
 
     #[test]

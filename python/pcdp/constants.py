@@ -1,0 +1,24 @@
+"""The numbers of the observation and action contract, importable without torch or the extension.
+
+Lattice offsets are ``-MAX_OFFSET..=MAX_OFFSET`` per axis (one step is ``LATTICE_M`` metres); the
+25 offsets of a node's neighbourhood are numbered ``k = (a1 + 2) * 5 + (a0 + 2)`` (``SELF_OFFSET``
+is the node itself); an encoded step is ``ACTION_DIM`` values (two 5-way one-hots) and the current
+action sits at index ``CURRENT_STEP`` of a window. See :mod:`pcdp.actions`.
+"""
+
+#: Lattice offsets per axis, in lattice steps (one step is ``LATTICE_M`` metres).
+MAX_OFFSET = 2
+#: Values of one offset component.
+NUM_BINS = 2 * MAX_OFFSET + 1
+#: Dimension of one encoded step (two one-hots).
+ACTION_DIM = 2 * NUM_BINS
+#: Lattice spacing in metres.
+LATTICE_M = 4.0
+#: Feature scale of ``dx``, ``dy`` in the observation (``dx / 192 m``).
+FEATURE_SCALE_M = 192.0
+#: Offsets of a node's 5 x 5 neighbourhood (the ``Discrete(25)`` actions).
+NUM_OFFSETS = NUM_BINS * NUM_BINS
+#: The stay offset ``(0, 0)``.
+SELF_OFFSET = NUM_OFFSETS // 2
+#: The current action sits at index ``T_o - 1 = 1`` of the window.
+CURRENT_STEP = 1
