@@ -4,8 +4,8 @@
 //! pcdp demos (--maps DIR [--map-count N] | --generate N [--size-m 100]) [--planners all|LIST]
 //!            [--episodes-per-planner N] [--seed S] --out DIR [--shard K/N] [--resume]
 //!            [--agents 1] [--threads T] [--max-steps N] [--rotate-mb 64]
-//! pcdp demos stats DIR [--json]
-//! pcdp demos windows DIR [--count-only] [--planners LIST] [--include-failed]
+//! pcdp demos stats DIR [--json] [--skip-damaged]
+//! pcdp demos windows DIR [--count-only] [--planners LIST] [--include-failed] [--skip-damaged]
 //! pcdp demos log DIR --episode I [--maps DIR] --out RUN.mcap
 //! ```
 //! For DARE's training maps use `--maps /work/shared/maps/dare-train --map-count 3900`: files
@@ -19,11 +19,12 @@ use clap::{Args, Subcommand};
 
 use super::DemoError;
 use super::plan::{MapSet, Shard};
-use super::reader::{Dataset, Detail, Filter, demo_files};
+use super::reader::{Dataset, Detail, Filter, OnDamage, demo_files};
 use super::run::{GenerateConfig, generate};
 use super::schema::parse_planners;
 use super::stats::DatasetStats;
 use super::windows::build_windows;
+use super::writer::PARTIAL_SUFFIX;
 
 /// `pcdp demos`: generate a dataset, or inspect one.
 #[derive(Args, Debug)]
@@ -44,6 +45,9 @@ enum DemosCommand {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        /// Read a damaged finished file up to the damage instead of refusing it.
+        #[arg(long)]
+        skip_damaged: bool,
     },
     /// Build training windows (T_o = 2, T_p = 8) and time it.
     Windows {
@@ -58,6 +62,9 @@ enum DemosCommand {
         /// Keep failed episodes (step limit reached) too.
         #[arg(long)]
         include_failed: bool,
+        /// Read a damaged finished file up to the damage instead of refusing it.
+        #[arg(long)]
+        skip_damaged: bool,
     },
     /// Replay one episode into an MCAP log Foxglove opens (docs/foxglove_layout.json).
     Log {
@@ -125,10 +132,19 @@ struct GenerateArgs {
 /// Runs `pcdp demos …`, printing to stdout.
 pub fn run(args: DemosArgs) -> Result<(), DemoError> {
     match args.command {
-        Some(DemosCommand::Stats { dir, json }) => {
+        Some(DemosCommand::Stats {
+            dir,
+            json,
+            skip_damaged,
+        }) => {
             let t = Instant::now();
             let files = demo_files(&dir)?;
-            let data = Dataset::load_files(&files, Detail::Actions, &Filter::default())?;
+            let data = Dataset::load_files_with(
+                &files,
+                Detail::Actions,
+                &Filter::default(),
+                on_damage(skip_damaged),
+            )?;
             let mut stats = DatasetStats::from_episodes(&data.episodes);
             stats.bytes = Some(files_bytes(&files));
             let secs = t.elapsed().as_secs_f64();
@@ -137,11 +153,10 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
                 println!("{v}");
             } else {
                 print!("{stats}");
-                let cut = data.files.iter().filter(|f| f.stopped.is_some()).count();
                 println!(
-                    "{} files ({} cut or still being written), read in {secs:.2} s",
+                    "{} files ({}), read in {secs:.2} s",
                     files.len(),
-                    cut
+                    damage_note(&data)
                 );
             }
         }
@@ -150,6 +165,7 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
             count_only,
             planners,
             include_failed,
+            skip_damaged,
         }) => {
             let t = Instant::now();
             let filter = Filter {
@@ -163,15 +179,21 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
             } else {
                 Detail::Full
             };
-            let data = Dataset::load(&dir, detail, &filter)?;
+            let data = Dataset::load_files_with(
+                &demo_files(&dir)?,
+                detail,
+                &filter,
+                on_damage(skip_damaged),
+            )?;
             let read_s = t.elapsed().as_secs_f64();
             let windows = build_windows(&data.episodes, include_failed);
             let total_s = t.elapsed().as_secs_f64();
             println!(
-                "{} windows from {} episodes ({} agent steps) in {total_s:.2} s (reading {read_s:.2} s)",
+                "{} windows from {} episodes ({} agent steps) in {total_s:.2} s (reading {read_s:.2} s); {}",
                 windows.len(),
                 data.episodes.len(),
-                data.steps()
+                data.steps(),
+                damage_note(&data)
             );
         }
         Some(DemosCommand::Log {
@@ -245,6 +267,37 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
         }
     }
     Ok(())
+}
+
+fn on_damage(skip: bool) -> OnDamage {
+    if skip { OnDamage::Skip } else { OnDamage::Fail }
+}
+
+/// How many files were cut or damaged and how much of them was skipped.
+fn damage_note(data: &Dataset) -> String {
+    let stopped = |partial: bool| {
+        let files: Vec<_> = data
+            .files
+            .iter()
+            .filter(|f| f.stopped.is_some())
+            .filter(|f| f.path.to_string_lossy().ends_with(PARTIAL_SUFFIX) == partial)
+            .collect();
+        let bytes: u64 = files.iter().map(|f| f.skipped_bytes).sum();
+        let messages: usize = files.iter().map(|f| f.incomplete_messages).sum();
+        (files.len(), bytes, messages)
+    };
+    let (cut, cut_bytes, _) = stopped(true);
+    let (damaged, bytes, messages) = stopped(false);
+    let mut note = format!("{cut} cut or still being written");
+    if cut > 0 {
+        note += &format!(", {cut_bytes} bytes unread");
+    }
+    if damaged > 0 {
+        note += &format!(
+            "; {damaged} damaged, skipped {bytes} bytes and {messages} messages of incomplete episodes"
+        );
+    }
+    note
 }
 
 fn files_bytes(files: &[PathBuf]) -> u64 {

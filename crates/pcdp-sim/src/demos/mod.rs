@@ -54,6 +54,7 @@
 //! moves (stay). Failed episodes (step limit reached) are kept in the files and skipped by default.
 
 pub mod cli;
+pub mod mcap_scan;
 pub mod plan;
 pub mod reader;
 pub mod replay;
@@ -66,7 +67,7 @@ pub mod writer;
 use std::path::PathBuf;
 
 pub use plan::{EpisodePlan, MapSet, Shard};
-pub use reader::{Dataset, Detail, EpisodeRecord, Filter, read_file};
+pub use reader::{Dataset, Detail, EpisodeRecord, Filter, OnDamage, read_file, read_file_with};
 pub use run::{GenerateConfig, GenerateReport, generate};
 pub use schema::{EpisodeHeader, MapRef, PLANNER_CLASSES, SCHEMA_VERSION, StepRecord};
 pub use stats::DatasetStats;
@@ -132,6 +133,38 @@ pub enum DemoError {
         index: u64,
         /// The cause.
         error: crate::EpisodeError,
+    },
+    /// A finished file is damaged: reading it stopped at `offset`.
+    #[error(
+        "{path}: damaged at byte {offset}: {problem} (--skip-damaged reads the episodes before it)"
+    )]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// Byte offset of the damaged record.
+        offset: u64,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A valid MCAP file without the demonstration channels.
+    #[error(
+        "{path}: an MCAP file, but not a demonstration file (no channel on the pcdp demos topics)"
+    )]
+    Foreign {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Two files hold different episodes under one index.
+    #[error(
+        "episode {index} differs between {first} and {second}: two datasets in one folder? keep them in separate folders"
+    )]
+    Collision {
+        /// The episode index.
+        index: u64,
+        /// The file read first.
+        first: PathBuf,
+        /// The other file.
+        second: PathBuf,
     },
     /// A bad setting.
     #[error("{0}")]

@@ -1,19 +1,24 @@
 //! Reading demonstration files: complete episodes, filtered, in index order.
 //!
-//! A file is read as a stream of MCAP records; reading stops at the first damaged or missing
-//! record (a file cut by a crash) and keeps every episode completed before it. An episode is
-//! complete when its header and all `steps x agents` step messages were read. A file that is
-//! not MCAP, or whose channels carry an unknown schema version, is an error naming the file.
+//! A file is read as a stream of MCAP records ([`super::mcap_scan`]). A `.partial` file (one
+//! being written, or cut by a kill) is read up to its first damaged or missing record and keeps
+//! every episode completed before it; a finished file that is damaged is an error naming the
+//! file and the byte offset, unless [`OnDamage::Skip`] asks for the cut-file behaviour. An
+//! episode is complete when its header and all `steps x agents` step messages were read. A file
+//! that is not MCAP, an MCAP file without demonstration channels, or one whose channels carry
+//! an unknown schema version, is an error naming the file. Two files holding different episodes
+//! under one index are refused by [`Dataset::load_files`].
 
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-use mcap::read::RawMessageStream;
 use rayon::prelude::*;
 
 use super::DemoError;
+use super::mcap_scan::{Event, MAGIC, walk};
 use super::schema::{
-    EPISODE_TOPIC, EpisodeHeader, SCHEMA_VERSION, STEP_TOPIC, StepRecord, VERSION_KEY,
+    EPISODE_TOPIC, EpisodeHeader, METADATA_NAME, SCHEMA_VERSION, STEP_TOPIC, StepRecord,
+    VERSION_KEY,
 };
 use super::writer::PARTIAL_SUFFIX;
 
@@ -102,6 +107,16 @@ impl EpisodeRecord {
     }
 }
 
+/// What to do with a finished (not `.partial`) file that is damaged.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OnDamage {
+    /// Refuse it: an error naming the file and the byte offset.
+    #[default]
+    Fail,
+    /// Keep the episodes before the damage and report what was skipped (as a cut file).
+    Skip,
+}
+
 /// What reading one file found.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FileReport {
@@ -111,16 +126,31 @@ pub struct FileReport {
     pub episodes: usize,
     /// Episode indices of the complete episodes.
     pub indices: Vec<u64>,
+    /// A fingerprint of each complete episode's content (header and step metadata), beside
+    /// `indices`: equal episodes have equal fingerprints whatever file holds them.
+    pub fingerprints: Vec<u64>,
     /// Messages of episodes left incomplete at the end of the readable part.
     pub incomplete_messages: usize,
     /// Why reading stopped before a clean end (a cut or damaged file), if it did.
     pub stopped: Option<String>,
+    /// Bytes of the file not read because of a cut or damage.
+    pub skipped_bytes: u64,
+    /// The file's `pcdp.demos` metadata record (the settings it was written with).
+    pub metadata: BTreeMap<String, String>,
 }
+
+/// Smallest step message in decompressed bytes: record frame (9), message header (22) and the
+/// step's fixed fields (37).
+const MIN_STEP_RECORD: u64 = 9 + 22 + 37;
+/// Bytes of a step's fixed fields (everything before the features), hashed for fingerprints.
+const STEP_FIXED: usize = 37;
 
 struct Pending {
     header: EpisodeHeader,
     keep: bool,
     seen: usize,
+    offset: u64,
+    fingerprint: u64,
     steps: Vec<StepRecord>,
 }
 
@@ -132,129 +162,223 @@ enum Kind {
 }
 
 /// Reads one file, calling `visit` for each complete episode that passes `filter`, in file
-/// order. A cut file is read up to its last complete episode.
+/// order. A cut `.partial` file is read up to its last complete episode; a finished file that
+/// is damaged is an error (see [`read_file_with`] to skip the damage instead).
 pub fn read_file(
     path: &Path,
     detail: Detail,
     filter: &Filter,
+    visit: impl FnMut(EpisodeRecord),
+) -> Result<FileReport, DemoError> {
+    read_file_with(path, detail, filter, OnDamage::Fail, visit)
+}
+
+/// [`read_file`], with `on_damage` saying what to do with a finished file that is damaged.
+/// Every count in the file (steps, agents, nodes, edges, lengths) is checked against the bytes
+/// the file can still hold before anything is allocated for it.
+pub fn read_file_with(
+    path: &Path,
+    detail: Detail,
+    filter: &Filter,
+    on_damage: OnDamage,
     mut visit: impl FnMut(EpisodeRecord),
 ) -> Result<FileReport, DemoError> {
     let bytes = std::fs::read(path).map_err(|e| DemoError::io(path, e))?;
+    let partial = path.to_string_lossy().ends_with(PARTIAL_SUFFIX);
+    let strict = !partial && on_damage == OnDamage::Fail;
     let mut report = FileReport {
         path: path.into(),
         episodes: 0,
         indices: Vec::new(),
+        fingerprints: Vec::new(),
         incomplete_messages: 0,
         stopped: None,
+        skipped_bytes: 0,
+        metadata: BTreeMap::new(),
     };
-    if !bytes.starts_with(mcap::MAGIC) {
-        if mcap::MAGIC.starts_with(&bytes) && is_demo_name(path) {
-            report.stopped = Some("cut before the MCAP header".into());
-            return Ok(report);
+    if !bytes.starts_with(MAGIC) {
+        if !(MAGIC.starts_with(&bytes) && is_demo_name(path)) {
+            return Err(DemoError::NotMcap { path: path.into() });
         }
-        return Err(DemoError::NotMcap { path: path.into() });
+        let problem = "cut before the end of the MCAP magic".to_string();
+        if strict {
+            return Err(DemoError::Damaged {
+                path: path.into(),
+                offset: 0,
+                problem,
+            });
+        }
+        report.stopped = Some(problem);
+        report.skipped_bytes = bytes.len() as u64;
+        return Ok(report);
     }
-    let mut stream = RawMessageStream::new(&bytes).map_err(|e| DemoError::mcap(path, e))?;
     let mut kinds: HashMap<u16, Kind> = HashMap::new();
     let mut pending: HashMap<u64, Pending> = HashMap::new();
+    let mut demo_channels = false;
     let full = detail == Detail::Full;
-    loop {
-        let msg = match stream.next() {
-            None => break,
-            Some(Ok(m)) => m,
-            Some(Err(e)) => {
-                report.stopped = Some(e.to_string());
-                break;
-            }
-        };
-        let id = msg.header.channel_id;
-        let kind = match kinds.get(&id) {
-            Some(&k) => k,
-            None => {
-                let channel = stream.get_channel(id).ok_or_else(|| {
-                    DemoError::malformed(path, format!("message on unknown channel {id}"))
-                })?;
-                let k = match channel.topic.as_str() {
+    let walked = walk(&bytes, |event| -> Result<(), DemoError> {
+        match event {
+            Event::Channel {
+                id,
+                topic,
+                metadata,
+            } => {
+                let k = match topic.as_str() {
                     EPISODE_TOPIC => Kind::Episode,
                     STEP_TOPIC => Kind::Step,
                     _ => Kind::Other,
                 };
                 if !matches!(k, Kind::Other) {
-                    match channel.metadata.get(VERSION_KEY) {
-                        Some(v) if v == &SCHEMA_VERSION.to_string() => {}
-                        Some(v) => {
-                            return Err(DemoError::UnknownSchemaVersion {
-                                path: path.into(),
-                                found: v.clone(),
-                                supported: SCHEMA_VERSION,
-                            });
-                        }
-                        None => {
-                            return Err(DemoError::malformed(
-                                path,
-                                format!("channel {} has no {VERSION_KEY}", channel.topic),
-                            ));
-                        }
-                    }
+                    check_version(path, &topic, &metadata)?;
+                    demo_channels = true;
                 }
                 kinds.insert(id, k);
-                k
             }
-        };
-        match kind {
-            Kind::Other => {}
-            Kind::Episode => {
-                let header =
-                    EpisodeHeader::decode(&msg.data).map_err(|p| DemoError::malformed(path, p))?;
-                let keep = filter.accepts(&header);
-                let p = Pending {
-                    keep,
-                    seen: 0,
-                    steps: Vec::with_capacity(if keep {
-                        header.steps as usize * header.agents()
-                    } else {
-                        0
-                    }),
-                    header,
-                };
-                let index = p.header.index;
-                if p.header.steps == 0 || p.header.agents() == 0 {
-                    if let Some(done) = complete(path, p, &mut report)? {
-                        visit(done);
-                    }
-                } else if let Some(old) = pending.insert(index, p) {
-                    report.incomplete_messages += old.seen + 1;
+            Event::Metadata { name, metadata } => {
+                if name == METADATA_NAME {
+                    report.metadata = metadata;
                 }
             }
-            Kind::Step => {
-                let episode = msg
-                    .data
-                    .get(..8)
-                    .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
-                    .ok_or_else(|| DemoError::malformed(path, "step: record too short"))?;
-                let Some(p) = pending.get_mut(&episode) else {
-                    return Err(DemoError::malformed(
+            Event::Message {
+                channel,
+                data,
+                offset,
+                capacity_after,
+            } => {
+                let kind = *kinds.get(&channel).ok_or_else(|| {
+                    DemoError::malformed(
                         path,
-                        format!("step of episode {episode} before its header"),
-                    ));
-                };
-                let step = StepRecord::decode(&msg.data, full && p.keep)
-                    .map_err(|e| DemoError::malformed(path, e))?;
-                p.seen += 1;
-                if p.keep {
-                    p.steps.push(step);
-                }
-                if p.seen == p.header.steps as usize * p.header.agents() {
-                    let p = pending.remove(&episode).expect("present");
-                    if let Some(done) = complete(path, p, &mut report)? {
-                        visit(done);
+                        format!("byte {offset}: message on unknown channel {channel}"),
+                    )
+                })?;
+                let at = |p: String| DemoError::malformed(path, format!("byte {offset}: {p}"));
+                match kind {
+                    Kind::Other => {}
+                    Kind::Episode => {
+                        let header = EpisodeHeader::decode(data).map_err(at)?;
+                        let messages = u64::from(header.steps) * header.agents() as u64;
+                        if on_damage == OnDamage::Fail
+                            && messages.saturating_mul(MIN_STEP_RECORD) > capacity_after
+                        {
+                            return Err(at(format!(
+                                "episode {} claims {} steps of {} agents ({messages} step \
+                                 messages), more than the {capacity_after} bytes left in the file \
+                                 can hold",
+                                header.index,
+                                header.steps,
+                                header.agents()
+                            )));
+                        }
+                        let keep = filter.accepts(&header);
+                        let reserve =
+                            messages.min(capacity_after / MIN_STEP_RECORD).min(1 << 12) as usize;
+                        let p = Pending {
+                            keep,
+                            seen: 0,
+                            offset,
+                            fingerprint: fingerprint(data),
+                            steps: Vec::with_capacity(if keep { reserve } else { 0 }),
+                            header,
+                        };
+                        let index = p.header.index;
+                        if messages == 0 {
+                            if let Some(done) = complete(path, p, &mut report)? {
+                                visit(done);
+                            }
+                        } else if let Some(old) = pending.insert(index, p) {
+                            report.incomplete_messages += old.seen + 1;
+                        }
+                    }
+                    Kind::Step => {
+                        let episode = data
+                            .get(..8)
+                            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+                            .ok_or_else(|| at("step: record too short".into()))?;
+                        let Some(p) = pending.get_mut(&episode) else {
+                            return Err(at(format!("step of episode {episode} before its header")));
+                        };
+                        let step = StepRecord::decode(data, full && p.keep).map_err(at)?;
+                        p.seen += 1;
+                        p.fingerprint = p
+                            .fingerprint
+                            .wrapping_add(mix(fingerprint(&data[..STEP_FIXED.min(data.len())])));
+                        if p.keep {
+                            p.steps.push(step);
+                        }
+                        if p.seen as u64 == u64::from(p.header.steps) * p.header.agents() as u64 {
+                            let p = pending.remove(&episode).expect("present");
+                            if let Some(done) = complete(path, p, &mut report)? {
+                                visit(done);
+                            }
+                        }
                     }
                 }
             }
         }
+        Ok(())
+    })?;
+    if let Some(damage) = walked.damage {
+        if strict {
+            return Err(DemoError::Damaged {
+                path: path.into(),
+                offset: damage.offset,
+                problem: damage.problem,
+            });
+        }
+        report.stopped = Some(format!("byte {}: {}", damage.offset, damage.problem));
+        report.skipped_bytes = walked.skipped_bytes;
+    } else if !demo_channels {
+        return Err(DemoError::Foreign { path: path.into() });
+    }
+    if strict && let Some(p) = pending.values().min_by_key(|p| p.offset) {
+        return Err(DemoError::Damaged {
+            path: path.into(),
+            offset: p.offset,
+            problem: format!(
+                "episode {} holds {} of its {} step messages",
+                p.header.index,
+                p.seen,
+                u64::from(p.header.steps) * p.header.agents() as u64
+            ),
+        });
     }
     report.incomplete_messages += pending.values().map(|p| p.seen + 1).sum::<usize>();
     Ok(report)
+}
+
+/// A channel of the demonstration topics must carry the schema version this reader knows.
+fn check_version(
+    path: &Path,
+    topic: &str,
+    metadata: &BTreeMap<String, String>,
+) -> Result<(), DemoError> {
+    match metadata.get(VERSION_KEY) {
+        Some(v) if v == &SCHEMA_VERSION.to_string() => Ok(()),
+        Some(v) => Err(DemoError::UnknownSchemaVersion {
+            path: path.into(),
+            found: v.clone(),
+            supported: SCHEMA_VERSION,
+        }),
+        None => Err(DemoError::malformed(
+            path,
+            format!("channel {topic} has no {VERSION_KEY}"),
+        )),
+    }
+}
+
+/// FNV-1a of `bytes`.
+fn fingerprint(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// SplitMix64's finaliser, so that summing step fingerprints does not cancel.
+fn mix(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
 }
 
 /// Checks a pending episode; returns it when it is complete and kept.
@@ -264,10 +388,6 @@ fn complete(
     report: &mut FileReport,
 ) -> Result<Option<EpisodeRecord>, DemoError> {
     let agents = p.header.agents();
-    let expected = p.header.steps as usize * agents;
-    if p.seen != expected {
-        return Ok(None);
-    }
     if p.keep {
         p.steps.sort_by_key(|s| (s.t, s.agent));
         for (k, s) in p.steps.iter().enumerate() {
@@ -285,6 +405,7 @@ fn complete(
     }
     report.episodes += 1;
     report.indices.push(p.header.index);
+    report.fingerprints.push(p.fingerprint);
     Ok(p.keep.then_some(EpisodeRecord {
         header: p.header,
         steps: p.steps,
@@ -330,14 +451,27 @@ impl Dataset {
         detail: Detail,
         filter: &Filter,
     ) -> Result<Self, DemoError> {
+        Self::load_files_with(files, detail, filter, OnDamage::Fail)
+    }
+
+    /// [`Self::load_files`], with `on_damage` for finished files that are damaged. Two files
+    /// that hold different episodes under one index (two datasets copied into one folder) are
+    /// an error naming both.
+    pub fn load_files_with(
+        files: &[PathBuf],
+        detail: Detail,
+        filter: &Filter,
+        on_damage: OnDamage,
+    ) -> Result<Self, DemoError> {
         let parts: Vec<(FileReport, Vec<EpisodeRecord>)> = files
             .par_iter()
             .map(|path| {
                 let mut episodes = Vec::new();
-                let report = read_file(path, detail, filter, |e| episodes.push(e))?;
+                let report = read_file_with(path, detail, filter, on_damage, |e| episodes.push(e))?;
                 Ok((report, episodes))
             })
             .collect::<Result<_, DemoError>>()?;
+        check_collisions(parts.iter().map(|(r, _)| r))?;
         let mut seen = HashSet::new();
         let mut out = Self::default();
         for (report, episodes) in parts {
@@ -356,4 +490,30 @@ impl Dataset {
     pub fn steps(&self) -> usize {
         self.episodes.iter().map(|e| e.steps.len()).sum()
     }
+}
+
+/// Refuses two files that hold different episodes under one index (the same episode written
+/// twice, by a resumed or repeated shard, is fine).
+pub fn check_collisions<'a>(
+    reports: impl IntoIterator<Item = &'a FileReport>,
+) -> Result<(), DemoError> {
+    let mut first: HashMap<u64, (u64, &'a Path)> = HashMap::new();
+    for r in reports {
+        for (&index, &print) in r.indices.iter().zip(&r.fingerprints) {
+            match first.get(&index) {
+                Some(&(p, other)) if p != print => {
+                    return Err(DemoError::Collision {
+                        index,
+                        first: other.to_path_buf(),
+                        second: r.path.clone(),
+                    });
+                }
+                Some(_) => {}
+                None => {
+                    first.insert(index, (print, &r.path));
+                }
+            }
+        }
+    }
+    Ok(())
 }

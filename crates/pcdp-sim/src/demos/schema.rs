@@ -177,6 +177,13 @@ impl EpisodeHeader {
         };
         let planner = r.u8()?;
         let agents = r.u16()? as usize;
+        // Start cells and travel (16 bytes per agent) and 17 fixed bytes must follow.
+        if r.rest() < agents * 16 + 17 {
+            return Err(format!(
+                "episode header: claims {agents} agents but only {} bytes remain",
+                r.rest()
+            ));
+        }
         let mut start_cells = Vec::with_capacity(agents);
         for _ in 0..agents {
             start_cells.push([r.i32()?, r.i32()?]);
