@@ -33,6 +33,7 @@ from .methods import (
     model_path,
     run_diffusion_episode,
 )
+from .pipes import quiet_broken_pipe
 
 #: ``--sampler`` values: DDIM with few steps (fast) or the paper's DDPM-100.
 SAMPLERS = {"ddim": "ddim", "ddpm": "ddpm"}
@@ -51,12 +52,15 @@ _POLICIES: dict[str, Any] = {}
 _SETTINGS: dict[str, Any] = {}
 
 
-def init_worker(models: dict[str, str], sampler: tuple[str, int], threads: int) -> None:
-    """Sets up a worker process: torch threads and the model files and sampler of its tasks."""
+def init_worker(
+    models: dict[str, str], sampler: tuple[str, int], threads: int, compile: bool = False
+) -> None:
+    """Sets up a worker process: torch threads, the model files and sampler of its tasks, and
+    whether its policies compile their denoising step."""
     import torch
 
     torch.set_num_threads(threads)
-    _SETTINGS.update(models=models, sampler=sampler)
+    _SETTINGS.update(models=models, sampler=sampler, compile=compile)
 
 
 def _policy(model: str):
@@ -66,7 +70,9 @@ def _policy(model: str):
     if model not in _POLICIES:
         network, _ = load_checkpoint(_SETTINGS["models"][model])
         method, steps = _SETTINGS["sampler"]
-        _POLICIES[model] = Policy(network, method=method, steps=steps)
+        _POLICIES[model] = Policy(
+            network, method=method, steps=steps, compile=_SETTINGS.get("compile", False)
+        )
     return _POLICIES[model]
 
 
@@ -163,6 +169,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "collisions, near misses, blocked hops)",
     )
     p.add_argument("--workers", type=int, default=2, help="processes for the diffusion episodes")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads per worker")
+    p.add_argument(
+        "--compile", action="store_true", help="torch.compile the denoising step (faster decisions)"
+    )
     p.add_argument(
         "--ray",
         metavar="ADDRESS",
@@ -175,6 +185,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+@quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-eval``: runs the pending episodes of the table and prints it; returns the exit status."""
     from . import _core
@@ -244,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     bar = tqdm(total=len(pending), disable=args.quiet, unit="episode", dynamic_ncols=True)
     classical = [(m, k, ev.spec(m)) for m, k in pending if k not in DIFFUSION_METHODS]
     tasks = [(m, k, ev.spec(m)) for m, k in pending if k in DIFFUSION_METHODS]
-    init = (models, args.sampler, 1)
+    init = (models, args.sampler, args.threads, args.compile)
     if args.ray is not None:
         from .cluster import ClusterError, connect, run_episodes
 

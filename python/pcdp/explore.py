@@ -26,6 +26,7 @@ import torch
 
 from .checkpoint import load_checkpoint
 from .methods import DIFFUSION_METHODS, model_path, run_diffusion_episode
+from .pipes import quiet_broken_pipe
 from .policy import RECOMMENDED_DDIM_STEPS, Policy
 
 #: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
@@ -71,6 +72,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--physics", action="store_true", help="drive every hop with mecanum robots under rapier")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument(
+        "--compile", action="store_true", help="torch.compile the denoising step (faster decisions)"
+    )
     return p.parse_args(argv)
 
 
@@ -87,7 +91,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     method = DIFFUSION_METHODS[args.method]
     if method.proposer == "planner" and not network.config.condition_on_planner:
         raise ValueError(f"{checkpoint}: not planner-conditioned, {args.method} needs planner ids")
-    policy = Policy(network, method=args.sampler, steps=args.steps)
+    policy = Policy(network, method=args.sampler, steps=args.steps, compile=args.compile)
     m = _core.Map.load(args.map) if args.map else _core.Map.generate(args.size_m, args.generate)
     episode = _core.Episode(
         m, agents=args.agents, seed=args.seed, max_steps=args.max_steps, physics=args.physics
@@ -117,6 +121,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+@quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-explore``: one episode with a method beside a classical planner; prints both metrics as JSON."""
     args = parse_args(argv)
@@ -125,10 +130,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (OSError, ValueError) as e:
         print(f"pcdp-explore: {e}", file=sys.stderr)
         return 2
-    try:
-        print(json.dumps(result, indent=2))
-    except BrokenPipeError:
-        sys.stderr.close()
+    print(json.dumps(result, indent=2))
     return 0
 
 

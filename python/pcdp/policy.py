@@ -1,7 +1,8 @@
 """The policy API: K candidate trajectories per agent from one observation each.
 
-Each agent's two frames are encoded once; their node states are pooled once per candidate's
-planner id (with ``planner_pooling``, else once and repeated K times), and every denoising step
+Each agent's two frames are encoded once (the previous frame, which the last decision encoded as
+its current frame, comes from :class:`FrameCache`); their node states are pooled once per
+candidate's planner id (with ``planner_pooling``, else once and repeated K times), and every denoising step
 runs one batched pass over all ``A x K`` candidates, with the memory's attention keys and values
 projected once per decision (:meth:`pcdp.model.denoiser.Denoiser.forward_cached`).
 
@@ -28,9 +29,52 @@ import torch
 from .actions import decode_actions, repair_current_step
 from .diffusion import NUM_TRAIN_TIMESTEPS, make_scheduler, sample
 from .model import PolicyNetwork
+from .model.encoder import EncodedNodes
 
 #: DDIM step count recommended for fast decisions (quality close to DDPM-100 at a tenth of the cost).
 RECOMMENDED_DDIM_STEPS = 10
+
+
+class FrameCache:
+    """The node states of the last decision's current frames, reused when the next decision's
+    previous frames are the same observation (as ``pcdp._core.Episode.observe`` hands them on).
+
+    A hit needs the same frames exactly: equal features, neighbours and current node of every
+    agent, and only padding beyond the cached node count.
+    """
+
+    def __init__(self) -> None:
+        self.frame: tuple[torch.Tensor, ...] | None = None
+        self.encoded: EncodedNodes | None = None
+
+    def lookup(self, features, node_mask, neighbours, current) -> EncodedNodes | None:
+        """The cached node states padded to this frame's node count, or None (a miss)."""
+        if self.frame is None or self.encoded is None:
+            return None
+        f0, m0, nb0, c0 = self.frame
+        b, n0 = m0.shape
+        if features.shape[0] != b or features.shape[1] < n0 or bool(node_mask[:, n0:].any()):
+            return None
+        same = (
+            torch.equal(current, c0)
+            and torch.equal(node_mask[:, :n0], m0)
+            and torch.equal(features[:, :n0], f0)
+            and torch.equal(neighbours[:, :n0], nb0)
+        )
+        if not same:
+            return None
+        pad = features.shape[1] - n0
+        e = self.encoded
+        return EncodedNodes(
+            torch.nn.functional.pad(e.nodes, (0, 0, 0, pad)),
+            torch.nn.functional.pad(e.padding, (0, pad), value=True),
+            e.current,
+        )
+
+    def store(self, features, node_mask, neighbours, current, encoded: EncodedNodes) -> None:
+        """Remembers one frame per agent (tensors ``[B, N, ...]``) and its node states."""
+        self.frame = (features, node_mask, neighbours, current)
+        self.encoded = encoded
 
 
 class Policy:
@@ -38,11 +82,45 @@ class Policy:
     ``steps`` steps."""
 
     def __init__(
-        self, network: PolicyNetwork, method: str = "ddpm", steps: int = NUM_TRAIN_TIMESTEPS
+        self,
+        network: PolicyNetwork,
+        method: str = "ddpm",
+        steps: int = NUM_TRAIN_TIMESTEPS,
+        compile: bool = False,
     ) -> None:
+        """``compile``: ``torch.compile`` the cached denoising step (fused kernels; about 1.3x
+        faster decisions on CPU after a compilation of seconds to minutes per candidate count,
+        kept in torch's on-disk cache; needs a C++ compiler)."""
         self.network = network.eval()
         self.config = network.config
         self.scheduler = make_scheduler(method, steps, network.config.prediction)
+        self.frames = FrameCache()
+        step = network.denoiser.forward_cached
+        self.denoise_step = torch.compile(step, dynamic=False) if compile else step
+
+    def encode_nodes(self, obs) -> EncodedNodes:
+        """Node states of both frames of every agent; the previous frames come from
+        :class:`FrameCache` when the last decision encoded them."""
+        net = self.network
+        if obs.features.shape[1] != 2:
+            return net.encode_nodes(obs)
+        frames = [
+            tuple(v[:, t] for v in (obs.features, obs.node_mask, obs.neighbours, obs.current)) for t in (0, 1)
+        ]
+        prev = self.frames.lookup(*frames[0])
+        if prev is None:
+            both = net.encode_nodes(obs)
+            now = EncodedNodes(both.nodes[:, 1:], both.padding[:, 1:], both.current[:, 1:])
+        else:
+            f, m, nb, c = frames[1]
+            now = net.encoder.encode_nodes(f[:, None], m[:, None], nb[:, None], c[:, None])
+            both = EncodedNodes(
+                torch.cat([prev.nodes, now.nodes], 1),
+                torch.cat([prev.padding, now.padding], 1),
+                torch.cat([prev.current, now.current], 1),
+            )
+        self.frames.store(*frames[1], now)
+        return both
 
     @property
     def device(self) -> torch.device:
@@ -61,7 +139,7 @@ class Policy:
         shape = (a * k, self.config.pred_horizon, self.config.action_dim)
 
         def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-            return self.network.denoiser.forward_cached(x, t, cache)
+            return self.denoise_step(x, t, cache)
 
         x = sample(eps, shape, self.scheduler, generator=generator, device=self.device)
         return x.view(a, k, self.config.pred_horizon, self.config.action_dim)
@@ -71,7 +149,7 @@ class Policy:
         agents' frames encoded once, pooled per planner id (with ``planner_pooling``, else once)."""
         k = planner.shape[1]
         ids = planner.reshape(-1)
-        nodes = self.network.encode_nodes(obs)
+        nodes = self.encode_nodes(obs)
         if self.network.pool_query is None:
             z = self.network.pool(nodes, None).repeat_interleave(k, dim=0)
         else:

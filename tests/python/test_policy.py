@@ -1,5 +1,6 @@
 from dataclasses import replace
 
+import numpy as np
 import pytest
 import torch
 
@@ -7,7 +8,7 @@ from pcdp.actions import decode_actions, encode_actions, offset_index, valid_off
 from pcdp.data import BATCH_KEYS, Batch, synthetic_batch
 from pcdp.diffusion import diffusion_loss, make_scheduler, sample
 from pcdp.model import PolicyNetwork
-from pcdp.policy import Policy
+from pcdp.policy import FrameCache, Policy
 
 
 def test_pcdp_candidates_one_per_planner(tiny_config):
@@ -62,6 +63,32 @@ def test_cached_denoiser_matches_the_module_path(tiny_config, planner_pooling):
             expect = net.predict_noise(x, torch.full((6,), t), memory)
             got = net.denoiser.forward_cached(x, torch.tensor(t), cache)
             torch.testing.assert_close(got, expect, rtol=1e-5, atol=1e-5)
+
+
+def test_frame_cache_reuses_the_last_current_frames_exactly(tiny_config):
+    """In closed loop the previous frames come from the cache and the memory is what encoding both
+    frames gives; a batch whose previous frames are not the last current frames is encoded afresh."""
+    from pcdp import _core
+
+    net = PolicyNetwork(tiny_config).eval()
+    cached, fresh = Policy(net, "ddim", 2), Policy(net, "ddim", 2)
+    episode = _core.Episode(_core.Map.generate(60.0, 1), agents=3, seed=0)
+    ids = torch.arange(8).expand(3, -1)
+    hits = 0
+    for _ in range(6):
+        obs = Batch.from_numpy(episode.observe()).observation()
+        frame0 = (obs.features[:, 0], obs.node_mask[:, 0], obs.neighbours[:, 0], obs.current[:, 0])
+        hits += cached.frames.lookup(*frame0) is not None
+        with torch.no_grad():
+            got = cached.candidate_memory(obs, ids)
+            fresh.frames = FrameCache()
+            expect = fresh.candidate_memory(obs, ids)
+        assert torch.equal(got, expect)
+        episode.step_actions(np.array([[1, 0]] * 3, dtype=np.int64))
+    assert hits == 5  # every decision but the first
+    other = synthetic_batch(3, num_nodes=25, seed=0).observation()
+    frame0 = (other.features[:, 0], other.node_mask[:, 0], other.neighbours[:, 0], other.current[:, 0])
+    assert cached.frames.lookup(*frame0) is None
 
 
 def test_dare_candidates_unconditioned(tiny_config):

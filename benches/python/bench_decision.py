@@ -1,0 +1,99 @@
+"""Time per decision of a diffusion policy in closed loop: 4 agents x 8 candidates on a real episode.
+
+    .venv/bin/python benches/python/bench_decision.py [--model models/pcdp-cpu.safetensors]
+        [--threads 1] [--decisions 60] [--samplers ddim:10 ddpm:100] [--compile]
+
+The shipped PCDP model drives a 4-agent episode on generated 140 m map 0 (one candidate per
+planner id, exhaustive selection with the frontier-gain score); a decision is the observation,
+its tensors and the sampling of all 32 candidates (the selection, ~1 ms in Rust, is not
+included). Each sampler runs the same decisions twice in the same process: with the frame cache
+(:class:`pcdp.policy.FrameCache`, the previous frames' node states from the last decision) and
+without it, which is the baseline of the ratios; with ``--compile`` also with the compiled
+denoising step (``Policy(compile=True)``; compiled once before timing). Reports the mean, median
+and p95 per decision in ms and the mean node count per frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from pcdp import _core
+from pcdp.checkpoint import load_checkpoint
+from pcdp.data import Batch
+from pcdp.methods import model_path
+from pcdp.policy import FrameCache, Policy
+
+
+def run(
+    policy: Policy, decisions: int, size_m: float, map_seed: int, cache: bool
+) -> tuple[list[float], list[int]]:
+    """Decision times (s) and node counts over the first ``decisions`` decisions of the episode."""
+    episode = _core.Episode(_core.Map.generate(size_m, map_seed), agents=4, seed=0)
+    generator = torch.Generator().manual_seed(0)
+    policy.frames = FrameCache()
+    times, nodes = [], []
+    while not episode.finished and len(times) < decisions:
+        if not cache:
+            policy.frames = FrameCache()
+        t0 = time.perf_counter()
+        obs = Batch.from_numpy(episode.observe()).observation()
+        candidates = policy.planner_candidates(obs, generator=generator).numpy().astype(np.int64)
+        times.append(time.perf_counter() - t0)
+        nodes.append(int(obs.node_mask.sum(-1).float().mean()))
+        episode.step_candidates(candidates, selector="exhaustive", score="frontier_gain")
+    return times, nodes
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--model", default=str(model_path("pcdp")))
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--decisions", type=int, default=60)
+    p.add_argument("--ddpm-decisions", type=int, default=12, help="decisions for DDPM samplers (slow)")
+    p.add_argument("--size-m", type=float, default=140.0)
+    p.add_argument("--map-seed", type=int, default=0)
+    p.add_argument("--samplers", nargs="+", default=["ddim:10", "ddpm:100"])
+    p.add_argument("--compile", action="store_true", help="also time the compiled denoising step")
+    args = p.parse_args()
+    torch.set_num_threads(args.threads)
+    network, _ = load_checkpoint(args.model)
+    print(f"{args.model}; threads {args.threads}; 4 agents x 8 candidates; generated {args.size_m:g} m map")
+    print("| sampler | frame cache | decisions | nodes per frame | mean (ms) | median (ms) | p95 (ms) |")
+    print("|---|---|---|---|---|---|---|")
+    for spec in args.samplers:
+        method, steps = spec.split(":")
+        n = args.ddpm_decisions if method == "ddpm" else args.decisions
+        variants = [("eager", False, False), ("eager", True, False)]
+        if args.compile:
+            variants.append(("compiled", True, True))
+        means = {}
+        for label, cache, compiled in variants:
+            policy = Policy(network, method=method, steps=int(steps), compile=compiled)
+            if compiled:  # compile (or load from torch's cache) before timing
+                t0 = time.perf_counter()
+                run(policy, 1, args.size_m, args.map_seed, cache)
+                print(f"compilation (or cache load): {time.perf_counter() - t0:.1f} s")
+            times, nodes = run(policy, n, args.size_m, args.map_seed, cache)
+            ms = [t * 1e3 for t in times]
+            means[label, cache] = statistics.fmean(ms)
+            p95 = float(np.percentile(ms, 95))
+            print(
+                f"| {spec} {label} | {'on' if cache else 'off'} | {len(ms)} | {statistics.fmean(nodes):.0f} "
+                f"| {means[label, cache]:.1f} | {statistics.median(ms):.1f} | {p95:.1f} |"
+            )
+        base = means["eager", False]
+        print(
+            f"{spec}: against eager without the frame cache: "
+            + ", ".join(
+                f"{label} cache {'on' if c else 'off'} {base / m:.2f}x" for (label, c), m in means.items()
+            )
+        )
+
+
+if __name__ == "__main__":
+    main()
