@@ -5,8 +5,13 @@ use std::path::{Path, PathBuf};
 
 use crate::bench_rerank::{StageResult, bench_rerank};
 use crate::bench_step::{StageTimes, bench_step};
+use crate::bounds::{
+    MAX_AGENTS, MAX_CANDIDATES, MAX_GROUP, MAX_MAPS, MAX_REPEATS, MAX_STEPS, MAX_THREADS, in_range,
+    in_range_usize,
+};
 use crate::episode_log::EpisodeLog;
 use crate::map_info::map_info;
+use crate::output::{EXIT_BROKEN_PIPE, is_broken_pipe, out, outln};
 use crate::physics::PhysicsConfig;
 use crate::planners::{PLANNER_NAMES, planner_by_name};
 use crate::{Episode, EpisodeConfig};
@@ -40,13 +45,13 @@ enum Command {
         #[arg(long, default_value = "nearest")]
         planner: String,
         /// Number of agents.
-        #[arg(long, default_value_t = 4)]
+        #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, MAX_AGENTS>)]
         agents: usize,
         /// Episode seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Decision limit (default: 128 on 100 m maps, 256 on larger ones).
-        #[arg(long)]
+        #[arg(long, value_parser = in_range_usize::<1, MAX_STEPS>)]
         max_steps: Option<usize>,
         /// Execute every hop with mecanum robots under rapier physics.
         #[arg(long)]
@@ -115,9 +120,9 @@ fn two_robots(args: TwoRobotsArgs) -> Result<()> {
         }
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&runs)?);
+        outln!("{}", serde_json::to_string_pretty(&runs)?)?;
     } else {
-        print!("{}", markdown(&runs));
+        out!("{}", markdown(&runs))?;
     }
     Ok(())
 }
@@ -143,7 +148,7 @@ struct SafetyArgs {
     #[arg(long, default_value_t = 1.5)]
     safety_m: f64,
     /// Decision limit per episode (default: the episode's).
-    #[arg(long)]
+    #[arg(long, value_parser = in_range_usize::<1, MAX_STEPS>)]
     max_steps: Option<usize>,
     /// Print JSON.
     #[arg(long)]
@@ -177,9 +182,9 @@ fn safety(args: SafetyArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let rows = run_safety_study(&config)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?)?;
     } else {
-        print!("{}", markdown(&config, &rows));
+        out!("{}", markdown(&config, &rows))?;
     }
     eprintln!(
         "{} episodes in {:.1} s",
@@ -201,19 +206,19 @@ struct EvalArgs {
     #[arg(long, value_delimiter = ',', required = true)]
     methods: Vec<String>,
     /// Agents per episode.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, MAX_AGENTS>)]
     agents: usize,
     /// Evaluation seed S: episode seeds derive from (S, map index); generated maps use S + index.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Decision limit per episode (default: the episode's).
-    #[arg(long)]
+    #[arg(long, value_parser = in_range_usize::<1, MAX_STEPS>)]
     max_steps: Option<usize>,
     /// Output folder; a re-run with the same arguments resumes what is in it.
     #[arg(long)]
     out: PathBuf,
     /// Worker threads (default: one per core).
-    #[arg(long)]
+    #[arg(long, value_parser = in_range_usize::<1, MAX_THREADS>)]
     threads: Option<usize>,
     /// Execute every hop with mecanum robots under rapier physics (adds the physics columns).
     #[arg(long)]
@@ -231,7 +236,7 @@ struct EvalMaps {
     #[arg(long)]
     maps: Option<PathBuf>,
     /// Generate N maps instead, from seeds S, S+1, ..., S+N-1.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = in_range_usize::<1, MAX_MAPS>)]
     generate: Option<usize>,
 }
 
@@ -243,7 +248,7 @@ enum MapsCommand {
         #[arg(long, default_value_t = 140.0)]
         size_m: f64,
         /// Number of maps.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = in_range::<1, MAX_MAPS>)]
         count: u64,
         /// Seed of the first map; map k uses seed + k.
         #[arg(long, default_value_t = 0)]
@@ -307,7 +312,7 @@ enum BenchCommand {
         #[command(flatten)]
         source: MapSource,
         /// Decision limit.
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, default_value_t = 1000, value_parser = in_range_usize::<1, MAX_STEPS>)]
         max_steps: usize,
         /// Print JSON.
         #[arg(long)]
@@ -322,10 +327,10 @@ enum BenchCommand {
         #[arg(long, default_value = "nearest")]
         planner: String,
         /// Robots.
-        #[arg(long, default_value_t = 4)]
+        #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, MAX_AGENTS>)]
         agents: usize,
         /// Decision limit.
-        #[arg(long, default_value_t = 60)]
+        #[arg(long, default_value_t = 60, value_parser = in_range_usize::<1, MAX_STEPS>)]
         max_steps: usize,
         /// Print JSON.
         #[arg(long)]
@@ -334,16 +339,16 @@ enum BenchCommand {
     /// Time joint candidate selection for one coordination group on realistic candidates.
     Rerank {
         /// Agents in the group.
-        #[arg(long, default_value_t = 4)]
+        #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, MAX_GROUP>)]
         agents: usize,
         /// Candidates per agent.
-        #[arg(long, default_value_t = 8)]
+        #[arg(long, default_value_t = 8, value_parser = in_range_usize::<1, MAX_CANDIDATES>)]
         k: usize,
         /// Seed of the map and the candidates.
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Timings per stage (median reported).
-        #[arg(long, default_value_t = 51)]
+        #[arg(long, default_value_t = 51, value_parser = in_range_usize::<1, MAX_REPEATS>)]
         repeats: usize,
         /// Print JSON.
         #[arg(long)]
@@ -358,7 +363,8 @@ fn generate(size_m: f64, seed: u64) -> Result<MapFile> {
 
 /// Runs `pcdp` with `args` (the program name first) and returns its exit status: 0 on
 /// success and for `--help`/`--version`, 2 for a bad command line, 1 when the command fails
-/// (the error is printed to stderr).
+/// (the error is printed to stderr), [`EXIT_BROKEN_PIPE`] without a message when stdout was
+/// closed before everything was written.
 pub fn main_with<I, T>(args: I) -> u8
 where
     I: IntoIterator<Item = T>,
@@ -373,6 +379,8 @@ where
     };
     match run(cli) {
         Ok(()) => 0,
+        // Stdout was closed (`pcdp … | head`): stop quietly, as Unix tools do.
+        Err(e) if is_broken_pipe(&e) => EXIT_BROKEN_PIPE,
         Err(e) => {
             eprintln!("error: {e:#}");
             1
@@ -413,7 +421,7 @@ fn run(cli: Cli) -> Result<()> {
             for (k, path) in (0..count).zip(&paths) {
                 generate(size_m, seed + k)?.write(path)?;
             }
-            println!("wrote {count} maps of {size_m} m to {}", out.display());
+            outln!("wrote {count} maps of {size_m} m to {}", out.display())?;
         }
         Command::Maps {
             command: MapsCommand::Info { map, json },
@@ -472,34 +480,39 @@ fn run(cli: Cli) -> Result<()> {
                     fields.insert("seed".into(), seed.into());
                     fields.insert("map".into(), source.describe().into());
                 }
-                println!("{}", serde_json::to_string_pretty(&value)?);
+                outln!("{}", serde_json::to_string_pretty(&value)?)?;
             } else {
                 let travel: Vec<String> = m.travel_m.iter().map(|t| format!("{t:.1}")).collect();
-                println!("planner {planner}, {agents} agents, seed {seed}");
-                println!(
+                outln!("planner {planner}, {agents} agents, seed {seed}")?;
+                outln!(
                     "success {}  explored {:.4}  steps {}",
-                    m.success, m.explored_rate, m.steps
-                );
-                println!(
+                    m.success,
+                    m.explored_rate,
+                    m.steps
+                )?;
+                outln!(
                     "D_max {:.1} m  D_sum {:.1} m  D_imbalance {:.1} m",
-                    m.d_max, m.d_sum, m.d_imbalance
-                );
-                println!("travel per agent [{}] m", travel.join(", "));
+                    m.d_max,
+                    m.d_sum,
+                    m.d_imbalance
+                )?;
+                outln!("travel per agent [{}] m", travel.join(", "))?;
                 let at90 = m
                     .d_max_at_90
                     .map_or("never".to_string(), |d| format!("{d:.1} m"));
-                println!(
+                outln!(
                     "D_max at 90% explored {at90}  overlap ratio {:.3}",
                     m.overlap_ratio
-                );
-                println!(
+                )?;
+                outln!(
                     "wall {:.3} s  planning {:.3} ms per step",
-                    m.wall_s, m.plan_ms_per_step
-                );
+                    m.wall_s,
+                    m.plan_ms_per_step
+                )?;
                 if let Some(ph) = &m.physics {
                     let driven: Vec<String> =
                         ph.driven_m.iter().map(|d| format!("{d:.1}")).collect();
-                    println!(
+                    outln!(
                         "physics: makespan {:.1} s  driven [{}] m  collisions {}  wall contacts {}  \
                          near misses {}  blocked hops {}",
                         ph.makespan_s,
@@ -508,7 +521,7 @@ fn run(cli: Cli) -> Result<()> {
                         ph.wall_contacts,
                         ph.near_misses,
                         ph.blocked_hops
-                    );
+                    )?;
                 }
             }
         }
@@ -524,12 +537,16 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let r = bench_physics(source.load()?, &planner, agents, max_steps)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
+                outln!("{}", serde_json::to_string_pretty(&r)?)?;
             } else {
-                println!(
+                outln!(
                     "{} robots, {} steps: {:.1} simulated s in {:.3} wall s driving, real-time factor {:.0}x",
-                    r.robots, r.steps, r.simulated_s, r.wall_s, r.real_time_factor
-                );
+                    r.robots,
+                    r.steps,
+                    r.simulated_s,
+                    r.wall_s,
+                    r.real_time_factor
+                )?;
             }
         }
         Command::Bench {
@@ -542,20 +559,24 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let r = bench_step(source.load()?, max_steps);
             if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
+                outln!("{}", serde_json::to_string_pretty(&r)?)?;
             } else {
                 let row = |name: &str, t: &StageTimes| {
-                    println!("{name:<14} {:>9.1} {:>9.1}", t.median_us, t.p95_us)
+                    outln!("{name:<14} {:>9.1} {:>9.1}", t.median_us, t.p95_us)
                 };
-                println!("{:<14} {:>9} {:>9}", "stage (us)", "median", "p95");
-                row("sense", &r.sense);
-                row("graph update", &r.graph_update);
-                row("observation", &r.observation);
-                row("total", &r.total);
-                println!(
+                outln!("{:<14} {:>9} {:>9}", "stage (us)", "median", "p95")?;
+                row("sense", &r.sense)?;
+                row("graph update", &r.graph_update)?;
+                row("observation", &r.observation)?;
+                row("total", &r.total)?;
+                outln!(
                     "steps {}  travel {:.1} m  explored {:.4}  complete {}  nodes {}",
-                    r.steps, r.travel_m, r.explored_rate, r.complete, r.nodes
-                );
+                    r.steps,
+                    r.travel_m,
+                    r.explored_rate,
+                    r.complete,
+                    r.nodes
+                )?;
             }
         }
         Command::Bench {
@@ -570,34 +591,37 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let r = bench_rerank(agents, k, seed, repeats)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
+                outln!("{}", serde_json::to_string_pretty(&r)?)?;
             } else {
-                println!(
+                outln!(
                     "group of {} agents, K = {} ({:.3e} combinations)",
-                    r.agents, r.k, r.combinations
-                );
-                println!("overlap table        {:>12.1} us", r.overlap_table_us);
+                    r.agents,
+                    r.k,
+                    r.combinations
+                )?;
+                outln!("overlap table        {:>12.1} us", r.overlap_table_us)?;
                 let row = |name: &str, s: &StageResult| {
                     let gap = s.gap.map_or("unknown".into(), |g| format!("{g:.4}"));
-                    println!(
+                    outln!(
                         "{name:<20} {:>12.1} us  score {:>10.4}  gap {gap}",
-                        s.median_us, s.score
-                    );
+                        s.median_us,
+                        s.score
+                    )
                 };
-                row("independent", &r.independent);
+                row("independent", &r.independent)?;
                 if let Some(s) = &r.exhaustive {
-                    row("exhaustive", s);
+                    row("exhaustive", s)?;
                 }
                 if let Some(s) = &r.branch_and_bound {
-                    row("branch and bound", s);
+                    row("branch and bound", s)?;
                 }
-                row("anytime", &r.anytime);
+                row("anytime", &r.anytime)?;
                 if let (Some(p), Some(x)) = (r.python_s, r.speedup_vs_python) {
                     let same = r.python_same_choice.unwrap_or(false);
-                    println!(
+                    outln!(
                         "plain Python         {:>12.1} us  ({x:.0}x slower than exhaustive; same choice: {same})",
                         p * 1e6
-                    );
+                    )?;
                 }
             }
         }
@@ -608,23 +632,28 @@ fn run(cli: Cli) -> Result<()> {
 fn print_info(path: &Path, json: bool) -> Result<()> {
     let info = map_info(&MapFile::read(path)?);
     if json {
-        println!("{}", serde_json::to_string_pretty(&info)?);
+        outln!("{}", serde_json::to_string_pretty(&info)?)?;
     } else {
-        println!("map            {}", path.display());
-        println!(
+        outln!("map            {}", path.display())?;
+        outln!(
             "size           {} x {} cells ({} x {} m)",
-            info.width_cells, info.height_cells, info.width_m, info.height_m
-        );
-        println!("start          ({}, {})", info.start[0], info.start[1]);
-        println!(
+            info.width_cells,
+            info.height_cells,
+            info.width_m,
+            info.height_m
+        )?;
+        outln!("start          ({}, {})", info.start[0], info.start[1])?;
+        outln!(
             "free cells     {} ({:.4} of the map)",
-            info.free_cells, info.free_fraction
-        );
-        println!("connected free {}", info.connected_free_cells);
-        println!(
+            info.free_cells,
+            info.free_fraction
+        )?;
+        outln!("connected free {}", info.connected_free_cells)?;
+        outln!(
             "lattice        {} nodes, {} edges",
-            info.lattice_nodes, info.lattice_edges
-        );
+            info.lattice_nodes,
+            info.lattice_edges
+        )?;
     }
     Ok(())
 }
@@ -654,7 +683,7 @@ fn eval(args: EvalArgs) -> Result<()> {
         external_methods: Vec::new(),
         physics: args.physics,
     })?;
-    print!("{}", markdown(&report.summary));
+    out!("{}", markdown(&report.summary))?;
     eprintln!(
         "ran {} episodes ({} already done) in {:.1} s; results in {}",
         report.ran,

@@ -4,6 +4,7 @@
 
 pub mod bench_rerank;
 pub mod bench_step;
+pub mod bounds;
 pub mod cli;
 pub mod demos;
 pub mod episode;
@@ -12,6 +13,7 @@ pub mod eval;
 pub mod gain;
 pub mod map_info;
 pub mod metrics;
+pub mod output;
 pub mod physics;
 pub mod planners;
 pub mod proposals;

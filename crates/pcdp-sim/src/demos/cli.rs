@@ -25,6 +25,11 @@ use super::schema::parse_planners;
 use super::stats::DatasetStats;
 use super::windows::build_windows;
 use super::writer::PARTIAL_SUFFIX;
+use crate::bounds::{
+    MAX_AGENTS, MAX_EPISODES_PER_PLANNER, MAX_MAPS, MAX_ROTATE_MB, MAX_STEPS, MAX_THREADS,
+    in_range, in_range_usize,
+};
+use crate::output::{out, outln};
 
 /// `pcdp demos`: generate a dataset, or inspect one.
 #[derive(Args, Debug)]
@@ -92,7 +97,7 @@ struct GenerateArgs {
     #[arg(long)]
     map_count: Option<usize>,
     /// Generate N maps instead (map k from generator seed SEED + k).
-    #[arg(long)]
+    #[arg(long, value_parser = in_range::<1, MAX_MAPS>)]
     generate: Option<u64>,
     /// Side in metres of generated maps.
     #[arg(long, default_value_t = 100.0)]
@@ -101,7 +106,7 @@ struct GenerateArgs {
     #[arg(long, default_value = "all")]
     planners: String,
     /// Episodes per planner.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 1000, value_parser = in_range::<1, MAX_EPISODES_PER_PLANNER>)]
     episodes_per_planner: u64,
     /// Run seed.
     #[arg(long, default_value_t = 0)]
@@ -116,21 +121,22 @@ struct GenerateArgs {
     #[arg(long)]
     resume: bool,
     /// Agents per episode.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = in_range_usize::<1, MAX_AGENTS>)]
     agents: usize,
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = in_range_usize::<1, MAX_THREADS>)]
     threads: Option<usize>,
     /// Decision limit per episode (see `DEMO_MAX_STEPS`).
-    #[arg(long, default_value_t = super::run::DEMO_MAX_STEPS)]
+    #[arg(long, default_value_t = super::run::DEMO_MAX_STEPS,
+        value_parser = in_range_usize::<1, MAX_STEPS>)]
     max_steps: usize,
     /// Rotate files at this many MB.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, value_parser = in_range::<1, MAX_ROTATE_MB>)]
     rotate_mb: u64,
 }
 
 /// Runs `pcdp demos …`, printing to stdout.
-pub fn run(args: DemosArgs) -> Result<(), DemoError> {
+pub fn run(args: DemosArgs) -> anyhow::Result<()> {
     match args.command {
         Some(DemosCommand::Stats {
             dir,
@@ -150,14 +156,14 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
             let secs = t.elapsed().as_secs_f64();
             if json {
                 let v = serde_json::to_string_pretty(&stats).expect("stats serialise");
-                println!("{v}");
+                outln!("{v}")?;
             } else {
-                print!("{stats}");
-                println!(
+                out!("{stats}")?;
+                outln!(
                     "{} files ({}), read in {secs:.2} s",
                     files.len(),
                     damage_note(&data)
-                );
+                )?;
             }
         }
         Some(DemosCommand::Windows {
@@ -188,13 +194,13 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
             let read_s = t.elapsed().as_secs_f64();
             let windows = build_windows(&data.episodes, include_failed);
             let total_s = t.elapsed().as_secs_f64();
-            println!(
+            outln!(
                 "{} windows from {} episodes ({} agent steps) in {total_s:.2} s (reading {read_s:.2} s); {}",
                 windows.len(),
                 data.episodes.len(),
                 data.steps(),
                 damage_note(&data)
-            );
+            )?;
         }
         Some(DemosCommand::Log {
             dir,
@@ -203,12 +209,12 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
             out,
         }) => {
             let r = super::replay::replay_to_log(&dir, episode, maps.as_deref(), &out)?;
-            println!(
+            outln!(
                 "episode {episode} ({}, {} steps) replayed into {}",
                 r.planner,
                 r.steps,
                 out.display()
-            );
+            )?;
         }
         None => {
             let g = args.generate;
@@ -223,7 +229,8 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
                     return Err(DemoError::Config(
                         "give the maps: --maps DIR or --generate N (or a subcommand: stats, windows)"
                             .into(),
-                    ));
+                    )
+                    .into());
                 }
             };
             let out = g
@@ -243,11 +250,11 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
             config.agents = g.agents;
             config.threads = g.threads;
             config.max_steps = Some(g.max_steps);
-            config.rotate_bytes = g.rotate_mb.max(1) << 20;
+            config.rotate_bytes = g.rotate_mb << 20;
             config.progress = true;
             let r = generate(&config)?;
-            print!("{}", r.stats);
-            println!(
+            out!("{}", r.stats)?;
+            outln!(
                 "this run: {} episodes in {:.1} s ({:.2} episodes/s, {} agent steps), {} already done, {} cut files repaired",
                 r.generated,
                 r.wall_s,
@@ -255,14 +262,14 @@ pub fn run(args: DemosArgs) -> Result<(), DemoError> {
                 r.new_stats.total.steps,
                 r.already_done,
                 r.repaired.len()
-            );
+            )?;
             if let Some(per) = r.new_stats.bytes_per_step() {
-                println!(
+                outln!(
                     "files written: {} ({:.1} MB, {per:.0} bytes per step, rotation at {} MB)",
                     r.files.len(),
                     r.new_stats.bytes.unwrap_or(0) as f64 / 1e6,
                     config.rotate_bytes / (1 << 20)
-                );
+                )?;
             }
         }
     }

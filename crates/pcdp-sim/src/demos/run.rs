@@ -85,6 +85,52 @@ impl GenerateConfig {
         }
     }
 
+    /// Refuses sizes beyond the bounds of [`crate::bounds`] and counts whose arithmetic
+    /// overflows (episodes, generator seeds), before anything is allocated for them.
+    pub fn check_sizes(&self) -> Result<(), DemoError> {
+        use crate::bounds::{MAX_AGENTS, MAX_EPISODES_PER_PLANNER, MAX_MAPS, MAX_STEPS};
+        let bad = |what: &str, v: u64, max: u64| {
+            Err(DemoError::Config(format!(
+                "{what} must be in 1..={max}, got {v}"
+            )))
+        };
+        if self.episodes_per_planner > MAX_EPISODES_PER_PLANNER {
+            return bad(
+                "episodes per planner",
+                self.episodes_per_planner,
+                MAX_EPISODES_PER_PLANNER,
+            );
+        }
+        if self.agents as u64 > MAX_AGENTS {
+            return bad("agents", self.agents as u64, MAX_AGENTS);
+        }
+        if let Some(n) = self.max_steps
+            && (n == 0 || n as u64 > MAX_STEPS)
+        {
+            return bad("the step limit", n as u64, MAX_STEPS);
+        }
+        if let MapSet::Generated {
+            count, first_seed, ..
+        } = self.maps
+        {
+            if count > MAX_MAPS {
+                return bad("generated maps", count, MAX_MAPS);
+            }
+            if first_seed.checked_add(count).is_none() {
+                return Err(DemoError::Config(format!(
+                    "seed {first_seed} + {count} maps overflows the seed range"
+                )));
+            }
+        }
+        if (self.planners.len() as u64)
+            .checked_mul(self.episodes_per_planner)
+            .is_none()
+        {
+            return Err(DemoError::Config("the episode count overflows".into()));
+        }
+        Ok(())
+    }
+
     /// The plan of the run.
     pub fn plan(&self) -> EpisodePlan {
         EpisodePlan::new(
@@ -138,6 +184,7 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
             )));
         }
     }
+    config.check_sizes()?;
     let plan = config.plan();
     std::fs::create_dir_all(&config.out).map_err(|e| DemoError::io(&config.out, e))?;
     let existing = demo_files(&config.out)?;
