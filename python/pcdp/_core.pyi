@@ -14,6 +14,23 @@ __version__: str
 PLANNER_NAMES: list[str]
 CELL_SIZE_M: float
 NODE_SPACING_CELLS: int
+# The data contract (``pcdp.constants`` and ``pcdp.config.PLANNERS`` equal these; see
+# tests/python/test_contract.py).
+#: Planner classes in id order (the null id is their count).
+DEMONSTRATOR_CLASSES: list[str]
+SELECTOR_NAMES: list[str]
+SCORE_NAMES: list[str]
+#: Observation scales: ``dx, dy`` in metres / POSITION_SCALE_M, utility / UTILITY_SCALE.
+POSITION_SCALE_M: float
+UTILITY_SCALE: float
+NODE_FEATURES: int
+NODE_SPACING_M: float
+NEIGHBOURHOOD: int
+SELF_BIT: int
+#: ``(di, dj)`` of each edge bit / ``Discrete(25)`` action.
+OFFSET_OF_BIT: list[tuple[int, int]]
+OBS_HORIZON: int
+PRED_HORIZON: int
 
 class MapError(ValueError): ...
 class EpisodeError(ValueError): ...

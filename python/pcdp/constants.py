@@ -22,3 +22,14 @@ NUM_OFFSETS = NUM_BINS * NUM_BINS
 SELF_OFFSET = NUM_OFFSETS // 2
 #: The current action sits at index ``T_o - 1 = 1`` of the window.
 CURRENT_STEP = 1
+#: Observation frames per window (``T_o``) and predicted steps (``T_p``).
+OBS_HORIZON = 2
+PRED_HORIZON = 8
+#: Node feature columns: ``dx``, ``dy``, ``utility``, ``guidepost``, ``occupancy``.
+NODE_FEATURES = 5
+#: ``utility`` is frontier points visible from the node divided by this.
+UTILITY_SCALE = 39.0
+#: Joint-selection names (``pcdp._core.Episode.step_candidates(selector=...)``).
+SELECTORS = ("independent", "exhaustive", "branch_and_bound", "anytime")
+#: Candidate scores (``step_candidates(score=...)``): the paper's, and the predicted frontier gain.
+SCORES = ("paper", "frontier_gain")

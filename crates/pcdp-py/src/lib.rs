@@ -19,6 +19,31 @@ fn cli(py: Python<'_>, argv: Vec<String>) -> u8 {
     py.detach(|| pcdp_sim::cli::main_with(args))
 }
 
+/// The data contract between Rust and Python (tests/python/test_contract.py checks that
+/// `pcdp.constants` and `pcdp.config` agree with it).
+fn contract(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    use pcdp_graph::{lattice, observation};
+    m.add(
+        "DEMONSTRATOR_CLASSES",
+        pcdp_sim::planners::DEMONSTRATOR_CLASSES.to_vec(),
+    )?;
+    m.add("SELECTOR_NAMES", pcdp_rerank::Selector::NAMES.to_vec())?;
+    m.add("SCORE_NAMES", pcdp_sim::selection::Score::NAMES.to_vec())?;
+    m.add("POSITION_SCALE_M", observation::POSITION_SCALE_M)?;
+    m.add("UTILITY_SCALE", observation::UTILITY_SCALE)?;
+    m.add("NODE_FEATURES", observation::NODE_FEATURES)?;
+    m.add("NODE_SPACING_M", lattice::NODE_SPACING_M)?;
+    m.add("NEIGHBOURHOOD", lattice::NEIGHBOURHOOD)?;
+    m.add("SELF_BIT", lattice::SELF_BIT)?;
+    let offsets: Vec<(i32, i32)> = (0..lattice::NEIGHBOURHOOD as u32)
+        .map(lattice::offset_of_bit)
+        .collect();
+    m.add("OFFSET_OF_BIT", offsets)?;
+    m.add("OBS_HORIZON", pcdp_sim::demos::windows::OBS_HORIZON)?;
+    m.add("PRED_HORIZON", pcdp_sim::demos::windows::PRED_HORIZON)?;
+    Ok(())
+}
+
 /// The native core of pcdp: maps (`Map`), multi-agent episodes (`Episode`), demonstration
 /// datasets (`Dataset`, `generate_demos`), evaluations (`Evaluation`) and the `pcdp` command
 /// line (`cli`). Cells are `CELL_SIZE_M` metres; lattice nodes `NODE_SPACING_CELLS` cells apart.
@@ -40,6 +65,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "NODE_SPACING_CELLS",
         pcdp_graph::lattice::NODE_SPACING_CELLS,
     )?;
+    contract(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -24,6 +24,12 @@ pub enum Selector {
     Anytime(AnytimeConfig),
 }
 
+impl Selector {
+    /// The selectors' names, as the bindings and the command line spell them.
+    pub const NAMES: [&'static str; 4] =
+        ["independent", "exhaustive", "branch_and_bound", "anytime"];
+}
+
 /// The team's joint choice.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TeamSelection {
