@@ -6,9 +6,9 @@
 The shipped PCDP model drives a 4-agent episode on generated 140 m map 0 (one candidate per
 planner id, exhaustive selection with the frontier-gain score); a decision is the observation,
 its tensors and the sampling of all 32 candidates (the selection, ~1 ms in Rust, is not
-included). Each sampler runs the same decisions twice in the same process: with the frame cache
-(:class:`pcdp.policy.FrameCache`, the previous frames' node states from the last decision) and
-without it, which is the baseline of the ratios; with ``--compile`` also with the compiled
+included). Each sampler runs the same decisions in the same process, in rounds taken in turn:
+with the frame cache (:class:`pcdp.policy.FrameCache`, the previous frames' node states from the
+last decision) and without it, which is the baseline of the ratios; with ``--compile`` also with the compiled
 denoising step (``Policy(compile=True)``; compiled once before timing). Reports the mean, median
 and p95 per decision in ms and the mean node count per frame.
 """
@@ -59,6 +59,7 @@ def main() -> None:
     p.add_argument("--map-seed", type=int, default=0)
     p.add_argument("--samplers", nargs="+", default=["ddim:10", "ddpm:100"])
     p.add_argument("--compile", action="store_true", help="also time the compiled denoising step")
+    p.add_argument("--rounds", type=int, default=3, help="rounds of every variant, taken in turn")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     network, _ = load_checkpoint(args.model)
@@ -71,15 +72,24 @@ def main() -> None:
         variants = [("eager", False, False), ("eager", True, False)]
         if args.compile:
             variants.append(("compiled", True, True))
-        means = {}
+        policies = {}
         for label, cache, compiled in variants:
-            policy = Policy(network, method=method, steps=int(steps), compile=compiled)
+            policies[label, cache] = policy = Policy(
+                network, method=method, steps=int(steps), compile=compiled
+            )
             if compiled:  # compile (or load from torch's cache) before timing
                 t0 = time.perf_counter()
                 run(policy, 1, args.size_m, args.map_seed, cache)
                 print(f"compilation (or cache load): {time.perf_counter() - t0:.1f} s")
-            times, nodes = run(policy, n, args.size_m, args.map_seed, cache)
-            ms = [t * 1e3 for t in times]
+        # Rounds in turn, so that a change in the machine's load touches every variant alike.
+        times = {key: [] for key in policies}
+        for _ in range(args.rounds):
+            for (label, cache), policy in policies.items():
+                t, nodes = run(policy, n, args.size_m, args.map_seed, cache)
+                times[label, cache] += t
+        means = {}
+        for (label, cache), t in times.items():
+            ms = [x * 1e3 for x in t]
             means[label, cache] = statistics.fmean(ms)
             p95 = float(np.percentile(ms, 95))
             print(
