@@ -205,8 +205,8 @@ struct EvalArgs {
     /// Comma-separated planner names, e.g. nearest,nbvp,tare,ground_truth.
     #[arg(long, value_delimiter = ',', required = true)]
     methods: Vec<String>,
-    /// Agents per episode.
-    #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, MAX_AGENTS>)]
+    /// Agents per episode (0 is refused by the evaluation, with its message).
+    #[arg(long, default_value_t = 4, value_parser = in_range_usize::<0, MAX_AGENTS>)]
     agents: usize,
     /// Evaluation seed S: episode seeds derive from (S, map index); generated maps use S + index.
     #[arg(long, default_value_t = 0)]

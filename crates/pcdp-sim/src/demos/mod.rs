@@ -166,6 +166,9 @@ pub enum DemoError {
         /// The other file.
         second: PathBuf,
     },
+    /// Another run of the same shard holds the output folder's lock.
+    #[error(transparent)]
+    Lock(#[from] crate::out_lock::LockError),
     /// A bad setting.
     #[error("{0}")]
     Config(String),

@@ -81,6 +81,41 @@ impl MapSet {
         })
     }
 
+    /// Checks every map before a run: each file is read, decoded and tried as the start of an
+    /// episode of `config` (a bad file is an error naming it); generated maps check their
+    /// size. Returns a fingerprint of the set (file names and contents, or the generator
+    /// settings), which the run's files record so a resume can compare it.
+    pub fn check(&self, config: &crate::EpisodeConfig) -> Result<String, DemoError> {
+        use crate::map_check::{check_map_files, fnv1a64};
+        match self {
+            Self::Files { dir, names } => {
+                let paths: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).collect();
+                // The message names the file.
+                let hashes = check_map_files(&paths, config)
+                    .map_err(|e| DemoError::Config(e.to_string()))?;
+                let listing: String = names
+                    .iter()
+                    .zip(&hashes)
+                    .map(|(n, h)| format!("{n}={h:016x};"))
+                    .collect();
+                Ok(format!("files:{:016x}", fnv1a64(listing.as_bytes())))
+            }
+            Self::Generated {
+                count,
+                size_m,
+                first_seed,
+            } => {
+                pcdp_map::generator::GeneratorParams::for_size(*size_m).map_err(|e| {
+                    DemoError::Map {
+                        path: format!("generated:{first_seed}").into(),
+                        problem: e.to_string(),
+                    }
+                })?;
+                Ok(format!("generated:{count}x{size_m}m:seed={first_seed}"))
+            }
+        }
+    }
+
     /// Number of maps.
     pub fn len(&self) -> usize {
         match self {

@@ -21,6 +21,7 @@ use super::reader::{Detail, EpisodeRecord, Filter, demo_files, read_file};
 use super::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord, class_name};
 use super::stats::DatasetStats;
 use super::writer::{DEFAULT_ROTATE_BYTES, DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
+use crate::out_lock::OutputLock;
 use crate::planners::planner_by_name;
 use crate::{Episode, EpisodeConfig, StartRule};
 
@@ -187,6 +188,9 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
     config.check_sizes()?;
     let plan = config.plan();
     std::fs::create_dir_all(&config.out).map_err(|e| DemoError::io(&config.out, e))?;
+    let prefix = format!("shard{}of{}", config.shard.index, config.shard.count);
+    // One writer per shard and folder (the shards of one run may share the folder).
+    let _lock = OutputLock::acquire(&config.out, &format!(".pcdp-{prefix}.lock"))?;
     let existing = demo_files(&config.out)?;
     if !config.resume && !existing.is_empty() {
         return Err(DemoError::OutputNotEmpty {
@@ -196,14 +200,17 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
     let mut done: HashSet<u64> = HashSet::new();
     let mut headers: Vec<EpisodeHeader> = Vec::new();
     let mut repaired = Vec::new();
-    let prefix = format!("shard{}of{}", config.shard.index, config.shard.count);
+    // Every map is checked before the first episode; its fingerprint goes into the files.
+    let map_set = config.maps.check(&episode_config(config, 0))?;
+    let metadata = run_metadata(config, &plan, &map_set);
     if config.resume {
         remove_leftovers(&config.out, &prefix)?;
         for path in demo_files(&config.out)? {
             let mut found = Vec::new();
-            read_file(&path, Detail::Actions, &Filter::default(), |e| {
+            let report = read_file(&path, Detail::Actions, &Filter::default(), |e| {
                 found.push(e.header)
             })?;
+            check_settings(&path, &report.metadata, &metadata)?;
             for h in &found {
                 check_against_plan(&path, h, &plan, config)?;
             }
@@ -214,7 +221,7 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
                 .is_some_and(|n| n.to_string_lossy().starts_with(&format!("{prefix}-")));
             if own
                 && path.to_string_lossy().ends_with(PARTIAL_SUFFIX)
-                && repair_partial(&path, config)?
+                && repair_partial(&path, &report.metadata)?
             {
                 repaired.push(path.clone());
             }
@@ -250,19 +257,6 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
         ProgressBar::hidden()
     };
 
-    let mut metadata = BTreeMap::new();
-    metadata.insert("seed".into(), config.seed.to_string());
-    metadata.insert("planners".into(), plan.planner_names().join(","));
-    metadata.insert(
-        "episodes_per_planner".into(),
-        config.episodes_per_planner.to_string(),
-    );
-    metadata.insert("maps".into(), describe_maps(&config.maps));
-    metadata.insert("agents".into(), config.agents.to_string());
-    metadata.insert(
-        "shard".into(),
-        format!("{}/{}", config.shard.index, config.shard.count),
-    );
     let mut writer = DemoWriter::new(&config.out, &prefix, config.rotate_bytes, metadata)?;
 
     let (tx, rx) = mpsc::sync_channel::<EncodedEpisode>(16);
@@ -325,20 +319,11 @@ pub fn run_episode(
     let name = class_name(spec.planner);
     let mut planner = planner_by_name(name, spec.seed)
         .ok_or_else(|| DemoError::Config(format!("planner class {name} is not available")))?;
-    let episode_config = EpisodeConfig {
-        agents: config.agents,
-        seed: spec.seed,
-        max_steps: config.max_steps,
-        start: if config.agents == 1 {
-            StartRule::RandomNode
-        } else {
-            StartRule::NearStart
-        },
-        ..EpisodeConfig::default()
-    };
-    let mut ep = Episode::new(map, &episode_config).map_err(|error| DemoError::Episode {
-        index: spec.index,
-        error,
+    let mut ep = Episode::new(map, &episode_config(config, spec.seed)).map_err(|error| {
+        DemoError::Episode {
+            index: spec.index,
+            error,
+        }
     })?;
     let lattice = *ep.world.graph.lattice();
     let cell = |id| {
@@ -390,6 +375,75 @@ pub fn run_episode(
     Ok(EncodedEpisode::new(header, &steps))
 }
 
+/// The episode settings of a run, with episode seed `seed`.
+fn episode_config(config: &GenerateConfig, seed: u64) -> EpisodeConfig {
+    EpisodeConfig {
+        agents: config.agents,
+        seed,
+        max_steps: config.max_steps,
+        start: if config.agents == 1 {
+            StartRule::RandomNode
+        } else {
+            StartRule::NearStart
+        },
+        ..EpisodeConfig::default()
+    }
+}
+
+/// Metadata keys of the settings that shape an episode; a resume refuses files that recorded
+/// other values. (`episodes_per_planner` only says how many, `shard` which; `maps` describes.)
+const SHAPING_KEYS: [&str; 5] = ["seed", "planners", "agents", "max_steps", "map_set"];
+
+/// The metadata record of the run's files: every setting, `map_set` the maps' fingerprint.
+fn run_metadata(
+    config: &GenerateConfig,
+    plan: &EpisodePlan,
+    map_set: &str,
+) -> BTreeMap<String, String> {
+    let mut metadata = BTreeMap::new();
+    metadata.insert("seed".into(), config.seed.to_string());
+    metadata.insert("planners".into(), plan.planner_names().join(","));
+    metadata.insert(
+        "episodes_per_planner".into(),
+        config.episodes_per_planner.to_string(),
+    );
+    metadata.insert("maps".into(), describe_maps(&config.maps));
+    metadata.insert("map_set".into(), map_set.to_string());
+    metadata.insert("agents".into(), config.agents.to_string());
+    metadata.insert(
+        "max_steps".into(),
+        config
+            .max_steps
+            .map_or("default".to_string(), |n| n.to_string()),
+    );
+    metadata.insert(
+        "shard".into(),
+        format!("{}/{}", config.shard.index, config.shard.count),
+    );
+    metadata
+}
+
+/// A file's recorded settings must equal this run's (keys a file lacks, written by an older
+/// version, are not compared; its episodes are still checked one by one).
+fn check_settings(
+    path: &Path,
+    found: &BTreeMap<String, String>,
+    run: &BTreeMap<String, String>,
+) -> Result<(), DemoError> {
+    for key in SHAPING_KEYS {
+        if let (Some(was), Some(now)) = (found.get(key), run.get(key))
+            && was != now
+        {
+            return Err(DemoError::Config(format!(
+                "{}: written with {key} = {was}, this run has {key} = {now}; resume with the \
+                 original settings or use another folder",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn describe_maps(maps: &MapSet) -> String {
     match maps {
         MapSet::Files { dir, names } => format!("{} ({} files)", dir.display(), names.len()),
@@ -412,21 +466,34 @@ fn check_against_plan(
         return Ok(());
     }
     let spec = plan.spec(h.index);
-    let map_matches = match (&config.maps, &h.map) {
-        (MapSet::Files { names, .. }, MapRef::File(name)) => &names[spec.map] == name,
-        (MapSet::Generated { first_seed, .. }, MapRef::Generated { seed, .. }) => {
-            first_seed + spec.map as u64 == *seed
-        }
-        _ => false,
+    let (map_matches, size_matches) = match (&config.maps, &h.map) {
+        (MapSet::Files { names, .. }, MapRef::File(name)) => (&names[spec.map] == name, true),
+        (
+            MapSet::Generated {
+                first_seed, size_m, ..
+            },
+            MapRef::Generated { seed, size_m: s },
+        ) => (
+            first_seed.checked_add(spec.map as u64) == Some(*seed),
+            *size_m as f32 == *s,
+        ),
+        _ => (false, true),
     };
-    if spec.planner != h.planner
-        || spec.seed != h.seed
-        || !map_matches
-        || h.agents() != config.agents
-    {
+    let limit_matches = config
+        .max_steps
+        .is_none_or(|n| n as u64 == u64::from(h.step_limit));
+    let differs = [
+        (spec.planner != h.planner, "planner"),
+        (spec.seed != h.seed, "seed"),
+        (!map_matches, "map"),
+        (!size_matches, "map size"),
+        (h.agents() != config.agents, "agents"),
+        (!limit_matches, "step limit"),
+    ];
+    if let Some((_, setting)) = differs.iter().find(|(d, _)| *d) {
         return Err(DemoError::Config(format!(
-            "{}: episode {} was made with other settings (seed, planners, maps or agents) than \
-             this run; resume with the original settings",
+            "{}: episode {} was made with another {setting} than this run; resume with the \
+             original settings or use another folder",
             path.display(),
             h.index
         )));
@@ -452,7 +519,7 @@ const REPAIR_SUFFIX: &str = ".mcap.repairing";
 /// Rewrites the complete episodes of a cut `NAME.mcap.partial` as a closed `NAME.mcap`
 /// (written as `NAME.mcap.repairing`, renamed, then the cut file deleted); a cut file with no
 /// complete episode is deleted. Returns whether a file was rewritten.
-fn repair_partial(path: &Path, config: &GenerateConfig) -> Result<bool, DemoError> {
+fn repair_partial(path: &Path, found: &BTreeMap<String, String>) -> Result<bool, DemoError> {
     let s = path.to_string_lossy();
     let done = PathBuf::from(s.trim_end_matches(PARTIAL_SUFFIX).to_string());
     if done.exists() {
@@ -463,9 +530,9 @@ fn repair_partial(path: &Path, config: &GenerateConfig) -> Result<bool, DemoErro
     let mut episodes: Vec<EpisodeRecord> = Vec::new();
     read_file(path, Detail::Full, &Filter::default(), |e| episodes.push(e))?;
     if !episodes.is_empty() {
-        let mut metadata = BTreeMap::new();
+        // The settings the cut file recorded, so a later resume still compares them.
+        let mut metadata = found.clone();
         metadata.insert("repaired_from".into(), s.to_string());
-        metadata.insert("seed".into(), config.seed.to_string());
         let mut w = DemoWriter::single(&done, REPAIR_SUFFIX, metadata)?;
         for e in &episodes {
             w.write(&EncodedEpisode::new(e.header.clone(), &e.steps))?;

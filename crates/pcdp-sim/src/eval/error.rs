@@ -88,6 +88,9 @@ pub enum EvalError {
         /// Why the episode could not start.
         source: EpisodeError,
     },
+    /// Another run holds the output folder's lock.
+    #[error(transparent)]
+    Lock(#[from] crate::out_lock::LockError),
     /// A file of the output folder could not be read or written.
     #[error("{path}: {source}")]
     Io {

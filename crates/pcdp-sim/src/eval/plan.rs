@@ -405,11 +405,7 @@ fn folder_maps(
     Ok((maps, manifest))
 }
 
-fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
-}
+use crate::map_check::fnv1a64;
 
 #[cfg(test)]
 mod tests {

@@ -19,6 +19,7 @@ use super::run::{EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD}
 use super::stats::summarize;
 use super::table::{EvalSummary, markdown};
 use crate::episode::{Episode, EpisodeConfig, EpisodeError};
+use crate::out_lock::{LOCK_FILE, OutputLock};
 use crate::physics::PhysicsConfig;
 use crate::planners::{PLANNER_NAMES, planner_by_name};
 
@@ -34,6 +35,8 @@ pub struct EvalSession {
     valid_len: u64,
     reused: usize,
     ran: Mutex<usize>,
+    /// The output folder's lock, held while the session lives (one writer per folder).
+    _lock: OutputLock,
 }
 
 impl EvalSession {
@@ -46,6 +49,7 @@ impl EvalSession {
             path: out.into(),
             source,
         })?;
+        let lock = OutputLock::acquire(out, LOCK_FILE)?;
         let csv_path = out.join(RESULTS_CSV);
         let manifest_path = out.join(MANIFEST_JSON);
         let existing = match read_results(&csv_path, plan.agents, plan.physics) {
@@ -71,6 +75,7 @@ impl EvalSession {
             .filter(|&(m, k)| done.contains(&(m, plan.methods[k].clone())))
             .count();
         Ok(Self {
+            _lock: lock,
             plan,
             done: Mutex::new(done),
             appender: Mutex::new(None),

@@ -1,0 +1,79 @@
+//! One writer per output folder: while a lock holder runs, `pcdp demos` (same shard) and
+//! `pcdp eval` into its folder fail at once, naming the folder and the holder's process id;
+//! another shard of the same run may share the folder.
+
+use std::process::Command;
+
+use pcdp_sim::out_lock::{LOCK_FILE, OutputLock};
+
+fn pcdp(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_second_writer_is_refused_naming_the_folder_and_the_holder() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let me = format!("process {}", std::process::id());
+    let demos = |shard: &str| {
+        pcdp(&[
+            "demos",
+            "--generate",
+            "1",
+            "--size-m",
+            "40",
+            "--planners",
+            "nearest",
+            "--episodes-per-planner",
+            "1",
+            "--max-steps",
+            "4",
+            "--shard",
+            shard,
+            "--out",
+            d,
+        ])
+    };
+    {
+        let _held = OutputLock::acquire(dir.path(), ".pcdp-shard1of2.lock").unwrap();
+        let (code, stderr) = demos("1/2");
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(stderr.contains(d) && stderr.contains(&me), "{stderr}");
+        // Shard 2 of the same run writes beside it.
+        let (code, stderr) = demos("2/2");
+        assert_eq!(code, Some(0), "{stderr}");
+    }
+    let eval = || {
+        pcdp(&[
+            "eval",
+            "--generate",
+            "1",
+            "--size-m",
+            "40",
+            "--methods",
+            "nearest",
+            "--agents",
+            "1",
+            "--max-steps",
+            "4",
+            "--quiet",
+            "--out",
+            d,
+        ])
+    };
+    let held = OutputLock::acquire(dir.path(), LOCK_FILE).unwrap();
+    let (code, stderr) = eval();
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains(d) && stderr.contains(&me), "{stderr}");
+    assert!(!dir.path().join("results.csv").exists());
+    drop(held);
+    let (code, stderr) = eval();
+    assert_eq!(code, Some(0), "{stderr}");
+}
