@@ -114,7 +114,7 @@ def cross_conditioning(network, policy: Policy, demos: Path, windows: int, seed:
             noisy = scheduler.add_noise(clean, noise, t)
             target = noise if network.config.prediction == "epsilon" else clean
             ids = torch.arange(p_count + 1).expand(len(batch), -1)
-            sampled = policy.sample(batch.observation(), ids, generator=g)[:, :, CURRENT_STEP]  # [B, Q, 2]
+            sampled = policy.sample(batch.observation(), ids, generator=g)[:, :, 0]  # current move [B, Q, 2]
             same = (sampled == batch.actions[:, None, CURRENT_STEP]).all(-1).float().mean(0)
             for q in range(p_count + 1):
                 q_ids = torch.full((len(batch),), q)
@@ -167,7 +167,7 @@ def main() -> None:
         dx, dy = disp[:, k].mean(axis=0)
         demo = "-"
         if k < network.config.num_planners:
-            ddx, ddy = demonstrator_displacement(states, name, network.config.pred_horizon)
+            ddx, ddy = demonstrator_displacement(states, name, network.config.pred_horizon - CURRENT_STEP)
             demo = f"{ddx:+.1f}, {ddy:+.1f}"
         row = [name, f"{dx:+.1f}, {dy:+.1f}", demo, *share, f"{length[:, k].mean():.1f}"]
         print("| " + " | ".join(row) + " |")

@@ -27,6 +27,7 @@ from PIL import Image, ImageDraw
 
 from .config import PLANNERS
 from .gif import BELIEF_GREY, CELL_M, trajectory_cells
+from .pipes import quiet_broken_pipe
 
 #: One colour per planner id (the eight demonstrator classes), also used for the DARE samples.
 PLANNER_COLOURS = [
@@ -42,7 +43,7 @@ PLANNER_COLOURS = [
 
 
 def diversity(start: tuple[int, int], candidates: np.ndarray) -> dict[str, float]:
-    """Distinct trajectories among ``candidates [K, T_p, 2]`` and the mean distance (m) between
+    """Distinct trajectories among ``candidates [K, T, 2]`` and the mean distance (m) between
     their end points (over all pairs)."""
     ends = [trajectory_cells(start, c)[-1] for c in candidates]
     pairs = list(itertools.combinations(ends, 2))
@@ -191,6 +192,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+@quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-figure``: writes the figure and prints its numbers as JSON; returns the exit status."""
     from . import _core

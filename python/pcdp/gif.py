@@ -36,7 +36,7 @@ _CELLS_PER_STEP = round(LATTICE_M / CELL_M)
 
 
 def trajectory_cells(start: tuple[int, int], offsets) -> list[tuple[int, int]]:
-    """The cells of the lattice nodes a trajectory of offsets ``[T_p, 2]`` visits from ``start``
+    """The cells of the lattice nodes a trajectory of offsets ``[T, 2]`` visits from ``start``
     (``start`` first)."""
     x, y = start
     cells = [(x, y)]
@@ -68,7 +68,8 @@ class GifRecorder:
         chosen: Sequence[int] | None = None,
     ) -> None:
         """Adds the frame of one step: ``episode`` after the move, the agents' cells before it,
-        and optionally their candidates ``[A, K, T_p, 2]`` (lattice offsets) and chosen indices."""
+        and optionally their candidates ``[A, K, T, 2]`` (lattice offsets from the current node)
+        and chosen indices."""
         grey = BELIEF_GREY[np.asarray(episode.belief())]
         img = Image.fromarray(grey, mode="L").convert("RGB")
         if self.scale > 1:

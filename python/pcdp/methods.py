@@ -103,7 +103,8 @@ DEFAULT_METHODS = (
 
 
 def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torch.Generator) -> torch.Tensor:
-    """Candidate offsets ``[A, K, T_p, 2]`` for one decision of every agent."""
+    """Candidate offsets ``[A, K, T_p - 1, 2]`` for one decision of every agent (from the current
+    action on, see :meth:`pcdp.policy.Policy.sample`)."""
     if method.proposer == "planner":
         if not policy.config.condition_on_planner:
             raise ValueError(f"{method.describe()}: the model is not planner-conditioned")
@@ -114,7 +115,7 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
 
 
 #: Called after every decision with (the episode after the move, every agent's cell before it,
-#: the candidates ``[A, K, T_p, 2]``, the chosen index per agent).
+#: the candidates ``[A, K, T_p - 1, 2]``, the chosen index per agent).
 StepHook = Callable[[Any, list[tuple[int, int]], np.ndarray, list[int]], None]
 
 

@@ -19,14 +19,15 @@ Example::
     >>> policy = Policy(PolicyNetwork(ModelConfig.preset("cpu")), method="ddim", steps=4)
     >>> obs = synthetic_batch(2, num_nodes=30, seed=0).observation()
     >>> policy.planner_candidates(obs, generator=torch.Generator().manual_seed(0)).shape
-    torch.Size([2, 8, 8, 2])
+    torch.Size([2, 8, 7, 2])
 """
 
 from __future__ import annotations
 
 import torch
 
-from .actions import decode_actions, repair_current_step
+from .actions import decode_actions
+from .constants import CURRENT_STEP
 from .diffusion import NUM_TRAIN_TIMESTEPS, make_scheduler, sample
 from .model import PolicyNetwork
 from .model.encoder import EncodedNodes
@@ -157,36 +158,22 @@ class Policy:
             z = self.network.encoder.pool_candidates(nodes, bias)
         return self.network.memory(z, ids)
 
-    def sample(
-        self,
-        obs,
-        planner: torch.Tensor,
-        generator: torch.Generator | None = None,
-        valid_offsets: torch.Tensor | None = None,
-    ) -> torch.Tensor:
-        """Decoded lattice offsets ``[A, K, T_p, 2]``; with ``valid_offsets`` [A, 25] (the current
-        node's edges, see :func:`pcdp.actions.valid_offsets`), the current move is repaired."""
-        offsets = decode_actions(self.sample_actions(obs, planner, generator))
-        if valid_offsets is not None:
-            a, k, t, _ = offsets.shape
-            valid = valid_offsets.repeat_interleave(k, dim=0)
-            offsets = repair_current_step(offsets.reshape(a * k, t, 2), valid).view(a, k, t, 2)
-        return offsets
+    def sample(self, obs, planner: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Decoded candidate trajectories ``[A, K, T_p - 1, 2]`` (lattice offsets) that start at the
+        current action: a window's index ``T_o - 1`` (:data:`pcdp.constants.CURRENT_STEP`). The
+        window's index 0 is the model's reconstruction of the move that led to the current
+        observation (already executed), so it is dropped; the first offset is the move to make
+        now (``pcdp._core.Episode.step_candidates`` repairs it if it is not an edge)."""
+        return decode_actions(self.sample_actions(obs, planner, generator))[:, :, CURRENT_STEP:]
 
-    def planner_candidates(
-        self, obs, generator: torch.Generator | None = None, valid_offsets: torch.Tensor | None = None
-    ) -> torch.Tensor:
-        """PCDP: one candidate per planner id, ``[A, num_planners, T_p, 2]``."""
+    def planner_candidates(self, obs, generator: torch.Generator | None = None) -> torch.Tensor:
+        """PCDP: one candidate per planner id, ``[A, num_planners, T_p - 1, 2]`` (see :meth:`sample`)."""
         ids = torch.arange(self.config.num_planners, device=self.device).expand(len(obs), -1)
-        return self.sample(obs, ids, generator, valid_offsets)
+        return self.sample(obs, ids, generator)
 
     def unconditioned_candidates(
-        self,
-        obs,
-        k: int = 8,
-        generator: torch.Generator | None = None,
-        valid_offsets: torch.Tensor | None = None,
+        self, obs, k: int = 8, generator: torch.Generator | None = None
     ) -> torch.Tensor:
-        """DARE: ``k`` samples under the null condition, ``[A, k, T_p, 2]``."""
+        """DARE: ``k`` samples under the null condition, ``[A, k, T_p - 1, 2]`` (see :meth:`sample`)."""
         ids = torch.full((len(obs), k), self.config.null_planner_id, dtype=torch.long, device=self.device)
-        return self.sample(obs, ids, generator, valid_offsets)
+        return self.sample(obs, ids, generator)

@@ -8,7 +8,6 @@ from pcdp.actions import (
     decode_actions,
     encode_actions,
     offset_index,
-    repair_current_step,
     valid_offsets,
 )
 from pcdp.data import synthetic_batch
@@ -37,50 +36,6 @@ def test_encoding_rejects_out_of_range():
 def test_offset_index_matches_all_offsets_order():
     assert torch.equal(offset_index(all_offsets()), torch.arange(NUM_OFFSETS))
     assert all_offsets()[SELF_OFFSET].tolist() == [0, 0]
-
-
-def test_valid_move_is_kept():
-    traj = torch.tensor([[[0, 0], [1, 0], [1, 0], [0, 1]]])
-    valid = torch.zeros(1, 25, dtype=torch.bool)
-    valid[0, offset_index(torch.tensor([1, 0]))] = True
-    assert torch.equal(repair_current_step(traj, valid), traj)
-
-
-def test_repair_picks_valid_neighbour_matching_direction():
-    # Predicted: (2, 2) then more of the same; only (1, 1), (-1, 0) and (0, 1) are edges.
-    traj = torch.tensor([[[0, 0], [2, 2], [1, 1], [1, 1], [0, 0]]])
-    valid = torch.zeros(1, 25, dtype=torch.bool)
-    for off in ([1, 1], [-1, 0], [0, 1]):
-        valid[0, offset_index(torch.tensor(off))] = True
-    out = repair_current_step(traj, valid)
-    assert out[0, 1].tolist() == [1, 1]
-    assert torch.equal(out[:, [0, 2, 3, 4]], traj[:, [0, 2, 3, 4]])
-
-
-def test_repair_weights_the_next_three_cumulative_displacements():
-    # Step 1 goes +x (invalid), then two big +y moves: cumulative (2,0), (2,2), (2,4).
-    # Scores with 3:2:1: (1,0) -> 3 + 2*0.707 + 0.447 = 4.86; (0,1) -> 0 + 1.41 + 0.894 = 2.31.
-    traj = torch.tensor([[[0, 0], [2, 0], [0, 2], [0, 2]]])
-    valid = torch.zeros(1, 25, dtype=torch.bool)
-    for off in ([1, 0], [0, 1]):
-        valid[0, offset_index(torch.tensor(off))] = True
-    assert repair_current_step(traj, valid)[0, 1].tolist() == [1, 0]
-
-
-def test_repair_stays_without_neighbours():
-    traj = torch.tensor([[[0, 0], [2, 2], [0, 0]]])
-    valid = torch.zeros(1, 25, dtype=torch.bool)
-    valid[0, SELF_OFFSET] = True
-    assert repair_current_step(traj, valid)[0, 1].tolist() == [0, 0]
-
-
-def test_repair_result_is_always_an_edge():
-    g = torch.Generator().manual_seed(1)
-    traj = torch.randint(-2, 3, (200, 8, 2), generator=g)
-    valid = torch.rand(200, 25, generator=g) < 0.3
-    valid[:, SELF_OFFSET] = True
-    out = repair_current_step(traj, valid)
-    assert valid.gather(1, offset_index(out[:, 1])[:, None]).all()
 
 
 def test_valid_offsets_reads_the_current_nodes_edges():

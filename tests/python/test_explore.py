@@ -35,7 +35,7 @@ def test_k_candidates_reach_the_selector(tiny_config):
     run_diffusion_episode(policy, method, episode, on_step=lambda e, c, cand, ch: seen.append((cand, ch)))
     assert len(seen) == episode.steps
     for cand, chosen in seen:
-        assert cand.shape == (3, 5, 8, 2) and all(0 <= k < 5 for k in chosen)
+        assert cand.shape == (3, 5, 7, 2) and all(0 <= k < 5 for k in chosen)
 
 
 def test_each_planner_id_conditions_the_candidate_of_its_index(tiny_config):

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from pcdp.actions import decode_actions, encode_actions, offset_index, valid_offsets
+from pcdp.actions import decode_actions, encode_actions
+from pcdp.constants import CURRENT_STEP
 from pcdp.data import BATCH_KEYS, Batch, synthetic_batch
 from pcdp.diffusion import diffusion_loss, make_scheduler, sample
 from pcdp.model import PolicyNetwork
@@ -15,7 +16,7 @@ def test_pcdp_candidates_one_per_planner(tiny_config):
     policy = Policy(PolicyNetwork(tiny_config), "ddpm", 100)
     obs = synthetic_batch(4, num_nodes=25, seed=0).observation()
     out = policy.planner_candidates(obs, torch.Generator().manual_seed(0))
-    assert out.shape == (4, 8, 8, 2) and out.dtype == torch.int64
+    assert out.shape == (4, 8, 7, 2) and out.dtype == torch.int64
     assert out.min() >= -2 and out.max() <= 2
 
 
@@ -96,17 +97,19 @@ def test_dare_candidates_unconditioned(tiny_config):
     policy = Policy(net, "ddim", 4)
     obs = synthetic_batch(2, num_nodes=20, seed=0).observation()
     out = policy.unconditioned_candidates(obs, k=8, generator=torch.Generator().manual_seed(0))
-    assert out.shape == (2, 8, 8, 2)
+    assert out.shape == (2, 8, 7, 2)
 
 
-def test_repaired_current_move_is_an_edge(tiny_config):
+def test_candidates_start_at_the_windows_current_action(tiny_config):
+    """A candidate is the sampled window from index T_o - 1 on: its first offset is the current
+    action (the move to make now), not the reconstructed move that led to the observation."""
     policy = Policy(PolicyNetwork(tiny_config), "ddim", 3)
-    batch = synthetic_batch(4, num_nodes=25, seed=0)
-    obs = batch.observation()
-    valid = valid_offsets(obs.features[:, 1], obs.neighbours[:, 1], obs.current[:, 1])
-    out = policy.planner_candidates(obs, torch.Generator().manual_seed(0), valid_offsets=valid)
-    idx = offset_index(out[:, :, 1])  # [A, K]
-    assert valid.gather(1, idx).all()
+    obs = synthetic_batch(4, num_nodes=25, seed=0).observation()
+    ids = torch.arange(8).expand(4, -1)
+    window = decode_actions(policy.sample_actions(obs, ids, torch.Generator().manual_seed(3)))
+    out = policy.planner_candidates(obs, torch.Generator().manual_seed(3))
+    assert window.shape == (4, 8, 8, 2) and out.shape == (4, 8, 8 - CURRENT_STEP, 2)
+    assert torch.equal(out, window[:, :, CURRENT_STEP:])
 
 
 def test_schedulers_match_the_paper():
