@@ -22,6 +22,8 @@ from typing import Any
 
 from tqdm import tqdm
 
+from .pipes import quiet_broken_pipe
+
 #: Largest shard count (one task per shard; more shards than episodes only adds empty tasks).
 MAX_SHARDS = 100_000
 
@@ -81,6 +83,7 @@ def settings(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+@quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-demos``: generates (or resumes) a demonstration set; returns the exit status."""
     from . import _core

@@ -181,8 +181,8 @@ impl PyEpisode {
         out.into_pyarray(py)
     }
 
-    /// Executes one lattice move per agent: int [A, 2] offsets (di, dj) in -2..=2, repaired to
-    /// an edge when they are not one.
+    /// Executes one lattice move per agent: int [A, 2] offsets (di, dj) in -2..=2 (others are
+    /// an error naming the agent), repaired to an edge when they are not one.
     fn step_actions(&mut self, actions: PyReadonlyArray2<'_, i64>) -> PyResult<()> {
         self.ensure_running()?;
         let a = actions.as_array();
@@ -193,14 +193,11 @@ impl PyEpisode {
                 a.shape()
             )));
         }
-        let wanted: Vec<_> = (0..self.ep.agents.len())
-            .map(|i| {
-                first_move(
-                    &self.ep.world.graph,
-                    self.ep.agents[i],
-                    &[(a[[i, 0]] as i32, a[[i, 1]] as i32)],
-                )
-            })
+        let offsets = action_offsets(&a.view())?;
+        let wanted: Vec<_> = offsets
+            .iter()
+            .zip(&self.ep.agents)
+            .map(|(&offset, &at)| first_move(&self.ep.world.graph, at, &[offset]))
             .collect();
         self.ep.execute(&wanted);
         Ok(())
@@ -367,6 +364,20 @@ impl PyEpisode {
         }
         Ok(())
     }
+}
+
+/// Actions int64 `[agents, 2]` as offsets, checked on the int64 values before narrowing: one
+/// outside -2..=2 is an error naming its agent.
+fn action_offsets(a: &numpy::ndarray::ArrayView2<'_, i64>) -> PyResult<Vec<Offset>> {
+    if let Some(((agent, axis), v)) = a.indexed_iter().find(|(_, v)| !(-2..=2).contains(*v)) {
+        let axis = if axis == 0 { "di" } else { "dj" };
+        return Err(EpisodeError::new_err(format!(
+            "action offset {axis} = {v} of agent {agent} is outside -2..=2"
+        )));
+    }
+    Ok(a.outer_iter()
+        .map(|row| (row[0] as i32, row[1] as i32))
+        .collect())
 }
 
 /// Candidates int64 `[agents, K >= 1, T, 2]` as offset lists `[agent][candidate][step]`; an
