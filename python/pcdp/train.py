@@ -32,7 +32,7 @@ import torch
 from torch.nn import functional as F
 from tqdm import tqdm
 
-from . import distributed
+from . import distributed, out_lock
 from .actions import CURRENT_STEP, MAX_OFFSET, decode_actions, encode_actions
 from .checkpoint import save_checkpoint
 from .config import ModelConfig, TrainConfig
@@ -505,7 +505,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-train``: trains (or resumes) a policy and writes the checkpoint; returns the exit status."""
     try:
-        return run(parse_args(argv))
+        args = parse_args(argv)
+        with out_lock.for_checkpoint(args.out):  # one writer per checkpoint
+            return run(args)
     except (OSError, ValueError) as e:
         print(f"pcdp-train: {e}", file=sys.stderr)
         return 2

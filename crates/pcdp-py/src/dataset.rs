@@ -6,7 +6,7 @@ use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pcdp_sim::demos::plan::{MapSet, Shard};
 use pcdp_sim::demos::reader::{
-    Dataset, Detail, Filter, Holdout, demo_files as list_demo_files, read_file,
+    Dataset, Detail, Filter, Holdout, OnDamage, demo_files as list_demo_files, read_file,
 };
 use pcdp_sim::demos::run::{DEMO_MAX_STEPS, GenerateConfig, generate as run_demos};
 use pcdp_sim::demos::schema::{class_id, parse_planners};
@@ -124,10 +124,12 @@ impl PyDataset {
     /// keeping `planners` (names; None: all), unless `include_failed` only successful episodes,
     /// with `below_index` only episodes of global index below it, and with `holdout_every = N`
     /// only the validation episodes (`holdout = True`: one in N by a hash of the index) or only
-    /// the others (`holdout = False`).
+    /// the others (`holdout = False`). A damaged finished file is an error naming the file and
+    /// the byte offset; with `skip_damaged` its episodes before the damage are kept instead
+    /// (`skipped_bytes` says how much was left out).
     #[new]
     #[pyo3(signature = (path, planners = None, include_failed = false, files = None,
-        below_index = None, holdout_every = None, holdout = false))]
+        below_index = None, holdout_every = None, holdout = false, skip_damaged = false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -138,6 +140,7 @@ impl PyDataset {
         below_index: Option<u64>,
         holdout_every: Option<u64>,
         holdout: bool,
+        skip_damaged: bool,
     ) -> PyResult<Self> {
         if holdout_every == Some(0) {
             return Err(DatasetError::new_err("holdout_every must be at least 1"));
@@ -160,10 +163,18 @@ impl PyDataset {
             below_index,
             holdout: holdout_every.map(|every| (Holdout { every }, holdout)),
         };
+        let on_damage = if skip_damaged {
+            OnDamage::Skip
+        } else {
+            OnDamage::Fail
+        };
         let data = py
-            .detach(|| match &files {
-                Some(list) => Dataset::load_files(list, Detail::Full, &filter),
-                None => Dataset::load(&path, Detail::Full, &filter),
+            .detach(|| {
+                let list = match files {
+                    Some(list) => list,
+                    None => list_demo_files(&path)?,
+                };
+                Dataset::load_files_with(&list, Detail::Full, &filter, on_damage)
             })
             .map_err(|e| DatasetError::new_err(e.to_string()))?;
         let windows = build_windows(&data.episodes, include_failed);
@@ -173,6 +184,12 @@ impl PyDataset {
     /// Number of training windows.
     fn __len__(&self) -> usize {
         self.windows.len()
+    }
+
+    /// Bytes of damaged or cut files left unread.
+    #[getter]
+    fn skipped_bytes(&self) -> u64 {
+        self.data.files.iter().map(|f| f.skipped_bytes).sum()
     }
 
     /// Number of episodes.
