@@ -40,6 +40,7 @@ from .data import BATCH_KEYS, Batch
 from .diffusion import diffusion_loss, make_scheduler
 from .distributed import Ranks
 from .model import PolicyNetwork, count_parameters, planner_dropout
+from .pipes import quiet_broken_pipe
 from .policy import RECOMMENDED_DDIM_STEPS, Policy
 from .stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
 
@@ -494,6 +495,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--compile", action="store_true", help="torch.compile the neighbour attention (~3x faster)"
     )
     p.add_argument("--fresh", action="store_true", help="ignore CKPT.state and start over")
+    p.add_argument(
+        "--skip-damaged",
+        action="store_true",
+        help="read a damaged finished demonstration file up to the damage instead of refusing it",
+    )
     p.add_argument("--force", action="store_true", help="replace an existing CKPT that is not being resumed")
     p.add_argument(
         "--device", default="cpu", help="cpu, cuda (this rank's GPU) or auto (cuda when available)"
@@ -502,12 +508,15 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+@quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-train``: trains (or resumes) a policy and writes the checkpoint; returns the exit status."""
     try:
         args = parse_args(argv)
         with out_lock.for_checkpoint(args.out):  # one writer per checkpoint
             return run(args)
+    except BrokenPipeError:  # stdout closed: quiet_broken_pipe ends the script
+        raise
     except (OSError, ValueError) as e:
         print(f"pcdp-train: {e}", file=sys.stderr)
         return 2
@@ -565,14 +574,21 @@ def run(args: argparse.Namespace) -> int:
     position = tuple(mine.get("stream_position", (0, 0, 0)))
 
     def load(chunk: Sequence[str], held_out: bool = False):
-        return _core.Dataset(
+        dataset = _core.Dataset(
             args.demos,
             planners=planners,
             files=list(chunk),
             below_index=args.episodes,
             holdout_every=args.holdout_every,
             holdout=held_out,
+            skip_damaged=args.skip_damaged,
         )
+        if dataset.skipped_bytes:
+            print(
+                f"pcdp-train: --skip-damaged: skipped {dataset.skipped_bytes} damaged bytes in {list(chunk)}",
+                file=sys.stderr,
+            )
+        return dataset
 
     distributed.init(ranks, device)
     try:

@@ -104,3 +104,44 @@ def test_the_python_lock_names_the_holder_and_lets_go():
         held.release()
         out_lock.acquire(d).release()
         assert json.loads(Path(d, out_lock.LOCK_FILE).read_text()) == os.getpid()
+
+
+def _trainable_demos(tmp_path: Path) -> Path:
+    out = tmp_path / "gt"
+    core.generate_demos(out, generate=2, size_m=40.0, planners="ground_truth", episodes_per_planner=6)
+    return out
+
+
+def test_training_refuses_a_damaged_file_unless_skip_damaged(tmp_path, capsys):
+    import pcdp.train as tr
+
+    demos = _trainable_demos(tmp_path)
+    [path] = core.demo_files(demos)
+    data = bytearray(Path(path).read_bytes())
+    data[len(data) * 3 // 4] ^= 0xFF
+    Path(path).write_bytes(bytes(data))
+    argv = ["--demos", str(demos), "--planners", "ground_truth", "--out", str(tmp_path / "m.safetensors")]
+    argv += ["--batch-size", "4", "--holdout-every", "3", "--steps", "2"]
+    assert tr.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "damaged at byte" in err and Path(path).name in err
+    assert tr.main([*argv, "--skip-damaged"]) == 0
+    assert "skipped" in capsys.readouterr().err
+
+
+def test_training_exits_quietly_into_a_closed_pipe(tmp_path):
+    demos = _trainable_demos(tmp_path)
+    args = ["-m", "pcdp.train", "--demos", str(demos), "--planners", "ground_truth"]
+    args += [
+        "--out",
+        str(tmp_path / "m.safetensors"),
+        "--batch-size",
+        "4",
+        "--holdout-every",
+        "3",
+        "--steps",
+        "2",
+    ]
+    done = _into_closed_pipe(args)
+    assert done.returncode == 141, done.stderr
+    assert "Traceback" not in done.stderr and "BrokenPipe" not in done.stderr, done.stderr
