@@ -2,20 +2,16 @@
 //! problem said, no panic.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod common;
 
 use pcdp_map::generator::{GeneratorParams, generate};
 use pcdp_map::map_file::{PIXEL_FREE, PIXEL_OCCUPIED, PIXEL_START};
 
+/// Runs `pcdp args`: whether it succeeded, and its stderr.
 fn pcdp(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let (code, stderr) = common::pcdp(args);
+    (code == Some(0), stderr)
 }
 
 fn write_png(path: &Path, w: u32, h: u32, depth: png::BitDepth, data: &[u8]) {
@@ -123,11 +119,12 @@ fn generated_maps_round_trip_through_the_cli() {
         dir.to_str().unwrap(),
     ]);
     assert!(ok, "{stderr}");
-    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
-        .args(["maps", "info", "--json"])
-        .arg(dir.join("8.png"))
-        .output()
-        .unwrap();
+    let out = common::pcdp_output(&[
+        "maps",
+        "info",
+        "--json",
+        dir.join("8.png").to_str().unwrap(),
+    ]);
     assert!(out.status.success());
     let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let expect = generate(&GeneratorParams::for_size(40.0).unwrap(), 8).unwrap();

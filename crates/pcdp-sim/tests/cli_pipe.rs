@@ -1,7 +1,11 @@
 //! Every `pcdp` subcommand stops quietly when its stdout is closed (`pcdp … | head -c 1`):
 //! exit status 141 (128 + SIGPIPE), nothing on stderr, no panic.
 
+mod common;
+
 use std::process::Command;
+
+use common::{pcdp_output, tiny_demos};
 
 /// Runs `pcdp args` with stdout a pipe whose reading end is already closed.
 fn into_closed_pipe(args: &[&str]) -> std::process::Output {
@@ -23,24 +27,9 @@ fn every_subcommand_exits_quietly_into_a_closed_pipe() {
     // Inputs for the reading commands, made with stdout open.
     for args in [
         vec!["maps", "generate", "--size-m", "40", "--out", &maps],
-        vec![
-            "demos",
-            "--generate",
-            "1",
-            "--size-m",
-            "40",
-            "--planners",
-            "nearest",
-            "--episodes-per-planner",
-            "1",
-            "--out",
-            &demos,
-        ],
+        tiny_demos(&demos),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
-            .args(&args)
-            .output()
-            .unwrap();
+        let out = pcdp_output(&args);
         assert!(out.status.success(), "{args:?}: {out:?}");
     }
     let map = format!("{maps}/0.png");
@@ -80,19 +69,7 @@ fn every_subcommand_exits_quietly_into_a_closed_pipe() {
             "--out",
             &eval,
         ],
-        vec![
-            "demos",
-            "--generate",
-            "1",
-            "--size-m",
-            "40",
-            "--planners",
-            "nearest",
-            "--episodes-per-planner",
-            "1",
-            "--out",
-            &demos2,
-        ],
+        tiny_demos(&demos2),
         vec!["demos", "log", &demos, "--episode", "0", "--out", &log],
         vec![
             "bench",

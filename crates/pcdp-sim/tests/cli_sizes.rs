@@ -1,20 +1,11 @@
 //! Absurd sizes on the command line are clear errors before anything is allocated: counts,
 //! agents, candidates and limits have upper bounds, and arithmetic on counts is checked.
 
-use std::process::Command;
+mod common;
+
+use common::pcdp;
 
 use pcdp_sim::demos::{GenerateConfig, MapSet, generate};
-
-fn pcdp(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 #[test]
 fn absurd_sizes_are_refused_with_their_range() {

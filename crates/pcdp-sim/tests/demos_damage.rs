@@ -3,9 +3,12 @@
 //! the file (and the byte offset), never an abort; `.partial` files and `--skip-damaged` read
 //! up to the damage.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+use common::pcdp_output as pcdp;
 
 use pcdp_sim::demos::schema::StepObservation;
 use pcdp_sim::demos::writer::{DemoWriter, EncodedEpisode};
@@ -89,13 +92,6 @@ fn chunks(bytes: &[u8]) -> Vec<(usize, usize)> {
         .filter(|r| r.1 == 0x06)
         .map(|r| (r.0, r.2))
         .collect()
-}
-
-fn pcdp(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pcdp"))
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 fn assert_clean_failure(out: &std::process::Output, needles: &[&str]) {

@@ -2,20 +2,11 @@
 //! `pcdp eval` into its folder fail at once, naming the folder and the holder's process id;
 //! another shard of the same run may share the folder.
 
-use std::process::Command;
+mod common;
+
+use common::{pcdp, tiny_demos};
 
 use pcdp_sim::out_lock::{LOCK_FILE, OutputLock};
-
-fn pcdp(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 #[test]
 fn a_second_writer_is_refused_naming_the_folder_and_the_holder() {
@@ -23,23 +14,9 @@ fn a_second_writer_is_refused_naming_the_folder_and_the_holder() {
     let d = dir.path().to_str().unwrap();
     let me = format!("process {}", std::process::id());
     let demos = |shard: &str| {
-        pcdp(&[
-            "demos",
-            "--generate",
-            "1",
-            "--size-m",
-            "40",
-            "--planners",
-            "nearest",
-            "--episodes-per-planner",
-            "1",
-            "--max-steps",
-            "4",
-            "--shard",
-            shard,
-            "--out",
-            d,
-        ])
+        let mut args = tiny_demos(d);
+        args.extend(["--max-steps", "4", "--shard", shard]);
+        pcdp(&args)
     };
     {
         let _held = OutputLock::acquire(dir.path(), ".pcdp-shard1of2.lock").unwrap();

@@ -1,0 +1,38 @@
+//! Helpers shared by the tests that run the `pcdp` binary.
+#![allow(dead_code)] // each test crate uses some of them
+
+use std::process::{Command, Output};
+
+/// Runs `pcdp args` to its end.
+pub fn pcdp_output(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Runs `pcdp args`: its exit code and stderr.
+pub fn pcdp(args: &[&str]) -> (Option<i32>, String) {
+    let out = pcdp_output(args);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// `pcdp demos` arguments for one `nearest` episode on generated 40 m map 1, written to `out`.
+pub fn tiny_demos(out: &str) -> Vec<&str> {
+    vec![
+        "demos",
+        "--generate",
+        "1",
+        "--size-m",
+        "40",
+        "--planners",
+        "nearest",
+        "--episodes-per-planner",
+        "1",
+        "--out",
+        out,
+    ]
+}
