@@ -5,7 +5,7 @@ mod common;
 
 use std::process::Command;
 
-use common::{pcdp_output, tiny_demos};
+use common::{pcdp_output, tiny_demos, tiny_eval};
 
 /// Runs `pcdp args` with stdout a pipe whose reading end is already closed.
 fn into_closed_pipe(args: &[&str]) -> std::process::Output {
@@ -55,20 +55,7 @@ fn every_subcommand_exits_quietly_into_a_closed_pipe() {
         vec!["demos", "stats", &demos],
         vec!["demos", "stats", &demos, "--json"],
         vec!["demos", "windows", &demos, "--count-only"],
-        vec![
-            "eval",
-            "--generate",
-            "1",
-            "--size-m",
-            "40",
-            "--methods",
-            "nearest",
-            "--agents",
-            "1",
-            "--quiet",
-            "--out",
-            &eval,
-        ],
+        tiny_eval(&eval),
         tiny_demos(&demos2),
         vec!["demos", "log", &demos, "--episode", "0", "--out", &log],
         vec![

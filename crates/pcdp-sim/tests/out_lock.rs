@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{pcdp, tiny_demos};
+use common::{pcdp, tiny_demos, tiny_eval};
 
 use pcdp_sim::out_lock::{LOCK_FILE, OutputLock};
 
@@ -28,22 +28,9 @@ fn a_second_writer_is_refused_naming_the_folder_and_the_holder() {
         assert_eq!(code, Some(0), "{stderr}");
     }
     let eval = || {
-        pcdp(&[
-            "eval",
-            "--generate",
-            "1",
-            "--size-m",
-            "40",
-            "--methods",
-            "nearest",
-            "--agents",
-            "1",
-            "--max-steps",
-            "4",
-            "--quiet",
-            "--out",
-            d,
-        ])
+        let mut args = tiny_eval(d);
+        args.extend(["--max-steps", "4"]);
+        pcdp(&args)
     };
     let held = OutputLock::acquire(dir.path(), LOCK_FILE).unwrap();
     let (code, stderr) = eval();

@@ -36,3 +36,21 @@ pub fn tiny_demos(out: &str) -> Vec<&str> {
         out,
     ]
 }
+
+/// `pcdp eval` arguments for one `nearest` episode of one agent on generated 40 m map 1, into `out`.
+pub fn tiny_eval(out: &str) -> Vec<&str> {
+    vec![
+        "eval",
+        "--generate",
+        "1",
+        "--size-m",
+        "40",
+        "--methods",
+        "nearest",
+        "--agents",
+        "1",
+        "--quiet",
+        "--out",
+        out,
+    ]
+}
