@@ -41,7 +41,9 @@ class FrameCache:
     previous frames are the same observation (as ``pcdp._core.Episode.observe`` hands them on).
 
     A hit needs the same frames exactly: equal features, neighbours and current node of every
-    agent, and only padding beyond the cached node count.
+    agent, and only padding beyond the cached node count. The node states belong to the weights
+    they were computed with: a :class:`Policy` over a network that is still being trained must not
+    outlive a weight update (training's validation builds a new one each time).
     """
 
     def __init__(self) -> None:
@@ -89,9 +91,10 @@ class Policy:
         steps: int = NUM_TRAIN_TIMESTEPS,
         compile: bool = False,
     ) -> None:
-        """``compile``: ``torch.compile`` the cached denoising step (fused kernels; about 1.3x
-        faster decisions on CPU after a compilation of seconds to minutes per candidate count,
-        kept in torch's on-disk cache; needs a C++ compiler)."""
+        """``compile``: ``torch.compile`` the cached denoising step (fused kernels; decisions about
+        1.5x faster on this project's CPU machine, after a compilation of about a minute per
+        candidate count the first time, then seconds from torch's on-disk cache; needs a C++
+        compiler)."""
         self.network = network.eval()
         self.config = network.config
         self.scheduler = make_scheduler(method, steps, network.config.prediction)
