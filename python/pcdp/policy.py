@@ -92,8 +92,8 @@ class Policy:
         compile: bool = False,
     ) -> None:
         """``compile``: ``torch.compile`` the cached denoising step (fused kernels; decisions about
-        1.5x faster on this project's CPU machine, after a compilation of about a minute per
-        candidate count the first time, then seconds from torch's on-disk cache; needs a C++
+        1.5x faster on this project's CPU machine, after a compilation per candidate count
+        that took minutes the first time, then seconds from torch's on-disk cache; needs a C++
         compiler)."""
         self.network = network.eval()
         self.config = network.config

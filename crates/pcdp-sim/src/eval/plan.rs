@@ -7,6 +7,7 @@ use pcdp_map::generator::{GeneratorParams, generate};
 use serde::{Deserialize, Serialize};
 
 use super::error::EvalError;
+use crate::map_check::fnv1a64;
 use crate::planners::{PLANNER_NAMES, planner_by_name};
 
 /// Where the evaluation maps come from.
@@ -404,8 +405,6 @@ fn folder_maps(
     };
     Ok((maps, manifest))
 }
-
-use crate::map_check::fnv1a64;
 
 #[cfg(test)]
 mod tests {
