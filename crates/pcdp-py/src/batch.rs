@@ -33,8 +33,8 @@ impl<'a> From<&'a Observation> for Frame<'a> {
     }
 }
 
-impl<'a> From<&'a pcdp_sim::demos::schema::StepObservation> for Frame<'a> {
-    fn from(o: &'a pcdp_sim::demos::schema::StepObservation) -> Self {
+impl<'a> From<&'a pcdp_demos::schema::StepObservation> for Frame<'a> {
+    fn from(o: &'a pcdp_demos::schema::StepObservation) -> Self {
         Self {
             features: &o.features,
             edges: &o.edges,

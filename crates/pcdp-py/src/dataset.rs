@@ -4,13 +4,13 @@ use std::path::PathBuf;
 
 use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
-use pcdp_sim::demos::plan::{MapSet, Shard};
-use pcdp_sim::demos::reader::{
+use pcdp_demos::plan::{MapSet, Shard};
+use pcdp_demos::reader::{
     Dataset, Detail, Filter, Holdout, OnDamage, demo_files as list_demo_files, read_file,
 };
-use pcdp_sim::demos::run::{DEMO_MAX_STEPS, GenerateConfig, generate as run_demos};
-use pcdp_sim::demos::schema::{class_id, parse_planners};
-use pcdp_sim::demos::windows::{PRED_HORIZON, Window, build_windows};
+use pcdp_demos::run::{DEMO_MAX_STEPS, GenerateConfig, generate as run_demos};
+use pcdp_demos::schema::{class_id, parse_planners};
+use pcdp_demos::windows::{PRED_HORIZON, Window, build_windows};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
@@ -46,7 +46,7 @@ pub fn generate_demos<'py>(
     max_steps: usize,
     rotate_mb: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let err = |e: pcdp_sim::demos::DemoError| DatasetError::new_err(e.to_string());
+    let err = |e: pcdp_demos::DemoError| DatasetError::new_err(e.to_string());
     let maps = match maps_dir {
         Some(dir) => MapSet::from_dir(&dir, map_count).map_err(err)?,
         None => MapSet::Generated {
@@ -96,7 +96,7 @@ pub fn demo_episode_bytes<'py>(
                 })?;
             }
             all.sort();
-            Ok::<_, pcdp_sim::demos::DemoError>(all)
+            Ok::<_, pcdp_demos::DemoError>(all)
         })
         .map_err(|e| DatasetError::new_err(e.to_string()))?;
     Ok(episodes

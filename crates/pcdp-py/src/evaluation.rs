@@ -3,15 +3,15 @@
 
 use std::path::PathBuf;
 
+use pcdp_eval::{EvalConfig, EvalSession, MapSource, markdown};
 use pcdp_sim::EpisodeMetrics;
-use pcdp_sim::eval::{EvalConfig, EvalSession, MapSource, markdown};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::episode::PyEpisode;
 use crate::errors::EvalError;
 
-fn eval_err(e: pcdp_sim::eval::EvalError) -> PyErr {
+fn eval_err(e: pcdp_eval::EvalError) -> PyErr {
     EvalError::new_err(e.to_string())
 }
 

@@ -12,11 +12,12 @@ mod map;
 use pyo3::prelude::*;
 
 /// Runs the `pcdp` command line with `argv` (without the program name) and returns its exit
-/// status (`python -m pcdp` and the `pcdp` console script of the wheel).
+/// status (`python -m pcdp` and the `pcdp` console script of the wheel; feature `cli`).
+#[cfg(feature = "cli")]
 #[pyfunction]
 fn cli(py: Python<'_>, argv: Vec<String>) -> u8 {
     let args = std::iter::once("pcdp".to_string()).chain(argv);
-    py.detach(|| pcdp_sim::cli::main_with(args))
+    py.detach(|| pcdp_cli::main_with(args))
 }
 
 /// The data contract between Rust and Python (tests/python/test_contract.py checks that
@@ -39,8 +40,8 @@ fn contract(m: &Bound<'_, PyModule>) -> PyResult<()> {
         .map(lattice::offset_of_bit)
         .collect();
     m.add("OFFSET_OF_BIT", offsets)?;
-    m.add("OBS_HORIZON", pcdp_sim::demos::windows::OBS_HORIZON)?;
-    m.add("PRED_HORIZON", pcdp_sim::demos::windows::PRED_HORIZON)?;
+    m.add("OBS_HORIZON", pcdp_demos::windows::OBS_HORIZON)?;
+    m.add("PRED_HORIZON", pcdp_demos::windows::PRED_HORIZON)?;
     Ok(())
 }
 
@@ -58,6 +59,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_episode_bytes, m)?)?;
+    #[cfg(feature = "cli")]
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
     m.add("CELL_SIZE_M", pcdp_map::CELL_SIZE_M)?;

@@ -1,0 +1,96 @@
+//! `pcdp eval`: every method on the same maps ([`pcdp_eval::run_eval`]).
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+
+use crate::bounds::{MAX_AGENTS, MAX_MAPS, MAX_STEPS, MAX_THREADS, in_range_usize};
+use crate::output::out;
+use crate::progress::eval_bar;
+
+/// Arguments of `pcdp eval`.
+#[derive(Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    source: EvalMaps,
+    /// Side in metres of generated maps (with --generate).
+    #[arg(long, default_value_t = 140.0)]
+    size_m: f64,
+    /// Comma-separated planner names, e.g. nearest,nbvp,tare,ground_truth.
+    #[arg(long, value_delimiter = ',', required = true)]
+    methods: Vec<String>,
+    /// Agents per episode (0 is refused by the evaluation, with its message).
+    #[arg(long, default_value_t = 4, value_parser = in_range_usize::<0, MAX_AGENTS>)]
+    agents: usize,
+    /// Evaluation seed S: episode seeds derive from (S, map index); generated maps use S + index.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Decision limit per episode (default: the episode's).
+    #[arg(long, value_parser = in_range_usize::<1, MAX_STEPS>)]
+    max_steps: Option<usize>,
+    /// Output folder; a re-run with the same arguments resumes what is in it.
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: one per core).
+    #[arg(long, value_parser = in_range_usize::<1, MAX_THREADS>)]
+    threads: Option<usize>,
+    /// Execute every hop with mecanum robots under rapier physics (adds the physics columns).
+    #[arg(long)]
+    physics: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The maps of `pcdp eval`: a folder or generated ones.
+#[derive(Args)]
+#[group(required = true, multiple = false)]
+struct EvalMaps {
+    /// Folder of *.png maps, taken in string-sorted file order (1.png, 10.png, 100.png, 11.png).
+    #[arg(long)]
+    maps: Option<PathBuf>,
+    /// Generate N maps instead, from seeds S, S+1, ..., S+N-1.
+    #[arg(long, value_name = "N", value_parser = in_range_usize::<1, MAX_MAPS>)]
+    generate: Option<usize>,
+}
+
+pub fn run(args: EvalArgs) -> Result<()> {
+    use pcdp_eval::{EvalConfig, MapSource as EvalSource, markdown, run_eval};
+    let maps = match (args.source.maps, args.source.generate) {
+        (Some(folder), _) => EvalSource::Folder(folder),
+        (None, Some(count)) => EvalSource::Generated {
+            count,
+            size_m: args.size_m,
+        },
+        (None, None) => bail!("give maps: --maps DIR or --generate N"),
+    };
+    let started = std::time::Instant::now();
+    let report = run_eval(&EvalConfig {
+        maps,
+        methods: args.methods,
+        agents: args.agents,
+        seed: args.seed,
+        max_steps: args.max_steps,
+        out: args.out,
+        threads: args.threads,
+        progress: if args.quiet {
+            pcdp_sim::Progress::none()
+        } else {
+            eval_bar()
+        },
+        first_map: 0,
+        map_count: None,
+        external_methods: Vec::new(),
+        physics: args.physics,
+    })?;
+    out!("{}", markdown(&report.summary))?;
+    eprintln!(
+        "ran {} episodes ({} already done) in {:.1} s; results in {}",
+        report.ran,
+        report.reused,
+        started.elapsed().as_secs_f64(),
+        report.out.display()
+    );
+    Ok(())
+}

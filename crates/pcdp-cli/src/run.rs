@@ -1,0 +1,144 @@
+//! `pcdp run`: one exploration episode with a planner; prints its metrics.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use pcdp_sim::episode_log::EpisodeLog;
+use pcdp_sim::physics::PhysicsConfig;
+use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
+use pcdp_sim::{Episode, EpisodeConfig};
+
+use crate::bounds::{MAX_AGENTS, MAX_STEPS, in_range_usize};
+use crate::map_arg::MapArg;
+use crate::output::outln;
+
+/// Arguments of `pcdp run`.
+#[derive(Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    source: MapArg,
+    /// Planner name.
+    #[arg(long, default_value = "nearest")]
+    planner: String,
+    /// Number of agents.
+    #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, MAX_AGENTS>)]
+    agents: usize,
+    /// Episode seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Decision limit (default: 128 on 100 m maps, 256 on larger ones).
+    #[arg(long, value_parser = in_range_usize::<1, MAX_STEPS>)]
+    max_steps: Option<usize>,
+    /// Execute every hop with mecanum robots under rapier physics.
+    #[arg(long)]
+    physics: bool,
+    /// Write the run as an MCAP log that Foxglove opens (docs/foxglove_layout.json).
+    #[arg(long, value_name = "RUN.mcap")]
+    log: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `pcdp run`.
+pub fn run(args: RunArgs) -> Result<()> {
+    let RunArgs {
+        source,
+        planner,
+        agents,
+        seed,
+        max_steps,
+        physics,
+        log,
+        json,
+    } = args;
+    let mut p = planner_by_name(&planner, seed).with_context(|| {
+        format!(
+            "unknown planner {planner:?}; known: {}",
+            PLANNER_NAMES.join(", ")
+        )
+    })?;
+    let config = EpisodeConfig {
+        agents,
+        seed,
+        max_steps,
+        physics: physics.then(PhysicsConfig::default),
+        ..EpisodeConfig::default()
+    };
+    let mut ep = Episode::new(source.load()?, &config)?;
+    let log = match &log {
+        Some(path) => Some(EpisodeLog::create(
+            path,
+            agents,
+            PhysicsConfig::default().footprint_m,
+        )?),
+        None => None,
+    };
+    let time = |ep: &Episode| ep.robots().map_or(ep.steps() as f64, |r| r.time_s());
+    if let Some(log) = &log {
+        log.record(&ep, time(&ep));
+    }
+    while !ep.finished() {
+        ep.step(p.as_mut());
+        if let Some(log) = &log {
+            log.record(&ep, time(&ep));
+        }
+    }
+    let m = ep.metrics();
+    if let Some(log) = log {
+        log.finish(&m)?;
+    }
+    if json {
+        let mut value = serde_json::to_value(&m)?;
+        if let serde_json::Value::Object(fields) = &mut value {
+            fields.insert("planner".into(), planner.clone().into());
+            fields.insert("agents".into(), agents.into());
+            fields.insert("seed".into(), seed.into());
+            fields.insert("map".into(), source.describe().into());
+        }
+        outln!("{}", serde_json::to_string_pretty(&value)?)?;
+    } else {
+        let travel: Vec<String> = m.travel_m.iter().map(|t| format!("{t:.1}")).collect();
+        outln!("planner {planner}, {agents} agents, seed {seed}")?;
+        outln!(
+            "success {}  explored {:.4}  steps {}",
+            m.success,
+            m.explored_rate,
+            m.steps
+        )?;
+        outln!(
+            "D_max {:.1} m  D_sum {:.1} m  D_imbalance {:.1} m",
+            m.d_max,
+            m.d_sum,
+            m.d_imbalance
+        )?;
+        outln!("travel per agent [{}] m", travel.join(", "))?;
+        let at90 = m
+            .d_max_at_90
+            .map_or("never".to_string(), |d| format!("{d:.1} m"));
+        outln!(
+            "D_max at 90% explored {at90}  overlap ratio {:.3}",
+            m.overlap_ratio
+        )?;
+        outln!(
+            "wall {:.3} s  planning {:.3} ms per step",
+            m.wall_s,
+            m.plan_ms_per_step
+        )?;
+        if let Some(ph) = &m.physics {
+            let driven: Vec<String> = ph.driven_m.iter().map(|d| format!("{d:.1}")).collect();
+            outln!(
+                "physics: makespan {:.1} s  driven [{}] m  collisions {}  wall contacts {}  \
+                         near misses {}  blocked hops {}",
+                ph.makespan_s,
+                driven.join(", "),
+                ph.collisions,
+                ph.wall_contacts,
+                ph.near_misses,
+                ph.blocked_hops
+            )?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,504 @@
+//! Demonstration datasets: round trip, cut files, resume, shards, planner styles, bad files.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use pcdp_demos::reader::demo_files;
+use pcdp_demos::schema::{StepObservation, class_id};
+use pcdp_demos::writer::{DemoWriter, EncodedEpisode};
+use pcdp_demos::{
+    Dataset, DemoError, Detail, EpisodeHeader, EpisodeRecord, Filter, GenerateConfig, MapRef,
+    MapSet, Shard, StepRecord, build_windows, generate, read_file,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A fresh, empty folder for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pcdp-demos-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn small_maps(count: u64) -> MapSet {
+    MapSet::Generated {
+        count,
+        size_m: 40.0,
+        first_seed: 7,
+    }
+}
+
+fn config(out: &Path, planners: &[&str], per_planner: u64) -> GenerateConfig {
+    let ids = planners.iter().map(|p| class_id(p).unwrap()).collect();
+    GenerateConfig::new(small_maps(5), ids, per_planner, 11, out)
+}
+
+fn full(dir: &Path) -> Vec<EpisodeRecord> {
+    Dataset::load(dir, Detail::Full, &Filter::default())
+        .unwrap()
+        .episodes
+}
+
+fn header(index: u64, planner: u8, success: bool, steps: u32, map: MapRef) -> EpisodeHeader {
+    EpisodeHeader {
+        index,
+        seed: 0xdead_beef_0000 + index,
+        map,
+        planner,
+        start_cells: vec![[13, -4], [101, 2]],
+        step_limit: 128,
+        success,
+        steps,
+        explored_rate: 0.987_654_321,
+        travel_m: vec![123.456, 7.25],
+    }
+}
+
+fn step(episode: u64, t: u32, agent: u16, planner: u8, nodes: usize) -> StepRecord {
+    let features = (0..nodes)
+        .map(|k| {
+            let k = k as f32;
+            [k / 48.0, -k / 96.0, 0.25, (k as u32 % 2) as f32, -1.0]
+        })
+        .collect();
+    let edges = (0..nodes as u32)
+        .flat_map(|k| [[k, k], [k, (k + 1) % nodes as u32]])
+        .collect();
+    StepRecord {
+        episode,
+        t,
+        agent,
+        planner,
+        action: [(t % 5) as i8 - 2, 2 - (agent as i8 % 5)],
+        cell: [t as i32 * 10 + 3, -(agent as i32)],
+        nodes: nodes as u32,
+        observation: Some(StepObservation {
+            features,
+            edges,
+            current: t % nodes as u32,
+        }),
+    }
+}
+
+fn synthetic_episode(index: u64, planner: u8, steps: u32, nodes: usize) -> EpisodeRecord {
+    let map = if index.is_multiple_of(2) {
+        MapRef::File("123.png".into())
+    } else {
+        MapRef::Generated {
+            seed: 99,
+            size_m: 40.0,
+        }
+    };
+    EpisodeRecord {
+        header: header(index, planner, !index.is_multiple_of(3), steps, map),
+        steps: (0..steps)
+            .flat_map(|t| (0..2).map(move |a| step(index, t, a, planner, nodes)))
+            .collect(),
+    }
+}
+
+fn write_all(dir: &Path, episodes: &[EpisodeRecord], rotate_bytes: u64) -> Vec<PathBuf> {
+    let mut w = DemoWriter::new(dir, "test", rotate_bytes, BTreeMap::new()).unwrap();
+    for e in episodes {
+        w.write(&EncodedEpisode::new(e.header.clone(), &e.steps))
+            .unwrap();
+    }
+    w.finish().unwrap()
+}
+
+#[test]
+fn round_trip_keeps_every_field() {
+    let dir = scratch("round-trip");
+    let mut episodes: Vec<EpisodeRecord> = (0..6)
+        .map(|i| synthetic_episode(i, (i % 8) as u8, 3 + i as u32, 5 + i as usize))
+        .collect();
+    // One observation too large for u16 node indices, and an empty episode.
+    episodes.push(synthetic_episode(6, 7, 1, 70_000));
+    episodes.push(synthetic_episode(7, 0, 0, 1));
+    let files = write_all(&dir, &episodes, u64::MAX);
+    assert_eq!(files.len(), 1);
+    assert!(files[0].to_string_lossy().ends_with(".mcap"));
+    let back = full(&dir);
+    assert_eq!(back, episodes);
+    // Actions-only reading keeps everything but the observations.
+    let light = Dataset::load(&dir, Detail::Actions, &Filter::default()).unwrap();
+    for (a, b) in light.episodes.iter().zip(&episodes) {
+        assert_eq!(a.header, b.header);
+        for (s, t) in a.steps.iter().zip(&b.steps) {
+            assert_eq!(s.observation, None);
+            assert_eq!(
+                (s.action, s.cell, s.t, s.agent),
+                (t.action, t.cell, t.t, t.agent)
+            );
+            assert_eq!(s.nodes, t.nodes);
+        }
+    }
+    // Filters: by planner and by outcome.
+    let f = Filter {
+        planners: Some(vec![1, 2]),
+        success: Some(true),
+        ..Filter::default()
+    };
+    let kept = Dataset::load(&dir, Detail::Actions, &f).unwrap();
+    let want: Vec<u64> = episodes
+        .iter()
+        .filter(|e| [1, 2].contains(&e.header.planner) && e.header.success)
+        .map(|e| e.header.index)
+        .collect();
+    let got: Vec<u64> = kept.episodes.iter().map(|e| e.header.index).collect();
+    assert_eq!(got, want);
+}
+
+#[test]
+fn generated_episodes_round_trip_through_files() {
+    let dir = scratch("generated");
+    let cfg = config(&dir, &["nearest", "info_gain"], 2);
+    let report = generate(&cfg).unwrap();
+    assert_eq!(report.generated, 4);
+    let plan = cfg.plan();
+    let back = full(&dir);
+    assert_eq!(back.len(), 4);
+    for e in &back {
+        let spec = plan.spec(e.header.index);
+        let fresh = pcdp_demos::run::run_episode(&spec, &cfg).unwrap();
+        assert_eq!(fresh.header, e.header);
+        let mut encoded = Vec::new();
+        for s in &e.steps {
+            let mut b = Vec::new();
+            s.encode(&mut b);
+            encoded.push((s.t, b));
+        }
+        assert_eq!(fresh.steps, encoded, "episode {}", e.header.index);
+        // Observations are DARE's: self loops, occupancy -1 at the current node.
+        for s in &e.steps {
+            let o = s.observation.as_ref().unwrap();
+            assert_eq!(o.features[o.current as usize][4], -1.0);
+            assert!(o.edges.contains(&[o.current, o.current]));
+            assert!(s.action.iter().all(|a| (-2..=2).contains(a)));
+        }
+        assert_eq!(e.steps.len(), e.header.steps as usize);
+        assert_eq!(e.header.start_cells[0], e.steps[0].cell);
+    }
+}
+
+#[test]
+fn a_cut_file_reads_up_to_its_last_complete_episode() {
+    let dir = scratch("cut");
+    let episodes: Vec<EpisodeRecord> = (0..12).map(|i| synthetic_episode(i, 0, 4, 30)).collect();
+    let files = write_all(&dir, &episodes, u64::MAX);
+    let bytes = std::fs::read(&files[0]).unwrap();
+    let cut_path = dir.join("cut.mcap.partial");
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut cuts: Vec<usize> = (0..40).map(|_| rng.random_range(0..bytes.len())).collect();
+    cuts.extend([0, 3, 8, bytes.len() - 1]);
+    cuts.sort_unstable();
+    let mut last = 0;
+    for cut in cuts {
+        std::fs::write(&cut_path, &bytes[..cut]).unwrap();
+        let mut got = Vec::new();
+        let report = read_file(&cut_path, Detail::Full, &Filter::default(), |e| got.push(e))
+            .unwrap_or_else(|e| panic!("cut at {cut}: {e}"));
+        assert!(report.stopped.is_some(), "cut at {cut} not noticed");
+        assert_eq!(got[..], episodes[..got.len()], "cut at {cut}");
+        assert!(got.len() >= last, "more bytes, fewer episodes at {cut}");
+        last = got.len();
+    }
+    // Everything but the footer's last byte still holds every episode.
+    assert_eq!(last, episodes.len());
+}
+
+#[test]
+fn resume_after_an_interruption_gives_the_same_episodes() {
+    let whole = scratch("resume-whole");
+    let cut = scratch("resume-cut");
+    let planners = ["nearest", "directional_+x", "directional_-y"];
+    generate(&config(&whole, &planners, 3)).unwrap();
+    let mut cfg = config(&cut, &planners, 3);
+    cfg.rotate_bytes = 20_000;
+    cfg.threads = Some(1);
+    generate(&cfg).unwrap();
+    let files = demo_files(&cut).unwrap();
+    assert!(files.len() >= 2, "rotation gave {} files", files.len());
+    // The run is "killed" while writing its last file: that file is still .partial and cut.
+    let last = files.last().unwrap();
+    let bytes = std::fs::read(last).unwrap();
+    let partial = PathBuf::from(format!("{}.partial", last.display()));
+    std::fs::write(&partial, &bytes[..bytes.len() * 3 / 5]).unwrap();
+    std::fs::remove_file(last).unwrap();
+    let before = Dataset::load(&cut, Detail::Actions, &Filter::default())
+        .unwrap()
+        .episodes
+        .len();
+    assert!(before < 9);
+    cfg.resume = true;
+    cfg.threads = None;
+    let report = generate(&cfg).unwrap();
+    assert_eq!(report.already_done as usize, before);
+    assert_eq!(report.generated as usize, 9 - before);
+    assert_eq!(report.stats.total.episodes, 9);
+    assert!(
+        demo_files(&cut)
+            .unwrap()
+            .iter()
+            .all(|f| f.extension().unwrap() == "mcap")
+    );
+    assert_eq!(full(&cut), full(&whole));
+    // Resuming with other settings is refused.
+    let mut other = config(&cut, &planners, 3);
+    other.seed = 12;
+    other.resume = true;
+    assert!(matches!(generate(&other), Err(DemoError::Config(_))));
+    // Without resume a folder holding demonstrations is refused.
+    let again = config(&cut, &planners, 3);
+    assert!(matches!(
+        generate(&again),
+        Err(DemoError::OutputNotEmpty { .. })
+    ));
+}
+
+#[test]
+fn three_shards_together_equal_the_unsharded_run() {
+    let whole = scratch("shards-whole");
+    let planners = ["nearest", "info_gain"];
+    let mut cfg = config(&whole, &planners, 4);
+    cfg.threads = Some(1);
+    generate(&cfg).unwrap();
+    let mut files = Vec::new();
+    for k in 1..=3 {
+        let dir = scratch(&format!("shard-{k}"));
+        let mut cfg = config(&dir, &planners, 4);
+        cfg.shard = Shard::parse(&format!("{k}/3")).unwrap();
+        let r = generate(&cfg).unwrap();
+        let mine: Vec<u64> = (0..8).filter(|i| i % 3 == k - 1).collect();
+        assert_eq!(r.generated as usize, mine.len());
+        files.extend(demo_files(&dir).unwrap());
+    }
+    let sharded = Dataset::load_files(&files, Detail::Full, &Filter::default()).unwrap();
+    assert_eq!(sharded.episodes, full(&whole));
+    assert!(Shard::parse("0/3").is_err() && Shard::parse("4/3").is_err());
+}
+
+#[test]
+fn directional_planners_move_their_way() {
+    let dir = scratch("styles");
+    let planners = [
+        "directional_+x",
+        "directional_-x",
+        "directional_+y",
+        "directional_-y",
+    ];
+    let mut cfg = config(&dir, &planners, 10);
+    cfg.maps = MapSet::Generated {
+        count: 10,
+        size_m: 50.0,
+        first_seed: 3,
+    };
+    generate(&cfg).unwrap();
+    let data = Dataset::load(&dir, Detail::Actions, &Filter::default()).unwrap();
+    let mean = |name: &str| {
+        let id = class_id(name).unwrap();
+        let (mut sum, mut n) = ([0f64; 2], 0f64);
+        for e in data.episodes.iter().filter(|e| e.header.planner == id) {
+            // The style shows while the choice is free: over a whole episode that explores
+            // everything the mean displacement is near zero.
+            for s in e.steps.iter().take(4) {
+                sum[0] += f64::from(s.action[0]);
+                sum[1] += f64::from(s.action[1]);
+                n += 1.0;
+            }
+        }
+        [sum[0] / n, sum[1] / n]
+    };
+    let (px, mx, py, my) = (
+        mean("directional_+x"),
+        mean("directional_-x"),
+        mean("directional_+y"),
+        mean("directional_-y"),
+    );
+    assert!(px[0] > 0.0 && mx[0] < 0.0, "+x {px:?}, -x {mx:?}");
+    assert!(py[1] > 0.0 && my[1] < 0.0, "+y {py:?}, -y {my:?}");
+    assert!(px[0] > mx[0] + 0.3 && py[1] > my[1] + 0.3);
+}
+
+#[test]
+fn windows_pad_the_start_and_the_end() {
+    let mut e = synthetic_episode(0, 3, 3, 4);
+    e.header.success = true;
+    e.header.start_cells.truncate(1);
+    e.header.travel_m.truncate(1);
+    e.steps.retain(|s| s.agent == 0);
+    let a: Vec<[i8; 2]> = e.steps.iter().map(|s| s.action).collect();
+    let mut failed = synthetic_episode(1, 3, 2, 4);
+    failed.header.success = false;
+    let episodes = [e, failed];
+    let w = build_windows(&episodes, false);
+    assert_eq!(w.len(), 3);
+    assert_eq!(w[0].obs_steps, [0, 0]);
+    assert_eq!(
+        w[0].actions,
+        [[0, 0], a[0], a[1], a[2], [0, 0], [0, 0], [0, 0], [0, 0]]
+    );
+    assert_eq!(w[2].obs_steps, [1, 2]);
+    assert_eq!(w[2].actions[..3], [a[1], a[2], [0, 0]]);
+    assert_eq!(w[1].planner, 3);
+    let obs = w[0].observations(&episodes[0]);
+    assert_eq!(obs[0], obs[1]);
+    assert!(obs[0].is_some());
+    assert_eq!(build_windows(&episodes, true).len(), 3 + 4);
+}
+
+#[test]
+fn bad_files_give_clear_errors_naming_the_file() {
+    let dir = scratch("bad");
+    let not_mcap = dir.join("notes.mcap");
+    std::fs::write(&not_mcap, b"this is not an MCAP file at all").unwrap();
+    let e = read_file(&not_mcap, Detail::Full, &Filter::default(), |_| {}).unwrap_err();
+    assert!(matches!(e, DemoError::NotMcap { .. }));
+    assert!(e.to_string().contains("notes.mcap"), "{e}");
+
+    let future = dir.join("future.mcap");
+    {
+        let file = std::io::BufWriter::new(std::fs::File::create(&future).unwrap());
+        let mut w = mcap::Writer::new(file).unwrap();
+        let schema = w
+            .add_schema("pcdp.demos.EpisodeHeader", "pcdp-demos-layout", b"v99")
+            .unwrap();
+        let meta = BTreeMap::from([("schema_version".to_string(), "99".to_string())]);
+        let ch = w
+            .add_channel(schema, "/pcdp/demos/episode", "pcdp-demos-le", &meta)
+            .unwrap();
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: 0,
+                log_time: 0,
+                publish_time: 0,
+            },
+            &[0; 40],
+        )
+        .unwrap();
+        w.finish().unwrap();
+    }
+    let e = read_file(&future, Detail::Full, &Filter::default(), |_| {}).unwrap_err();
+    assert!(
+        matches!(&e, DemoError::UnknownSchemaVersion { found, .. } if found == "99"),
+        "{e}"
+    );
+    let text = e.to_string();
+    assert!(
+        text.contains("future.mcap") && text.contains("99"),
+        "{text}"
+    );
+    // A folder holding such a file fails as a whole with the same error.
+    assert!(Dataset::load(&dir, Detail::Actions, &Filter::default()).is_err());
+}
+
+#[test]
+fn a_run_killed_with_sigkill_resumes_to_the_same_episodes() {
+    let killed = scratch("sigkill");
+    let whole = scratch("sigkill-whole");
+    let args = |out: &Path| {
+        vec![
+            "demos".to_string(),
+            "--generate".into(),
+            "6".into(),
+            "--size-m".into(),
+            "50".into(),
+            "--planners".into(),
+            "nearest,directional_-x".into(),
+            "--episodes-per-planner".into(),
+            "40".into(),
+            "--seed".into(),
+            "3".into(),
+            "--rotate-mb".into(),
+            "1".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ]
+    };
+    let bin = env!("CARGO_BIN_EXE_pcdp");
+    let mut child = std::process::Command::new(bin)
+        .args(args(&killed))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill -9 as soon as some episodes are on disk (or let it finish on a fast machine).
+    let t = std::time::Instant::now();
+    while t.elapsed().as_secs() < 20 && child.try_wait().unwrap().is_none() {
+        let bytes: u64 = demo_files(&killed)
+            .unwrap()
+            .iter()
+            .map(|f| std::fs::metadata(f).map_or(0, |m| m.len()))
+            .sum();
+        if bytes > 300_000 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // Whatever is on disk reads without error.
+    Dataset::load(&killed, Detail::Actions, &Filter::default()).unwrap();
+    let status = std::process::Command::new(bin)
+        .args(args(&killed))
+        .arg("--resume")
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let status = std::process::Command::new(bin)
+        .args(args(&whole))
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let a = full(&killed);
+    assert_eq!(a.len(), 80);
+    assert_eq!(a, full(&whole));
+}
+
+#[test]
+fn map_count_keeps_the_first_files_in_numeric_order_and_uses_them_in_string_order() {
+    let dir = std::env::temp_dir().join(format!("pcdp-demos-mapcount-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["1.png", "2.png", "10.png", "11.png", "100.png", "notes.png"] {
+        std::fs::write(dir.join(name), b"x").unwrap();
+    }
+    match pcdp_demos::MapSet::from_dir(&dir, Some(4)).unwrap() {
+        pcdp_demos::MapSet::Files { names, .. } => {
+            assert_eq!(names, ["1.png", "10.png", "11.png", "2.png"])
+        }
+        other => panic!("{other:?}"),
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_episode_replays_into_a_foxglove_log_step_for_step() {
+    use pcdp_demos::replay::replay_to_log;
+
+    let dir = scratch("replay");
+    let mut cfg = config(&dir, &["nearest", "tare"], 1);
+    cfg.agents = 2;
+    generate(&cfg).unwrap();
+    let episodes = full(&dir);
+    let e = &episodes[1];
+    let logs = scratch("replay-logs");
+    let out = logs.join("run.mcap");
+    let r = replay_to_log(&dir, e.header.index, None, &out).unwrap();
+    assert_eq!(r.steps, e.header.steps as usize);
+    assert_eq!(r.planner, "tare");
+    let bytes = std::fs::read(&out).unwrap();
+    let scenes = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/scene")
+        .count();
+    assert_eq!(scenes, r.steps + 1);
+    let err = replay_to_log(&dir, 99, None, &logs.join("x.mcap"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no complete episode 99"), "{err}");
+}

@@ -1,0 +1,519 @@
+//! Reading demonstration files: complete episodes, filtered, in index order.
+//!
+//! A file is read as a stream of MCAP records ([`crate::mcap_scan`]). A `.partial` file (one
+//! being written, or cut by a kill) is read up to its first damaged or missing record and keeps
+//! every episode completed before it; a finished file that is damaged is an error naming the
+//! file and the byte offset, unless [`OnDamage::Skip`] asks for the cut-file behaviour. An
+//! episode is complete when its header and all `steps x agents` step messages were read. A file
+//! that is not MCAP, an MCAP file without demonstration channels, or one whose channels carry
+//! an unknown schema version, is an error naming the file. Two files holding different episodes
+//! under one index are refused by [`Dataset::load_files`].
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use crate::DemoError;
+use crate::mcap_scan::{Event, MAGIC, walk};
+use crate::schema::{
+    EPISODE_TOPIC, EpisodeHeader, METADATA_NAME, SCHEMA_VERSION, STEP_TOPIC, StepRecord,
+    VERSION_KEY,
+};
+use crate::writer::PARTIAL_SUFFIX;
+
+/// How much of each step to decode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Detail {
+    /// Step metadata and actions only (fast; observations are skipped).
+    Actions,
+    /// Everything, observations included.
+    Full,
+}
+
+/// Which episodes to keep.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Filter {
+    /// Keep only these planner class ids (`None`: all).
+    pub planners: Option<Vec<u8>>,
+    /// Keep only episodes with this outcome (`None`: both).
+    pub success: Option<bool>,
+    /// Keep only episodes with a global index below this (a prefix of a run: `None`: all).
+    pub below_index: Option<u64>,
+    /// Keep only the validation episodes (`Some(true)`) or only the others (`Some(false)`)
+    /// of [`Holdout`] `holdout`.
+    pub holdout: Option<(Holdout, bool)>,
+}
+
+/// A validation split by episode: episode `i` is held out when a hash of `i` is divisible by
+/// `every`, so the split is the same however the episodes are spread over files, and every
+/// planner of an interleaved run is held out about equally.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Holdout {
+    /// One episode in `every` (at least 1) is held out.
+    pub every: u64,
+}
+
+impl Holdout {
+    /// Whether episode `index` is held out.
+    pub fn holds_out(self, index: u64) -> bool {
+        let mut z = index.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)).is_multiple_of(self.every.max(1))
+    }
+}
+
+impl Filter {
+    /// Whether an episode passes.
+    pub fn accepts(&self, h: &EpisodeHeader) -> bool {
+        self.planners
+            .as_ref()
+            .is_none_or(|p| p.contains(&h.planner))
+            && self.success.is_none_or(|s| s == h.success)
+            && self.below_index.is_none_or(|n| h.index < n)
+            && self
+                .holdout
+                .is_none_or(|(split, held)| split.holds_out(h.index) == held)
+    }
+}
+
+/// One complete episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeRecord {
+    /// The header.
+    pub header: EpisodeHeader,
+    /// Every agent's steps, sorted by (step, agent).
+    pub steps: Vec<StepRecord>,
+}
+
+impl EpisodeRecord {
+    /// The step of `agent` at decision `t`.
+    pub fn step(&self, t: u32, agent: u16) -> Option<&StepRecord> {
+        let a = self.header.agents();
+        self.steps.get(t as usize * a + agent as usize)
+    }
+
+    /// The episode as its messages encode it: the header, then every step in (step, agent)
+    /// order. Two runs made the same episode exactly when these bytes are equal, whatever
+    /// files, shards or machines it was written by.
+    pub fn encoded(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        self.header.encode(&mut out);
+        for s in &self.steps {
+            s.encode(&mut out);
+        }
+        out
+    }
+}
+
+/// What to do with a finished (not `.partial`) file that is damaged.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OnDamage {
+    /// Refuse it: an error naming the file and the byte offset.
+    #[default]
+    Fail,
+    /// Keep the episodes before the damage and report what was skipped (as a cut file).
+    Skip,
+}
+
+/// What reading one file found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FileReport {
+    /// The file.
+    pub path: PathBuf,
+    /// Complete episodes in the file (filtered or not).
+    pub episodes: usize,
+    /// Episode indices of the complete episodes.
+    pub indices: Vec<u64>,
+    /// A fingerprint of each complete episode's content (header and step metadata), beside
+    /// `indices`: equal episodes have equal fingerprints whatever file holds them.
+    pub fingerprints: Vec<u64>,
+    /// Messages of episodes left incomplete at the end of the readable part.
+    pub incomplete_messages: usize,
+    /// Why reading stopped before a clean end (a cut or damaged file), if it did.
+    pub stopped: Option<String>,
+    /// Bytes of the file not read because of a cut or damage.
+    pub skipped_bytes: u64,
+    /// The file's `pcdp.demos` metadata record (the settings it was written with).
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// Smallest step message in decompressed bytes: record frame (9), message header (22) and the
+/// step's fixed fields (37).
+const MIN_STEP_RECORD: u64 = 9 + 22 + 37;
+/// Bytes of a step's fixed fields (everything before the features), hashed for fingerprints.
+const STEP_FIXED: usize = 37;
+
+struct Pending {
+    header: EpisodeHeader,
+    keep: bool,
+    seen: usize,
+    offset: u64,
+    fingerprint: u64,
+    steps: Vec<StepRecord>,
+}
+
+#[derive(Clone, Copy)]
+enum Kind {
+    Episode,
+    Step,
+    Other,
+}
+
+/// Reads one file, calling `visit` for each complete episode that passes `filter`, in file
+/// order. A cut `.partial` file is read up to its last complete episode; a finished file that
+/// is damaged is an error (see [`read_file_with`] to skip the damage instead).
+pub fn read_file(
+    path: &Path,
+    detail: Detail,
+    filter: &Filter,
+    visit: impl FnMut(EpisodeRecord),
+) -> Result<FileReport, DemoError> {
+    read_file_with(path, detail, filter, OnDamage::Fail, visit)
+}
+
+/// [`read_file`], with `on_damage` saying what to do with a finished file that is damaged.
+/// Every count in the file (steps, agents, nodes, edges, lengths) is checked against the bytes
+/// the file can still hold before anything is allocated for it.
+pub fn read_file_with(
+    path: &Path,
+    detail: Detail,
+    filter: &Filter,
+    on_damage: OnDamage,
+    mut visit: impl FnMut(EpisodeRecord),
+) -> Result<FileReport, DemoError> {
+    let bytes = std::fs::read(path).map_err(|e| DemoError::io(path, e))?;
+    let partial = path.to_string_lossy().ends_with(PARTIAL_SUFFIX);
+    let strict = !partial && on_damage == OnDamage::Fail;
+    let mut report = FileReport {
+        path: path.into(),
+        episodes: 0,
+        indices: Vec::new(),
+        fingerprints: Vec::new(),
+        incomplete_messages: 0,
+        stopped: None,
+        skipped_bytes: 0,
+        metadata: BTreeMap::new(),
+    };
+    if !bytes.starts_with(MAGIC) {
+        if !(MAGIC.starts_with(&bytes) && is_demo_name(path)) {
+            return Err(DemoError::NotMcap { path: path.into() });
+        }
+        let problem = "cut before the end of the MCAP magic".to_string();
+        if strict {
+            return Err(DemoError::Damaged {
+                path: path.into(),
+                offset: 0,
+                problem,
+            });
+        }
+        report.stopped = Some(problem);
+        report.skipped_bytes = bytes.len() as u64;
+        return Ok(report);
+    }
+    let mut kinds: HashMap<u16, Kind> = HashMap::new();
+    let mut pending: HashMap<u64, Pending> = HashMap::new();
+    let mut demo_channels = false;
+    let full = detail == Detail::Full;
+    let walked = walk(&bytes, |event| -> Result<(), DemoError> {
+        match event {
+            Event::Channel {
+                id,
+                topic,
+                metadata,
+            } => {
+                let k = match topic.as_str() {
+                    EPISODE_TOPIC => Kind::Episode,
+                    STEP_TOPIC => Kind::Step,
+                    _ => Kind::Other,
+                };
+                if !matches!(k, Kind::Other) {
+                    check_version(path, &topic, &metadata)?;
+                    demo_channels = true;
+                }
+                kinds.insert(id, k);
+            }
+            Event::Metadata { name, metadata } => {
+                if name == METADATA_NAME {
+                    report.metadata = metadata;
+                }
+            }
+            Event::Message {
+                channel,
+                data,
+                offset,
+                capacity_after,
+            } => {
+                let kind = *kinds.get(&channel).ok_or_else(|| {
+                    DemoError::malformed(
+                        path,
+                        format!("byte {offset}: message on unknown channel {channel}"),
+                    )
+                })?;
+                let at = |p: String| DemoError::malformed(path, format!("byte {offset}: {p}"));
+                match kind {
+                    Kind::Other => {}
+                    Kind::Episode => {
+                        let header = EpisodeHeader::decode(data).map_err(at)?;
+                        let messages = u64::from(header.steps) * header.agents() as u64;
+                        if on_damage == OnDamage::Fail
+                            && messages.saturating_mul(MIN_STEP_RECORD) > capacity_after
+                        {
+                            return Err(at(format!(
+                                "episode {} claims {} steps of {} agents ({messages} step \
+                                 messages), more than the {capacity_after} bytes left in the file \
+                                 can hold",
+                                header.index,
+                                header.steps,
+                                header.agents()
+                            )));
+                        }
+                        let keep = filter.accepts(&header);
+                        let reserve =
+                            messages.min(capacity_after / MIN_STEP_RECORD).min(1 << 12) as usize;
+                        let p = Pending {
+                            keep,
+                            seen: 0,
+                            offset,
+                            fingerprint: fingerprint(data),
+                            steps: Vec::with_capacity(if keep { reserve } else { 0 }),
+                            header,
+                        };
+                        let index = p.header.index;
+                        if messages == 0 {
+                            if let Some(done) = complete(path, p, &mut report)? {
+                                visit(done);
+                            }
+                        } else if let Some(old) = pending.insert(index, p) {
+                            report.incomplete_messages += old.seen + 1;
+                        }
+                    }
+                    Kind::Step => {
+                        let episode = data
+                            .get(..8)
+                            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+                            .ok_or_else(|| at("step: record too short".into()))?;
+                        let Some(p) = pending.get_mut(&episode) else {
+                            return Err(at(format!("step of episode {episode} before its header")));
+                        };
+                        let step = StepRecord::decode(data, full && p.keep).map_err(at)?;
+                        p.seen += 1;
+                        p.fingerprint = p
+                            .fingerprint
+                            .wrapping_add(mix(fingerprint(&data[..STEP_FIXED.min(data.len())])));
+                        if p.keep {
+                            p.steps.push(step);
+                        }
+                        if p.seen as u64 == u64::from(p.header.steps) * p.header.agents() as u64 {
+                            let p = pending.remove(&episode).expect("present");
+                            if let Some(done) = complete(path, p, &mut report)? {
+                                visit(done);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    })?;
+    if let Some(damage) = walked.damage {
+        if strict {
+            return Err(DemoError::Damaged {
+                path: path.into(),
+                offset: damage.offset,
+                problem: damage.problem,
+            });
+        }
+        report.stopped = Some(format!("byte {}: {}", damage.offset, damage.problem));
+        report.skipped_bytes = walked.skipped_bytes;
+    } else if !demo_channels {
+        return Err(DemoError::Foreign { path: path.into() });
+    }
+    if strict && let Some(p) = pending.values().min_by_key(|p| p.offset) {
+        return Err(DemoError::Damaged {
+            path: path.into(),
+            offset: p.offset,
+            problem: format!(
+                "episode {} holds {} of its {} step messages",
+                p.header.index,
+                p.seen,
+                u64::from(p.header.steps) * p.header.agents() as u64
+            ),
+        });
+    }
+    report.incomplete_messages += pending.values().map(|p| p.seen + 1).sum::<usize>();
+    Ok(report)
+}
+
+/// A channel of the demonstration topics must carry the schema version this reader knows.
+fn check_version(
+    path: &Path,
+    topic: &str,
+    metadata: &BTreeMap<String, String>,
+) -> Result<(), DemoError> {
+    match metadata.get(VERSION_KEY) {
+        Some(v) if v == &SCHEMA_VERSION.to_string() => Ok(()),
+        Some(v) => Err(DemoError::UnknownSchemaVersion {
+            path: path.into(),
+            found: v.clone(),
+            supported: SCHEMA_VERSION,
+        }),
+        None => Err(DemoError::malformed(
+            path,
+            format!("channel {topic} has no {VERSION_KEY}"),
+        )),
+    }
+}
+
+/// FNV-1a of `bytes`.
+fn fingerprint(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// SplitMix64's finaliser, so that summing step fingerprints does not cancel.
+fn mix(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Checks a pending episode; returns it when it is complete and kept.
+fn complete(
+    path: &Path,
+    mut p: Pending,
+    report: &mut FileReport,
+) -> Result<Option<EpisodeRecord>, DemoError> {
+    let agents = p.header.agents();
+    if p.keep {
+        p.steps.sort_by_key(|s| (s.t, s.agent));
+        for (k, s) in p.steps.iter().enumerate() {
+            let (t, a) = ((k / agents) as u32, (k % agents) as u16);
+            if s.t != t || s.agent != a || s.episode != p.header.index {
+                return Err(DemoError::malformed(
+                    path,
+                    format!(
+                        "episode {}: steps do not cover every (step, agent) once",
+                        p.header.index
+                    ),
+                ));
+            }
+        }
+    }
+    report.episodes += 1;
+    report.indices.push(p.header.index);
+    report.fingerprints.push(p.fingerprint);
+    Ok(p.keep.then_some(EpisodeRecord {
+        header: p.header,
+        steps: p.steps,
+    }))
+}
+
+fn is_demo_name(path: &Path) -> bool {
+    path.to_string_lossy().ends_with(".mcap") || path.to_string_lossy().ends_with(PARTIAL_SUFFIX)
+}
+
+/// The demonstration files of a folder (`*.mcap` and `*.mcap.partial`), sorted by name.
+pub fn demo_files(dir: &Path) -> Result<Vec<PathBuf>, DemoError> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| DemoError::io(dir, e))? {
+        let path = entry.map_err(|e| DemoError::io(dir, e))?.path();
+        let name = path.to_string_lossy();
+        if path.is_file() && (name.ends_with(".mcap") || name.ends_with(".mcap.partial")) {
+            files.push(path);
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// Complete episodes of a set of files, deduplicated and sorted by episode index.
+#[derive(Clone, Debug, Default)]
+pub struct Dataset {
+    /// The episodes, by index.
+    pub episodes: Vec<EpisodeRecord>,
+    /// What each file held.
+    pub files: Vec<FileReport>,
+}
+
+impl Dataset {
+    /// Reads every demonstration file of `dir` (files in parallel).
+    pub fn load(dir: &Path, detail: Detail, filter: &Filter) -> Result<Self, DemoError> {
+        Self::load_files(&demo_files(dir)?, detail, filter)
+    }
+
+    /// Reads the given files (in parallel); an episode in several files is kept once.
+    pub fn load_files(
+        files: &[PathBuf],
+        detail: Detail,
+        filter: &Filter,
+    ) -> Result<Self, DemoError> {
+        Self::load_files_with(files, detail, filter, OnDamage::Fail)
+    }
+
+    /// [`Self::load_files`], with `on_damage` for finished files that are damaged. Two files
+    /// that hold different episodes under one index (two datasets copied into one folder) are
+    /// an error naming both.
+    pub fn load_files_with(
+        files: &[PathBuf],
+        detail: Detail,
+        filter: &Filter,
+        on_damage: OnDamage,
+    ) -> Result<Self, DemoError> {
+        let parts: Vec<(FileReport, Vec<EpisodeRecord>)> = files
+            .par_iter()
+            .map(|path| {
+                let mut episodes = Vec::new();
+                let report = read_file_with(path, detail, filter, on_damage, |e| episodes.push(e))?;
+                Ok((report, episodes))
+            })
+            .collect::<Result<_, DemoError>>()?;
+        check_collisions(parts.iter().map(|(r, _)| r))?;
+        let mut seen = HashSet::new();
+        let mut out = Self::default();
+        for (report, episodes) in parts {
+            out.files.push(report);
+            for e in episodes {
+                if seen.insert(e.header.index) {
+                    out.episodes.push(e);
+                }
+            }
+        }
+        out.episodes.sort_by_key(|e| e.header.index);
+        Ok(out)
+    }
+
+    /// Total agent steps of the episodes.
+    pub fn steps(&self) -> usize {
+        self.episodes.iter().map(|e| e.steps.len()).sum()
+    }
+}
+
+/// Refuses two files that hold different episodes under one index (the same episode written
+/// twice, by a resumed or repeated shard, is fine).
+pub fn check_collisions<'a>(
+    reports: impl IntoIterator<Item = &'a FileReport>,
+) -> Result<(), DemoError> {
+    let mut first: HashMap<u64, (u64, &'a Path)> = HashMap::new();
+    for r in reports {
+        for (&index, &print) in r.indices.iter().zip(&r.fingerprints) {
+            match first.get(&index) {
+                Some(&(p, other)) if p != print => {
+                    return Err(DemoError::Collision {
+                        index,
+                        first: other.to_path_buf(),
+                        second: r.path.clone(),
+                    });
+                }
+                Some(_) => {}
+                None => {
+                    first.insert(index, (print, &r.path));
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,527 @@
+//! The parallel generation driver: workers run episodes, one writer thread writes them.
+//!
+//! Worker threads (rayon, all cores by default) each run whole episodes and send them, encoded,
+//! through a bounded channel to a single writer thread ([`DemoWriter`]). Files therefore hold
+//! episodes in completion order, but the set of episodes depends on the plan alone. With
+//! `resume`, the folder's files are scanned first (cut `.partial` files up to their last
+//! complete episode), every episode found is checked against the plan, cut files are rewritten
+//! as closed files, and only the missing indices of the shard are run.
+
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::DemoError;
+use crate::plan::{EpisodePlan, EpisodeSpec, MapSet, Shard};
+use crate::reader::{Detail, EpisodeRecord, Filter, demo_files, read_file};
+use crate::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord, class_name};
+use crate::stats::DatasetStats;
+use crate::writer::{DEFAULT_ROTATE_BYTES, DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
+use pcdp_sim::Progress;
+use pcdp_sim::out_lock::OutputLock;
+use pcdp_sim::planners::planner_by_name;
+use pcdp_sim::{Episode, EpisodeConfig, StartRule};
+
+/// Default decision limit of demonstration episodes: 256, twice the evaluation limit of 100 m
+/// maps, so the slower planner styles finish their explorations too (with 128, `nearest` and
+/// the directional planners completed only 12-19% of random-start episodes on DARE's training
+/// maps; with 256, all of a 40-episode sample).
+pub const DEMO_MAX_STEPS: usize = 256;
+
+/// Settings of a generation run.
+#[derive(Clone, Debug)]
+pub struct GenerateConfig {
+    /// The maps.
+    pub maps: MapSet,
+    /// Planner class ids, in order (see [`crate::schema::PLANNER_CLASSES`]).
+    pub planners: Vec<u8>,
+    /// Episodes per planner.
+    pub episodes_per_planner: u64,
+    /// Run seed.
+    pub seed: u64,
+    /// Output folder.
+    pub out: PathBuf,
+    /// The shard this run computes.
+    pub shard: Shard,
+    /// Continue a run in `out` instead of refusing a folder that holds demonstrations.
+    pub resume: bool,
+    /// Agents per episode (1: a random start node; more: nodes near the map's start).
+    pub agents: usize,
+    /// Decision limit (`None`: the episode default, 128 on 100 m maps).
+    pub max_steps: Option<usize>,
+    /// Worker threads (`None`: all cores).
+    pub threads: Option<usize>,
+    /// Rotation size of files in bytes.
+    pub rotate_bytes: u64,
+    /// Where the run reports its progress (episodes written).
+    pub progress: Progress,
+}
+
+impl GenerateConfig {
+    /// Settings with defaults: 1 agent, default step limit, all cores, 64 MiB files, shard 1/1,
+    /// no resume, no progress reports.
+    pub fn new(
+        maps: MapSet,
+        planners: Vec<u8>,
+        episodes_per_planner: u64,
+        seed: u64,
+        out: &Path,
+    ) -> Self {
+        Self {
+            maps,
+            planners,
+            episodes_per_planner,
+            seed,
+            out: out.into(),
+            shard: Shard::default(),
+            resume: false,
+            agents: 1,
+            max_steps: Some(DEMO_MAX_STEPS),
+            threads: None,
+            rotate_bytes: DEFAULT_ROTATE_BYTES,
+            progress: Progress::none(),
+        }
+    }
+
+    /// Refuses sizes beyond the bounds of [`pcdp_sim::bounds`] and counts whose arithmetic
+    /// overflows (episodes, generator seeds), before anything is allocated for them.
+    pub fn check_sizes(&self) -> Result<(), DemoError> {
+        use pcdp_sim::bounds::{MAX_AGENTS, MAX_EPISODES_PER_PLANNER, MAX_MAPS, MAX_STEPS};
+        let bad = |what: &str, v: u64, max: u64| {
+            Err(DemoError::Config(format!(
+                "{what} must be in 1..={max}, got {v}"
+            )))
+        };
+        if self.episodes_per_planner > MAX_EPISODES_PER_PLANNER {
+            return bad(
+                "episodes per planner",
+                self.episodes_per_planner,
+                MAX_EPISODES_PER_PLANNER,
+            );
+        }
+        if self.agents as u64 > MAX_AGENTS {
+            return bad("agents", self.agents as u64, MAX_AGENTS);
+        }
+        if let Some(n) = self.max_steps
+            && (n == 0 || n as u64 > MAX_STEPS)
+        {
+            return bad("the step limit", n as u64, MAX_STEPS);
+        }
+        if let MapSet::Generated {
+            count, first_seed, ..
+        } = self.maps
+        {
+            if count > MAX_MAPS {
+                return bad("generated maps", count, MAX_MAPS);
+            }
+            if first_seed.checked_add(count).is_none() {
+                return Err(DemoError::Config(format!(
+                    "seed {first_seed} + {count} maps overflows the seed range"
+                )));
+            }
+        }
+        if (self.planners.len() as u64)
+            .checked_mul(self.episodes_per_planner)
+            .is_none()
+        {
+            return Err(DemoError::Config("the episode count overflows".into()));
+        }
+        Ok(())
+    }
+
+    /// The plan of the run.
+    pub fn plan(&self) -> EpisodePlan {
+        EpisodePlan::new(
+            self.seed,
+            self.planners.clone(),
+            self.episodes_per_planner,
+            self.maps.len(),
+        )
+    }
+}
+
+/// What a generation run did.
+#[derive(Clone, Debug)]
+pub struct GenerateReport {
+    /// Episodes run now.
+    pub generated: u64,
+    /// Episodes of the shard found already done (resume).
+    pub already_done: u64,
+    /// Cut files rewritten as closed files (resume).
+    pub repaired: Vec<PathBuf>,
+    /// Files written and closed by this run.
+    pub files: Vec<PathBuf>,
+    /// Every episode of the shard now in the folder.
+    pub stats: DatasetStats,
+    /// Episodes run now, with the bytes of the files written now.
+    pub new_stats: DatasetStats,
+    /// Wall time in seconds.
+    pub wall_s: f64,
+}
+
+impl GenerateReport {
+    /// Episodes run per second.
+    pub fn episodes_per_s(&self) -> f64 {
+        self.generated as f64 / self.wall_s.max(1e-9)
+    }
+}
+
+/// Runs (or resumes) a generation.
+pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
+    let started = Instant::now();
+    if config.planners.is_empty() || config.agents == 0 || config.maps.is_empty() {
+        return Err(DemoError::Config(
+            "need at least one planner, one agent and one map".into(),
+        ));
+    }
+    for &c in &config.planners {
+        if planner_by_name(class_name(c), 0).is_none() {
+            return Err(DemoError::Config(format!(
+                "planner class {} is not available in this build",
+                class_name(c)
+            )));
+        }
+    }
+    config.check_sizes()?;
+    let plan = config.plan();
+    std::fs::create_dir_all(&config.out).map_err(|e| DemoError::io(&config.out, e))?;
+    let prefix = format!("shard{}of{}", config.shard.index, config.shard.count);
+    // One writer per shard and folder (the shards of one run may share the folder).
+    let _lock = OutputLock::acquire(&config.out, &format!(".pcdp-{prefix}.lock"))?;
+    let existing = demo_files(&config.out)?;
+    if !config.resume && !existing.is_empty() {
+        return Err(DemoError::OutputNotEmpty {
+            path: config.out.clone(),
+        });
+    }
+    let mut done: HashSet<u64> = HashSet::new();
+    let mut headers: Vec<EpisodeHeader> = Vec::new();
+    let mut repaired = Vec::new();
+    // Every map is checked before the first episode; its fingerprint goes into the files.
+    let map_set = config.maps.check(&episode_config(config, 0))?;
+    let metadata = run_metadata(config, &plan, &map_set);
+    if config.resume {
+        remove_leftovers(&config.out, &prefix)?;
+        for path in demo_files(&config.out)? {
+            let mut found = Vec::new();
+            let report = read_file(&path, Detail::Actions, &Filter::default(), |e| {
+                found.push(e.header)
+            })?;
+            check_settings(&path, &report.metadata, &metadata)?;
+            for h in &found {
+                check_against_plan(&path, h, &plan, config)?;
+            }
+            // Only this shard's cut files are rewritten: another shard may still be writing
+            // its own into a shared folder.
+            let own = path
+                .file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(&format!("{prefix}-")));
+            if own
+                && path.to_string_lossy().ends_with(PARTIAL_SUFFIX)
+                && repair_partial(&path, &report.metadata)?
+            {
+                repaired.push(path.clone());
+            }
+            for h in found {
+                if config.shard.holds(h.index) && h.index < plan.len() && done.insert(h.index) {
+                    headers.push(h);
+                }
+            }
+        }
+    }
+    let todo: Vec<u64> = (0..plan.len())
+        .filter(|&i| config.shard.holds(i) && !done.contains(&i))
+        .collect();
+    let already_done = done.len() as u64;
+
+    let bar = config.progress.clone();
+    bar.begin(todo.len() as u64);
+
+    let mut writer = DemoWriter::new(&config.out, &prefix, config.rotate_bytes, metadata)?;
+
+    let (tx, rx) = mpsc::sync_channel::<EncodedEpisode>(16);
+    let writer_bar = bar.clone();
+    let writer_thread = std::thread::spawn(move || {
+        let mut written = Vec::new();
+        let result = (|| {
+            for episode in rx {
+                writer.write(&episode)?;
+                written.push(episode.header);
+                writer_bar.advance(1);
+            }
+            writer.finish()
+        })();
+        (result, written)
+    });
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(config.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| DemoError::Config(format!("cannot start worker threads: {e}")))?;
+    let work = pool.install(|| {
+        todo.par_iter().try_for_each_with(tx, |tx, &i| {
+            let episode = run_episode(&plan.spec(i), config)?;
+            tx.send(episode).map_err(|_| DemoError::WriterGone)
+        })
+    });
+    let (written_files, written) = writer_thread.join().expect("the writer thread panicked");
+    bar.end();
+    let files = written_files?;
+    work?;
+
+    let mut new_stats = DatasetStats::from_headers(&written);
+    new_stats.bytes = Some(
+        files
+            .iter()
+            .map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0))
+            .sum(),
+    );
+    let generated = written.len() as u64;
+    headers.extend(written);
+    headers.sort_by_key(|h| h.index);
+    Ok(GenerateReport {
+        generated,
+        already_done,
+        repaired,
+        files,
+        stats: DatasetStats::from_headers(&headers),
+        new_stats,
+        wall_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Runs one planned episode and encodes it.
+pub fn run_episode(
+    spec: &EpisodeSpec,
+    config: &GenerateConfig,
+) -> Result<EncodedEpisode, DemoError> {
+    let (map, map_ref) = config.maps.load(spec.map)?;
+    let name = class_name(spec.planner);
+    let mut planner = planner_by_name(name, spec.seed)
+        .ok_or_else(|| DemoError::Config(format!("planner class {name} is not available")))?;
+    let mut ep = Episode::new(map, &episode_config(config, spec.seed)).map_err(|error| {
+        DemoError::Episode {
+            index: spec.index,
+            error,
+        }
+    })?;
+    let lattice = *ep.world.graph.lattice();
+    let cell = |id| {
+        let c = lattice.cell(id);
+        [c.x, c.y]
+    };
+    let start_cells: Vec<[i32; 2]> = ep.agents.iter().map(|&id| cell(id)).collect();
+    let mut steps = Vec::new();
+    while !ep.finished() {
+        let t = ep.steps() as u32;
+        let first = steps.len();
+        for a in 0..ep.agents.len() {
+            let o = ep.observe(a);
+            steps.push(StepRecord {
+                episode: spec.index,
+                t,
+                agent: a as u16,
+                planner: spec.planner,
+                action: [0, 0],
+                cell: cell(ep.agents[a]),
+                nodes: o.features.len() as u32,
+                observation: Some(StepObservation {
+                    features: o.features,
+                    edges: o.edges,
+                    current: o.current,
+                }),
+            });
+        }
+        let from = ep.step(planner.as_mut());
+        for (a, s) in steps[first..].iter_mut().enumerate() {
+            let (i0, j0) = lattice.ij(from[a]);
+            let (i1, j1) = lattice.ij(ep.agents[a]);
+            s.action = [(i1 - i0) as i8, (j1 - j0) as i8];
+        }
+    }
+    let m = ep.metrics();
+    let header = EpisodeHeader {
+        index: spec.index,
+        seed: spec.seed,
+        map: map_ref,
+        planner: spec.planner,
+        start_cells,
+        step_limit: ep.max_steps() as u32,
+        success: m.success,
+        steps: m.steps as u32,
+        explored_rate: m.explored_rate,
+        travel_m: m.travel_m,
+    };
+    Ok(EncodedEpisode::new(header, &steps))
+}
+
+/// The episode settings of a run, with episode seed `seed`.
+fn episode_config(config: &GenerateConfig, seed: u64) -> EpisodeConfig {
+    EpisodeConfig {
+        agents: config.agents,
+        seed,
+        max_steps: config.max_steps,
+        start: if config.agents == 1 {
+            StartRule::RandomNode
+        } else {
+            StartRule::NearStart
+        },
+        ..EpisodeConfig::default()
+    }
+}
+
+/// Metadata keys of the settings that shape an episode; a resume refuses files that recorded
+/// other values. (`episodes_per_planner` only says how many, `shard` which; `maps` describes.)
+const SHAPING_KEYS: [&str; 5] = ["seed", "planners", "agents", "max_steps", "map_set"];
+
+/// The metadata record of the run's files: every setting, `map_set` the maps' fingerprint.
+fn run_metadata(
+    config: &GenerateConfig,
+    plan: &EpisodePlan,
+    map_set: &str,
+) -> BTreeMap<String, String> {
+    let mut metadata = BTreeMap::new();
+    metadata.insert("seed".into(), config.seed.to_string());
+    metadata.insert("planners".into(), plan.planner_names().join(","));
+    metadata.insert(
+        "episodes_per_planner".into(),
+        config.episodes_per_planner.to_string(),
+    );
+    metadata.insert("maps".into(), describe_maps(&config.maps));
+    metadata.insert("map_set".into(), map_set.to_string());
+    metadata.insert("agents".into(), config.agents.to_string());
+    metadata.insert(
+        "max_steps".into(),
+        config
+            .max_steps
+            .map_or("default".to_string(), |n| n.to_string()),
+    );
+    metadata.insert(
+        "shard".into(),
+        format!("{}/{}", config.shard.index, config.shard.count),
+    );
+    metadata
+}
+
+/// A file's recorded settings must equal this run's (keys a file lacks, written by an older
+/// version, are not compared; its episodes are still checked one by one).
+fn check_settings(
+    path: &Path,
+    found: &BTreeMap<String, String>,
+    run: &BTreeMap<String, String>,
+) -> Result<(), DemoError> {
+    for key in SHAPING_KEYS {
+        if let (Some(was), Some(now)) = (found.get(key), run.get(key))
+            && was != now
+        {
+            return Err(DemoError::Config(format!(
+                "{}: written with {key} = {was}, this run has {key} = {now}; resume with the \
+                 original settings or use another folder",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn describe_maps(maps: &MapSet) -> String {
+    match maps {
+        MapSet::Files { dir, names } => format!("{} ({} files)", dir.display(), names.len()),
+        MapSet::Generated {
+            count,
+            size_m,
+            first_seed,
+        } => format!("generated {count} x {size_m} m from seed {first_seed}"),
+    }
+}
+
+/// An episode found in the folder must be the one the plan puts at its index.
+fn check_against_plan(
+    path: &Path,
+    h: &EpisodeHeader,
+    plan: &EpisodePlan,
+    config: &GenerateConfig,
+) -> Result<(), DemoError> {
+    if h.index >= plan.len() {
+        return Ok(());
+    }
+    let spec = plan.spec(h.index);
+    let (map_matches, size_matches) = match (&config.maps, &h.map) {
+        (MapSet::Files { names, .. }, MapRef::File(name)) => (&names[spec.map] == name, true),
+        (
+            MapSet::Generated {
+                first_seed, size_m, ..
+            },
+            MapRef::Generated { seed, size_m: s },
+        ) => (
+            first_seed.checked_add(spec.map as u64) == Some(*seed),
+            *size_m as f32 == *s,
+        ),
+        _ => (false, true),
+    };
+    let limit_matches = config
+        .max_steps
+        .is_none_or(|n| n as u64 == u64::from(h.step_limit));
+    let differs = [
+        (spec.planner != h.planner, "planner"),
+        (spec.seed != h.seed, "seed"),
+        (!map_matches, "map"),
+        (!size_matches, "map size"),
+        (h.agents() != config.agents, "agents"),
+        (!limit_matches, "step limit"),
+    ];
+    if let Some((_, setting)) = differs.iter().find(|(d, _)| *d) {
+        return Err(DemoError::Config(format!(
+            "{}: episode {} was made with another {setting} than this run; resume with the \
+             original settings or use another folder",
+            path.display(),
+            h.index
+        )));
+    }
+    Ok(())
+}
+
+/// Deletes what a run of this shard killed during a repair left behind.
+fn remove_leftovers(dir: &Path, prefix: &str) -> Result<(), DemoError> {
+    for entry in std::fs::read_dir(dir).map_err(|e| DemoError::io(dir, e))? {
+        let path = entry.map_err(|e| DemoError::io(dir, e))?.path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        if name.is_some_and(|n| n.starts_with(&format!("{prefix}-")) && n.ends_with(REPAIR_SUFFIX))
+        {
+            std::fs::remove_file(&path).map_err(|e| DemoError::io(&path, e))?;
+        }
+    }
+    Ok(())
+}
+
+const REPAIR_SUFFIX: &str = ".mcap.repairing";
+
+/// Rewrites the complete episodes of a cut `NAME.mcap.partial` as a closed `NAME.mcap`
+/// (written as `NAME.mcap.repairing`, renamed, then the cut file deleted); a cut file with no
+/// complete episode is deleted. Returns whether a file was rewritten.
+fn repair_partial(path: &Path, found: &BTreeMap<String, String>) -> Result<bool, DemoError> {
+    let s = path.to_string_lossy();
+    let done = PathBuf::from(s.trim_end_matches(PARTIAL_SUFFIX).to_string());
+    if done.exists() {
+        // A repair finished its rename but was killed before deleting the cut file.
+        std::fs::remove_file(path).map_err(|e| DemoError::io(path, e))?;
+        return Ok(false);
+    }
+    let mut episodes: Vec<EpisodeRecord> = Vec::new();
+    read_file(path, Detail::Full, &Filter::default(), |e| episodes.push(e))?;
+    if !episodes.is_empty() {
+        // The settings the cut file recorded, so a later resume still compares them.
+        let mut metadata = found.clone();
+        metadata.insert("repaired_from".into(), s.to_string());
+        let mut w = DemoWriter::single(&done, REPAIR_SUFFIX, metadata)?;
+        for e in &episodes {
+            w.write(&EncodedEpisode::new(e.header.clone(), &e.steps))?;
+        }
+        w.finish()?;
+    }
+    std::fs::remove_file(path).map_err(|e| DemoError::io(path, e))?;
+    Ok(!episodes.is_empty())
+}

@@ -1,0 +1,410 @@
+//! The per-episode results CSV: one row per finished episode, appended as episodes finish.
+//!
+//! Columns: `map, map_index, method, agents, seed, success, explored_rate, steps, d_max, d_sum,
+//! d_imbalance, travel_m_0 .. travel_m_{agents-1}, d_max_at_90, overlap_ratio, wall_s,
+//! plan_ms_per_step, stand_still_steps, return_steps`, and under physics (`--physics`) also
+//! `makespan_s, driven_m_0 .. driven_m_{agents-1}, collisions, wall_contacts, near_misses,
+//! blocked_hops`. Floats are written in Rust's shortest round-trip form, so a row read back
+//! and written again is byte-identical; `d_max_at_90` is empty when 90% was never reached.
+//! `wall_s` and `plan_ms_per_step` are timings and vary between runs; every other column is a
+//! function of the arguments alone.
+
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use csv::StringRecord;
+
+use crate::error::EvalError;
+use pcdp_sim::metrics::{EpisodeMetrics, PhysicsMetrics};
+
+/// One finished episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeRow {
+    /// Map name.
+    pub map: String,
+    /// Map index in the evaluation's map order.
+    pub map_index: usize,
+    /// Method (planner) name.
+    pub method: String,
+    /// Agents.
+    pub agents: usize,
+    /// Episode seed.
+    pub seed: u64,
+    /// The episode's metrics.
+    pub metrics: EpisodeMetrics,
+}
+
+impl EpisodeRow {
+    /// The row with its timing columns (`wall_s`, `plan_ms_per_step`) zeroed, for comparisons.
+    pub fn without_timing(&self) -> Self {
+        let mut r = self.clone();
+        r.metrics.wall_s = 0.0;
+        r.metrics.plan_ms_per_step = 0.0;
+        r
+    }
+
+    fn record(&self) -> Vec<String> {
+        let m = &self.metrics;
+        let mut f = vec![
+            self.map.clone(),
+            self.map_index.to_string(),
+            self.method.clone(),
+            self.agents.to_string(),
+            self.seed.to_string(),
+            m.success.to_string(),
+            m.explored_rate.to_string(),
+            m.steps.to_string(),
+            m.d_max.to_string(),
+            m.d_sum.to_string(),
+            m.d_imbalance.to_string(),
+        ];
+        f.extend(m.travel_m.iter().map(f64::to_string));
+        f.push(m.d_max_at_90.map_or(String::new(), |d| d.to_string()));
+        f.push(m.overlap_ratio.to_string());
+        f.push(m.wall_s.to_string());
+        f.push(m.plan_ms_per_step.to_string());
+        f.push(m.stand_still_steps.to_string());
+        f.push(m.return_steps.to_string());
+        if let Some(p) = &m.physics {
+            f.push(p.makespan_s.to_string());
+            f.extend(p.driven_m.iter().map(f64::to_string));
+            f.extend(
+                [p.collisions, p.wall_contacts, p.near_misses, p.blocked_hops]
+                    .map(|n| n.to_string()),
+            );
+        }
+        f
+    }
+
+    fn parse(r: &StringRecord, agents: usize, physics: bool) -> Result<Self, String> {
+        let fields = 17 + agents + if physics { 5 + agents } else { 0 };
+        if r.len() != fields {
+            return Err(format!("{} fields, expected {fields}", r.len()));
+        }
+        fn num<T: std::str::FromStr>(r: &StringRecord, i: usize) -> Result<T, String> {
+            r[i].parse()
+                .map_err(|_| format!("field {} is not a number: {:?}", i + 1, &r[i]))
+        }
+        let travel_m = (0..agents)
+            .map(|a| num(r, 11 + a))
+            .collect::<Result<Vec<f64>, _>>()?;
+        let t = 11 + agents;
+        let success = match &r[5] {
+            "true" => true,
+            "false" => false,
+            s => return Err(format!("success is not true/false: {s:?}")),
+        };
+        Ok(Self {
+            map: r[0].to_string(),
+            map_index: num(r, 1)?,
+            method: r[2].to_string(),
+            agents: num(r, 3)?,
+            seed: num(r, 4)?,
+            metrics: EpisodeMetrics {
+                success,
+                explored_rate: num(r, 6)?,
+                steps: num(r, 7)?,
+                travel_m,
+                d_max: num(r, 8)?,
+                d_sum: num(r, 9)?,
+                d_imbalance: num(r, 10)?,
+                d_max_at_90: if r[t].is_empty() {
+                    None
+                } else {
+                    Some(num(r, t)?)
+                },
+                overlap_ratio: num(r, t + 1)?,
+                wall_s: num(r, t + 2)?,
+                plan_ms_per_step: num(r, t + 3)?,
+                stand_still_steps: num(r, t + 4)?,
+                return_steps: num(r, t + 5)?,
+                physics: if physics {
+                    let p = t + 6;
+                    Some(PhysicsMetrics {
+                        makespan_s: num(r, p)?,
+                        driven_m: (0..agents)
+                            .map(|a| num(r, p + 1 + a))
+                            .collect::<Result<Vec<f64>, _>>()?,
+                        collisions: num(r, p + 1 + agents)?,
+                        wall_contacts: num(r, p + 2 + agents)?,
+                        near_misses: num(r, p + 3 + agents)?,
+                        blocked_hops: num(r, p + 4 + agents)?,
+                    })
+                } else {
+                    None
+                },
+            },
+        })
+    }
+}
+
+/// The CSV header for `agents` agents (with the physics columns when `physics`).
+pub fn header(agents: usize, physics: bool) -> Vec<String> {
+    let mut h: Vec<String> = [
+        "map",
+        "map_index",
+        "method",
+        "agents",
+        "seed",
+        "success",
+        "explored_rate",
+        "steps",
+        "d_max",
+        "d_sum",
+        "d_imbalance",
+    ]
+    .map(String::from)
+    .to_vec();
+    h.extend((0..agents).map(|a| format!("travel_m_{a}")));
+    h.extend(
+        [
+            "d_max_at_90",
+            "overlap_ratio",
+            "wall_s",
+            "plan_ms_per_step",
+            "stand_still_steps",
+            "return_steps",
+        ]
+        .map(String::from),
+    );
+    if physics {
+        h.push("makespan_s".into());
+        h.extend((0..agents).map(|a| format!("driven_m_{a}")));
+        h.extend(["collisions", "wall_contacts", "near_misses", "blocked_hops"].map(String::from));
+    }
+    h
+}
+
+/// The complete rows of a results CSV.
+#[derive(Clone, Debug, Default)]
+pub struct ResultsFile {
+    /// Rows in file order.
+    pub rows: Vec<EpisodeRow>,
+    /// Bytes up to the end of the last complete line (a torn last line lies beyond).
+    pub valid_len: u64,
+}
+
+/// Reads the results CSV at `path` (no file: no rows). A last line without its newline, left by
+/// an interrupted write, is ignored; any other bad line is an error.
+pub fn read_results(path: &Path, agents: usize, physics: bool) -> Result<ResultsFile, EvalError> {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(ResultsFile::default()),
+        Err(source) => {
+            return Err(EvalError::Io {
+                path: path.into(),
+                source,
+            });
+        }
+    };
+    let valid_len = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let mut rows = Vec::new();
+    if valid_len > 0 {
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .from_reader(&bytes[..valid_len]);
+        let csv_err = |source| EvalError::Csv {
+            path: path.into(),
+            source,
+        };
+        let found = reader.headers().map_err(csv_err)?.clone();
+        let expected = header(agents, physics);
+        if found.iter().ne(expected.iter().map(String::as_str)) {
+            if bytes[..valid_len].iter().filter(|&&b| b == b'\n').count() == 1 {
+                // A header of other arguments and no rows: nothing to keep.
+                return Ok(ResultsFile::default());
+            }
+            return Err(EvalError::BadRow {
+                path: path.into(),
+                line: 1,
+                reason: format!(
+                    "header is {:?}, expected {:?}",
+                    found.iter().collect::<Vec<_>>().join(","),
+                    expected.join(",")
+                ),
+            });
+        }
+        for record in reader.records() {
+            let record = record.map_err(csv_err)?;
+            let line = record.position().map_or(0, |p| p.line());
+            let row = EpisodeRow::parse(&record, agents, physics).map_err(|reason| {
+                EvalError::BadRow {
+                    path: path.into(),
+                    line,
+                    reason,
+                }
+            })?;
+            rows.push(row);
+        }
+    }
+    Ok(ResultsFile {
+        rows,
+        valid_len: valid_len as u64,
+    })
+}
+
+/// Appends rows to a results CSV, flushing each one.
+pub struct Appender {
+    path: PathBuf,
+    writer: csv::Writer<File>,
+}
+
+impl Appender {
+    /// Opens `path` for appending after its first `valid_len` bytes (dropping a torn last line);
+    /// writes the header when the file holds no complete line.
+    pub fn open(
+        path: &Path,
+        valid_len: u64,
+        agents: usize,
+        physics: bool,
+    ) -> Result<Self, EvalError> {
+        let io = |source| EvalError::Io {
+            path: path.into(),
+            source,
+        };
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        file.set_len(valid_len).map_err(io)?;
+        let mut a = Self {
+            path: path.into(),
+            writer: csv::WriterBuilder::new()
+                .has_headers(false)
+                .from_writer(file),
+        };
+        if valid_len == 0 {
+            a.write(&header(agents, physics))?;
+        }
+        Ok(a)
+    }
+
+    /// Appends one row and flushes it to the file.
+    pub fn append(&mut self, row: &EpisodeRow) -> Result<(), EvalError> {
+        self.write(&row.record())
+    }
+
+    fn write(&mut self, fields: &[String]) -> Result<(), EvalError> {
+        self.writer
+            .write_record(fields)
+            .map_err(|source| EvalError::Csv {
+                path: self.path.clone(),
+                source,
+            })?;
+        self.writer.flush().map_err(|source| EvalError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
+/// The whole CSV text of `rows` (header first).
+pub fn to_csv(rows: &[EpisodeRow], agents: usize, physics: bool) -> Result<Vec<u8>, csv::Error> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    w.write_record(header(agents, physics))?;
+    for r in rows {
+        w.write_record(r.record())?;
+    }
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
+/// reader sees the old file or the new one, never a part.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| EvalError::Io { path: p, source }
+    };
+    let mut f = File::create(&tmp).map_err(io(&tmp))?;
+    f.write_all(bytes).map_err(io(&tmp))?;
+    f.sync_all().map_err(io(&tmp))?;
+    drop(f);
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(i: usize) -> EpisodeRow {
+        EpisodeRow {
+            map: format!("{i}.png"),
+            map_index: i,
+            method: "nearest".into(),
+            agents: 2,
+            seed: 7,
+            metrics: EpisodeMetrics {
+                success: true,
+                explored_rate: 0.1 + 0.2,
+                steps: 3,
+                travel_m: vec![1.0 / 3.0, 2.5],
+                d_max: 2.5,
+                d_sum: 2.5 + 1.0 / 3.0,
+                d_imbalance: 2.5 - 1.0 / 3.0,
+                d_max_at_90: if i == 0 { None } else { Some(1e-300) },
+                overlap_ratio: 0.25,
+                wall_s: 0.5,
+                plan_ms_per_step: 1.5,
+                stand_still_steps: i,
+                return_steps: 2 * i,
+                physics: None,
+            },
+        }
+    }
+
+    #[test]
+    fn rows_round_trip_bit_exactly_and_torn_lines_are_dropped() {
+        let dir = std::env::temp_dir().join(format!("pcdp-eval-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("results.csv");
+        let _ = std::fs::remove_file(&path);
+        let mut a = Appender::open(&path, 0, 2, false).unwrap();
+        a.append(&row(0)).unwrap();
+        a.append(&row(1)).unwrap();
+        drop(a);
+        let full = std::fs::read(&path).unwrap();
+        assert_eq!(full, to_csv(&[row(0), row(1)], 2, false).unwrap());
+        std::fs::write(&path, &full[..full.len() - 5]).unwrap();
+        let r = read_results(&path, 2, false).unwrap();
+        assert_eq!(r.rows, vec![row(0)]);
+        let mut a = Appender::open(&path, r.valid_len, 2, false).unwrap();
+        a.append(&row(1)).unwrap();
+        drop(a);
+        assert_eq!(std::fs::read(&path).unwrap(), full);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn physics_columns_round_trip_and_a_plain_file_is_not_read_as_physics() {
+        let dir = std::env::temp_dir().join(format!("pcdp-eval-csv-ph-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("results.csv");
+        let mut r = row(1);
+        r.metrics.physics = Some(PhysicsMetrics {
+            makespan_s: 12.25,
+            driven_m: vec![1.0 / 3.0, 2.0],
+            collisions: 1,
+            wall_contacts: 2,
+            near_misses: 3,
+            blocked_hops: 4,
+        });
+        std::fs::write(&path, to_csv(std::slice::from_ref(&r), 2, true).unwrap()).unwrap();
+        assert_eq!(read_results(&path, 2, true).unwrap().rows, vec![r]);
+        assert!(header(2, true).contains(&"driven_m_1".to_string()));
+        // The same file read as a plain evaluation: its header does not match.
+        assert!(matches!(
+            read_results(&path, 2, false),
+            Err(EvalError::BadRow { line: 1, .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

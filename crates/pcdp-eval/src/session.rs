@@ -1,0 +1,325 @@
+//! An evaluation in progress: its plan, the finished rows of its folder, and the appender.
+//!
+//! [`EvalSession`] is what `pcdp eval` ([`crate::run_eval`]) and `pcdp-eval` (Python, through
+//! `pcdp._core.Evaluation`) share: the same maps and seeds, the same resumable CSV, the same
+//! statistics and tables. Classical planners run here; methods the caller runs (the diffusion
+//! policies) are recorded from their finished episodes with [`EvalSession::record`].
+
+use std::collections::HashSet;
+use std::path::Path;
+use std::sync::{Mutex, PoisonError};
+
+use pcdp_map::MapFile;
+
+use crate::compare::compare;
+use crate::csv::{Appender, EpisodeRow, read_results, to_csv, write_atomic};
+use crate::error::EvalError;
+use crate::plan::{EvalConfig, EvalPlan, Manifest};
+use crate::run::{EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD};
+use crate::stats::summarize;
+use crate::table::{EvalSummary, markdown};
+use pcdp_sim::episode::{Episode, EpisodeConfig, EpisodeError};
+use pcdp_sim::out_lock::{LOCK_FILE, OutputLock};
+use pcdp_sim::physics::PhysicsConfig;
+use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
+
+/// An open evaluation folder.
+pub struct EvalSession {
+    /// The resolved plan.
+    pub plan: EvalPlan,
+    done: Mutex<HashSet<(usize, String)>>,
+    /// Opened (and `eval.json` written) with the first recorded episode, so arguments that fail
+    /// before any episode leave the folder untouched.
+    appender: Mutex<Option<Appender>>,
+    /// Bytes of the results CSV up to its last complete line.
+    valid_len: u64,
+    reused: usize,
+    ran: Mutex<usize>,
+    /// The output folder's lock, held while the session lives (one writer per folder).
+    _lock: OutputLock,
+}
+
+impl EvalSession {
+    /// Resolves `config` and checks the folder's earlier results against it (`eval.json`);
+    /// the results CSV is opened for appending with the first recorded episode.
+    pub fn open(config: &EvalConfig) -> Result<Self, EvalError> {
+        let plan = EvalPlan::resolve(config)?;
+        let out = config.out.as_path();
+        std::fs::create_dir_all(out).map_err(|source| EvalError::Io {
+            path: out.into(),
+            source,
+        })?;
+        let lock = OutputLock::acquire(out, LOCK_FILE)?;
+        let csv_path = out.join(RESULTS_CSV);
+        let manifest_path = out.join(MANIFEST_JSON);
+        let existing = match read_results(&csv_path, plan.agents, plan.physics) {
+            Ok(e) => e,
+            // A CSV of other arguments (e.g. another agent count) fails to parse: say why.
+            Err(e) => {
+                return Err(check_manifest(&manifest_path, &csv_path, &plan.manifest)
+                    .err()
+                    .unwrap_or(e));
+            }
+        };
+        if !existing.rows.is_empty() {
+            check_manifest(&manifest_path, &csv_path, &plan.manifest)?;
+            check_rows(&existing.rows, &plan, &csv_path)?;
+        }
+        let done: HashSet<(usize, String)> = existing
+            .rows
+            .iter()
+            .map(|r| (r.map_index, r.method.clone()))
+            .collect();
+        let reused = plan
+            .episodes()
+            .filter(|&(m, k)| done.contains(&(m, plan.methods[k].clone())))
+            .count();
+        Ok(Self {
+            _lock: lock,
+            plan,
+            done: Mutex::new(done),
+            appender: Mutex::new(None),
+            valid_len: existing.valid_len,
+            reused,
+            ran: Mutex::new(0),
+        })
+    }
+
+    /// Episodes not finished yet, as (map index, method index), map-major.
+    pub fn pending(&self) -> Vec<(usize, usize)> {
+        let done = self.done.lock().unwrap_or_else(PoisonError::into_inner);
+        self.plan
+            .episodes()
+            .filter(|&(m, k)| !done.contains(&(m, self.plan.methods[k].clone())))
+            .collect()
+    }
+
+    /// The episode configuration of map `map_index` (the same for every method).
+    pub fn episode_config(&self, map_index: usize) -> EpisodeConfig {
+        EpisodeConfig {
+            agents: self.plan.agents,
+            seed: self.plan.episode_seed(map_index),
+            max_steps: self.plan.max_steps,
+            physics: self.plan.physics.then(PhysicsConfig::default),
+            ..EpisodeConfig::default()
+        }
+    }
+
+    /// Loads map `map_index` and checks that its episode can start.
+    pub fn load_map(&self, map_index: usize) -> Result<MapFile, EvalError> {
+        let planned = self
+            .plan
+            .maps
+            .get(map_index)
+            .ok_or_else(|| EvalError::BadRecord {
+                method: String::new(),
+                map_index,
+                reason: format!("the evaluation has {} maps", self.plan.maps.len()),
+            })?;
+        let map = planned.load()?;
+        Episode::new(map.clone(), &self.episode_config(map_index))
+            .map_err(|source| self.episode_error(map_index, source))?;
+        Ok(map)
+    }
+
+    /// A new episode of map `map_index` (its map already loaded by [`Self::load_map`]).
+    pub fn episode(&self, map: MapFile, map_index: usize) -> Result<Episode, EvalError> {
+        Episode::new(map, &self.episode_config(map_index))
+            .map_err(|source| self.episode_error(map_index, source))
+    }
+
+    /// Runs classical method `k` on map `m` and records it.
+    pub fn run_classical(&self, map: MapFile, m: usize, k: usize) -> Result<EpisodeRow, EvalError> {
+        let method = &self.plan.methods[k];
+        let config = self.episode_config(m);
+        let mut planner = planner_by_name(method, config.seed)
+            .ok_or_else(|| EvalError::ExternalMethod(method.clone()))?;
+        if !PLANNER_NAMES.contains(&method.as_str()) {
+            return Err(EvalError::ExternalMethod(method.clone()));
+        }
+        let metrics = self.episode(map, m)?.run(planner.as_mut());
+        self.record(m, method, metrics)
+    }
+
+    /// Records the finished episode of `method` on map `map_index` (appended and flushed).
+    pub fn record(
+        &self,
+        map_index: usize,
+        method: &str,
+        metrics: pcdp_sim::EpisodeMetrics,
+    ) -> Result<EpisodeRow, EvalError> {
+        let bad = |reason: String| EvalError::BadRecord {
+            method: method.into(),
+            map_index,
+            reason,
+        };
+        let planned = self
+            .plan
+            .maps
+            .get(map_index)
+            .ok_or_else(|| bad(format!("the evaluation has {} maps", self.plan.maps.len())))?;
+        if !self.plan.methods.iter().any(|m| m == method) {
+            return Err(bad("the method is not in the evaluation".into()));
+        }
+        if metrics.physics.is_some() != self.plan.physics {
+            return Err(bad(if self.plan.physics {
+                "the evaluation runs under physics, the episode did not".into()
+            } else {
+                "the episode ran under physics, the evaluation does not".into()
+            }));
+        }
+        if metrics.travel_m.len() != self.plan.agents {
+            return Err(bad(format!(
+                "{} agents, the evaluation has {}",
+                metrics.travel_m.len(),
+                self.plan.agents
+            )));
+        }
+        let key = (map_index, method.to_string());
+        if !self
+            .done
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .insert(key)
+        {
+            return Err(bad("already recorded".into()));
+        }
+        let row = EpisodeRow {
+            map: planned.name.clone(),
+            map_index,
+            method: method.into(),
+            agents: self.plan.agents,
+            seed: self.plan.episode_seed(map_index),
+            metrics,
+        };
+        let mut appender = self.appender.lock().unwrap_or_else(PoisonError::into_inner);
+        if appender.is_none() {
+            let out = &self.plan.out;
+            write_json(&out.join(MANIFEST_JSON), &self.plan.manifest)?;
+            *appender = Some(Appender::open(
+                &out.join(RESULTS_CSV),
+                self.valid_len,
+                self.plan.agents,
+                self.plan.physics,
+            )?);
+        }
+        appender.as_mut().expect("opened above").append(&row)?;
+        *self.ran.lock().unwrap_or_else(PoisonError::into_inner) += 1;
+        Ok(row)
+    }
+
+    /// Rewrites the CSV sorted by (map index, method) and writes `table.md` and `summary.json`
+    /// over every recorded episode of the plan's methods.
+    pub fn finish(self) -> Result<EvalReport, EvalError> {
+        let out = self.plan.out.clone();
+        drop(self.appender);
+        let plan = self.plan;
+        write_json(&out.join(MANIFEST_JSON), &plan.manifest)?;
+        let csv_path = out.join(RESULTS_CSV);
+        let mut all = read_results(&csv_path, plan.agents, plan.physics)?.rows;
+        check_rows(&all, &plan, &csv_path)?;
+        let mut seen = HashSet::new();
+        all.retain(|r| seen.insert((r.map_index, r.method.clone())));
+        all.sort_by(|a, b| (a.map_index, &a.method).cmp(&(b.map_index, &b.method)));
+        let csv_bytes =
+            to_csv(&all, plan.agents, plan.physics).map_err(|source| EvalError::Csv {
+                path: csv_path.clone(),
+                source,
+            })?;
+        write_atomic(&csv_path, &csv_bytes)?;
+
+        let order = |r: &EpisodeRow| plan.methods.iter().position(|m| *m == r.method);
+        let mut rows: Vec<EpisodeRow> = all.into_iter().filter(|r| order(r).is_some()).collect();
+        rows.sort_by_key(|r| (r.map_index, order(r)));
+        let summary = EvalSummary {
+            config: plan.manifest.clone(),
+            maps: plan.maps.len(),
+            methods: summarize(&rows, &plan.methods),
+            comparison: compare(&rows, &plan.methods),
+        };
+        write_json(&out.join(SUMMARY_JSON), &summary)?;
+        write_atomic(&out.join(TABLE_MD), markdown(&summary).as_bytes())?;
+        Ok(EvalReport {
+            rows,
+            summary,
+            ran: self
+                .ran
+                .into_inner()
+                .unwrap_or_else(PoisonError::into_inner),
+            reused: self.reused,
+            out,
+        })
+    }
+
+    fn episode_error(&self, m: usize, source: EpisodeError) -> EvalError {
+        EvalError::Episode {
+            map: self.plan.maps[m].name.clone(),
+            map_index: m,
+            source,
+        }
+    }
+}
+
+/// Errors unless `eval.json` exists and describes the same evaluation as `current`.
+fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<(), EvalError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(EvalError::MissingManifest {
+                csv: csv.into(),
+                manifest: path.into(),
+            });
+        }
+        Err(source) => {
+            return Err(EvalError::Io {
+                path: path.into(),
+                source,
+            });
+        }
+    };
+    let saved: Manifest = serde_json::from_str(&text).map_err(|source| EvalError::Json {
+        path: path.into(),
+        source,
+    })?;
+    match current.mismatch(&saved) {
+        Some(what) => Err(EvalError::ConfigMismatch {
+            path: path.into(),
+            what,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Errors on a row whose map, agents or seed disagree with the plan.
+fn check_rows(rows: &[EpisodeRow], plan: &EvalPlan, csv: &Path) -> Result<(), EvalError> {
+    for (i, r) in rows.iter().enumerate() {
+        let reason = match plan.maps.get(r.map_index) {
+            None => Some(format!("map index {} is out of range", r.map_index)),
+            Some(m) if m.name != r.map => Some(format!("map {} should be {}", r.map, m.name)),
+            Some(_) if r.agents != plan.agents => Some(format!("{} agents", r.agents)),
+            Some(_) if r.seed != plan.episode_seed(r.map_index) => Some(format!(
+                "seed {} should be {}",
+                r.seed,
+                plan.episode_seed(r.map_index)
+            )),
+            Some(_) => None,
+        };
+        if let Some(reason) = reason {
+            return Err(EvalError::BadRow {
+                path: csv.into(),
+                line: i as u64 + 2,
+                reason: format!("{reason}, which does not match {MANIFEST_JSON}"),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), EvalError> {
+    let mut text = serde_json::to_string_pretty(value).map_err(|source| EvalError::Json {
+        path: path.into(),
+        source,
+    })?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
