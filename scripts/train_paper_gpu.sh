@@ -32,4 +32,4 @@ args=(--demos "$DEMOS" --preset paper --planners "$PLANNERS" --out "$OUT" --devi
 [ "$AMP" != none ] && args+=(--amp "$AMP")
 [ -n "${STEPS:-}" ] && args+=(--steps "$STEPS")
 [ -n "${BATCH:-}" ] && args+=(--batch-size "$BATCH")
-exec torchrun --standalone --nproc-per-node "$GPUS" -m pcdp.train "${args[@]}"
+exec torchrun --standalone --nproc-per-node "$GPUS" -m pcdp.cli.train "${args[@]}"

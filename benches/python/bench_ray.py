@@ -40,10 +40,10 @@ def main() -> None:
     p.add_argument("--eval-maps", type=int, default=2, help="generated 140 m maps of the evaluation")
     p.add_argument("--json", action="store_true")
     args = p.parse_args()
-    demos = ["pcdp.demos", "--generate", str(args.maps), "--size-m", "100"]
+    demos = ["pcdp.cli.demos", "--generate", str(args.maps), "--size-m", "100"]
     demos += ["--episodes-per-planner", str(args.episodes_per_planner)]
     episodes = 8 * args.maps * args.episodes_per_planner
-    ev = ["pcdp.evaluate", "--generate", str(args.eval_maps), "--size-m", "140", "--quiet"]
+    ev = ["pcdp.cli.eval", "--generate", str(args.eval_maps), "--size-m", "140", "--quiet"]
     ev += ["--methods", "nearest,nbvp,tare,dare-independent"]
     eval_episodes = 4 * args.eval_maps
     out: dict[str, float] = {}

@@ -1,11 +1,18 @@
 """pcdp: planner-conditioned diffusion policy for coordinated multi-agent exploration.
 
-The diffusion model, training and sampling are pure PyTorch and import without the native
-extension; ``pcdp._core`` (simulator, demonstrations, reranking) is imported only where real data
-is needed.
+The public names: the simulator's :class:`Map`, :class:`Episode` and the demonstration
+:class:`Dataset` (from the native extension ``pcdp._core``), their error classes, and the model
+and training configs. The diffusion model, training and sampling are pure PyTorch and import
+without the extension; the native names load on first use, so ``import pcdp`` works without it.
+
+    >>> import pcdp
+    >>> pcdp.ModelConfig.preset("cpu").condition_on_planner
+    True
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 from .config import PLANNERS, ConfigError, ModelConfig, TrainConfig
 
@@ -15,4 +22,30 @@ try:
 except PackageNotFoundError:  # a source tree on sys.path without an install
     __version__ = "0+unknown"
 
-__all__ = ["PLANNERS", "ConfigError", "ModelConfig", "TrainConfig", "__version__"]
+#: Names served by the native extension (loaded on first access).
+_NATIVE = (
+    *("Map", "Episode", "Dataset"),
+    *("MapError", "EpisodeError", "RerankError", "DatasetError", "EvalError"),
+)
+#: Names served by pure-Python modules that import torch (loaded on first access).
+_LAZY = {"CheckpointError": "checkpoint", "Policy": "policy"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _NATIVE:
+        return getattr(import_module("._core", __name__), name)
+    if name in _LAZY:
+        return getattr(import_module("." + _LAZY[name], __name__), name)
+    raise AttributeError(f"module 'pcdp' has no attribute {name!r}")
+
+
+__all__ = [
+    "PLANNERS",
+    "CheckpointError",
+    "ConfigError",
+    "ModelConfig",
+    "Policy",
+    "TrainConfig",
+    "__version__",
+    *_NATIVE,
+]

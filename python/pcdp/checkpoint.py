@@ -1,9 +1,12 @@
 """Self-describing checkpoints: one safetensors file with weights, config and planner vocabulary.
 
 The safetensors metadata holds ``pcdp_format`` (this layout's version), ``model_config`` (JSON of
-:class:`pcdp.config.ModelConfig`, which includes the planner vocabulary ``planners``) and any extra
-JSON given by the caller (training step, metrics). No pickle is involved. Files are written to a
-temporary name and renamed, so a crash never leaves a partial file over a good one.
+:class:`pcdp.config.ModelConfig`, which includes the planner vocabulary ``planners``),
+``contract`` (the observation and action numbers the weights were trained with: feature scales,
+lattice spacing, horizons; loading refuses a file whose numbers differ from this build's) and
+any extra JSON given by the caller (training step, metrics, run configuration). No pickle is
+involved. Files are written to a temporary name and renamed, so a crash never leaves a partial
+file over a good one.
 
 Example::
 
@@ -30,10 +33,23 @@ import torch
 from safetensors import SafetensorError, safe_open
 from safetensors.torch import save_file
 
+from . import constants
 from .config import ConfigError, ModelConfig
 from .model import PolicyNetwork
 
 FORMAT = "pcdp-policy/1"
+
+#: The observation and action contract a checkpoint's weights depend on (:mod:`pcdp.constants`).
+#: Files written before it was stored have no ``contract`` entry and were trained with these values.
+CONTRACT = {
+    "feature_scale_m": constants.FEATURE_SCALE_M,
+    "utility_scale": constants.UTILITY_SCALE,
+    "lattice_m": constants.LATTICE_M,
+    "max_offset": constants.MAX_OFFSET,
+    "node_features": constants.NODE_FEATURES,
+    "obs_horizon": constants.OBS_HORIZON,
+    "pred_horizon": constants.PRED_HORIZON,
+}
 
 
 class CheckpointError(ValueError):
@@ -52,6 +68,7 @@ def save_checkpoint(
     metadata = {
         "pcdp_format": FORMAT,
         "model_config": json.dumps(network.config.to_dict()),
+        "contract": json.dumps(CONTRACT),
         "extra": json.dumps(extra or {}),
     }
     tmp = path.with_name(path.name + ".tmp")
@@ -76,8 +93,15 @@ def read_metadata(path: str | os.PathLike) -> tuple[ModelConfig, dict[str, Any]]
     try:
         config = ModelConfig.from_dict(json.loads(meta["model_config"]))
         extra = json.loads(meta.get("extra", "{}"))
+        contract = json.loads(meta["contract"]) if "contract" in meta else CONTRACT
     except (KeyError, json.JSONDecodeError, ConfigError, TypeError) as e:
         raise CheckpointError(f"{path}: bad model config in metadata ({e})") from e
+    if contract != CONTRACT:
+        saved = contract if isinstance(contract, dict) else {}
+        diffs = {k: (saved.get(k), v) for k, v in CONTRACT.items() if saved.get(k) != v}
+        text = ", ".join(f"{k}: file has {a!r}, this build {b!r}" for k, (a, b) in diffs.items())
+        text = text or repr(contract)
+        raise CheckpointError(f"{path}: trained with another observation/action contract ({text})")
     return config, extra
 
 

@@ -81,3 +81,34 @@ def test_non_finite_weights_and_a_folder_are_refused_naming_the_file(tiny_config
         load_checkpoint(path)
     with pytest.raises(CheckpointError, match="is a directory"):
         load_checkpoint(tmp_path)
+
+
+def _rewrite_metadata(path, **changes):
+    from safetensors import safe_open
+    from safetensors.torch import save_file
+
+    with safe_open(str(path), framework="pt") as f:
+        meta = f.metadata()
+        tensors = {k: f.get_tensor(k) for k in f.keys()}
+    meta.update(changes)
+    meta = {k: v for k, v in meta.items() if v is not None}
+    save_file(tensors, str(path), metadata=meta)
+
+
+def test_the_contract_is_stored_and_a_different_one_refused(tiny_config, tmp_path):
+    import json
+
+    from pcdp import constants
+    from pcdp.checkpoint import CONTRACT
+
+    path = tmp_path / "policy.safetensors"
+    save_checkpoint(path, PolicyNetwork(tiny_config))
+    from safetensors import safe_open
+
+    with safe_open(str(path), framework="pt") as f:
+        assert json.loads(f.metadata()["contract"])["feature_scale_m"] == constants.FEATURE_SCALE_M
+    _rewrite_metadata(path, contract=json.dumps({**CONTRACT, "utility_scale": 40.0}))
+    with pytest.raises(CheckpointError, match=r"policy.safetensors: .*utility_scale: file has 40.0, this build 39.0"):
+        load_checkpoint(path)
+    _rewrite_metadata(path, contract=None)  # a file written before the contract was stored
+    assert load_checkpoint(path)[0].config == tiny_config

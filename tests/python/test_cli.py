@@ -45,7 +45,7 @@ def test_help_screens_show_every_default(monkeypatch):
         raise SystemExit(0)
 
     monkeypatch.setattr(argparse.ArgumentParser, "parse_args", grab)
-    for name in ("pcdp.evaluate", "pcdp.explore", "pcdp.train"):
+    for name in ("pcdp.cli.eval", "pcdp.cli.explore", "pcdp.cli.train"):
         try:
             importlib.import_module(name).parse_args([])
         except SystemExit:

@@ -59,8 +59,8 @@ def _shard_workers() -> list[int]:
 
 def test_demos_over_ray_equal_a_local_run_and_survive_a_killed_worker(cluster, tmp_path):
     local, remote = tmp_path / "local", tmp_path / "ray"
-    _finish(_pcdp("pcdp.demos", *DEMOS, "--out", str(local), "--threads", "1"))
-    p = _pcdp("pcdp.demos", *DEMOS, "--out", str(remote), "--shards", "4", "--ray", cluster.address)
+    _finish(_pcdp("pcdp.cli.demos", *DEMOS, "--out", str(local), "--threads", "1"))
+    p = _pcdp("pcdp.cli.demos", *DEMOS, "--out", str(remote), "--shards", "4", "--ray", cluster.address)
     killed = None
     deadline = time.monotonic() + 120
     while killed is None and p.poll() is None and time.monotonic() < deadline:
@@ -84,7 +84,7 @@ def test_demos_over_ray_equal_a_local_run_and_survive_a_killed_worker(cluster, t
 
 def test_a_shard_error_is_one_line_naming_the_problem(cluster, tmp_path):
     p = _pcdp(
-        "pcdp.demos", "--maps", str(tmp_path / "none"), "--out", str(tmp_path / "o"),
+        "pcdp.cli.demos", "--maps", str(tmp_path / "none"), "--out", str(tmp_path / "o"),
         "--shards", "2", "--ray", cluster.address,
     )  # fmt: skip
     out, _ = p.communicate(timeout=120)
@@ -112,12 +112,12 @@ def test_eval_over_ray_equals_the_local_table(cluster, tiny_models, tmp_path):
     for name, path in tiny_models.items():
         argv += [f"--{name}-model", str(path)]
     local, remote = tmp_path / "local", tmp_path / "ray"
-    _finish(_pcdp("pcdp.evaluate", *argv, "--workers", "1", "--out", str(local)))
-    _finish(_pcdp("pcdp.evaluate", *argv, "--ray", cluster.address, "--out", str(remote)))
+    _finish(_pcdp("pcdp.cli.eval", *argv, "--workers", "1", "--out", str(local)))
+    _finish(_pcdp("pcdp.cli.eval", *argv, "--ray", cluster.address, "--out", str(remote)))
     assert len(_rows(local)) == 8
     assert _rows(remote) == _rows(local)
     assert _main_table(remote) == _main_table(local)
     # Resumable as a local run: everything is finished, a rerun changes nothing.
     before = (remote / "results.csv").read_bytes()
-    _finish(_pcdp("pcdp.evaluate", *argv, "--ray", cluster.address, "--out", str(remote)))
+    _finish(_pcdp("pcdp.cli.eval", *argv, "--ray", cluster.address, "--out", str(remote)))
     assert (remote / "results.csv").read_bytes() == before

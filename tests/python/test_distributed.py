@@ -29,10 +29,10 @@ def demos(tmp_path_factory):
 def _train(demos: Path, out: Path, steps: int, nproc: int = 1, extra: tuple[str, ...] = ()) -> dict:
     argv = ["--demos", str(demos), "--out", str(out), "--steps", str(steps), "--batch-size", "16"]
     argv += ["--threads", "1", "--holdout-every", "4", "--val-files", "2", "--seed", "3", *extra]
-    launcher = [sys.executable, "-m", "pcdp.train"]
+    launcher = [sys.executable, "-m", "pcdp.cli.train"]
     if nproc > 1:
         launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone"]
-        launcher += [f"--nproc-per-node={nproc}", "-m", "pcdp.train"]
+        launcher += [f"--nproc-per-node={nproc}", "-m", "pcdp.cli.train"]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     p = subprocess.run(launcher + argv, capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
@@ -71,7 +71,7 @@ def test_a_two_process_run_resumes_every_rank_where_it_stopped(demos, tmp_path):
     argv = ["--demos", str(demos), "--out", str(out), "--steps", "8", "--batch-size", "16"]
     argv += ["--holdout-every", "4", "--val-files", "2", "--seed", "3"]
     p = subprocess.run(
-        [sys.executable, "-m", "pcdp.train", *argv],
+        [sys.executable, "-m", "pcdp.cli.train", *argv],
         capture_output=True,
         text=True,
     )

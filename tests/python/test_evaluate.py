@@ -29,7 +29,7 @@ def _argv(tiny_models, out, methods):
 def test_every_method_on_one_map_writes_a_table_and_resume_skips_finished_episodes(
     tiny_models, tmp_path, capsys
 ):
-    from pcdp.evaluate import main
+    from pcdp.cli.eval import main
 
     methods = list(dict.fromkeys(list(DEFAULT_METHODS) + sorted(DIFFUSION_METHODS)))
     out = tmp_path / "eval"
@@ -56,7 +56,7 @@ def test_every_method_on_one_map_writes_a_table_and_resume_skips_finished_episod
 
 
 def test_a_missing_or_mismatched_checkpoint_is_a_clear_error(tiny_models, tmp_path, capsys):
-    from pcdp.evaluate import main
+    from pcdp.cli.eval import main
 
     missing = dict(tiny_models, pcdp=tmp_path / "nope.safetensors")
     assert main(_argv(missing, tmp_path / "a", ["pcdp-rerank"])) == 2
@@ -68,14 +68,14 @@ def test_a_missing_or_mismatched_checkpoint_is_a_clear_error(tiny_models, tmp_pa
 
 
 def test_unknown_methods_are_refused(tiny_models, tmp_path, capsys):
-    from pcdp.evaluate import main
+    from pcdp.cli.eval import main
 
     assert main(_argv(tiny_models, tmp_path / "c", ["nearest", "oracle"])) == 2
     assert "oracle" in capsys.readouterr().err
 
 
 def test_physics_evaluation_drives_every_row_and_adds_its_columns(tiny_models, tmp_path, capsys):
-    from pcdp.evaluate import main
+    from pcdp.cli.eval import main
 
     out = tmp_path / "physics"
     assert main(_argv(tiny_models, out, ["nearest", "dare-independent"]) + ["--physics"]) == 0

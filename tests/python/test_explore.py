@@ -72,7 +72,7 @@ def test_gif_has_one_frame_per_step(tiny_config, tmp_path):
 
 
 def test_explore_cli_writes_metrics_beside_nearest_and_a_gif(tiny_config, tmp_path, capsys):
-    from pcdp.explore import main
+    from pcdp.cli.explore import main
 
     ckpt = tmp_path / "m.safetensors"
     save_checkpoint(ckpt, PolicyNetwork(tiny_config))
@@ -86,7 +86,7 @@ def test_explore_cli_writes_metrics_beside_nearest_and_a_gif(tiny_config, tmp_pa
 
 
 def test_explore_names_a_missing_checkpoint(tmp_path, capsys):
-    from pcdp.explore import main
+    from pcdp.cli.explore import main
 
     missing = tmp_path / "nope.safetensors"
     assert main(["--checkpoint", str(missing), "--generate", "1", "--size-m", "45"]) == 2
@@ -114,7 +114,7 @@ def test_the_shipped_models_load_with_their_conditioning():
 
 
 def test_explore_writes_a_foxglove_log_with_every_step_and_the_same_bytes_again(tiny_models, tmp_path):
-    from pcdp.explore import main
+    from pcdp.cli.explore import main
 
     def run(name):
         log = tmp_path / name

@@ -18,7 +18,7 @@ def _argv(tiny_models, out, **extra):
 
 
 def test_the_diversity_figure_is_two_panels_with_eight_trajectories_each(tiny_models, tmp_path, capsys):
-    from pcdp.figure import PLANNER_COLOURS, main
+    from pcdp.cli.figure import PLANNER_COLOURS, main
 
     out = tmp_path / "diversity.png"
     assert main(_argv(tiny_models, out)) == 0
@@ -42,7 +42,7 @@ def test_the_diversity_figure_is_two_panels_with_eight_trajectories_each(tiny_mo
 
 
 def test_an_unconditioned_or_missing_pcdp_model_is_a_one_line_error(tiny_models, tmp_path, capsys):
-    from pcdp.figure import main
+    from pcdp.cli.figure import main
 
     argv = _argv(tiny_models, tmp_path / "f.png")
     argv[argv.index(str(tiny_models["pcdp"]))] = str(tiny_models["dare"])

@@ -35,10 +35,10 @@ def test_console_scripts_exit_quietly_into_a_closed_pipe(tmp_path, tiny_models):
     demos = tmp_path / "demos"
     cases = [
         ["-m", "pcdp", "run", "--generate", "1", "--size-m", "40", "--json"],
-        ["-m", "pcdp.demos", "--generate", "1", "--size-m", "40", "--planners", "nearest"]
+        ["-m", "pcdp.cli.demos", "--generate", "1", "--size-m", "40", "--planners", "nearest"]
         + ["--episodes-per-planner", "1", "--out", str(demos)],
-        ["-m", "pcdp.explore", "--checkpoint", str(tiny_models["pcdp"]), "--generate", "1", "--size-m", "40"]
-        + ["--agents", "1", "--max-steps", "2", "--steps", "2"],
+        ["-m", "pcdp.cli.explore", "--checkpoint", str(tiny_models["pcdp"]), "--generate", "1"]
+        + ["--size-m", "40", "--agents", "1", "--max-steps", "2", "--steps", "2"],
     ]
     for args in cases:
         done = _into_closed_pipe(args)
@@ -62,14 +62,14 @@ def test_a_damaged_finished_file_is_refused_and_skip_damaged_reads_up_to_it(tmp_
 
 
 def test_a_second_writer_of_an_eval_folder_is_refused_with_the_holders_pid(tmp_path):
-    from pcdp.evaluate import main
+    from pcdp.cli.eval import main
 
     out = tmp_path / "eval"
     out.mkdir()
     argv = ["--generate", "1", "--size-m", "40", "--methods", "nearest", "--agents", "1"]
     argv += ["--max-steps", "3", "--out", str(out)]
     with out_lock.acquire(out):
-        done = subprocess.run([sys.executable, "-m", "pcdp.evaluate", *argv], capture_output=True, text=True)
+        done = subprocess.run([sys.executable, "-m", "pcdp.cli.eval", *argv], capture_output=True, text=True)
         assert done.returncode == 2, done.stderr
         assert str(out) in done.stderr and f"process {os.getpid()}" in done.stderr, done.stderr
         assert not (out / "results.csv").exists()
@@ -82,7 +82,7 @@ def test_a_second_writer_of_an_eval_folder_is_refused_with_the_holders_pid(tmp_p
 
 
 def test_a_second_trainer_of_a_model_is_refused_with_the_holders_pid(tmp_path, capsys):
-    import pcdp.train as tr
+    import pcdp.cli.train as tr
 
     demos = _demos(tmp_path)
     model = tmp_path / "m.safetensors"
@@ -113,7 +113,7 @@ def _trainable_demos(tmp_path: Path) -> Path:
 
 
 def test_training_refuses_a_damaged_file_unless_skip_damaged(tmp_path, capsys):
-    import pcdp.train as tr
+    import pcdp.cli.train as tr
 
     demos = _trainable_demos(tmp_path)
     [path] = core.demo_files(demos)
@@ -131,7 +131,7 @@ def test_training_refuses_a_damaged_file_unless_skip_damaged(tmp_path, capsys):
 
 def test_training_exits_quietly_into_a_closed_pipe(tmp_path):
     demos = _trainable_demos(tmp_path)
-    args = ["-m", "pcdp.train", "--demos", str(demos), "--planners", "ground_truth"]
+    args = ["-m", "pcdp.cli.train", "--demos", str(demos), "--planners", "ground_truth"]
     args += [
         "--out",
         str(tmp_path / "m.safetensors"),

@@ -5,7 +5,9 @@ import torch
 from pcdp.checkpoint import load_checkpoint
 from pcdp.config import TrainConfig
 from pcdp.data import synthetic_batch
-from pcdp.train import ArraySource, BatchListSource, split_by_episode, state_path, train
+from pcdp.sources import ArraySource, BatchListSource, split_by_episode
+from pcdp.train import train
+from pcdp.train_state import state_path
 
 
 def small_train_config(**kw) -> TrainConfig:
@@ -113,7 +115,7 @@ def test_resume_refuses_other_model(tiny_config, tmp_path):
 
 def test_training_on_native_demonstrations(tiny_config, tmp_path):
     core = pytest.importorskip("pcdp._core")
-    from pcdp.train import DatasetSource, load_demonstrations
+    from pcdp.sources import DatasetSource, load_demonstrations
 
     demos = tmp_path / "demos"
     core.generate_demos(
@@ -141,7 +143,7 @@ def _native_demos(core, path, planners="nearest,directional_+x", episodes=3):
 
 def test_cli_streams_windows_from_the_reader_and_resumes(tmp_path, capsys):
     core = pytest.importorskip("pcdp._core")
-    import pcdp.train as tr
+    import pcdp.cli.train as tr
 
     demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=6)
     out = tmp_path / "dare.safetensors"
@@ -199,7 +201,7 @@ def test_holdout_splits_episodes_by_index_and_below_index_keeps_a_prefix(tmp_pat
 
 def test_cli_refuses_to_replace_a_model_it_is_not_resuming(tmp_path, capsys):
     core = pytest.importorskip("pcdp._core")
-    import pcdp.train as tr
+    import pcdp.cli.train as tr
 
     demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=2)
     out = tmp_path / "model.safetensors"

@@ -22,7 +22,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from .pipes import quiet_broken_pipe
+from ..pipes import quiet_broken_pipe
 
 #: Largest shard count (one task per shard; more shards than episodes only adds empty tasks).
 MAX_SHARDS = 100_000
@@ -86,8 +86,8 @@ def settings(args: argparse.Namespace) -> dict[str, Any]:
 @quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-demos``: generates (or resumes) a demonstration set; returns the exit status."""
-    from . import _core
-    from .cluster import ClusterError
+    from .. import _core
+    from ..cluster import ClusterError
 
     args = parse_args(argv)
     if not 1 <= args.shards <= MAX_SHARDS:
@@ -112,7 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     bar = tqdm(total=args.shards, unit="shard", dynamic_ncols=True, disable=args.shards == 1)
     try:
         if args.ray is not None:
-            from .cluster import connect, run_demo_shards
+            from ..cluster import connect, run_demo_shards
 
             ray = connect(args.ray)
             cpus = kwargs["threads"] or 1
@@ -120,7 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 ray, kwargs, args.shards, args.retries, cpus, on_done=lambda _: bar.update(1)
             )
         else:
-            from .cluster import demo_shard
+            from ..cluster import demo_shard
 
             reports = []
             for k in range(1, args.shards + 1):

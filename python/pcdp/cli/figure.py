@@ -25,9 +25,9 @@ import numpy as np
 import torch
 from PIL import Image, ImageDraw
 
-from .config import PLANNERS
-from .gif import BELIEF_GREY, CELL_M, trajectory_cells
-from .pipes import quiet_broken_pipe
+from ..config import PLANNERS
+from ..gif import BELIEF_GREY, CELL_M, trajectory_cells
+from ..pipes import quiet_broken_pipe
 
 #: One colour per planner id (the eight demonstrator classes), also used for the DARE samples.
 PLANNER_COLOURS = [
@@ -104,11 +104,11 @@ def draw_panel(
 def diversity_figure(args: argparse.Namespace) -> dict[str, Any]:
     """Builds the figure of ``args`` (see :func:`parse_args`), writes ``args.out``; returns the
     diversity numbers of both sets."""
-    from . import _core
-    from .checkpoint import load_checkpoint
-    from .data import Batch
-    from .methods import model_path
-    from .policy import Policy
+    from .. import _core
+    from ..checkpoint import load_checkpoint
+    from ..data import Batch
+    from ..methods import model_path
+    from ..policy import Policy
 
     torch.set_num_threads(args.threads)
     pcdp_file = args.pcdp_model or model_path("pcdp")
@@ -168,7 +168,7 @@ def diversity_figure(args: argparse.Namespace) -> dict[str, Any]:
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-figure`` (``--help`` lists every option with its default)."""
-    from .evaluate import parse_sampler
+    from ..evaluate import parse_sampler
 
     p = argparse.ArgumentParser(
         prog="pcdp-figure",
@@ -195,8 +195,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 @quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-figure``: writes the figure and prints its numbers as JSON; returns the exit status."""
-    from . import _core
-    from .checkpoint import CheckpointError
+    from .. import _core
+    from ..checkpoint import CheckpointError
 
     args = parse_args(argv)
     if args.scale < 1 or args.window_m <= 0 or args.warmup < 0:

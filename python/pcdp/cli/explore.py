@@ -24,10 +24,10 @@ from typing import Any
 
 import torch
 
-from .checkpoint import load_checkpoint
-from .methods import DIFFUSION_METHODS, model_path, run_diffusion_episode
-from .pipes import quiet_broken_pipe
-from .policy import RECOMMENDED_DDIM_STEPS, Policy
+from ..checkpoint import load_checkpoint
+from ..methods import DIFFUSION_METHODS, model_path, run_diffusion_episode
+from ..pipes import quiet_broken_pipe
+from ..policy import RECOMMENDED_DDIM_STEPS, Policy
 
 #: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
 DEFAULT_METHOD = "pcdp-gain"
@@ -80,8 +80,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     """The episode of ``args``; returns ``{method: metrics, compare: metrics}``."""
-    from . import _core
-    from .gif import GifRecorder
+    from .. import _core
+    from ..gif import GifRecorder
 
     torch.set_num_threads(args.threads)
     checkpoint = (

@@ -1,0 +1,211 @@
+"""``pcdp-train``: trains (or resumes) a policy on a folder of demonstrations.
+
+``pcdp-train --demos DIR --preset cpu|paper --planners all|ground_truth --out CKPT`` streams the
+demonstrations in DIR (read by ``pcdp._core``), holds out whole episodes for validation and
+writes ``CKPT`` and ``CKPT.state`` (:mod:`pcdp.train`). Run again with the same arguments (a
+larger ``--steps`` continues the schedule) to resume; ``--fresh`` starts over.
+``--planners ground_truth`` trains the DARE baseline: ground-truth windows only, no planner
+conditioning. Under ``torchrun`` each process is one rank of a data-parallel run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from .. import distributed, out_lock
+from ..config import ModelConfig, TrainConfig
+from ..model import PolicyNetwork, count_parameters
+from ..pipes import quiet_broken_pipe
+from ..sources import DatasetSource
+from ..stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
+from ..train import train
+from ..train_state import read_state, state_path
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line of ``pcdp-train`` (``--help`` lists every option with its default)."""
+    p = argparse.ArgumentParser(
+        prog="pcdp-train",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--demos", required=True, help="folder of demonstration files")
+    p.add_argument(
+        "--preset",
+        choices=["cpu", "paper"],
+        default="cpu",
+        help="model size (cpu: 0.3 M parameters; paper: DARE's 12.5 M)",
+    )
+    p.add_argument(
+        "--planners",
+        choices=["all", "ground_truth"],
+        default="all",
+        help="all: PCDP (planner-conditioned); ground_truth: the DARE baseline (unconditioned)",
+    )
+    p.add_argument("--out", required=True, help="checkpoint file to write (.safetensors)")
+    p.add_argument("--steps", type=int, default=None, help="training steps (default: the preset's)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="use only episodes of global index below this (a prefix of the run; default: all)",
+    )
+    p.add_argument(
+        "--holdout-every",
+        type=int,
+        default=DEFAULT_HOLDOUT_EVERY,
+        help="hold out one episode in N for validation (by a hash of its index)",
+    )
+    p.add_argument(
+        "--val-files", type=int, default=2, help="files whose held-out episodes form the validation set"
+    )
+    p.add_argument(
+        "--chunk-files", type=int, default=8, help="demonstration files in memory at a time (streaming)"
+    )
+    p.add_argument("--chunk-batches", type=int, default=400, help="batches drawn from each chunk")
+    p.add_argument("--batch-size", type=int, default=None, help="default: the preset's")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    p.add_argument(
+        "--compile", action="store_true", help="torch.compile the neighbour attention (~3x faster)"
+    )
+    p.add_argument("--fresh", action="store_true", help="ignore CKPT.state and start over")
+    p.add_argument(
+        "--skip-damaged",
+        action="store_true",
+        help="read a damaged finished demonstration file up to the damage instead of refusing it",
+    )
+    p.add_argument("--force", action="store_true", help="replace an existing CKPT that is not being resumed")
+    p.add_argument(
+        "--device", default="cpu", help="cpu, cuda (this rank's GPU) or auto (cuda when available)"
+    )
+    p.add_argument("--amp", choices=["bf16"], default=None, help="bfloat16 autocast of the forward pass")
+    return p.parse_args(argv)
+
+
+@quiet_broken_pipe
+def main(argv: Sequence[str] | None = None) -> int:
+    """``pcdp-train``: trains (or resumes) a policy and writes the checkpoint; returns the exit status."""
+    try:
+        args = parse_args(argv)
+        with out_lock.for_checkpoint(args.out):  # one writer per checkpoint
+            return run(args)
+    except BrokenPipeError:  # stdout closed: quiet_broken_pipe ends the script
+        raise
+    except (OSError, ValueError) as e:
+        print(f"pcdp-train: {e}", file=sys.stderr)
+        return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    """``pcdp-train`` with parsed arguments (under ``torchrun``, one rank of a data-parallel run)."""
+    from .. import _core
+
+    ranks = distributed.from_env()
+    device = distributed.resolve_device(args.device, ranks)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    overrides: dict[str, Any] = {"seed": args.seed}
+    if args.steps is not None:
+        overrides["steps"] = args.steps
+    if args.batch_size is not None:
+        overrides["batch_size"] = args.batch_size
+    train_cfg = TrainConfig.preset(args.preset, **overrides)
+    model_cfg = ModelConfig.preset(args.preset, condition_on_planner=args.planners == "all")
+    planners = None if args.planners == "all" else ["ground_truth"]
+    if train_cfg.batch_size % ranks.world:
+        raise ValueError(f"--batch-size {train_cfg.batch_size} is not divisible by {ranks.world} ranks")
+    out = Path(args.out)
+    if out.is_dir():
+        raise ValueError(f"--out {out}: is a directory (give the checkpoint file to write)")
+    if not out.parent.is_dir():
+        raise ValueError(f"--out {out}: folder {out.parent} does not exist")
+    state = None if args.fresh else read_state(out)
+    if out.exists() and state is None and not args.force:
+        raise ValueError(f"--out {out}: exists and would be replaced by a new run; use --force")
+    files = [str(f) for f in _core.demo_files(args.demos)]
+    if not files:
+        print(f"pcdp-train: {args.demos}: no demonstration files", file=sys.stderr)
+        return 2
+    if len(files) < ranks.world:
+        raise ValueError(f"{args.demos}: {len(files)} demonstration files for {ranks.world} ranks")
+    run = {
+        "demos": str(Path(args.demos).resolve()),
+        "files": len(files),
+        "planners": args.planners,
+        "episodes": args.episodes,
+        "holdout_every": args.holdout_every,
+        "val_files": args.val_files,
+        "chunk_files": args.chunk_files,
+        "chunk_batches": args.chunk_batches,
+        "seed": args.seed,
+        "batch_size": train_cfg.batch_size,
+    }
+    if ranks.world > 1:  # a one-process run keeps the keys it always had, so old states resume
+        run["world_size"] = ranks.world
+    if state is not None:
+        state.check_resumable(model_cfg, run, state_path(out))
+    mine = state.rank(ranks.rank) if state is not None else {}
+    position = tuple(mine.get("stream_position", (0, 0, 0)))
+
+    def load(chunk: Sequence[str], held_out: bool = False):
+        dataset = _core.Dataset(
+            args.demos,
+            planners=planners,
+            files=list(chunk),
+            below_index=args.episodes,
+            holdout_every=args.holdout_every,
+            holdout=held_out,
+            skip_damaged=args.skip_damaged,
+        )
+        if dataset.skipped_bytes:
+            print(
+                f"pcdp-train: --skip-damaged: skipped {dataset.skipped_bytes} damaged bytes in {list(chunk)}",
+                file=sys.stderr,
+            )
+        return dataset
+
+    distributed.init(ranks, device)
+    try:
+        # Rank r streams every world-th file; the seed of its index stream differs by rank.
+        source = StreamingSource(
+            ranks.share(files), load, args.chunk_files, args.chunk_batches, args.seed + ranks.rank, position
+        )
+        val = load(files[: args.val_files], held_out=True) if ranks.main else None
+        if ranks.main:
+            print(
+                f"pcdp-train: {len(files)} files streamed {source.files_per_chunk} at a time "
+                f"({len(source)} windows in the first chunk), {len(val)} validation windows; "
+                f"{count_parameters(PolicyNetwork(model_cfg)):,} parameters; "
+                f"{ranks.world} rank(s) on {device}",
+                file=sys.stderr,
+            )
+        metrics = train(
+            model_cfg,
+            train_cfg,
+            source,
+            out,
+            val_source=DatasetSource(val) if val is not None and len(val) else None,
+            fresh=args.fresh,
+            compile=args.compile,
+            run=run,
+            device=device,
+            ranks=ranks,
+            amp=args.amp,
+        )
+    finally:
+        distributed.shutdown(ranks)
+    if ranks.main:
+        print(json.dumps(metrics))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

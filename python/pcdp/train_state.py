@@ -1,0 +1,119 @@
+"""The training state beside a checkpoint (``CKPT.state``): everything a run needs to resume.
+
+Raw weights, EMA weights, optimiser, LR schedule, step, the configs, the run configuration (the
+settings that shape the data stream: demonstration folder, episode prefix, validation hold-out,
+seed, batch size) and, per rank, the data-stream position and random-generator states. It is
+written with ``torch.save`` of tensors and plain containers only (loaded with
+``weights_only=True``), to a temporary name then renamed, so a kill never leaves a partial file.
+
+The layout on disk: ``model``, ``ema``, ``optimizer``, ``lr_schedule``, ``step``,
+``model_config`` / ``train_config`` / ``run`` (JSON strings), rank 0's ``stream_position``,
+``generator``, ``torch_rng`` (and ``noise_generator`` when the noise has its own generator) at the
+top level, and ``ranks`` (every rank's) when more than one rank trained.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from .config import ModelConfig
+
+#: The per-rank entries of a state.
+RANK_KEYS = ("stream_position", "generator", "torch_rng", "noise_generator")
+
+
+def state_path(out: str | os.PathLike) -> Path:
+    """The training-state file beside the checkpoint ``out`` (``CKPT.state``)."""
+    out = Path(out)
+    return out.with_name(out.name + ".state")
+
+
+@dataclass
+class TrainState:
+    """One saved training state (see the module docstring for what each field holds)."""
+
+    model: dict[str, torch.Tensor]
+    ema: dict[str, torch.Tensor]
+    optimizer: dict[str, Any]
+    lr_schedule: dict[str, Any]
+    step: int
+    model_config: ModelConfig
+    train_config: dict[str, Any]
+    run: dict[str, Any]
+    #: Per rank: ``stream_position``, ``generator``, ``torch_rng`` (``noise_generator``).
+    ranks: list[dict[str, Any]] = field(default_factory=list)
+
+    def rank(self, r: int) -> dict[str, Any]:
+        """Rank ``r``'s data position and random streams."""
+        return self.ranks[r] if len(self.ranks) > 1 else self.ranks[0]
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Writes the state to ``path`` atomically (temporary file, then rename)."""
+        path = Path(path)
+        state = {
+            "model": self.model,
+            "ema": self.ema,
+            "optimizer": self.optimizer,
+            "lr_schedule": self.lr_schedule,
+            **self.ranks[0],
+            "step": self.step,
+            "model_config": json.dumps(self.model_config.to_dict()),
+            "train_config": json.dumps(self.train_config),
+            "run": json.dumps(self.run),
+        }
+        if len(self.ranks) > 1:
+            state["ranks"] = self.ranks
+        tmp = path.with_name(path.name + ".tmp")
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> TrainState:
+        """Reads a state written by :meth:`save`; an unreadable file is a ``ValueError`` naming it."""
+        path = Path(path)
+        try:
+            raw = torch.load(path, weights_only=True)
+            ranks = raw.get("ranks") or [{k: raw[k] for k in RANK_KEYS if k in raw}]
+            return cls(
+                model=raw["model"],
+                ema=raw["ema"],
+                optimizer=raw["optimizer"],
+                lr_schedule=raw["lr_schedule"],
+                step=int(raw["step"]),
+                model_config=ModelConfig.from_dict(json.loads(raw["model_config"])),
+                train_config=json.loads(raw.get("train_config", "{}")),
+                run=json.loads(raw.get("run", "{}")),
+                ranks=list(ranks),
+            )
+        except FileNotFoundError:
+            raise
+        except Exception as e:
+            raise ValueError(f"{path}: not a readable training state ({e}); use --fresh to start over") from e
+
+    def check_resumable(
+        self, model_config: ModelConfig, run: dict[str, Any], path: str | os.PathLike
+    ) -> None:
+        """Errors (naming ``path`` and ``--fresh``) unless this state's model config and run
+        configuration equal the ones given."""
+        if self.model_config != model_config:
+            diffs = ", ".join(
+                f"{k}: {a!r} vs {b!r}" for k, (a, b) in self.model_config.differences(model_config).items()
+            )
+            raise ValueError(f"{path}: cannot resume, model config differs ({diffs}); use --fresh")
+        keys = sorted({*self.run, *run})
+        diffs = {k: (self.run.get(k), run.get(k)) for k in keys if self.run.get(k) != run.get(k)}
+        if diffs:
+            text = ", ".join(f"{k}: {a!r} vs {b!r}" for k, (a, b) in diffs.items())
+            raise ValueError(f"{path}: cannot resume, the run differs ({text}); use --fresh")
+
+
+def read_state(out: str | os.PathLike) -> TrainState | None:
+    """The training state saved beside checkpoint ``out`` (None when there is none)."""
+    path = state_path(out)
+    return TrainState.load(path) if path.exists() else None
