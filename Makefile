@@ -30,5 +30,5 @@ test: venv
 lint: venv
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	$(PY) -m ruff check python tests benches examples
-	$(PY) -m ruff format --check python tests benches examples
+	$(PY) -m ruff check python tests benches examples fuzz
+	$(PY) -m ruff format --check python tests benches examples fuzz

@@ -126,6 +126,8 @@ def load_checkpoint(
             f"{k}: file has {a!r}, expected {b!r}" for k, (a, b) in config.differences(expected).items()
         )
         raise CheckpointError(f"{path}: model config does not match ({diffs})")
+    with torch.device("meta"):  # the shapes first: a bad config must not allocate its network
+        _check_weights(path, PolicyNetwork(config).state_dict(), load=False)
     network = PolicyNetwork(config)
     load_weights(path, network, map_location=map_location)
     return network.to(map_location), extra
@@ -135,19 +137,36 @@ def load_weights(
     path: str | os.PathLike, network: PolicyNetwork, map_location: str | torch.device = "cpu"
 ) -> None:
     """Load a checkpoint's tensors into an existing network; shapes and names must match exactly."""
-    own = network.state_dict()
-    with safe_open(str(path), framework="pt", device=str(map_location)) as f:
-        keys = set(f.keys())
-        missing, unexpected = sorted(set(own) - keys), sorted(keys - set(own))
-        wrong, nonfinite = [], []
-        tensors = {}
-        for k in sorted(keys & set(own)):
-            t = f.get_tensor(k)
-            if tuple(t.shape) != tuple(own[k].shape):
-                wrong.append(f"{k}: file {tuple(t.shape)}, model {tuple(own[k].shape)}")
-            elif t.is_floating_point() and not bool(torch.isfinite(t).all()):
-                nonfinite.append(k)
-            tensors[k] = t
+    network.load_state_dict(_check_weights(path, network.state_dict(), map_location=map_location))
+
+
+def _check_weights(
+    path: str | os.PathLike,
+    own: dict[str, torch.Tensor],
+    load: bool = True,
+    map_location: str | torch.device = "cpu",
+) -> dict[str, torch.Tensor]:
+    """The file's tensors, checked against ``own`` (names, shapes, finite values); with
+    ``load=False`` only names and shapes, read from the header without loading a tensor."""
+    try:
+        with safe_open(str(path), framework="pt", device=str(map_location)) as f:
+            keys = set(f.keys())
+            missing, unexpected = sorted(set(own) - keys), sorted(keys - set(own))
+            wrong, nonfinite = [], []
+            tensors = {}
+            for k in sorted(keys & set(own)):
+                shape = tuple(f.get_slice(k).get_shape())
+                if shape != tuple(own[k].shape):
+                    wrong.append(f"{k}: file {shape}, model {tuple(own[k].shape)}")
+                    continue
+                if not load:
+                    continue
+                t = f.get_tensor(k)
+                if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+                    nonfinite.append(k)
+                tensors[k] = t
+    except (SafetensorError, OSError, ValueError) as e:
+        raise CheckpointError(f"{path}: not a readable safetensors checkpoint ({e})") from e
     problems = []
     if wrong:
         problems.append("shape mismatch " + "; ".join(wrong[:5]) + (" ..." if len(wrong) > 5 else ""))
@@ -159,4 +178,4 @@ def load_weights(
         problems.append(f"unexpected {unexpected[:5]}" + (" ..." if len(unexpected) > 5 else ""))
     if problems:
         raise CheckpointError(f"{path}: weights do not fit the model ({'; '.join(problems)})")
-    network.load_state_dict(tensors)
+    return tensors

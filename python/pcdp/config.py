@@ -41,11 +41,33 @@ def _check(ok: bool, message: str) -> None:
         raise ConfigError(message)
 
 
-def _positive_int(name: str, value: Any) -> None:
+def _positive_int(name: str, value: Any, maximum: int | None = None) -> None:
     _check(
         isinstance(value, int) and not isinstance(value, bool) and value > 0,
         f"{name} must be a positive integer, got {value!r}",
     )
+    _check(maximum is None or value <= maximum, f"{name} must be at most {maximum}, got {value!r}")
+
+
+#: Upper bounds of the model's sizes (far above the paper's, low enough that a bad config file
+#: cannot make building the network allocate without bound).
+SIZE_LIMITS = {
+    "node_features": 64,
+    "encoder_dim": 8192,
+    "encoder_layers": 64,
+    "encoder_heads": 256,
+    "encoder_ff": 65536,
+    "max_degree": 1024,
+    "model_dim": 8192,
+    "denoiser_layers": 64,
+    "denoiser_heads": 256,
+    "denoiser_ff": 65536,
+    "obs_horizon": 64,
+    "pred_horizon": 64,
+    "action_dim": 64,
+}
+#: The most planner classes a model may name.
+MAX_PLANNERS = 256
 
 
 def _fraction(name: str, value: Any, *, closed_top: bool = False) -> None:
@@ -110,22 +132,8 @@ class ModelConfig:
     planners: tuple[str, ...] = PLANNERS
 
     def __post_init__(self) -> None:
-        for name in (
-            "node_features",
-            "encoder_dim",
-            "encoder_layers",
-            "encoder_heads",
-            "encoder_ff",
-            "max_degree",
-            "model_dim",
-            "denoiser_layers",
-            "denoiser_heads",
-            "denoiser_ff",
-            "obs_horizon",
-            "pred_horizon",
-            "action_dim",
-        ):
-            _positive_int(name, getattr(self, name))
+        for name, maximum in SIZE_LIMITS.items():
+            _positive_int(name, getattr(self, name), maximum)
         _check(
             self.encoder_dim % self.encoder_heads == 0,
             f"encoder_dim {self.encoder_dim} is not divisible by encoder_heads {self.encoder_heads}",
@@ -164,9 +172,13 @@ class ModelConfig:
             self.condition_on_planner or not self.planner_pooling,
             "planner_pooling needs condition_on_planner (the pooling query is biased by the planner)",
         )
+        _check(
+            isinstance(self.planners, list | tuple) and 0 < len(self.planners) <= MAX_PLANNERS,
+            f"planners must be a list of 1 to {MAX_PLANNERS} names, got {self.planners!r}",
+        )
         planners = tuple(self.planners)
         _check(
-            len(planners) > 0 and all(isinstance(p, str) and p for p in planners),
+            all(isinstance(p, str) and p for p in planners),
             f"planners must be a non-empty list of names, got {self.planners!r}",
         )
         _check(len(set(planners)) == len(planners), f"planners has duplicates: {self.planners!r}")
@@ -223,6 +235,8 @@ class ModelConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
         """The config of :meth:`to_dict`'s output; unknown fields are an error."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"a ModelConfig must be a JSON object, got {type(data).__name__}")
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:

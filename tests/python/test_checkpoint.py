@@ -108,7 +108,8 @@ def test_the_contract_is_stored_and_a_different_one_refused(tiny_config, tmp_pat
     with safe_open(str(path), framework="pt") as f:
         assert json.loads(f.metadata()["contract"])["feature_scale_m"] == constants.FEATURE_SCALE_M
     _rewrite_metadata(path, contract=json.dumps({**CONTRACT, "utility_scale": 40.0}))
-    with pytest.raises(CheckpointError, match=r"policy.safetensors: .*utility_scale: file has 40.0, this build 39.0"):
+    expected = r"policy.safetensors: .*utility_scale: file has 40.0, this build 39.0"
+    with pytest.raises(CheckpointError, match=expected):
         load_checkpoint(path)
     _rewrite_metadata(path, contract=None)  # a file written before the contract was stored
     assert load_checkpoint(path)[0].config == tiny_config

@@ -36,3 +36,16 @@ def test_cpu_training_preset_scales_warmup():
     cfg = TrainConfig.preset("cpu", steps=4000)
     assert cfg.warmup_steps == 200 and cfg.steps == 4000
     assert TrainConfig.preset("paper").warmup_steps == 2000
+
+
+def test_sizes_are_bounded_so_a_config_cannot_ask_for_unbounded_memory():
+    from pcdp.config import MAX_PLANNERS, SIZE_LIMITS
+
+    for name, maximum in SIZE_LIMITS.items():
+        with pytest.raises(ConfigError, match=f"{name} must be at most {maximum}, got {maximum + 1}"):
+            ModelConfig.preset("cpu", **{name: maximum + 1})
+    ModelConfig.preset("cpu", encoder_layers=SIZE_LIMITS["encoder_layers"])  # the bound itself is fine
+    with pytest.raises(ConfigError, match="planners must be a list of 1 to"):
+        ModelConfig(planners=tuple(f"p{i}" for i in range(MAX_PLANNERS + 1)))
+    with pytest.raises(ConfigError, match="must be a JSON object"):
+        ModelConfig.from_dict([1, 2])
