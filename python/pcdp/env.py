@@ -27,8 +27,8 @@ map file or a generated map.
 an edge is repaired as DARE does (the neighbour whose direction matches best; see
 ``pcdp_sim::selection::first_move``); ``action_mask`` says which moves need no repair. With
 ``candidates=K`` an action is instead ``MultiDiscrete([25] * 8K)``: K trajectories of 8 offsets,
-and the team's joint selection (``selector``, ``score``; the paper's reranking) picks one per
-agent and executes its first move.
+and the team's joint selection (``selector``, default ``branch_and_bound``: the paper's exhaustive
+reranking, the same choice found faster; ``score``) picks one per agent and executes its first move.
 
 **Reward** (per agent, every step): ``area_weight`` x the team's newly explored free area (m²,
 shared: the belief is shared) minus ``travel_weight`` x the agent's own travel this step (m).
@@ -92,7 +92,7 @@ class _Task:
         area_weight: float = 0.01,
         travel_weight: float = 0.1,
         candidates: int | None = None,
-        selector: str = "exhaustive",
+        selector: str = "branch_and_bound",
         score: str = "paper",
     ) -> None:
         if agents < 1:

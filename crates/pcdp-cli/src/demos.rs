@@ -30,6 +30,7 @@ use pcdp_demos::schema::parse_planners;
 use pcdp_demos::stats::DatasetStats;
 use pcdp_demos::windows::build_windows;
 use pcdp_demos::writer::PARTIAL_SUFFIX;
+use pcdp_map::MapSource;
 
 /// `pcdp demos`: generate a dataset, or inspect one.
 #[derive(Args, Debug)]
@@ -218,12 +219,11 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
         }
         None => {
             let g = args.generate;
-            let maps = match (&g.maps, g.generate) {
-                (Some(dir), _) => MapSet::from_dir(dir, g.map_count)?,
-                (None, Some(count)) => MapSet::Generated {
-                    count,
+            let source = match (&g.maps, g.generate) {
+                (Some(dir), _) => MapSource::Folder(dir.clone()),
+                (None, Some(count)) => MapSource::Generated {
+                    count: count as usize,
                     size_m: g.size_m,
-                    first_seed: g.seed,
                 },
                 (None, None) => {
                     return Err(DemoError::Config(
@@ -233,6 +233,7 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
                     .into());
                 }
             };
+            let maps = MapSet::from_source(&source, g.map_count, g.seed)?;
             let out = g
                 .out
                 .ok_or_else(|| DemoError::Config("give the output folder: --out DIR".into()))?;

@@ -10,6 +10,8 @@
 use std::path::{Path, PathBuf};
 
 use pcdp_map::MapFile;
+use pcdp_map::source::{MapSource, png_files, png_stem};
+use pcdp_rerank::rng::{GOLDEN_GAMMA, splitmix64};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -39,20 +41,35 @@ pub enum MapSet {
 }
 
 impl MapSet {
-    /// The `.png` files of `dir` in string order of their names (DARE's order: `1.png, 10.png,
-    /// 100.png, …`). With `count`, only the first `count` files in numeric order of their names
-    /// are kept (names that are not numbers come after): for `dare-train`, 3900 keeps
-    /// `1.png ..= 3900.png` and leaves out `3901.png ..= 4000.png`, the validation set.
-    pub fn from_dir(dir: &Path, count: Option<usize>) -> Result<Self, DemoError> {
-        let entries = std::fs::read_dir(dir).map_err(|e| DemoError::io(dir, e))?;
-        let mut names = Vec::new();
-        for entry in entries {
-            let entry = entry.map_err(|e| DemoError::io(dir, e))?;
-            let name = entry.file_name().to_string_lossy().into_owned();
-            if name.ends_with(".png") {
-                names.push(name);
-            }
+    /// The maps of `source`: [`Self::from_dir`] for a folder (with `count`), or generated maps
+    /// from generator seed `first_seed` on.
+    pub fn from_source(
+        source: &MapSource,
+        count: Option<usize>,
+        first_seed: u64,
+    ) -> Result<Self, DemoError> {
+        match source {
+            MapSource::Folder(dir) => Self::from_dir(dir, count),
+            &MapSource::Generated { count, size_m } => Ok(Self::Generated {
+                count: count as u64,
+                size_m,
+                first_seed,
+            }),
         }
+    }
+
+    /// The map files of `dir` ([`pcdp_map::source::png_files`]: `.png` in any case) in string
+    /// order of their names (DARE's order: `1.png, 10.png, 100.png, …`). With `count`, only the
+    /// first `count` files in numeric order of their names are kept (names that are not numbers
+    /// come after): for `dare-train`, 3900 keeps `1.png ..= 3900.png` and leaves out
+    /// `3901.png ..= 4000.png`, the validation set.
+    pub fn from_dir(dir: &Path, count: Option<usize>) -> Result<Self, DemoError> {
+        let mut names: Vec<String> = png_files(dir)
+            .map_err(|e| DemoError::io(dir, e))?
+            .iter()
+            .filter_map(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .collect();
         if let Some(n) = count {
             if n > names.len() {
                 return Err(DemoError::Map {
@@ -60,11 +77,7 @@ impl MapSet {
                     problem: format!("asked for {n} maps but the folder has {}", names.len()),
                 });
             }
-            let numeric = |name: &String| {
-                name.trim_end_matches(".png")
-                    .parse::<u64>()
-                    .unwrap_or(u64::MAX)
-            };
+            let numeric = |name: &String| png_stem(name).parse::<u64>().unwrap_or(u64::MAX);
             names.sort_by(|a, b| numeric(a).cmp(&numeric(b)).then_with(|| a.cmp(b)));
             names.truncate(n);
         }
@@ -86,7 +99,8 @@ impl MapSet {
     /// size. Returns a fingerprint of the set (file names and contents, or the generator
     /// settings), which the run's files record so a resume can compare it.
     pub fn check(&self, config: &pcdp_sim::EpisodeConfig) -> Result<String, DemoError> {
-        use pcdp_sim::map_check::{check_map_files, fnv1a64};
+        use pcdp_map::hash::fnv1a64;
+        use pcdp_sim::map_check::check_map_files;
         match self {
             Self::Files { dir, names } => {
                 let paths: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).collect();
@@ -266,12 +280,5 @@ impl EpisodePlan {
 
 /// The seed of episode `i` of a run with seed `seed`.
 pub fn episode_seed(seed: u64, i: u64) -> u64 {
-    splitmix64(splitmix64(seed) ^ i.wrapping_mul(0x9e37_79b9_7f4a_7c15))
-}
-
-fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+    splitmix64(splitmix64(seed) ^ i.wrapping_mul(GOLDEN_GAMMA))
 }

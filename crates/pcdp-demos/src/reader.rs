@@ -21,6 +21,8 @@ use crate::schema::{
     VERSION_KEY,
 };
 use crate::writer::PARTIAL_SUFFIX;
+use pcdp_map::hash::fnv1a64;
+use pcdp_rerank::splitmix64;
 
 /// How much of each step to decode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,10 +59,7 @@ pub struct Holdout {
 impl Holdout {
     /// Whether episode `index` is held out.
     pub fn holds_out(self, index: u64) -> bool {
-        let mut z = index.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        (z ^ (z >> 31)).is_multiple_of(self.every.max(1))
+        splitmix64(index).is_multiple_of(self.every.max(1))
     }
 }
 
@@ -276,7 +275,7 @@ pub fn read_file_with(
                             keep,
                             seen: 0,
                             offset,
-                            fingerprint: fingerprint(data),
+                            fingerprint: fnv1a64(data),
                             steps: Vec::with_capacity(if keep { reserve } else { 0 }),
                             header,
                         };
@@ -301,7 +300,7 @@ pub fn read_file_with(
                         p.seen += 1;
                         p.fingerprint = p
                             .fingerprint
-                            .wrapping_add(mix(fingerprint(&data[..STEP_FIXED.min(data.len())])));
+                            .wrapping_add(splitmix64(fnv1a64(&data[..STEP_FIXED.min(data.len())])));
                         if p.keep {
                             p.steps.push(step);
                         }
@@ -364,21 +363,6 @@ fn check_version(
             format!("channel {topic} has no {VERSION_KEY}"),
         )),
     }
-}
-
-/// FNV-1a of `bytes`.
-fn fingerprint(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
-}
-
-/// SplitMix64's finaliser, so that summing step fingerprints does not cancel.
-fn mix(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 /// Checks a pending episode; returns it when it is complete and kept.

@@ -93,12 +93,3 @@ pub fn build_windows(episodes: &[EpisodeRecord], include_failed: bool) -> Vec<Wi
     }
     out
 }
-
-/// DARE's 10-dim action encoding: two 5-way one-hots (di then dj, offsets -2..=2) mapped to
-/// +-1.
-pub fn action_vector(action: [i8; 2]) -> [f32; 10] {
-    let mut v = [-1.0; 10];
-    v[(action[0] + 2) as usize] = 1.0;
-    v[5 + (action[1] + 2) as usize] = 1.0;
-    v
-}

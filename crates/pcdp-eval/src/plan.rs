@@ -4,27 +4,16 @@ use std::path::PathBuf;
 
 use pcdp_map::MapFile;
 use pcdp_map::generator::{GeneratorParams, generate};
+use pcdp_map::hash::fnv1a64;
+use pcdp_rerank::rng::{GOLDEN_GAMMA, splitmix64};
 use serde::{Deserialize, Serialize};
 
 use crate::error::EvalError;
-use pcdp_sim::map_check::fnv1a64;
 use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
 
-/// Where the evaluation maps come from.
-#[derive(Clone, Debug, PartialEq)]
-pub enum MapSource {
-    /// Every `*.png` file of a folder, in string-sorted file-name order as DARE takes them
-    /// (`1.png`, `10.png`, `100.png`, `11.png`, ...); map index `i` is the `i`-th file.
-    Folder(PathBuf),
-    /// `count` generated maps of side `size_m` metres; map index `i` is generated from seed
-    /// `S + i`, where `S` is the evaluation's seed.
-    Generated {
-        /// Number of maps.
-        count: usize,
-        /// Map side in metres.
-        size_m: f64,
-    },
-}
+/// Where the evaluation maps come from: map index `i` is the `i`-th file of a folder, or the
+/// map generated from seed `S + i`, where `S` is the evaluation's seed.
+pub use pcdp_map::MapSource;
 
 /// Arguments of an evaluation (what `pcdp eval` takes).
 #[derive(Clone, Debug)]
@@ -86,11 +75,7 @@ impl EvalConfig {
 /// The seed of every method's episode on map `map_index` (also given to the planner): the
 /// `(map_index + 1)`-th output of SplitMix64 seeded with the evaluation seed.
 pub fn episode_seed(eval_seed: u64, map_index: usize) -> u64 {
-    let mut z =
-        eval_seed.wrapping_add(0x9E37_79B9_7F4A_7C15_u64.wrapping_mul(map_index as u64 + 1));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    splitmix64(eval_seed.wrapping_add(GOLDEN_GAMMA.wrapping_mul(map_index as u64)))
 }
 
 /// A map file of a folder evaluation, as recorded in `eval.json`.
@@ -352,20 +337,10 @@ fn folder_maps(
     if !meta.is_dir() {
         return Err(EvalError::NotAFolder(folder.to_path_buf()));
     }
-    let mut paths = Vec::new();
-    for entry in std::fs::read_dir(folder).map_err(folder_err)? {
-        let path = entry.map_err(folder_err)?.path();
-        let is_png = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("png"));
-        if is_png && path.is_file() {
-            paths.push(path);
-        }
-    }
+    let paths = pcdp_map::source::png_files(folder).map_err(folder_err)?;
     if paths.is_empty() {
         return Err(EvalError::NoPngMaps(folder.to_path_buf()));
     }
-    paths.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
     let total = paths.len();
     let paths: Vec<PathBuf> = paths
         .into_iter()

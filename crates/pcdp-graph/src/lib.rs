@@ -19,6 +19,7 @@
 //! DARE's own Python simulator takes 50-130 ms per step on this machine.
 
 pub mod clearance;
+pub mod compact;
 pub mod graph;
 pub mod lattice;
 pub mod line_of_sight;

@@ -668,9 +668,9 @@ mod tests {
     fn fingerprint(m: &MapFile) -> u64 {
         let bytes = m.truth.cells().iter().map(|&c| c as u8);
         let block = m.start_block.iter().flat_map(|i| i.to_le_bytes());
-        bytes.chain(block).fold(0xcbf2_9ce4_8422_2325, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-        })
+        let mut h = crate::hash::Fnv1a::new();
+        h.write(bytes.chain(block));
+        h.finish()
     }
 
     /// Pins the output: a change here means every seed's map changed (new RNG stream or new

@@ -7,8 +7,10 @@ pub mod error;
 pub mod frontier;
 pub mod generator;
 pub mod grid;
+pub mod hash;
 pub mod map_file;
 pub mod sensor;
+pub mod source;
 pub mod traversal;
 
 pub use error::MapError;
@@ -17,3 +19,4 @@ pub use generator::{GeneratorError, GeneratorParams, StartBlock, generate};
 pub use grid::{CELL_SIZE_M, Cell, CellXY, OccupancyGrid, WorldFrame};
 pub use map_file::MapFile;
 pub use sensor::{Scan, Sensor};
+pub use source::MapSource;

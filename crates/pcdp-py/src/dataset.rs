@@ -11,6 +11,7 @@ use pcdp_demos::reader::{
 use pcdp_demos::run::{DEMO_MAX_STEPS, GenerateConfig, generate as run_demos};
 use pcdp_demos::schema::{class_id, parse_planners};
 use pcdp_demos::windows::{PRED_HORIZON, Window, build_windows};
+use pcdp_map::MapSource;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
@@ -47,14 +48,14 @@ pub fn generate_demos<'py>(
     rotate_mb: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let err = |e: pcdp_demos::DemoError| DatasetError::new_err(e.to_string());
-    let maps = match maps_dir {
-        Some(dir) => MapSet::from_dir(&dir, map_count).map_err(err)?,
-        None => MapSet::Generated {
-            count: generate,
+    let source = match maps_dir {
+        Some(dir) => MapSource::Folder(dir),
+        None => MapSource::Generated {
+            count: usize::try_from(generate).unwrap_or(usize::MAX),
             size_m,
-            first_seed: seed,
         },
     };
+    let maps = MapSet::from_source(&source, map_count, seed).map_err(err)?;
     let mut config = GenerateConfig::new(
         maps,
         parse_planners(planners).map_err(err)?,

@@ -3,7 +3,7 @@
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use pcdp_graph::Observation;
-use pcdp_rerank::{AnytimeConfig, Selector};
+use pcdp_rerank::Selector;
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::planners::{Planner, planner_by_name};
 use pcdp_sim::selection::{Offset, Score, SelectionConfig, first_move};
@@ -32,21 +32,15 @@ pub struct PyEpisode {
     history: Option<Frames>,
 }
 
+/// The selector `name` ([`Selector::NAMES`]); `anytime` restarts from the episode's seed.
 fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
-    Ok(match name {
-        "independent" => Selector::Independent,
-        "exhaustive" => Selector::Exhaustive,
-        "branch_and_bound" => Selector::BranchAndBound,
-        "anytime" => Selector::Anytime(AnytimeConfig {
-            seed,
-            ..AnytimeConfig::default()
-        }),
-        other => {
-            return Err(RerankError::new_err(format!(
-                "unknown selector {other:?}; known: independent, exhaustive, branch_and_bound, anytime"
-            )));
-        }
-    })
+    let mut selector: Selector = name
+        .parse()
+        .map_err(|e: pcdp_rerank::RerankError| RerankError::new_err(e.to_string()))?;
+    if let Selector::Anytime(config) = &mut selector {
+        config.seed = seed;
+    }
+    Ok(selector)
 }
 
 #[pymethods]
@@ -442,4 +436,20 @@ pub(crate) fn metrics_dict<'py>(
         d.set_item("physics", p)?;
     }
     Ok(d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `step_candidates`' `selector` default is spelled in its signature; it must be the
+    /// library's default selector.
+    #[test]
+    fn the_signature_default_is_the_library_default_selector() {
+        assert_eq!(Selector::default().name(), "branch_and_bound");
+        assert_eq!(
+            selector_by_name("branch_and_bound", 0).unwrap(),
+            Selector::default()
+        );
+    }
 }

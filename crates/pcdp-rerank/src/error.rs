@@ -7,6 +7,12 @@ use thiserror::Error;
 /// Each variant names the offending value so a caller can report it directly.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RerankError {
+    /// A selector name that is not one of [`crate::Selector::NAMES`].
+    #[error("unknown selector {name:?}; known: {known}", known = crate::Selector::NAMES.join(", "))]
+    UnknownSelector {
+        /// The name given.
+        name: String,
+    },
     /// The proximity radius was negative or NaN.
     #[error("coordination radius must be a non-negative number, got {radius}")]
     InvalidRadius {

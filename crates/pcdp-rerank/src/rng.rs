@@ -1,5 +1,24 @@
 //! A tiny explicit, seedable random number generator (SplitMix64).
 
+/// SplitMix64's increment of the state per output (2^64 / the golden ratio).
+pub const GOLDEN_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// The next output of a SplitMix64 generator in state `x` (so the first output of
+/// `SplitMix64::new(x)`): the state advanced by [`GOLDEN_GAMMA`], then mixed. Also the project's
+/// stateless seed mixer (episode seeds, hold-out hashes, map permutations).
+///
+/// ```
+/// use pcdp_rerank::{SplitMix64, splitmix64};
+/// assert_eq!(splitmix64(0), 0xE220_A839_7B1D_CDAF);
+/// assert_eq!(splitmix64(7), SplitMix64::new(7).next_u64());
+/// ```
+pub fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(GOLDEN_GAMMA);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 /// SplitMix64: 64-bit state, full period, good enough for restarts.
 ///
 /// ```
@@ -22,11 +41,9 @@ impl SplitMix64 {
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        let out = splitmix64(self.state);
+        self.state = self.state.wrapping_add(GOLDEN_GAMMA);
+        out
     }
 
     /// A value in `0..n` (`n > 0`) by multiply-high.

@@ -28,6 +28,41 @@ impl Selector {
     /// The selectors' names, as the bindings and the command line spell them.
     pub const NAMES: [&'static str; 4] =
         ["independent", "exhaustive", "branch_and_bound", "anytime"];
+
+    /// The selector's name (one of [`Self::NAMES`]).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Independent => Self::NAMES[0],
+            Self::Exhaustive => Self::NAMES[1],
+            Self::BranchAndBound => Self::NAMES[2],
+            Self::Anytime(_) => Self::NAMES[3],
+        }
+    }
+}
+
+/// A selector by its name ([`Selector::NAMES`]); `anytime` gets the default
+/// [`AnytimeConfig`].
+///
+/// ```
+/// use pcdp_rerank::{RerankError, Selector};
+/// assert_eq!("exhaustive".parse::<Selector>(), Ok(Selector::Exhaustive));
+/// assert_eq!(Selector::default().name(), "branch_and_bound");
+/// assert!(matches!("nope".parse::<Selector>(), Err(RerankError::UnknownSelector { .. })));
+/// ```
+impl std::str::FromStr for Selector {
+    type Err = RerankError;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "independent" => Ok(Self::Independent),
+            "exhaustive" => Ok(Self::Exhaustive),
+            "branch_and_bound" => Ok(Self::BranchAndBound),
+            "anytime" => Ok(Self::Anytime(AnytimeConfig::default())),
+            other => Err(RerankError::UnknownSelector {
+                name: other.to_string(),
+            }),
+        }
+    }
 }
 
 /// The team's joint choice.

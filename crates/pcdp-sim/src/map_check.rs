@@ -5,16 +5,10 @@
 use std::path::{Path, PathBuf};
 
 use pcdp_map::MapFile;
+use pcdp_map::hash::fnv1a64;
 use rayon::prelude::*;
 
 use crate::{Episode, EpisodeConfig};
-
-/// FNV-1a (64 bit) of `bytes`: the content hash of map files in manifests and file metadata.
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
-}
 
 /// A map file that failed its check.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -108,7 +108,7 @@ impl Default for SelectionConfig {
         Self {
             radius_m: DEFAULT_RADIUS,
             weights: Weights::default(),
-            selector: Selector::BranchAndBound,
+            selector: Selector::default(),
             footprint: Footprint::Supercover,
             score: Score::Paper,
         }

@@ -21,9 +21,9 @@ use pcdp_graph::{LatticeGraph, LatticeId};
 use pcdp_map::frontier::FRONTIER_BIN_CELLS;
 use pcdp_map::{Cell, CellXY, OccupancyGrid};
 
-use super::coverage::{
-    CompactGraph, CoverProblem, CoverageRouter, PathTable, route_path, signature,
-};
+use pcdp_graph::compact::{CompactGraph, PathTable};
+
+use super::coverage::{CoverProblem, CoverageRouter, route_path, signature};
 use super::{Planner, TeamView};
 use crate::world::World;
 

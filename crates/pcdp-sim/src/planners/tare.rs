@@ -13,9 +13,10 @@ use pcdp_graph::LatticeId;
 use pcdp_graph::line_of_sight::{Sight, sight};
 use pcdp_map::CellXY;
 
-use super::coverage::{CompactGraph, CoverProblem, CoverageRouter, PathTable, signature};
+use super::coverage::{CoverProblem, CoverageRouter, signature};
 use super::ground_truth::{COVER_RANGE_CELLS, paths_from_routes};
 use super::{Planner, TeamView};
+use pcdp_graph::compact::{CompactGraph, PathTable};
 
 /// Restarts of the TARE-like planner.
 pub const TARE_RESTARTS: usize = 5;
