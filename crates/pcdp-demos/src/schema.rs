@@ -232,6 +232,16 @@ pub struct StepObservation {
     pub current: u32,
 }
 
+impl<'a> From<&'a StepObservation> for pcdp_sim::frames::Frame<'a> {
+    fn from(o: &'a StepObservation) -> Self {
+        Self {
+            features: &o.features,
+            edges: &o.edges,
+            current: o.current,
+        }
+    }
+}
+
 impl From<&Observation> for StepObservation {
     fn from(o: &Observation) -> Self {
         Self {

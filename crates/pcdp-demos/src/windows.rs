@@ -1,7 +1,8 @@
 //! Training windows: `T_o` observations and `T_p` actions around each decision step.
 //!
 //! The window of agent `a` at step `t` holds the observations `[o_{t-1}, o_t]` (at `t = 0`,
-//! `o_{-1}` is `o_0` repeated, DARE's padding) and the actions `[a_{t-1}, a_t, …, a_{t+6}]`:
+//! `o_{-1}` is `o_0` repeated, DARE's padding: [`pcdp_sim::frames::frame_steps`], the rule live
+//! episodes follow too) and the actions `[a_{t-1}, a_t, …, a_{t+6}]`:
 //! the action of the current observation sits at index `T_o - 1 = 1`. `a_{-1}` at the episode
 //! start and every action past the episode end are the zero move `(0, 0)` (stay). One window
 //! per agent and step; failed episodes (step limit reached) are skipped unless asked for.
@@ -9,10 +10,8 @@
 use crate::reader::EpisodeRecord;
 use crate::schema::StepObservation;
 
-/// Observation horizon `T_o`.
-pub const OBS_HORIZON: usize = 2;
-/// Prediction horizon `T_p`.
-pub const PRED_HORIZON: usize = 8;
+use pcdp_sim::frames::frame_steps;
+pub use pcdp_sim::frames::{OBS_HORIZON, PRED_HORIZON};
 
 /// One training sample: which observations, which actions, which planner.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -76,10 +75,7 @@ pub fn build_windows(episodes: &[EpisodeRecord], include_failed: bool) -> Vec<Wi
             for (k, slot) in actions.iter_mut().enumerate() {
                 *slot = action(t + k as i64 - (OBS_HORIZON as i64 - 1), a);
             }
-            let mut obs_steps = [0u32; OBS_HORIZON];
-            for (k, slot) in obs_steps.iter_mut().enumerate() {
-                *slot = (t + k as i64 - (OBS_HORIZON as i64 - 1)).max(0) as u32;
-            }
+            let obs_steps = frame_steps(s.t);
             out.push(Window {
                 position: position as u32,
                 episode: e.header.index,

@@ -15,8 +15,9 @@ use pcdp_map::MapSource;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
-use crate::batch::{Frame, PaddedBatch};
+use crate::batch::padded_dict;
 use crate::errors::DatasetError;
+use pcdp_sim::frames::{Frame, PaddedBatch};
 
 /// Generates demonstrations into `out` (as `pcdp demos`): on the PNG maps of `maps_dir` (the
 /// first `map_count` in string order) or on `generate` generated maps of `size_m` metres.
@@ -256,7 +257,7 @@ impl PyDataset {
                 Ok::<_, u64>((PaddedBatch::new(&frames), actions))
             })
             .map_err(|e| DatasetError::new_err(format!("episode {e} lacks an observation")))?;
-        let dict = padded.into_dict(py, false)?;
+        let dict = padded_dict(py, padded)?;
         let actions =
             Array3::from_shape_vec((picked.len(), PRED_HORIZON, 2), actions).expect("window shape");
         dict.set_item("actions", actions.into_pyarray(py))?;

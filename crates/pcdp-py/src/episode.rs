@@ -4,6 +4,7 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use pcdp_graph::Observation;
 use pcdp_rerank::Selector;
+use pcdp_sim::frames::{Frame, FrameHistory, PaddedBatch};
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::planners::{Planner, planner_by_name};
 use pcdp_sim::selection::{Offset, Score, SelectionConfig, first_move};
@@ -11,16 +12,10 @@ use pcdp_sim::{Episode, EpisodeConfig, EpisodeMetrics, StartRule};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::batch::{Frame, PaddedBatch};
+use crate::batch::padded_dict;
 use crate::errors::{EpisodeError, RerankError};
 use crate::map::PyMap;
-
-/// Every agent's previous and current observation at one step.
-struct Frames {
-    step: usize,
-    prev: Vec<Observation>,
-    now: Vec<Observation>,
-}
+use crate::to_py::to_py;
 
 /// One episode: a shared belief and graph, several agents.
 #[pyclass(name = "Episode", module = "pcdp._core")]
@@ -29,7 +24,7 @@ pub struct PyEpisode {
     seed: u64,
     planner: Option<Box<dyn Planner>>,
     /// The frames of the last `observe` call.
-    history: Option<Frames>,
+    history: FrameHistory,
 }
 
 /// The selector `name` ([`Selector::NAMES`]); `anytime` restarts from the episode's seed.
@@ -81,7 +76,7 @@ impl PyEpisode {
             ep,
             seed,
             planner: None,
-            history: None,
+            history: FrameHistory::new(),
         })
     }
 
@@ -99,20 +94,16 @@ impl PyEpisode {
         let now: Vec<Observation> = (0..self.ep.agents.len())
             .map(|a| self.ep.observe(a))
             .collect();
-        let prev = match self.history.take() {
-            Some(h) if h.step == step => h.prev,
-            Some(h) if h.step + 1 == step => h.now,
-            _ => now.clone(),
-        };
+        let [prev, now] = self.history.frames(step, now);
         let frames: Vec<Vec<Frame<'_>>> = prev
             .iter()
-            .zip(&now)
+            .zip(now)
             .map(|(p, n)| vec![p.into(), n.into()])
             .collect();
-        let dict =
-            PaddedBatch::with_min_nodes(&frames, pad_to.unwrap_or(1)).into_dict(py, false)?;
-        self.history = Some(Frames { step, prev, now });
-        Ok(dict)
+        padded_dict(
+            py,
+            PaddedBatch::with_min_nodes(&frames, pad_to.unwrap_or(1)),
+        )
     }
 
     /// Executes one step with the classical planner `name` (kept across calls).
@@ -246,7 +237,7 @@ impl PyEpisode {
             ep: self.ep.clone(),
             seed: self.seed,
             planner: None,
-            history: None,
+            history: FrameHistory::new(),
         }
     }
 
@@ -333,7 +324,7 @@ impl PyEpisode {
             ep,
             seed,
             planner: None,
-            history: None,
+            history: FrameHistory::new(),
         }
     }
 
@@ -405,34 +396,20 @@ pub(crate) fn candidate_offsets(
         .collect())
 }
 
+/// The metrics as a dict: the fields of [`EpisodeMetrics`] in order, the stand-still and return
+/// rates after `return_steps`, then `physics` (a dict, only under physics).
 pub(crate) fn metrics_dict<'py>(
     py: Python<'py>,
     m: &EpisodeMetrics,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("success", m.success)?;
-    d.set_item("explored_rate", m.explored_rate)?;
-    d.set_item("steps", m.steps)?;
-    d.set_item("travel_m", m.travel_m.clone())?;
-    d.set_item("d_max", m.d_max)?;
-    d.set_item("d_sum", m.d_sum)?;
-    d.set_item("d_imbalance", m.d_imbalance)?;
-    d.set_item("d_max_at_90", m.d_max_at_90)?;
-    d.set_item("overlap_ratio", m.overlap_ratio)?;
-    d.set_item("wall_s", m.wall_s)?;
-    d.set_item("plan_ms_per_step", m.plan_ms_per_step)?;
-    d.set_item("stand_still_steps", m.stand_still_steps)?;
-    d.set_item("return_steps", m.return_steps)?;
+    let d = to_py(py, m)?.cast_into::<PyDict>()?;
+    let physics = d.get_item("physics")?;
+    if physics.is_some() {
+        d.del_item("physics")?;
+    }
     d.set_item("stand_still_rate", m.stand_still_rate())?;
     d.set_item("return_rate", m.return_rate())?;
-    if let Some(ph) = &m.physics {
-        let p = PyDict::new(py);
-        p.set_item("makespan_s", ph.makespan_s)?;
-        p.set_item("driven_m", ph.driven_m.clone())?;
-        p.set_item("collisions", ph.collisions)?;
-        p.set_item("wall_contacts", ph.wall_contacts)?;
-        p.set_item("near_misses", ph.near_misses)?;
-        p.set_item("blocked_hops", ph.blocked_hops)?;
+    if let Some(p) = physics {
         d.set_item("physics", p)?;
     }
     Ok(d)

@@ -8,6 +8,7 @@ mod errors;
 mod evaluation;
 mod log;
 mod map;
+mod to_py;
 
 use pyo3::prelude::*;
 

@@ -10,6 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::{MapError, map_error};
+use crate::to_py::to_py;
 
 /// A ground-truth map in DARE's format.
 #[pyclass(name = "Map", module = "pcdp._core", frozen)]
@@ -73,17 +74,6 @@ impl PyMap {
     /// Size, start, free space and full-knowledge graph, as `pcdp maps info --json`.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let i = py.detach(|| pcdp_sim::map_info::map_info(&self.inner));
-        let d = PyDict::new(py);
-        d.set_item("width_cells", i.width_cells)?;
-        d.set_item("height_cells", i.height_cells)?;
-        d.set_item("width_m", i.width_m)?;
-        d.set_item("height_m", i.height_m)?;
-        d.set_item("start", (i.start[0], i.start[1]))?;
-        d.set_item("free_cells", i.free_cells)?;
-        d.set_item("free_fraction", i.free_fraction)?;
-        d.set_item("connected_free_cells", i.connected_free_cells)?;
-        d.set_item("lattice_nodes", i.lattice_nodes)?;
-        d.set_item("lattice_edges", i.lattice_edges)?;
-        Ok(d)
+        Ok(to_py(py, &i)?.cast_into::<PyDict>()?)
     }
 }

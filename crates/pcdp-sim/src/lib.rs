@@ -7,6 +7,7 @@
 pub mod bounds;
 pub mod episode;
 pub mod episode_log;
+pub mod frames;
 pub mod gain;
 pub mod map_check;
 pub mod map_info;
