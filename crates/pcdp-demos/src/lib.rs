@@ -53,10 +53,12 @@
 //! at index `T_o - 1 = 1`, `a_{-1}` is the zero move and actions past the episode end are zero
 //! moves (stay). Failed episodes (step limit reached) are kept in the files and skipped by default.
 
+mod dataset;
 pub mod mcap_scan;
 pub mod plan;
 pub mod reader;
 pub mod replay;
+mod resume;
 pub mod run;
 pub mod schema;
 pub mod stats;

@@ -11,10 +11,8 @@
 
 use std::time::Instant;
 
-use pcdp_graph::paths::dijkstra;
 use pcdp_graph::{GraphConfig, LatticeId, Observation, observe};
 use pcdp_map::{CellXY, MapFile};
-use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -24,7 +22,13 @@ use crate::physics::{PhysicsConfig, RobotWorld, node_centres_m};
 use crate::planners::{Planner, TeamView};
 use crate::selection::{Offset, Score, SelectionConfig, first_move, select_candidates};
 use crate::world::World;
+
+mod conflicts;
+mod start;
+
+pub use conflicts::resolve_conflicts;
 use pcdp_rerank::RerankError;
+use start::{apart_nodes, full_knowledge_nodes, near_start_nodes};
 
 /// How agents are placed at the start.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -328,43 +332,6 @@ impl Episode {
         self.check_90();
     }
 
-    /// Breaks deadlocks under physics (two robots that keep yielding to each other, e.g. head on
-    /// in a corridor): an agent whose hop was blocked [`STEP_ASIDE_AFTER`] decisions in a row
-    /// moves instead to the neighbour farthest from the nearest other robot that no robot holds
-    /// or wants (ties by node id), and plans from there on the next decision.
-    fn step_aside(&self, next: &mut [LatticeId]) {
-        let lattice = self.world.graph.lattice();
-        let dist2 = |a: LatticeId, b: LatticeId| {
-            let (p, q) = (lattice.cell(a), lattice.cell(b));
-            i64::from(p.x - q.x).pow(2) + i64::from(p.y - q.y).pow(2)
-        };
-        for a in 0..self.agents.len() {
-            let at = self.agents[a];
-            if self.blocked_streak[a] < STEP_ASIDE_AFTER || next[a] == at {
-                continue;
-            }
-            let Some(other) = (0..self.agents.len())
-                .filter(|&b| b != a)
-                .map(|b| self.agents[b])
-                .min_by_key(|&n| (dist2(at, n), n))
-            else {
-                continue;
-            };
-            let taken = |n: LatticeId| {
-                (0..self.agents.len()).any(|b| b != a && (self.agents[b] == n || next[b] == n))
-            };
-            if let Some(aside) = self
-                .world
-                .graph
-                .neighbours(at)
-                .filter(|&n| !taken(n))
-                .max_by_key(|&n| (dist2(n, other), std::cmp::Reverse(n)))
-            {
-                next[a] = aside;
-            }
-        }
-    }
-
     /// The observation of agent `agent`, with every other agent as occupancy.
     pub fn observe(&self, agent: usize) -> Observation {
         let others: Vec<LatticeId> = self
@@ -478,103 +445,4 @@ impl Episode {
             self.d_max_at_90 = Some(EpisodeMetrics::travel_stats(&self.travel_m).0);
         }
     }
-}
-
-/// Lattice cells of the full-knowledge graph's nodes (random starts draw from these).
-fn full_knowledge_nodes(map: &MapFile, config: GraphConfig) -> Vec<CellXY> {
-    let g = pcdp_graph::LatticeGraph::full_knowledge(&map.truth, map.start, config);
-    g.nodes().iter().map(|&id| g.lattice().cell(id)).collect()
-}
-
-/// The start's node and the node of the full-knowledge graph (reachable from the start, maybe
-/// not yet seen) whose straight-line distance from it is nearest `apart_m` (ties by node id).
-fn apart_nodes(world: &World, apart_m: f64, config: GraphConfig) -> Vec<LatticeId> {
-    let g = &world.graph;
-    let start = g
-        .node_at(world.map.start)
-        .expect("the start cell is a node");
-    let lattice = g.lattice();
-    let c0 = lattice.cell(start);
-    let distance =
-        |c: CellXY| f64::from(c.x - c0.x).hypot(f64::from(c.y - c0.y)) * pcdp_map::CELL_SIZE_M;
-    let other = full_knowledge_nodes(&world.map, config)
-        .into_iter()
-        .filter_map(|c| lattice.id_of_cell(c).map(|id| (id, distance(c))))
-        .filter(|&(id, _)| id != start)
-        .min_by(|a, b| {
-            (a.1 - apart_m)
-                .abs()
-                .total_cmp(&(b.1 - apart_m).abs())
-                .then(a.0.cmp(&b.0))
-        })
-        .map_or(start, |(id, _)| id);
-    vec![start, other]
-}
-
-fn near_start_nodes(
-    world: &World,
-    n: usize,
-    rng: &mut ChaCha8Rng,
-) -> Result<Vec<LatticeId>, EpisodeError> {
-    let g = &world.graph;
-    let start = g
-        .node_at(world.map.start)
-        .expect("the start cell is a node");
-    let sp = dijkstra(g, start);
-    let mut nodes: Vec<(f64, u64, LatticeId)> = g
-        .nodes()
-        .iter()
-        .filter_map(|&id| sp.distance(id).map(|d| (d, 0, id)))
-        .collect();
-    // Seeded order among equal distances.
-    let mut keys: Vec<u64> = (0..nodes.len() as u64).collect();
-    keys.shuffle(rng);
-    for (node, k) in nodes.iter_mut().zip(keys) {
-        node.1 = k;
-    }
-    nodes.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    if nodes.len() < n {
-        return Err(EpisodeError::TooManyAgents {
-            agents: n,
-            nodes: nodes.len(),
-        });
-    }
-    Ok(nodes[..n].iter().map(|&(_, _, id)| id).collect())
-}
-
-/// The nodes agents end the step on: `wanted` where possible, never two on one node.
-pub fn resolve_conflicts(
-    world: &World,
-    agents: &[LatticeId],
-    wanted: &[LatticeId],
-) -> Vec<LatticeId> {
-    let g = &world.graph;
-    let l = g.lattice();
-    let mut order: Vec<usize> = (0..agents.len()).collect();
-    order.sort_by(|&a, &b| {
-        l.hop_m(agents[a], wanted[a])
-            .total_cmp(&l.hop_m(agents[b], wanted[b]))
-            .then(a.cmp(&b))
-    });
-    let mut claimed: Vec<LatticeId> = Vec::with_capacity(agents.len());
-    let mut next = agents.to_vec();
-    for a in order {
-        let choice = if claimed.contains(&wanted[a]) {
-            let target = l.cell(wanted[a]);
-            g.neighbours(agents[a])
-                .filter(|n| !claimed.contains(n))
-                .min_by(|&x, &y| {
-                    l.cell(x)
-                        .dist_cells(target)
-                        .total_cmp(&l.cell(y).dist_cells(target))
-                        .then(x.cmp(&y))
-                })
-                .unwrap_or(agents[a])
-        } else {
-            wanted[a]
-        };
-        claimed.push(choice);
-        next[a] = choice;
-    }
-    next
 }
