@@ -16,7 +16,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
 use crate::batch::padded_dict;
-use crate::errors::DatasetError;
+use crate::errors::{DatasetError, demo_error};
 use pcdp_sim::frames::{Frame, PaddedBatch};
 
 /// Generates demonstrations into `out` (as `pcdp demos`): on the PNG maps of `maps_dir` (the
@@ -48,7 +48,6 @@ pub fn generate_demos<'py>(
     max_steps: usize,
     rotate_mb: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let err = |e: pcdp_demos::DemoError| DatasetError::new_err(e.to_string());
     let source = match maps_dir {
         Some(dir) => MapSource::Folder(dir),
         None => MapSource::Generated {
@@ -56,21 +55,21 @@ pub fn generate_demos<'py>(
             size_m,
         },
     };
-    let maps = MapSet::from_source(&source, map_count, seed).map_err(err)?;
+    let maps = MapSet::from_source(&source, map_count, seed).map_err(demo_error)?;
     let mut config = GenerateConfig::new(
         maps,
-        parse_planners(planners).map_err(err)?,
+        parse_planners(planners).map_err(demo_error)?,
         episodes_per_planner,
         seed,
         &out,
     );
-    config.shard = Shard::parse(&format!("{}/{}", shard.0, shard.1)).map_err(err)?;
+    config.shard = Shard::parse(&format!("{}/{}", shard.0, shard.1)).map_err(demo_error)?;
     config.resume = resume;
     config.agents = agents;
     config.threads = threads;
     config.max_steps = Some(max_steps);
     config.rotate_bytes = rotate_mb.clamp(1, 1 << 20) << 20;
-    let r = py.detach(|| run_demos(&config)).map_err(err)?;
+    let r = py.detach(|| run_demos(&config)).map_err(demo_error)?;
     let d = PyDict::new(py);
     d.set_item("generated", r.generated)?;
     d.set_item("already_done", r.already_done)?;
@@ -100,7 +99,7 @@ pub fn demo_episode_bytes<'py>(
             all.sort();
             Ok::<_, pcdp_demos::DemoError>(all)
         })
-        .map_err(|e| DatasetError::new_err(e.to_string()))?;
+        .map_err(demo_error)?;
     Ok(episodes
         .into_iter()
         .map(|(i, b)| (i, PyBytes::new(py, &b)))
@@ -110,7 +109,7 @@ pub fn demo_episode_bytes<'py>(
 /// The demonstration files of folder `path` (`*.mcap`, `*.mcap.partial`), sorted by name.
 #[pyfunction]
 pub fn demo_files(path: PathBuf) -> PyResult<Vec<PathBuf>> {
-    list_demo_files(&path).map_err(|e| DatasetError::new_err(e.to_string()))
+    list_demo_files(&path).map_err(demo_error)
 }
 
 /// A demonstration dataset held in memory, with its training windows.
@@ -178,7 +177,7 @@ impl PyDataset {
                 };
                 Dataset::load_files_with(&list, Detail::Full, &filter, on_damage)
             })
-            .map_err(|e| DatasetError::new_err(e.to_string()))?;
+            .map_err(demo_error)?;
         let windows = build_windows(&data.episodes, include_failed);
         Ok(Self { data, windows })
     }

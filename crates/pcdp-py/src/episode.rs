@@ -13,7 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::batch::padded_dict;
-use crate::errors::{EpisodeError, RerankError};
+use crate::errors::{EpisodeError, RerankError, episode_error, rerank_error};
 use crate::map::PyMap;
 use crate::to_py::to_py;
 
@@ -29,9 +29,7 @@ pub struct PyEpisode {
 
 /// The selector `name` ([`Selector::NAMES`]); `anytime` restarts from the episode's seed.
 fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
-    let mut selector: Selector = name
-        .parse()
-        .map_err(|e: pcdp_rerank::RerankError| RerankError::new_err(e.to_string()))?;
+    let mut selector: Selector = name.parse().map_err(rerank_error)?;
     if let Selector::Anytime(config) = &mut selector {
         config.seed = seed;
     }
@@ -71,7 +69,7 @@ impl PyEpisode {
         let map = map.inner.clone();
         let ep = py
             .detach(|| Episode::new(map, &config))
-            .map_err(|e| EpisodeError::new_err(e.to_string()))?;
+            .map_err(episode_error)?;
         Ok(Self {
             ep,
             seed,
@@ -216,13 +214,10 @@ impl PyEpisode {
         if let Some(w) = travel_weight {
             config.weights.travel = w;
         }
-        config
-            .weights
-            .validate()
-            .map_err(|e| RerankError::new_err(e.to_string()))?;
+        config.weights.validate().map_err(rerank_error)?;
         let ep = &mut self.ep;
         py.detach(|| ep.step_with_candidates(&lists, &config))
-            .map_err(|e| RerankError::new_err(e.to_string()))
+            .map_err(rerank_error)
     }
 
     /// Adds `seconds` of decision time spent outside the episode (sampling candidates) to

@@ -48,6 +48,27 @@ pub fn map_error(e: pcdp_map::MapError) -> PyErr {
     }
 }
 
+/// A demonstration-dataset error: `DatasetError` (its message names the file or folder).
+pub fn demo_error(e: pcdp_demos::DemoError) -> PyErr {
+    DatasetError::new_err(e.to_string())
+}
+
+/// An evaluation error: `EvalError`, whatever the variant (bad arguments, a folder that
+/// belongs to another evaluation, unreadable results; the message says which).
+pub fn eval_error(e: pcdp_eval::EvalError) -> PyErr {
+    EvalError::new_err(e.to_string())
+}
+
+/// An episode that cannot start: `EpisodeError`.
+pub fn episode_error(e: pcdp_sim::EpisodeError) -> PyErr {
+    EpisodeError::new_err(e.to_string())
+}
+
+/// Invalid selection input (candidates, weights, a selector's name): `RerankError`.
+pub fn rerank_error(e: pcdp_rerank::RerankError) -> PyErr {
+    RerankError::new_err(e.to_string())
+}
+
 /// Registers the exception classes on the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();

@@ -9,11 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::episode::PyEpisode;
-use crate::errors::EvalError;
-
-fn eval_err(e: pcdp_eval::EvalError) -> PyErr {
-    EvalError::new_err(e.to_string())
-}
+use crate::errors::{EvalError, eval_error};
 
 /// An evaluation folder: the same maps, start nodes and seeds for every method, results
 /// appended per episode (resumable), and the table of `pcdp eval`.
@@ -68,7 +64,9 @@ impl PyEvaluation {
             physics,
             ..EvalConfig::new(maps, methods, agents, seed, out)
         };
-        let session = py.detach(|| EvalSession::open(&config)).map_err(eval_err)?;
+        let session = py
+            .detach(|| EvalSession::open(&config))
+            .map_err(eval_error)?;
         Ok(Self {
             session: Some(session),
         })
@@ -131,7 +129,7 @@ impl PyEvaluation {
                 let map = s.load_map(map_index)?;
                 s.episode(map, map_index)
             })
-            .map_err(eval_err)?;
+            .map_err(eval_error)?;
         Ok(PyEpisode::from_episode(ep, s.plan.episode_seed(map_index)))
     }
 
@@ -149,7 +147,7 @@ impl PyEvaluation {
             s.run_classical(map, map_index, k)
         })
         .map(|_| ())
-        .map_err(eval_err)
+        .map_err(eval_error)
     }
 
     /// Records `method`'s result on map `map_index`: the metrics of its finished episode as
@@ -163,7 +161,7 @@ impl PyEvaluation {
         self.session()?
             .record(map_index, method, metrics)
             .map(|_| ())
-            .map_err(eval_err)
+            .map_err(eval_error)
     }
 
     /// Writes the sorted CSV, `table.md` and `summary.json`; returns the table (Markdown).
@@ -172,7 +170,7 @@ impl PyEvaluation {
             .session
             .take()
             .ok_or_else(|| EvalError::new_err("the evaluation has been finished"))?;
-        let report = py.detach(|| s.finish()).map_err(eval_err)?;
+        let report = py.detach(|| s.finish()).map_err(eval_error)?;
         Ok(markdown(&report.summary))
     }
 }
