@@ -209,7 +209,7 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
             maps,
             out,
         }) => {
-            let r = pcdp_demos::replay::replay_to_log(&dir, episode, maps.as_deref(), &out)?;
+            let r = pcdp_log::replay_to_log(&dir, episode, maps.as_deref(), &out)?;
             outln!(
                 "episode {episode} ({}, {} steps) replayed into {}",
                 r.planner,

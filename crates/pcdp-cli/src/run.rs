@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pcdp_sim::episode_log::EpisodeLog;
+use pcdp_log::EpisodeLog;
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
 use pcdp_sim::{Episode, EpisodeConfig};

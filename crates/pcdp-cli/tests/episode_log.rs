@@ -78,8 +78,8 @@ fn logs_have_every_topic_with_its_schema_one_message_per_step() {
 fn a_step_logged_with_candidates_draws_each_one_and_the_chosen_thick() {
     use foxglove::Decode;
     use foxglove::schemas::SceneUpdate;
+    use pcdp_log::{EpisodeLog, StepCandidates};
     use pcdp_map::generator::{GeneratorParams, generate};
-    use pcdp_sim::episode_log::{EpisodeLog, StepCandidates};
     use pcdp_sim::{Episode, EpisodeConfig};
 
     let dir = std::env::temp_dir().join(format!("pcdp-log-cands-{}", std::process::id()));

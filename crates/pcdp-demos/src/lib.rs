@@ -57,7 +57,6 @@ mod dataset;
 pub mod mcap_scan;
 pub mod plan;
 pub mod reader;
-pub mod replay;
 mod resume;
 pub mod run;
 pub mod schema;

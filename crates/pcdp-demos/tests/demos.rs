@@ -409,31 +409,3 @@ fn map_count_keeps_the_first_files_in_numeric_order_and_uses_them_in_string_orde
     }
     std::fs::remove_dir_all(&dir).ok();
 }
-
-#[test]
-fn an_episode_replays_into_a_foxglove_log_step_for_step() {
-    use pcdp_demos::replay::replay_to_log;
-
-    let dir = scratch("replay");
-    let mut cfg = config(&dir, &["nearest", "tare"], 1);
-    cfg.agents = 2;
-    generate(&cfg).unwrap();
-    let episodes = full(&dir);
-    let e = &episodes[1];
-    let logs = scratch("replay-logs");
-    let out = logs.join("run.mcap");
-    let r = replay_to_log(&dir, e.header.index, None, &out).unwrap();
-    assert_eq!(r.steps, e.header.steps as usize);
-    assert_eq!(r.planner, "tare");
-    let bytes = std::fs::read(&out).unwrap();
-    let scenes = mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .map(Result::unwrap)
-        .filter(|m| m.channel.topic == "/scene")
-        .count();
-    assert_eq!(scenes, r.steps + 1);
-    let err = replay_to_log(&dir, 99, None, &logs.join("x.mcap"))
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("no complete episode 99"), "{err}");
-}

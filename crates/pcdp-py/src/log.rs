@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use numpy::PyReadonlyArray4;
-use pcdp_sim::episode_log::{EpisodeLog, StepCandidates};
+use pcdp_log::{EpisodeLog, StepCandidates};
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::selection::Offset;
 use pyo3::exceptions::PyValueError;
@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 
 use crate::episode::{PyEpisode, candidate_offsets};
 
-fn log_err(e: pcdp_sim::episode_log::LogError) -> PyErr {
+fn log_err(e: pcdp_log::LogError) -> PyErr {
     pyo3::exceptions::PyOSError::new_err(e.to_string())
 }
 

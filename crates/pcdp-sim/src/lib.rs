@@ -1,12 +1,12 @@
 //! Episodes: the world, the episode loop, the planners, joint selection, metrics, physics and
-//! episode logs.
+//! observation frames.
 //!
 //! Depends on `pcdp-map`, `pcdp-graph` and `pcdp-rerank`; demonstration datasets live in
-//! `pcdp-demos`, evaluations in `pcdp-eval` and the `pcdp` tool in `pcdp-cli`.
+//! `pcdp-demos`, evaluations in `pcdp-eval`, Foxglove logs in `pcdp-log` and the `pcdp` tool in
+//! `pcdp-cli`.
 
 pub mod bounds;
 pub mod episode;
-pub mod episode_log;
 pub mod frames;
 pub mod gain;
 pub mod map_check;

@@ -30,10 +30,10 @@ use foxglove::schemas::{
 use foxglove::{Channel, ChannelBuilder, Context, McapWriteOptions, McapWriter, McapWriterHandle};
 use pcdp_map::CELL_SIZE_M;
 
-use crate::episode::Episode;
-use crate::metrics::EpisodeMetrics;
-use crate::selection::Offset;
 use pcdp_graph::lattice::NODE_SPACING_CELLS;
+use pcdp_sim::Episode;
+use pcdp_sim::metrics::EpisodeMetrics;
+use pcdp_sim::selection::Offset;
 
 /// Robot colours (RGB), repeated for larger teams.
 const COLOURS: [[f64; 3]; 6] = [
@@ -320,6 +320,6 @@ fn candidate_lines(c: StepCandidates<'_>) -> Vec<LinePrimitive> {
 fn robot_positions(ep: &Episode) -> Vec<[f64; 2]> {
     match ep.robots() {
         Some(r) => (0..r.robots()).map(|i| r.position(i)).collect(),
-        None => crate::physics::node_centres_m(ep.world.graph.lattice(), &ep.agents),
+        None => pcdp_sim::physics::node_centres_m(ep.world.graph.lattice(), &ep.agents),
     }
 }

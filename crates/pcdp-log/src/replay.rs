@@ -2,16 +2,16 @@
 //!
 //! Demonstrations are deterministic: the episode's header (map, seed, planner class, step
 //! limit) rebuilds it exactly, so the replay reruns the planner with an
-//! [`pcdp_sim::episode_log::EpisodeLog`] and checks every step's moves against the file's.
+//! [`crate::episode_log::EpisodeLog`] and checks every step's moves against the file's.
 
 use std::path::Path;
 
-use crate::DemoError;
-use crate::reader::{Dataset, Detail, Filter};
-use crate::schema::{MapRef, class_name};
+use crate::episode_log::EpisodeLog;
+use pcdp_demos::DemoError;
+use pcdp_demos::reader::{Dataset, Detail, Filter};
+use pcdp_demos::schema::{MapRef, class_name};
 use pcdp_map::MapFile;
 use pcdp_map::generator::{GeneratorParams, generate};
-use pcdp_sim::episode_log::EpisodeLog;
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::planners::planner_by_name;
 use pcdp_sim::{Episode, EpisodeConfig, StartRule};

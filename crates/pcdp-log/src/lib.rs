@@ -1,0 +1,11 @@
+//! Episode logs that Foxglove opens: a live episode recorded step by step ([`episode_log`]),
+//! and a demonstration episode replayed from its dataset into such a log ([`replay`]).
+//!
+//! Depends on `pcdp-sim` (the episodes) and `pcdp-demos` (the datasets); its own crate so that
+//! the libraries under it do not link foxglove.
+
+pub mod episode_log;
+pub mod replay;
+
+pub use episode_log::{EpisodeLog, LogError, StepCandidates};
+pub use replay::replay_to_log;
