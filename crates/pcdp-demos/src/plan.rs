@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 
 use pcdp_map::MapFile;
-use pcdp_map::source::{MapSource, png_files, png_stem};
+use pcdp_map::source::{MapSource, numeric_range, png_files};
 use pcdp_rerank::rng::{GOLDEN_GAMMA, splitmix64};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -60,28 +60,24 @@ impl MapSet {
 
     /// The map files of `dir` ([`pcdp_map::source::png_files`]: `.png` in any case) in string
     /// order of their names (DARE's order: `1.png, 10.png, 100.png, …`). With `count`, only the
-    /// first `count` files in numeric order of their names are kept (names that are not numbers
-    /// come after): for `dare-train`, 3900 keeps `1.png ..= 3900.png` and leaves out
-    /// `3901.png ..= 4000.png`, the validation set.
+    /// first `count` files in numeric order of their names are kept
+    /// ([`pcdp_map::source::numeric_range`]): for `dare-train`, 3900 keeps `1.png ..= 3900.png`
+    /// and leaves out `3901.png ..= 4000.png`, the validation set.
     pub fn from_dir(dir: &Path, count: Option<usize>) -> Result<Self, DemoError> {
-        let mut names: Vec<String> = png_files(dir)
-            .map_err(|e| DemoError::io(dir, e))?
+        let paths = png_files(dir).map_err(|e| DemoError::io(dir, e))?;
+        if let Some(n) = count
+            && n > paths.len()
+        {
+            return Err(DemoError::Map {
+                path: dir.into(),
+                problem: format!("asked for {n} maps but the folder has {}", paths.len()),
+            });
+        }
+        let names: Vec<String> = numeric_range(paths, 0, count)
             .iter()
             .filter_map(|p| p.file_name())
             .map(|n| n.to_string_lossy().into_owned())
             .collect();
-        if let Some(n) = count {
-            if n > names.len() {
-                return Err(DemoError::Map {
-                    path: dir.into(),
-                    problem: format!("asked for {n} maps but the folder has {}", names.len()),
-                });
-            }
-            let numeric = |name: &String| png_stem(name).parse::<u64>().unwrap_or(u64::MAX);
-            names.sort_by(|a, b| numeric(a).cmp(&numeric(b)).then_with(|| a.cmp(b)));
-            names.truncate(n);
-        }
-        names.sort();
         if names.is_empty() {
             return Err(DemoError::Map {
                 path: dir.into(),

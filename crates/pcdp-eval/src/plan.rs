@@ -34,7 +34,8 @@ pub struct EvalConfig {
     pub threads: Option<usize>,
     /// Where the run reports its progress (episodes finished).
     pub progress: pcdp_sim::Progress,
-    /// Folder maps: skip this many files of the sorted list.
+    /// Folder maps: skip this many files in numeric order of their names
+    /// ([`pcdp_map::source::numeric_range`]; 3900 on dare-train leaves its validation maps).
     pub first_map: usize,
     /// Folder maps: keep at most this many files after `first_map` (`None`: all).
     pub map_count: Option<usize>,
@@ -323,7 +324,8 @@ impl EvalPlan {
     }
 }
 
-/// The `*.png` files of `folder` in string-sorted order, with their bytes.
+/// The `*.png` files of `folder` at positions `first..first + count` in numeric order of their
+/// names ([`pcdp_map::source::numeric_range`]), in string order (DARE's), with their bytes.
 fn folder_maps(
     folder: &std::path::Path,
     first: usize,
@@ -342,11 +344,7 @@ fn folder_maps(
         return Err(EvalError::NoPngMaps(folder.to_path_buf()));
     }
     let total = paths.len();
-    let paths: Vec<PathBuf> = paths
-        .into_iter()
-        .skip(first)
-        .take(count.unwrap_or(usize::MAX))
-        .collect();
+    let paths = pcdp_map::source::numeric_range(paths, first, count);
     if paths.is_empty() {
         return Err(EvalError::EmptyMapRange {
             folder: folder.to_path_buf(),

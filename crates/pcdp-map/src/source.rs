@@ -36,6 +36,39 @@ pub fn png_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     Ok(paths)
 }
 
+/// The files at positions `first..first + count` of `paths` in numeric order of their names
+/// (`1.png, 2.png, ..., 10.png`; names that are not numbers come after, by string), returned in
+/// string order (DARE's episode order). For DARE's 4000 training maps, `(0, Some(3900))` keeps
+/// `1.png ..= 3900.png` (the training set) and `(3900, Some(100))` keeps `3901.png ..=
+/// 4000.png` (the validation set), whatever the files' string order.
+///
+/// ```
+/// use std::path::PathBuf;
+/// let files: Vec<PathBuf> = ["1.png", "10.png", "2.png", "3.png", "a.png"].map(PathBuf::from).into();
+/// let pick = pcdp_map::source::numeric_range(files, 1, Some(3));
+/// assert_eq!(pick, ["10.png", "2.png", "3.png"].map(PathBuf::from));
+/// ```
+pub fn numeric_range(mut paths: Vec<PathBuf>, first: usize, count: Option<usize>) -> Vec<PathBuf> {
+    let name = |p: &PathBuf| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let number = |p: &PathBuf| png_stem(&name(p)).parse::<u64>().unwrap_or(u64::MAX);
+    paths.sort_by(|a, b| {
+        number(a)
+            .cmp(&number(b))
+            .then_with(|| name(a).cmp(&name(b)))
+    });
+    let mut picked: Vec<PathBuf> = paths
+        .into_iter()
+        .skip(first)
+        .take(count.unwrap_or(usize::MAX))
+        .collect();
+    picked.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
+    picked
+}
+
 /// A map file's name without its `.png` extension (any case): `"12.PNG"` -> `"12"`.
 ///
 /// ```

@@ -38,8 +38,19 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--maps", help="folder of DARE-format PNG maps (string-sorted, as DARE)")
     src.add_argument("--generate", type=int, help="number of generated maps (seeds SEED, SEED+1, ...)")
-    p.add_argument("--first", type=int, default=0, help="--maps: skip this many files")
-    p.add_argument("--count", type=int, default=None, help="--maps: use at most this many files")
+    p.add_argument(
+        "--first",
+        type=int,
+        default=0,
+        help="--maps: skip this many files in numeric order of their names (as pcdp demos --map-count; "
+        "--first 3900 --count 100 on dare-train: the validation maps 3901-4000)",
+    )
+    p.add_argument(
+        "--count",
+        type=int,
+        default=None,
+        help="--maps: use at most this many files (run in string order, as DARE)",
+    )
     p.add_argument("--size-m", type=float, default=140.0, help="side of generated maps")
     p.add_argument("--agents", type=int, default=4, help="agents per episode")
     p.add_argument("--seed", type=int, default=0)
