@@ -5,12 +5,13 @@ use std::path::{Path, PathBuf};
 use pcdp_demos::reader::demo_files;
 use pcdp_demos::{Dataset, Detail, EpisodeRecord, Filter};
 
-/// A fresh, empty folder for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pcdp-demos-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh, empty folder for one test, removed when the returned guard drops (also when the
+/// test fails).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("pcdp-demos-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 fn full(dir: &Path) -> Vec<EpisodeRecord> {
@@ -21,8 +22,10 @@ fn full(dir: &Path) -> Vec<EpisodeRecord> {
 
 #[test]
 fn a_run_killed_with_sigkill_resumes_to_the_same_episodes() {
-    let killed = scratch("sigkill");
-    let whole = scratch("sigkill-whole");
+    let killed_guard = scratch("sigkill");
+    let killed = killed_guard.path();
+    let whole_guard = scratch("sigkill-whole");
+    let whole = whole_guard.path();
     let args = |out: &Path| {
         vec![
             "demos".to_string(),

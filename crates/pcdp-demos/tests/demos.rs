@@ -13,12 +13,13 @@ use pcdp_demos::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// A fresh, empty folder for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("pcdp-demos-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh, empty folder for one test, removed when the returned guard drops (also when the
+/// test fails).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("pcdp-demos-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 fn small_maps(count: u64) -> MapSet {
@@ -109,7 +110,8 @@ fn write_all(dir: &Path, episodes: &[EpisodeRecord], rotate_bytes: u64) -> Vec<P
 
 #[test]
 fn round_trip_keeps_every_field() {
-    let dir = scratch("round-trip");
+    let dir_guard = scratch("round-trip");
+    let dir = dir_guard.path();
     let mut episodes: Vec<EpisodeRecord> = (0..6)
         .map(|i| synthetic_episode(i, (i % 8) as u8, 3 + i as u32, 5 + i as usize))
         .collect();
@@ -152,7 +154,8 @@ fn round_trip_keeps_every_field() {
 
 #[test]
 fn generated_episodes_round_trip_through_files() {
-    let dir = scratch("generated");
+    let dir_guard = scratch("generated");
+    let dir = dir_guard.path();
     let cfg = config(&dir, &["nearest", "info_gain"], 2);
     let report = generate(&cfg).unwrap();
     assert_eq!(report.generated, 4);
@@ -184,7 +187,8 @@ fn generated_episodes_round_trip_through_files() {
 
 #[test]
 fn a_cut_file_reads_up_to_its_last_complete_episode() {
-    let dir = scratch("cut");
+    let dir_guard = scratch("cut");
+    let dir = dir_guard.path();
     let episodes: Vec<EpisodeRecord> = (0..12).map(|i| synthetic_episode(i, 0, 4, 30)).collect();
     let files = write_all(&dir, &episodes, u64::MAX);
     let bytes = std::fs::read(&files[0]).unwrap();
@@ -210,8 +214,10 @@ fn a_cut_file_reads_up_to_its_last_complete_episode() {
 
 #[test]
 fn resume_after_an_interruption_gives_the_same_episodes() {
-    let whole = scratch("resume-whole");
-    let cut = scratch("resume-cut");
+    let whole_guard = scratch("resume-whole");
+    let whole = whole_guard.path();
+    let cut_guard = scratch("resume-cut");
+    let cut = cut_guard.path();
     let planners = ["nearest", "directional_+x", "directional_-y"];
     generate(&config(&whole, &planners, 3)).unwrap();
     let mut cfg = config(&cut, &planners, 3);
@@ -259,20 +265,24 @@ fn resume_after_an_interruption_gives_the_same_episodes() {
 
 #[test]
 fn three_shards_together_equal_the_unsharded_run() {
-    let whole = scratch("shards-whole");
+    let whole_guard = scratch("shards-whole");
+    let whole = whole_guard.path();
     let planners = ["nearest", "info_gain"];
     let mut cfg = config(&whole, &planners, 4);
     cfg.threads = Some(1);
     generate(&cfg).unwrap();
     let mut files = Vec::new();
+    let mut guards = Vec::new();
     for k in 1..=3 {
-        let dir = scratch(&format!("shard-{k}"));
+        let dir_guard = scratch(&format!("shard-{k}"));
+        let dir = dir_guard.path().to_path_buf();
         let mut cfg = config(&dir, &planners, 4);
         cfg.shard = Shard::parse(&format!("{k}/3")).unwrap();
         let r = generate(&cfg).unwrap();
         let mine: Vec<u64> = (0..8).filter(|i| i % 3 == k - 1).collect();
         assert_eq!(r.generated as usize, mine.len());
         files.extend(demo_files(&dir).unwrap());
+        guards.push(dir_guard); // the files are read after the loop
     }
     let sharded = Dataset::load_files(&files, Detail::Full, &Filter::default()).unwrap();
     assert_eq!(sharded.episodes, full(&whole));
@@ -281,7 +291,8 @@ fn three_shards_together_equal_the_unsharded_run() {
 
 #[test]
 fn directional_planners_move_their_way() {
-    let dir = scratch("styles");
+    let dir_guard = scratch("styles");
+    let dir = dir_guard.path();
     let planners = [
         "directional_+x",
         "directional_-x",
@@ -350,7 +361,8 @@ fn windows_pad_the_start_and_the_end() {
 
 #[test]
 fn bad_files_give_clear_errors_naming_the_file() {
-    let dir = scratch("bad");
+    let dir_guard = scratch("bad");
+    let dir = dir_guard.path();
     let not_mcap = dir.join("notes.mcap");
     std::fs::write(&not_mcap, b"this is not an MCAP file at all").unwrap();
     let e = read_file(&not_mcap, Detail::Full, &Filter::default(), |_| {}).unwrap_err();
