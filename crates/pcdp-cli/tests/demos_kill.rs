@@ -1,6 +1,6 @@
 //! `pcdp demos` killed with SIGKILL mid-run resumes to the episodes of an uninterrupted run.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use pcdp_demos::reader::demo_files;
 use pcdp_demos::{Dataset, Detail, EpisodeRecord, Filter};
@@ -47,7 +47,7 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_episodes() {
     };
     let bin = env!("CARGO_BIN_EXE_pcdp");
     let mut child = std::process::Command::new(bin)
-        .args(args(&killed))
+        .args(args(killed))
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -55,7 +55,7 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_episodes() {
     // Kill -9 as soon as some episodes are on disk (or let it finish on a fast machine).
     let t = std::time::Instant::now();
     while t.elapsed().as_secs() < 20 && child.try_wait().unwrap().is_none() {
-        let bytes: u64 = demo_files(&killed)
+        let bytes: u64 = demo_files(killed)
             .unwrap()
             .iter()
             .map(|f| std::fs::metadata(f).map_or(0, |m| m.len()))
@@ -68,21 +68,21 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_episodes() {
     child.kill().unwrap();
     child.wait().unwrap();
     // Whatever is on disk reads without error.
-    Dataset::load(&killed, Detail::Actions, &Filter::default()).unwrap();
+    Dataset::load(killed, Detail::Actions, &Filter::default()).unwrap();
     let status = std::process::Command::new(bin)
-        .args(args(&killed))
+        .args(args(killed))
         .arg("--resume")
         .stdout(std::process::Stdio::null())
         .status()
         .unwrap();
     assert!(status.success());
     let status = std::process::Command::new(bin)
-        .args(args(&whole))
+        .args(args(whole))
         .stdout(std::process::Stdio::null())
         .status()
         .unwrap();
     assert!(status.success());
-    let a = full(&killed);
+    let a = full(killed);
     assert_eq!(a.len(), 80);
-    assert_eq!(a, full(&whole));
+    assert_eq!(a, full(whole));
 }

@@ -118,13 +118,13 @@ fn round_trip_keeps_every_field() {
     // One observation too large for u16 node indices, and an empty episode.
     episodes.push(synthetic_episode(6, 7, 1, 70_000));
     episodes.push(synthetic_episode(7, 0, 0, 1));
-    let files = write_all(&dir, &episodes, u64::MAX);
+    let files = write_all(dir, &episodes, u64::MAX);
     assert_eq!(files.len(), 1);
     assert!(files[0].to_string_lossy().ends_with(".mcap"));
-    let back = full(&dir);
+    let back = full(dir);
     assert_eq!(back, episodes);
     // Actions-only reading keeps everything but the observations.
-    let light = Dataset::load(&dir, Detail::Actions, &Filter::default()).unwrap();
+    let light = Dataset::load(dir, Detail::Actions, &Filter::default()).unwrap();
     for (a, b) in light.episodes.iter().zip(&episodes) {
         assert_eq!(a.header, b.header);
         for (s, t) in a.steps.iter().zip(&b.steps) {
@@ -142,7 +142,7 @@ fn round_trip_keeps_every_field() {
         success: Some(true),
         ..Filter::default()
     };
-    let kept = Dataset::load(&dir, Detail::Actions, &f).unwrap();
+    let kept = Dataset::load(dir, Detail::Actions, &f).unwrap();
     let want: Vec<u64> = episodes
         .iter()
         .filter(|e| [1, 2].contains(&e.header.planner) && e.header.success)
@@ -156,11 +156,11 @@ fn round_trip_keeps_every_field() {
 fn generated_episodes_round_trip_through_files() {
     let dir_guard = scratch("generated");
     let dir = dir_guard.path();
-    let cfg = config(&dir, &["nearest", "info_gain"], 2);
+    let cfg = config(dir, &["nearest", "info_gain"], 2);
     let report = generate(&cfg).unwrap();
     assert_eq!(report.generated, 4);
     let plan = cfg.plan();
-    let back = full(&dir);
+    let back = full(dir);
     assert_eq!(back.len(), 4);
     for e in &back {
         let spec = plan.spec(e.header.index);
@@ -190,7 +190,7 @@ fn a_cut_file_reads_up_to_its_last_complete_episode() {
     let dir_guard = scratch("cut");
     let dir = dir_guard.path();
     let episodes: Vec<EpisodeRecord> = (0..12).map(|i| synthetic_episode(i, 0, 4, 30)).collect();
-    let files = write_all(&dir, &episodes, u64::MAX);
+    let files = write_all(dir, &episodes, u64::MAX);
     let bytes = std::fs::read(&files[0]).unwrap();
     let cut_path = dir.join("cut.mcap.partial");
     let mut rng = ChaCha8Rng::seed_from_u64(5);
@@ -219,12 +219,12 @@ fn resume_after_an_interruption_gives_the_same_episodes() {
     let cut_guard = scratch("resume-cut");
     let cut = cut_guard.path();
     let planners = ["nearest", "directional_+x", "directional_-y"];
-    generate(&config(&whole, &planners, 3)).unwrap();
-    let mut cfg = config(&cut, &planners, 3);
+    generate(&config(whole, &planners, 3)).unwrap();
+    let mut cfg = config(cut, &planners, 3);
     cfg.rotate_bytes = 20_000;
     cfg.threads = Some(1);
     generate(&cfg).unwrap();
-    let files = demo_files(&cut).unwrap();
+    let files = demo_files(cut).unwrap();
     assert!(files.len() >= 2, "rotation gave {} files", files.len());
     // The run is "killed" while writing its last file: that file is still .partial and cut.
     let last = files.last().unwrap();
@@ -232,7 +232,7 @@ fn resume_after_an_interruption_gives_the_same_episodes() {
     let partial = PathBuf::from(format!("{}.partial", last.display()));
     std::fs::write(&partial, &bytes[..bytes.len() * 3 / 5]).unwrap();
     std::fs::remove_file(last).unwrap();
-    let before = Dataset::load(&cut, Detail::Actions, &Filter::default())
+    let before = Dataset::load(cut, Detail::Actions, &Filter::default())
         .unwrap()
         .episodes
         .len();
@@ -244,19 +244,19 @@ fn resume_after_an_interruption_gives_the_same_episodes() {
     assert_eq!(report.generated as usize, 9 - before);
     assert_eq!(report.stats.total.episodes, 9);
     assert!(
-        demo_files(&cut)
+        demo_files(cut)
             .unwrap()
             .iter()
             .all(|f| f.extension().unwrap() == "mcap")
     );
-    assert_eq!(full(&cut), full(&whole));
+    assert_eq!(full(cut), full(whole));
     // Resuming with other settings is refused.
-    let mut other = config(&cut, &planners, 3);
+    let mut other = config(cut, &planners, 3);
     other.seed = 12;
     other.resume = true;
     assert!(matches!(generate(&other), Err(DemoError::Config(_))));
     // Without resume a folder holding demonstrations is refused.
-    let again = config(&cut, &planners, 3);
+    let again = config(cut, &planners, 3);
     assert!(matches!(
         generate(&again),
         Err(DemoError::OutputNotEmpty { .. })
@@ -268,7 +268,7 @@ fn three_shards_together_equal_the_unsharded_run() {
     let whole_guard = scratch("shards-whole");
     let whole = whole_guard.path();
     let planners = ["nearest", "info_gain"];
-    let mut cfg = config(&whole, &planners, 4);
+    let mut cfg = config(whole, &planners, 4);
     cfg.threads = Some(1);
     generate(&cfg).unwrap();
     let mut files = Vec::new();
@@ -285,7 +285,7 @@ fn three_shards_together_equal_the_unsharded_run() {
         guards.push(dir_guard); // the files are read after the loop
     }
     let sharded = Dataset::load_files(&files, Detail::Full, &Filter::default()).unwrap();
-    assert_eq!(sharded.episodes, full(&whole));
+    assert_eq!(sharded.episodes, full(whole));
     assert!(Shard::parse("0/3").is_err() && Shard::parse("4/3").is_err());
 }
 
@@ -299,14 +299,14 @@ fn directional_planners_move_their_way() {
         "directional_+y",
         "directional_-y",
     ];
-    let mut cfg = config(&dir, &planners, 10);
+    let mut cfg = config(dir, &planners, 10);
     cfg.maps = MapSet::Generated {
         count: 10,
         size_m: 50.0,
         first_seed: 3,
     };
     generate(&cfg).unwrap();
-    let data = Dataset::load(&dir, Detail::Actions, &Filter::default()).unwrap();
+    let data = Dataset::load(dir, Detail::Actions, &Filter::default()).unwrap();
     let mean = |name: &str| {
         let id = class_id(name).unwrap();
         let (mut sum, mut n) = ([0f64; 2], 0f64);
@@ -403,7 +403,7 @@ fn bad_files_give_clear_errors_naming_the_file() {
         "{text}"
     );
     // A folder holding such a file fails as a whole with the same error.
-    assert!(Dataset::load(&dir, Detail::Actions, &Filter::default()).is_err());
+    assert!(Dataset::load(dir, Detail::Actions, &Filter::default()).is_err());
 }
 
 #[test]
