@@ -3,6 +3,7 @@ each is now a clear CheckpointError, fast and without building the network it de
 
 import importlib.util
 import resource
+import shutil
 import time
 from pathlib import Path
 
@@ -14,7 +15,16 @@ ROOT = Path(__file__).resolve().parents[2] / "fuzz"
 CASES = sorted((ROOT / "regressions" / "checkpoint").iterdir())
 
 
-def _harness():
+@pytest.fixture
+def harness():
+    """The fuzz target (fuzz/python/fuzz_checkpoint.py) without atheris; its scratch folder is
+    removed afterwards."""
+    module = _load_harness()
+    yield module
+    shutil.rmtree(module.SCRATCH, ignore_errors=True)
+
+
+def _load_harness():
     """The fuzz target's input decoding (fuzz/python/fuzz_checkpoint.py) without atheris."""
     import sys
     import types
@@ -43,8 +53,7 @@ def test_there_are_regression_inputs():
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
-def test_regression_input_is_a_clear_error(case):
-    harness = _harness()
+def test_regression_input_is_a_clear_error(case, harness):
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     t0 = time.perf_counter()
     with pytest.raises(CheckpointError, match="input.safetensors"):
@@ -53,8 +62,7 @@ def test_regression_input_is_a_clear_error(case):
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 200_000  # KiB
 
 
-def test_every_seed_loads():
-    harness = _harness()
+def test_every_seed_loads(harness):
     seeds = sorted((ROOT / "corpus" / "checkpoint").iterdir())
     assert {s.name for s in seeds} >= {"checkpoint", "state", "model_config"}
     for seed in seeds:
