@@ -199,26 +199,29 @@ class ModelConfig:
         """``"paper"``: DARE's architecture and sizes (about 12.5 M parameters, epsilon prediction).
         ``"cpu"``: small and fast on 2 cores (about 0.3 M): neighbour-mean encoder with Fourier
         positions, planner-biased pooling, clean-action prediction and the auxiliary action head,
-        which is what lets it learn planner-specific behaviour within an hour on this machine."""
-        presets = {
-            "paper": {},
-            "cpu": dict(
-                encoder_dim=32,
-                encoder_layers=2,
-                encoder_mixing="mean",
-                encoder_heads=4,
-                encoder_ff=64,
-                model_dim=64,
-                denoiser_layers=3,
-                denoiser_heads=4,
-                denoiser_ff=256,
-                dropout=0.1,
-                planner_pooling=True,
-                position_octaves=6,
-                prediction="sample",
-                action_head=True,
-            ),
-        }
+        which is what lets it learn planner-specific behaviour within an hour on this machine.
+        ``"tiny"``: the ``cpu`` structure at a fraction of its size (about 0.06 M), for tests and
+        smoke runs."""
+        cpu = dict(
+            encoder_dim=32,
+            encoder_layers=2,
+            encoder_mixing="mean",
+            encoder_heads=4,
+            encoder_ff=64,
+            model_dim=64,
+            denoiser_layers=3,
+            denoiser_heads=4,
+            denoiser_ff=256,
+            dropout=0.1,
+            planner_pooling=True,
+            position_octaves=6,
+            prediction="sample",
+            action_head=True,
+        )
+        tiny = dict(
+            encoder_dim=16, encoder_ff=32, model_dim=32, denoiser_layers=2, denoiser_ff=64, dropout=0.0
+        )
+        presets = {"paper": {}, "cpu": cpu, "tiny": {**cpu, **tiny}}
         if name not in presets:
             raise ConfigError(f"unknown model preset {name!r}; expected one of {sorted(presets)}")
         settings = {**presets[name], **overrides}

@@ -13,16 +13,7 @@ def _one_thread():
 @pytest.fixture
 def tiny_config() -> ModelConfig:
     """A very small model: fast on one core, same structure as the presets."""
-    return ModelConfig.preset(
-        "cpu",
-        encoder_dim=16,
-        encoder_layers=2,
-        encoder_ff=32,
-        model_dim=32,
-        denoiser_layers=2,
-        denoiser_ff=64,
-        dropout=0.0,
-    )
+    return ModelConfig.preset("tiny")
 
 
 @pytest.fixture

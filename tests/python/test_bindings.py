@@ -97,7 +97,8 @@ def test_demonstrations_to_training_windows(tmp_path):
     assert np.array_equal(b["features"][0, 0], b["features"][0, 1]) and (b["actions"][0, 0] == 0).all()
     with pytest.raises(core.DatasetError, match="out of range"):
         ds.batch(np.array([len(ds)]))
-    with pytest.raises(core.DatasetError):
+    # Errors by variant: a missing folder is Python's own FileNotFoundError, naming it.
+    with pytest.raises(FileNotFoundError, match="missing"):
         core.Dataset(tmp_path / "missing")
     only = core.Dataset(out, planners=["directional_+x"])
     assert set(only.planner_index()) == {2}

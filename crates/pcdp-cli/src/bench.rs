@@ -1,17 +1,15 @@
 //! `pcdp bench`: speed figures (step, physics, rerank).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Subcommand;
 use pcdp_map::MapFile;
 use pcdp_sim::physics::PhysicsConfig;
-use pcdp_sim::planners::planner_by_name;
 use pcdp_sim::{Episode, EpisodeConfig};
 
 use crate::bench_rerank::{StageResult, bench_rerank};
 use crate::bench_step::{StageTimes, bench_step};
-use crate::bounds::{
-    MAX_AGENTS, MAX_CANDIDATES, MAX_GROUP, MAX_REPEATS, MAX_STEPS, in_range_usize,
-};
+use crate::bounds::{MAX_CANDIDATES, MAX_GROUP, MAX_REPEATS, MAX_STEPS, in_range_usize};
+use crate::episode_args::TeamArg;
 use crate::map_arg::MapArg;
 use crate::output::outln;
 
@@ -33,12 +31,9 @@ pub enum BenchCommand {
     Physics {
         #[command(flatten)]
         source: MapArg,
-        /// Planner whose hops the robots drive.
-        #[arg(long, default_value = "nearest")]
-        planner: String,
-        /// Robots.
-        #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, MAX_AGENTS>)]
-        agents: usize,
+        // The planner whose hops the robots drive, and the robots.
+        #[command(flatten)]
+        team: TeamArg,
         /// Decision limit.
         #[arg(long, default_value_t = 60, value_parser = in_range_usize::<1, MAX_STEPS>)]
         max_steps: usize,
@@ -71,12 +66,11 @@ pub fn run(command: BenchCommand) -> Result<()> {
     match command {
         BenchCommand::Physics {
             source,
-            planner,
-            agents,
+            team,
             max_steps,
             json,
         } => {
-            let r = bench_physics(source.load()?, &planner, agents, max_steps)?;
+            let r = bench_physics(source.load()?, &team, max_steps)?;
             if json {
                 outln!("{}", serde_json::to_string_pretty(&r)?)?;
             } else {
@@ -177,14 +171,9 @@ struct PhysicsBench {
     blocked_hops: usize,
 }
 
-fn bench_physics(
-    map: MapFile,
-    planner: &str,
-    agents: usize,
-    max_steps: usize,
-) -> Result<PhysicsBench> {
-    let mut p =
-        planner_by_name(planner, 0).with_context(|| format!("unknown planner {planner:?}"))?;
+fn bench_physics(map: MapFile, team: &TeamArg, max_steps: usize) -> Result<PhysicsBench> {
+    let mut p = team.planner(0)?;
+    let agents = team.agents;
     let config = EpisodeConfig {
         agents,
         max_steps: Some(max_steps),

@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use crate::bounds::{MAX_AGENTS, MAX_MAPS, MAX_STEPS, MAX_THREADS, in_range_usize};
+use crate::bounds::{MAX_AGENTS, MAX_MAPS, MAX_THREADS, in_range_usize};
+use crate::episode_args::EpisodeLimitArg;
 use crate::output::out;
 use crate::progress::eval_bar;
 
@@ -23,12 +24,8 @@ pub struct EvalArgs {
     /// Agents per episode (0 is refused by the evaluation, with its message).
     #[arg(long, default_value_t = 4, value_parser = in_range_usize::<0, MAX_AGENTS>)]
     agents: usize,
-    /// Evaluation seed S: episode seeds derive from (S, map index); generated maps use S + index.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Decision limit per episode (default: the episode's).
-    #[arg(long, value_parser = in_range_usize::<1, MAX_STEPS>)]
-    max_steps: Option<usize>,
+    #[command(flatten)]
+    limit: EpisodeLimitArg,
     /// Output folder; a re-run with the same arguments resumes what is in it.
     #[arg(long)]
     out: PathBuf,
@@ -70,8 +67,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
         maps,
         methods: args.methods,
         agents: args.agents,
-        seed: args.seed,
-        max_steps: args.max_steps,
+        seed: args.limit.seed,
+        max_steps: args.limit.max_steps,
         out: args.out,
         threads: args.threads,
         progress: if args.quiet {

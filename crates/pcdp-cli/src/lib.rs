@@ -6,6 +6,7 @@ pub mod bench_rerank;
 pub mod bench_step;
 pub mod bounds;
 mod demos;
+mod episode_args;
 mod eval;
 mod map_arg;
 mod maps;

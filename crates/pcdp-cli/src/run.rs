@@ -2,14 +2,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use pcdp_log::EpisodeLog;
 use pcdp_sim::physics::PhysicsConfig;
-use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
 use pcdp_sim::{Episode, EpisodeConfig};
 
-use crate::bounds::{MAX_AGENTS, MAX_STEPS, in_range_usize};
+use crate::episode_args::{EpisodeLimitArg, TeamArg};
 use crate::map_arg::MapArg;
 use crate::output::outln;
 
@@ -18,18 +17,10 @@ use crate::output::outln;
 pub struct RunArgs {
     #[command(flatten)]
     source: MapArg,
-    /// Planner name.
-    #[arg(long, default_value = "nearest")]
-    planner: String,
-    /// Number of agents.
-    #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, MAX_AGENTS>)]
-    agents: usize,
-    /// Episode seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Decision limit (default: 128 on 100 m maps, 256 on larger ones).
-    #[arg(long, value_parser = in_range_usize::<1, MAX_STEPS>)]
-    max_steps: Option<usize>,
+    #[command(flatten)]
+    team: TeamArg,
+    #[command(flatten)]
+    limit: EpisodeLimitArg,
     /// Execute every hop with mecanum robots under rapier physics.
     #[arg(long)]
     physics: bool,
@@ -45,20 +36,14 @@ pub struct RunArgs {
 pub fn run(args: RunArgs) -> Result<()> {
     let RunArgs {
         source,
-        planner,
-        agents,
-        seed,
-        max_steps,
+        team,
+        limit: EpisodeLimitArg { seed, max_steps },
         physics,
         log,
         json,
     } = args;
-    let mut p = planner_by_name(&planner, seed).with_context(|| {
-        format!(
-            "unknown planner {planner:?}; known: {}",
-            PLANNER_NAMES.join(", ")
-        )
-    })?;
+    let mut p = team.planner(seed)?;
+    let TeamArg { planner, agents } = team;
     let config = EpisodeConfig {
         agents,
         seed,

@@ -229,31 +229,23 @@ fn a_damaged_finished_file_is_an_error_and_skip_damaged_reads_up_to_it() {
 
 #[test]
 fn a_foreign_mcap_file_is_an_error() {
+    // A Foxglove run log (`pcdp run --log`) in a demonstrations folder: MCAP, but not ours.
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("camera.mcap");
-    {
-        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
-        let mut w = mcap::Writer::new(file).unwrap();
-        let schema = w.add_schema("Image", "jsonschema", b"{}").unwrap();
-        let ch = w
-            .add_channel(schema, "/camera", "json", &BTreeMap::new())
-            .unwrap();
-        w.write_to_known_channel(
-            &mcap::records::MessageHeader {
-                channel_id: ch,
-                sequence: 0,
-                log_time: 0,
-                publish_time: 0,
-            },
-            b"{}",
-        )
-        .unwrap();
-        w.finish().unwrap();
-    }
+    let path = dir.path().join("run.mcap");
+    let mut args: Vec<&str> = "run --generate 1 --size-m 40 --agents 2 --log"
+        .split(' ')
+        .collect();
+    args.push(path.to_str().unwrap());
+    let out = pcdp(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let e = read_file(&path, Detail::Full, &Filter::default(), |_| {}).unwrap_err();
     assert!(matches!(e, DemoError::Foreign { .. }), "{e}");
     let out = pcdp(&["demos", "stats", dir.path().to_str().unwrap()]);
-    assert_clean_failure(&out, &["camera.mcap", "not a demonstration file"]);
+    assert_clean_failure(&out, &["run.mcap", "not a demonstration file"]);
 }
 
 #[test]

@@ -286,44 +286,31 @@ fn command_line_rejects_bad_arguments() {
             String::from_utf8_lossy(&o.stderr).into_owned(),
         )
     };
+    // One generated 50 m map and nearest, with `extra` arguments.
+    let on_one_map = |extra: &[&str]| {
+        let mut args = vec!["--generate", "1", "--size-m", "50", "--methods", "nearest"];
+        args.extend_from_slice(extra);
+        pcdp(&args)
+    };
     let (code, err) = pcdp(&["--methods", "nearest"]);
     assert_ne!(code, Some(0));
     assert!(
         err.contains("--maps") && err.contains("--generate"),
         "{err}"
     );
-    let (code, err) = pcdp(&["--generate", "1", "--size-m", "50", "--methods", "nope"]);
+    let (code, err) = on_one_map(&["--methods", "nope"]);
     assert_eq!(code, Some(1));
     assert!(
         err.contains("unknown method \"nope\"") && err.contains("nearest"),
         "{err}"
     );
-    let (code, err) = pcdp(&[
-        "--generate",
-        "1",
-        "--size-m",
-        "50",
-        "--methods",
-        "nearest",
-        "--agents",
-        "0",
-    ]);
+    let (code, err) = on_one_map(&["--agents", "0"]);
     assert_eq!(code, Some(1));
     assert!(err.contains("at least 1 agent"), "{err}");
     let (code, err) = pcdp(&["--maps", "/nonexistent/maps", "--methods", "nearest"]);
     assert_eq!(code, Some(1));
     assert!(err.contains("/nonexistent/maps"), "{err}");
-    let (code, _) = pcdp(&[
-        "--generate",
-        "1",
-        "--size-m",
-        "50",
-        "--methods",
-        "nearest",
-        "--agents",
-        "1",
-        "--quiet",
-    ]);
+    let (code, _) = on_one_map(&["--agents", "1", "--quiet"]);
     assert_eq!(code, Some(0));
 }
 

@@ -15,7 +15,7 @@ use pyo3::types::PyDict;
 use crate::batch::padded_dict;
 use crate::errors::{EpisodeError, RerankError, episode_error, rerank_error};
 use crate::map::PyMap;
-use crate::to_py::to_py;
+use pythonize::pythonize;
 
 /// One episode: a shared belief and graph, several agents.
 #[pyclass(name = "Episode", module = "pcdp._core")]
@@ -397,7 +397,7 @@ pub(crate) fn metrics_dict<'py>(
     py: Python<'py>,
     m: &EpisodeMetrics,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = to_py(py, m)?.cast_into::<PyDict>()?;
+    let d = pythonize(py, m)?.cast_into::<PyDict>()?;
     let physics = d.get_item("physics")?;
     if physics.is_some() {
         d.del_item("physics")?;

@@ -1,7 +1,9 @@
 //! Rust errors as Python exceptions with the same message.
 
 use pyo3::create_exception;
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyNotADirectoryError, PyOSError, PyPermissionError, PyValueError,
+};
 use pyo3::prelude::*;
 
 create_exception!(
@@ -36,27 +38,50 @@ create_exception!(
     "An evaluation cannot run, resume or record an episode."
 );
 
-/// A map error as a Python exception: missing files are `FileNotFoundError`, other I/O
-/// `OSError`, everything else `MapError`.
+/// An I/O error of `path`'s reading or writing as Python's own class: `FileNotFoundError`,
+/// `NotADirectoryError`, `PermissionError`, or `OSError`; the message is `message`.
+fn io_error(error: &std::io::Error, message: String) -> PyErr {
+    use std::io::ErrorKind;
+    match error.kind() {
+        ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
+        ErrorKind::NotADirectory => PyNotADirectoryError::new_err(message),
+        ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
+        _ => PyOSError::new_err(message),
+    }
+}
+
+/// A map error as a Python exception: I/O failures as Python's I/O classes ([`io_error`]),
+/// everything else `MapError`.
 pub fn map_error(e: pcdp_map::MapError) -> PyErr {
     match &e {
-        pcdp_map::MapError::Io { error, .. } if error.kind() == std::io::ErrorKind::NotFound => {
-            PyFileNotFoundError::new_err(e.to_string())
-        }
-        pcdp_map::MapError::Io { .. } => PyOSError::new_err(e.to_string()),
+        pcdp_map::MapError::Io { error, .. } => io_error(error, e.to_string()),
         _ => MapError::new_err(e.to_string()),
     }
 }
 
-/// A demonstration-dataset error: `DatasetError` (its message names the file or folder).
+/// A demonstration-dataset error: I/O failures as Python's I/O classes, everything else
+/// (damaged, foreign or colliding files, bad settings) `DatasetError`; the message names the
+/// file or folder.
 pub fn demo_error(e: pcdp_demos::DemoError) -> PyErr {
-    DatasetError::new_err(e.to_string())
+    match &e {
+        pcdp_demos::DemoError::Io { error, .. } => io_error(error, e.to_string()),
+        _ => DatasetError::new_err(e.to_string()),
+    }
 }
 
-/// An evaluation error: `EvalError`, whatever the variant (bad arguments, a folder that
-/// belongs to another evaluation, unreadable results; the message says which).
+/// An evaluation error: I/O failures as Python's I/O classes, a map folder that is not a folder
+/// `NotADirectoryError`, map files as [`map_error`], everything else (bad arguments, a folder
+/// that belongs to another evaluation, unreadable results) `EvalError`.
 pub fn eval_error(e: pcdp_eval::EvalError) -> PyErr {
-    EvalError::new_err(e.to_string())
+    use pcdp_eval::EvalError as E;
+    match e {
+        E::Io { ref source, .. } | E::MapFolder { ref source, .. } => {
+            io_error(source, e.to_string())
+        }
+        E::NotAFolder(_) => PyNotADirectoryError::new_err(e.to_string()),
+        E::Map(inner) => map_error(inner),
+        _ => EvalError::new_err(e.to_string()),
+    }
 }
 
 /// An episode that cannot start: `EpisodeError`.

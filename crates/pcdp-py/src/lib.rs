@@ -8,7 +8,6 @@ mod errors;
 mod evaluation;
 mod log;
 mod map;
-mod to_py;
 
 use pyo3::prelude::*;
 

@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::{MapError, map_error};
-use crate::to_py::to_py;
+use pythonize::pythonize;
 
 /// A ground-truth map in DARE's format.
 #[pyclass(name = "Map", module = "pcdp._core", frozen)]
@@ -74,6 +74,6 @@ impl PyMap {
     /// Size, start, free space and full-knowledge graph, as `pcdp maps info --json`.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let i = py.detach(|| pcdp_sim::map_info::map_info(&self.inner));
-        Ok(to_py(py, &i)?.cast_into::<PyDict>()?)
+        Ok(pythonize(py, &i)?.cast_into::<PyDict>()?)
     }
 }

@@ -23,6 +23,7 @@ from typing import Any
 from tqdm import tqdm
 
 from ..pipes import quiet_broken_pipe
+from . import add_maps_or_generate, command_parser
 
 #: Largest shard count (one task per shard; more shards than episodes only adds empty tasks).
 MAX_SHARDS = 100_000
@@ -30,15 +31,11 @@ MAX_SHARDS = 100_000
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-demos`` (``--help`` lists every option with its default)."""
-    p = argparse.ArgumentParser(
-        prog="pcdp-demos",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    p = command_parser("pcdp-demos", __doc__)
+    add_maps_or_generate(p, "folder of PNG training maps", "generate N maps (map k from seed SEED + k)")
+    p.add_argument(
+        "--map-count", type=int, default=None, help="--maps: only the first N files in numeric order of names"
     )
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--maps", type=Path, help="folder of PNG training maps (string order)")
-    src.add_argument("--generate", type=int, help="generate N maps (map k from seed SEED + k)")
-    p.add_argument("--map-count", type=int, default=None, help="--maps: use only the first N files")
     p.add_argument("--size-m", type=float, default=100.0, help="side in metres of generated maps")
     p.add_argument("--planners", default="all", help="all, or comma-separated class names")
     p.add_argument("--episodes-per-planner", type=int, default=1000)
@@ -98,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         existing = _core.demo_files(args.out) if args.out.is_dir() else []
-    except _core.DatasetError as e:
+    except (_core.DatasetError, OSError) as e:
         print(f"pcdp-demos: {e}", file=sys.stderr)
         return 2
     if existing and not args.resume:

@@ -26,18 +26,17 @@ from tqdm import tqdm
 from ..evaluate import SETTINGS_JSON, init_worker, parse_sampler, run_task, settings_mismatch, sha256
 from ..methods import CLASSICAL_METHODS, DEFAULT_METHODS, DIFFUSION_METHODS, MODELS, model_path
 from ..pipes import quiet_broken_pipe
+from . import add_maps_or_generate, command_parser
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-eval`` (``--help`` lists every option with its default)."""
-    p = argparse.ArgumentParser(
-        prog="pcdp-eval",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    p = command_parser("pcdp-eval", __doc__)
+    add_maps_or_generate(
+        p,
+        "folder of DARE-format PNG maps (run in string order of names, as DARE)",
+        "number of generated maps (seeds SEED, SEED+1, ...)",
     )
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--maps", help="folder of DARE-format PNG maps (string-sorted, as DARE)")
-    src.add_argument("--generate", type=int, help="number of generated maps (seeds SEED, SEED+1, ...)")
     p.add_argument(
         "--first",
         type=int,

@@ -28,6 +28,7 @@ from ..checkpoint import load_checkpoint
 from ..methods import DIFFUSION_METHODS, model_path, run_diffusion_episode
 from ..pipes import quiet_broken_pipe
 from ..policy import RECOMMENDED_DDIM_STEPS, Policy
+from . import command_parser
 
 #: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
 DEFAULT_METHOD = "pcdp-gain"
@@ -35,11 +36,7 @@ DEFAULT_METHOD = "pcdp-gain"
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-explore`` (``--help`` lists every option with its default)."""
-    p = argparse.ArgumentParser(
-        prog="pcdp-explore",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    p = command_parser("pcdp-explore", __doc__)
     p.add_argument("--checkpoint", default=None, help="model file (default: the shipped model of --method)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")

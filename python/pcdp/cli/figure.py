@@ -28,6 +28,7 @@ from PIL import Image, ImageDraw
 from ..config import PLANNERS
 from ..gif import BELIEF_GREY, CELL_M, trajectory_cells
 from ..pipes import quiet_broken_pipe
+from . import command_parser
 
 #: One colour per planner id (the eight demonstrator classes), also used for the DARE samples.
 PLANNER_COLOURS = [
@@ -170,11 +171,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-figure`` (``--help`` lists every option with its default)."""
     from ..evaluate import parse_sampler
 
-    p = argparse.ArgumentParser(
-        prog="pcdp-figure",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    p = command_parser("pcdp-figure", __doc__)
     p.add_argument("figure", choices=["diversity"], help="which figure")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")

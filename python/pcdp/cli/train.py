@@ -27,15 +27,12 @@ from ..sources import DatasetSource
 from ..stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
 from ..train import train
 from ..train_state import read_state, state_path
+from . import command_parser
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-train`` (``--help`` lists every option with its default)."""
-    p = argparse.ArgumentParser(
-        prog="pcdp-train",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    p = command_parser("pcdp-train", __doc__)
     p.add_argument("--demos", required=True, help="folder of demonstration files")
     p.add_argument(
         "--preset",
