@@ -145,3 +145,19 @@ def test_training_exits_quietly_into_a_closed_pipe(tmp_path):
     done = _into_closed_pipe(args)
     assert done.returncode == 141, done.stderr
     assert "Traceback" not in done.stderr and "BrokenPipe" not in done.stderr, done.stderr
+
+
+def test_evaluation_and_dataset_errors_are_mapped_by_variant(tmp_path):
+    # I/O failures are Python's own classes (naming the path); the rest stay the library's.
+    not_a_folder = tmp_path / "maps.txt"
+    not_a_folder.write_text("not maps")
+    with pytest.raises(NotADirectoryError, match="maps.txt"):
+        core.Evaluation(str(tmp_path / "a"), ["nearest"], [], maps_dir=str(not_a_folder))
+    with pytest.raises(FileNotFoundError, match="no_such_maps"):
+        core.Evaluation(str(tmp_path / "d"), ["nearest"], [], maps_dir=str(tmp_path / "no_such_maps"))
+    with pytest.raises(core.EvalError, match="no \\*.png map files"):
+        core.Evaluation(str(tmp_path / "b"), ["nearest"], [], maps_dir=str(tmp_path))
+    with pytest.raises(core.EvalError, match="nope"):
+        core.Evaluation(str(tmp_path / "c"), ["nope"], [], generate=1, size_m=40.0)
+    with pytest.raises(FileNotFoundError, match="missing"):
+        core.Dataset(tmp_path / "missing")

@@ -38,8 +38,8 @@ create_exception!(
     "An evaluation cannot run, resume or record an episode."
 );
 
-/// An I/O error of `path`'s reading or writing as Python's own class: `FileNotFoundError`,
-/// `NotADirectoryError`, `PermissionError`, or `OSError`; the message is `message`.
+/// An I/O error as Python's own class by its kind: `FileNotFoundError`, `NotADirectoryError`,
+/// `PermissionError`, or `OSError`, with `message` (the library error's text, naming the path).
 fn io_error(error: &std::io::Error, message: String) -> PyErr {
     use std::io::ErrorKind;
     match error.kind() {
