@@ -10,7 +10,9 @@ a selector and a score:
   coordination groups (25 m);
 - score ``paper``: overlap + 0.02 x travel of the cells each candidate crosses (the paper's);
   ``frontier_gain``: the frontier points each candidate would see, counted once per group, against
-  its travel and cost to go (ours; `crates/pcdp-sim/src/gain.rs`).
+  its travel and cost to go (ours; `crates/pcdp-sim/src/gain.rs`);
+- ``extra``: a classical planner whose next ``T_p - 1`` moves are one more candidate per agent
+  (``*-gain-tare``: hybrids of ours, the diffusion candidates beside TARE's plan).
 
 The paper's rows keep the paper's names (``dare-independent`` is DARE as published: one sample
 per agent and decision); every other configuration has a name of its own. Classical methods
@@ -61,11 +63,15 @@ class DiffusionMethod:
     paper: bool = False
     #: Weight per metre of travel, if not the score's own (paper 0.02, frontier_gain 0.1).
     travel: float | None = None
+    #: A classical planner whose plan (rolled out on a copy of the episode) is offered to each
+    #: agent beside the K candidates.
+    extra: str | None = None
 
     def describe(self) -> str:
         """One line: model, proposer x K, selector, score (and a travel weight if set)."""
         travel = "" if self.travel is None else f", travel weight {self.travel}"
-        return f"{self.model} model, {self.proposer} x{self.k}, {self.selector}, {self.score} score{travel}"
+        proposer = f"{self.proposer} x{self.k}" + ("" if self.extra is None else f" + {self.extra}'s plan")
+        return f"{self.model} model, {proposer}, {self.selector}, {self.score} score{travel}"
 
 
 #: Every diffusion method by name (the paper's rows are marked ``paper=True``).
@@ -80,6 +86,8 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "pcdp-null-gain": DiffusionMethod("pcdp", "null", "exhaustive", "frontier_gain"),
     "dare-gain": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain"),
     "dare8k-gain": DiffusionMethod("dare8k", "sample", "exhaustive", "frontier_gain"),
+    "pcdp-gain-tare": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain", extra="tare"),
+    "dare-gain-tare": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain", extra="tare"),
 }
 
 #: Classical methods of the paper's table (any name of ``pcdp._core.PLANNER_NAMES`` works).
@@ -114,6 +122,21 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
     raise ValueError(f"unknown proposer {method.proposer!r}")
 
 
+def planner_plan(episode: Any, planner: str, steps: int) -> np.ndarray:
+    """The offsets ``[A, steps, 2]`` that classical ``planner`` would move every agent by in the
+    next ``steps`` decisions, rolled out on a copy of ``episode`` (which senses as it goes);
+    stays once the copy is finished."""
+    sim = episode.copy()
+    plan = np.zeros((len(episode.agent_cells), steps, 2), dtype=np.int64)
+    for t in range(steps):
+        if sim.finished:
+            break
+        moves = sim.planner_moves(planner)
+        plan[:, t] = moves
+        sim.step_actions(moves)
+    return plan
+
+
 #: Called after every decision with (the episode after the move, every agent's cell before it,
 #: the candidates ``[A, K, T_p - 1, 2]``, the chosen index per agent).
 StepHook = Callable[[Any, list[tuple[int, int]], np.ndarray, list[int]], None]
@@ -136,6 +159,9 @@ def run_diffusion_episode(
         t = time.perf_counter()
         obs = Batch.from_numpy(episode.observe()).observation()
         candidates = propose(policy, method, obs, generator).numpy().astype(np.int64)
+        if method.extra is not None:
+            plan = planner_plan(episode, method.extra, candidates.shape[2])
+            candidates = np.concatenate([candidates, plan[:, None]], axis=1)
         episode.add_plan_time(time.perf_counter() - t)
         cells = episode.agent_cells
         chosen = episode.step_candidates(

@@ -38,6 +38,25 @@ def test_k_candidates_reach_the_selector(tiny_config):
         assert cand.shape == (3, 5, 7, 2) and all(0 <= k < 5 for k in chosen)
 
 
+def test_a_planner_plan_is_its_moves_on_a_copy_and_the_extra_candidate(tiny_config):
+    from pcdp.methods import planner_plan
+
+    episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=12)
+    cells = episode.agent_cells
+    plan = planner_plan(episode, "nearest", 4)
+    assert episode.agent_cells == cells and episode.steps == 0  # the episode itself did not move
+    assert plan.shape == (2, 4, 2) and np.array_equal(plan[:, 0], episode.planner_moves("nearest"))
+    for t in range(4):  # stepping the real episode with nearest follows the plan
+        assert np.array_equal(episode.planner_moves("nearest"), plan[:, t])
+        episode.step_planner("nearest")
+    policy = Policy(PolicyNetwork(tiny_config), method="ddim", steps=2)
+    episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=3)
+    seen = []
+    method = DiffusionMethod("dare", "null", "exhaustive", "frontier_gain", k=3, extra="nearest")
+    run_diffusion_episode(policy, method, episode, on_step=lambda e, c, cand, ch: seen.append(cand))
+    assert seen and all(cand.shape == (2, 4, 7, 2) for cand in seen)
+
+
 def test_each_planner_id_conditions_the_candidate_of_its_index(tiny_config):
     import torch
 
