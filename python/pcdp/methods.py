@@ -125,7 +125,8 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
 def planner_plan(episode: Any, planner: str, steps: int) -> np.ndarray:
     """The offsets ``[A, steps, 2]`` that classical ``planner`` would move every agent by in the
     next ``steps`` decisions, rolled out on a copy of ``episode`` (which senses as it goes);
-    stays once the copy is finished."""
+    stays once the copy is finished. The planner starts afresh on each copy, so a stateful
+    planner (TARE keeps its tour between decisions) replans from scratch every decision."""
     sim = episode.copy()
     plan = np.zeros((len(episode.agent_cells), steps, 2), dtype=np.int64)
     for t in range(steps):
