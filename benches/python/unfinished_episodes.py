@@ -22,6 +22,9 @@ from pcdp.evaluate import episode_from_spec
 from pcdp.methods import DIFFUSION_METHODS, run_diffusion_episode
 from pcdp.policy import Policy
 
+#: The gen140 table's team size.
+AGENTS = 4
+
 method = DIFFUSION_METHODS[sys.argv[1]]
 model = sys.argv[2]
 maps = [int(x) for x in sys.argv[3].split(",")]
@@ -29,7 +32,7 @@ torch.set_num_threads(1)
 net, _ = load_checkpoint(model)
 policy = Policy(net, method="ddim", steps=10)
 out = tempfile.mkdtemp()
-ev = _core.Evaluation(out, ["nearest"], [sys.argv[1]], generate=100, size_m=140.0, agents=4, seed=0)
+ev = _core.Evaluation(out, ["nearest"], [sys.argv[1]], generate=100, size_m=140.0, agents=AGENTS, seed=0)
 for mi in maps:
     spec = ev.spec(mi)
     ep = episode_from_spec(spec)
@@ -45,8 +48,8 @@ for mi in maps:
     hops = guide.sum(axis=1).tolist()
     to_useful = [round(float(far[a][guide[a]].max()), 1) if hops[a] else None for a in range(len(hops))]
     last = trace[-64:]
-    nodes = [len({t[0][a] for t in last}) for a in range(4)]
-    stay = [sum(1 for i in range(1, len(last)) if last[i][0][a] == last[i - 1][0][a]) for a in range(4)]
+    nodes = [len({t[0][a] for t in last}) for a in range(AGENTS)]
+    stay = [sum(1 for i in range(1, len(last)) if last[i][0][a] == last[i - 1][0][a]) for a in range(AGENTS)]
     expl = [round(trace[i][1], 4) for i in (len(trace) // 2, -65 if len(trace) > 65 else 0, -1)]
     print(
         f"map {mi}: success {m['success']} steps {m['steps']} d_max {m['d_max']:.0f} | last 64 steps: "
