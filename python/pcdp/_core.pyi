@@ -165,6 +165,7 @@ class Evaluation:
         seed: int = 0,
         max_steps: int | None = None,
         physics: bool = False,
+        rerun: Sequence[str] = (),
     ) -> None: ...
     def pending(self) -> list[tuple[int, str]]: ...
     @property

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -92,8 +93,11 @@ def sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def settings_mismatch(path: Path, settings: dict[str, Any]) -> str | None:
-    """Why ``settings`` cannot extend the results in ``path``'s folder (None if they can)."""
+def settings_mismatch(path: Path, settings: dict[str, Any], rerun: Sequence[str] = ()) -> str | None:
+    """Why ``settings`` cannot extend the results in ``path``'s folder (None if they can).
+
+    Methods in ``rerun`` run again from scratch, so their description may change, and so may a
+    model's file once every saved method that uses it is re-run."""
     if not path.exists():
         return None
     try:
@@ -103,16 +107,23 @@ def settings_mismatch(path: Path, settings: dict[str, Any]) -> str | None:
     if saved.get("sampler") != settings["sampler"]:
         sampler = saved.get("sampler")
         return f"{path}: results were sampled with {sampler}, not {settings['sampler']}; use another --out"
+    saved_methods = saved.get("methods", {})
     for model, digest in settings["model_sha256"].items():
         old = saved.get("model_sha256", {}).get(model)
-        if old is not None and old != digest:
+        kept = [
+            m
+            for m in saved_methods
+            if m not in rerun and getattr(DIFFUSION_METHODS.get(m), "model", model) == model
+        ]
+        if old is not None and old != digest and kept:
             return (
                 f"{path}: the {model} model file changed since these results "
-                f"(sha256 {old[:12]}...); use another --out"
+                f"(sha256 {old[:12]}...; rows of {', '.join(kept)}); use another --out or --rerun them"
             )
     settings["model_sha256"] = {**saved.get("model_sha256", {}), **settings["model_sha256"]}
     for name, describe in settings["methods"].items():
-        if name in saved.get("methods", {}) and saved["methods"][name] != describe:
-            return f"{path}: {name} was {saved['methods'][name]!r}, now {describe!r}"
-    settings["methods"] = {**saved.get("methods", {}), **settings["methods"]}
+        if name in saved_methods and name not in rerun and saved_methods[name] != describe:
+            was = saved_methods[name]
+            return f"{path}: {name} was {was!r}, now {describe!r}; --rerun it or use another --out"
+    settings["methods"] = {**saved_methods, **settings["methods"]}
     return None

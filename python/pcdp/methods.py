@@ -70,7 +70,8 @@ class DiffusionMethod:
     def describe(self) -> str:
         """One line: model, proposer x K, selector, score (and a travel weight if set)."""
         travel = "" if self.travel is None else f", travel weight {self.travel}"
-        proposer = f"{self.proposer} x{self.k}" + ("" if self.extra is None else f" + {self.extra}'s plan")
+        extra = "" if self.extra is None else f" + {self.extra}'s plan (its state kept across decisions)"
+        proposer = f"{self.proposer} x{self.k}{extra}"
         return f"{self.model} model, {proposer}, {self.selector}, {self.score} score{travel}"
 
 
@@ -124,17 +125,25 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
 
 def planner_plan(episode: Any, planner: str, steps: int) -> np.ndarray:
     """The offsets ``[A, steps, 2]`` that classical ``planner`` would move every agent by in the
-    next ``steps`` decisions, rolled out on a copy of ``episode`` (which senses as it goes);
-    stays once the copy is finished. The planner starts afresh on each copy, so a stateful
-    planner (TARE keeps its tour between decisions) replans from scratch every decision."""
-    sim = episode.copy()
+    next ``steps`` decisions; stays once the episode would be finished.
+
+    The first decision is the episode's own kept planner (so a stateful planner such as TARE
+    carries its tour and warm start from decision to decision, as in its own row; its time
+    counts as the episode's planning time); the rest is rolled out on a copy of the episode,
+    which senses as it goes and carries that planner's state, and its time is added too."""
     plan = np.zeros((len(episode.agent_cells), steps, 2), dtype=np.int64)
-    for t in range(steps):
+    if episode.finished or steps == 0:
+        return plan
+    plan[:, 0] = episode.planner_moves(planner)
+    t = time.perf_counter()
+    sim = episode.copy()
+    sim.step_actions(plan[:, 0])
+    for k in range(1, steps):
         if sim.finished:
             break
-        moves = sim.planner_moves(planner)
-        plan[:, t] = moves
-        sim.step_actions(moves)
+        plan[:, k] = sim.planner_moves(planner)
+        sim.step_actions(plan[:, k])
+    episode.add_plan_time(time.perf_counter() - t)
     return plan
 
 
@@ -160,10 +169,10 @@ def run_diffusion_episode(
         t = time.perf_counter()
         obs = Batch.from_numpy(episode.observe()).observation()
         candidates = propose(policy, method, obs, generator).numpy().astype(np.int64)
+        episode.add_plan_time(time.perf_counter() - t)
         if method.extra is not None:
             plan = planner_plan(episode, method.extra, candidates.shape[2])
             candidates = np.concatenate([candidates, plan[:, None]], axis=1)
-        episode.add_plan_time(time.perf_counter() - t)
         cells = episode.agent_cells
         chosen = episode.step_candidates(
             candidates, selector=method.selector, score=method.score, travel_weight=method.travel

@@ -55,6 +55,34 @@ def test_every_method_on_one_map_writes_a_table_and_resume_skips_finished_episod
     assert "dare model file changed" in capsys.readouterr().err
 
 
+def test_rerun_replaces_the_rows_of_a_changed_model_and_keeps_the_others(tiny_models, tmp_path, capsys):
+    from pcdp.cli.eval import main
+
+    methods = ["nearest", "dare-independent", "dare-rerank", "pcdp-rerank"]
+    out = tmp_path / "rerun"
+    assert main(_argv(tiny_models, out, methods)) == 0
+    with open(out / "results.csv") as f:
+        before = {r["method"]: r for r in csv.DictReader(f)}
+    save_checkpoint(tiny_models["dare"], PolicyNetwork(replace(_config(tiny_models), model_dim=64)))
+    capsys.readouterr()
+    # Re-running one of the two dare rows would leave the other on the old model: refused.
+    assert main(_argv(tiny_models, out, methods) + ["--rerun", "dare-rerank"]) == 2
+    assert "rows of dare-independent" in capsys.readouterr().err
+    assert not (out / "results.rerun-1.csv").exists()
+    assert main(_argv(tiny_models, out, methods) + ["--rerun", "nearest,oracle"]) == 2
+    assert "not in --methods" in capsys.readouterr().err
+    assert main(_argv(tiny_models, out, methods) + ["--rerun", "dare-independent,dare-rerank"]) == 0
+    with open(out / "results.csv") as f:
+        after = {r["method"]: r for r in csv.DictReader(f)}
+    assert sorted(after) == sorted(methods)
+    for m in ("nearest", "pcdp-rerank"):  # kept as they were, timing included
+        assert after[m] == before[m]
+    with open(out / "results.rerun-1.csv") as f:
+        assert {r["method"]: r for r in csv.DictReader(f)} == before
+    # The folder now records the new model: a plain resume runs nothing and is accepted.
+    assert main(_argv(tiny_models, out, methods)) == 0
+
+
 def test_a_missing_or_mismatched_checkpoint_is_a_clear_error(tiny_models, tmp_path, capsys):
     from pcdp.cli.eval import main
 

@@ -41,14 +41,17 @@ def test_k_candidates_reach_the_selector(tiny_config):
 def test_a_planner_plan_is_its_moves_on_a_copy_and_the_extra_candidate(tiny_config):
     from pcdp.methods import planner_plan
 
-    episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=12)
-    cells = episode.agent_cells
-    plan = planner_plan(episode, "nearest", 4)
-    assert episode.agent_cells == cells and episode.steps == 0  # the episode itself did not move
-    assert plan.shape == (2, 4, 2) and np.array_equal(plan[:, 0], episode.planner_moves("nearest"))
-    for t in range(4):  # stepping the real episode with nearest follows the plan
-        assert np.array_equal(episode.planner_moves("nearest"), plan[:, t])
-        episode.step_planner("nearest")
+    for planner in ("nearest", "tare"):  # tare: its kept state travels with the copy
+        episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=12)
+        for _ in range(3):  # later decisions too, where TARE has a tour to carry
+            episode.step_planner(planner)
+        cells = episode.agent_cells
+        plan = planner_plan(episode, planner, 4)
+        assert episode.agent_cells == cells and episode.steps == 3  # the episode did not move
+        assert plan.shape == (2, 4, 2)
+        for t in range(4):  # stepping the real episode with the planner follows the plan
+            assert np.array_equal(episode.planner_moves(planner), plan[:, t]), (planner, t)
+            episode.step_planner(planner)
     policy = Policy(PolicyNetwork(tiny_config), method="ddim", steps=2)
     episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=3)
     seen = []

@@ -35,6 +35,10 @@ pub struct EvalArgs {
     /// Execute every hop with mecanum robots under rapier physics (adds the physics columns).
     #[arg(long)]
     physics: bool,
+    /// Comma-separated methods (of --methods) to run again: their rows in --out are dropped
+    /// first (the old CSV is kept as results.rerun-N.csv). Resume an interrupted re-run without it.
+    #[arg(long, value_delimiter = ',')]
+    rerun: Vec<String>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -80,6 +84,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         map_count: None,
         external_methods: Vec::new(),
         physics: args.physics,
+        rerun: args.rerun,
     })?;
     out!("{}", markdown(&report.summary))?;
     eprintln!(

@@ -130,6 +130,40 @@ fn added_method_reuses_the_finished_ones() {
 }
 
 #[test]
+fn rerun_drops_only_its_methods_rows_and_keeps_the_old_csv() {
+    let out = scratch("rerun");
+    let first = run_eval(&config(&out, 2, Some(2))).unwrap();
+    let before = std::fs::read(out.join(RESULTS_CSV)).unwrap();
+    // A name outside --methods is refused before anything is touched.
+    let bad = EvalConfig {
+        rerun: vec!["nearest".into(), "not_a_method".into()],
+        ..config(&out, 2, Some(2))
+    };
+    assert!(matches!(run_eval(&bad), Err(EvalError::RerunNotInMethods(m)) if m == "not_a_method"));
+    assert_eq!(std::fs::read(out.join(RESULTS_CSV)).unwrap(), before);
+    assert!(!out.join("results.rerun-1.csv").exists());
+    let again = run_eval(&EvalConfig {
+        rerun: vec!["nearest".into()],
+        ..config(&out, 2, Some(2))
+    })
+    .unwrap();
+    // Nearest ran again on both maps, the rest was kept; the same seeds give the same rows.
+    assert_eq!((again.ran, again.reused), (2, 2 * (methods().len() - 1)));
+    assert_eq!(no_timing(&again), no_timing(&first));
+    assert_eq!(
+        std::fs::read(out.join("results.rerun-1.csv")).unwrap(),
+        before
+    );
+    // A second re-run keeps the CSV under the next free name.
+    run_eval(&EvalConfig {
+        rerun: vec!["nearest".into()],
+        ..config(&out, 2, Some(2))
+    })
+    .unwrap();
+    assert!(out.join("results.rerun-2.csv").exists());
+}
+
+#[test]
 fn results_of_other_arguments_are_refused() {
     let out = scratch("mismatch");
     run_eval(&config(&out, 2, Some(2))).unwrap();

@@ -46,6 +46,9 @@ pub enum EvalError {
         /// What is wrong.
         reason: String,
     },
+    /// A method to re-run is not one of the evaluation's methods.
+    #[error("--rerun {0:?}: not one of --methods")]
+    RerunNotInMethods(String),
     /// A method was named twice.
     #[error("method {0:?} is named twice")]
     DuplicateMethod(String),

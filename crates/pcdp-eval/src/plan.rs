@@ -45,6 +45,10 @@ pub struct EvalConfig {
     /// Execute every hop with mecanum robots under rapier physics (see [`pcdp_sim::physics`]);
     /// the results gain the physics columns.
     pub physics: bool,
+    /// Methods (each also in `methods`) whose earlier rows in the folder are dropped before the
+    /// run, so they run again (a changed model or method); the CSV as it was is kept beside it
+    /// as `results.rerun-N.csv`.
+    pub rerun: Vec<String>,
 }
 
 impl EvalConfig {
@@ -69,6 +73,7 @@ impl EvalConfig {
             map_count: None,
             external_methods: Vec::new(),
             physics: false,
+            rerun: Vec::new(),
         }
     }
 }

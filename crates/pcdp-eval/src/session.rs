@@ -12,7 +12,7 @@ use std::sync::{Mutex, PoisonError};
 use pcdp_map::MapFile;
 
 use crate::compare::compare;
-use crate::csv::{Appender, EpisodeRow, read_results, to_csv, write_atomic};
+use crate::csv::{Appender, EpisodeRow, ResultsFile, read_results, to_csv, write_atomic};
 use crate::error::EvalError;
 use crate::plan::{EvalConfig, EvalPlan, Manifest};
 use crate::run::{EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD};
@@ -52,7 +52,10 @@ impl EvalSession {
         let lock = OutputLock::acquire(out, LOCK_FILE)?;
         let csv_path = out.join(RESULTS_CSV);
         let manifest_path = out.join(MANIFEST_JSON);
-        let existing = match read_results(&csv_path, plan.agents, plan.physics) {
+        if let Some(m) = config.rerun.iter().find(|m| !plan.methods.contains(m)) {
+            return Err(EvalError::RerunNotInMethods(m.clone()));
+        }
+        let mut existing = match read_results(&csv_path, plan.agents, plan.physics) {
             Ok(e) => e,
             // A CSV of other arguments (e.g. another agent count) fails to parse: say why.
             Err(e) => {
@@ -64,6 +67,13 @@ impl EvalSession {
         if !existing.rows.is_empty() {
             check_manifest(&manifest_path, &csv_path, &plan.manifest)?;
             check_rows(&existing.rows, &plan, &csv_path)?;
+        }
+        if existing
+            .rows
+            .iter()
+            .any(|r| config.rerun.contains(&r.method))
+        {
+            existing = drop_rows(out, &existing, &config.rerun, &plan)?;
         }
         let done: HashSet<(usize, String)> = existing
             .rows
@@ -288,6 +298,40 @@ fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<(), Eva
         }),
         None => Ok(()),
     }
+}
+
+/// Keeps the results CSV of `out` as the first free `results.rerun-N.csv`, then rewrites it
+/// without the rows of `methods`; returns what is left.
+fn drop_rows(
+    out: &Path,
+    existing: &ResultsFile,
+    methods: &[String],
+    plan: &EvalPlan,
+) -> Result<ResultsFile, EvalError> {
+    let csv_path = out.join(RESULTS_CSV);
+    let backup = (1..)
+        .map(|n| out.join(format!("results.rerun-{n}.csv")))
+        .find(|p| !p.exists())
+        .expect("a free backup name");
+    std::fs::copy(&csv_path, &backup).map_err(|source| EvalError::Io {
+        path: backup.clone(),
+        source,
+    })?;
+    let rows: Vec<EpisodeRow> = existing
+        .rows
+        .iter()
+        .filter(|r| !methods.contains(&r.method))
+        .cloned()
+        .collect();
+    let bytes = to_csv(&rows, plan.agents, plan.physics).map_err(|source| EvalError::Csv {
+        path: csv_path.clone(),
+        source,
+    })?;
+    write_atomic(&csv_path, &bytes)?;
+    Ok(ResultsFile {
+        rows,
+        valid_len: bytes.len() as u64,
+    })
 }
 
 /// Errors on a row whose map, agents or seed disagree with the plan.

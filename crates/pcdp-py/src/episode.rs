@@ -226,12 +226,13 @@ impl PyEpisode {
         self.ep.add_plan_time(seconds);
     }
 
-    /// An independent copy of the episode (its planner state is not copied).
+    /// An independent copy of the episode, with the state of its kept classical planner (so a
+    /// roll-out on the copy continues that planner's plan, e.g. TARE's tour and warm start).
     fn copy(&self) -> Self {
         Self {
             ep: self.ep.clone(),
             seed: self.seed,
-            planner: None,
+            planner: self.planner.clone(),
             history: FrameHistory::new(),
         }
     }

@@ -31,10 +31,12 @@ impl PyEvaluation {
     /// Opens (or resumes) the evaluation in `out`: the PNG maps of `maps_dir` in string order
     /// (`first`, `count` select a range) or `generate` generated maps of `size_m` metres (seeds
     /// `seed ..`); `methods` in table order, of which `external` are run by the caller; with
-    /// `physics` every hop runs under rapier and the results gain the physics columns.
+    /// `physics` every hop runs under rapier and the results gain the physics columns; the
+    /// folder's rows of `rerun` are dropped first (kept as `results.rerun-N.csv`).
     #[new]
     #[pyo3(signature = (out, methods, external, maps_dir = None, generate = None, size_m = 140.0,
-        first = 0, count = None, agents = 4, seed = 0, max_steps = None, physics = false))]
+        first = 0, count = None, agents = 4, seed = 0, max_steps = None, physics = false,
+        rerun = Vec::new()))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -50,6 +52,7 @@ impl PyEvaluation {
         seed: u64,
         max_steps: Option<usize>,
         physics: bool,
+        rerun: Vec<String>,
     ) -> PyResult<Self> {
         let maps = match (maps_dir, generate) {
             (Some(dir), None) => MapSource::Folder(dir),
@@ -62,6 +65,7 @@ impl PyEvaluation {
             map_count: count,
             external_methods: external,
             physics,
+            rerun,
             ..EvalConfig::new(maps, methods, agents, seed, out)
         };
         let session = py

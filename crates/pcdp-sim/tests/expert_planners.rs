@@ -124,12 +124,13 @@ fn vrp_longest_route_is_at_most_the_single_vehicle_tour() {
 }
 
 /// Times each decision of a planner.
-struct Timed<'a> {
-    inner: &'a mut GroundTruth,
+#[derive(Clone)]
+struct Timed {
+    inner: GroundTruth,
     ms: Vec<f64>,
 }
 
-impl Planner for Timed<'_> {
+impl Planner for Timed {
     fn name(&self) -> &'static str {
         self.inner.name()
     }
@@ -169,9 +170,8 @@ fn ground_truth_matches_dare_expert_on_dare_train_3901_3910() {
         for (k, dare) in DARE_EXPERT_M.iter().enumerate() {
             let file = dir.join(format!("{}.png", 3901 + k));
             let mf = MapFile::read(&file).unwrap();
-            let mut gt = GroundTruth::new(seed);
             let mut timed = Timed {
-                inner: &mut gt,
+                inner: GroundTruth::new(seed),
                 ms: Vec::new(),
             };
             let config = EpisodeConfig {
@@ -181,7 +181,7 @@ fn ground_truth_matches_dare_expert_on_dare_train_3901_3910() {
             };
             let m = Episode::new(mf, &config).unwrap().run(&mut timed);
             let ms = std::mem::take(&mut timed.ms);
-            setup_ms.push(gt.setup_ms);
+            setup_ms.push(timed.inner.setup_ms);
             step_ms.extend(ms.iter().skip(1));
             println!(
                 "seed {seed} map {} travel {:.1} (DARE {dare:.1}) steps {} success {} first {:.1} ms",
@@ -233,9 +233,8 @@ fn tare_and_ground_truth_complete_140_m_maps_with_four_agents() {
         let (mut ok, mut d_max, mut ms) = (0, 0.0, 0.0);
         for seed in 0..maps {
             let (m, extra) = if planner == "ground_truth" {
-                let mut gt = GroundTruth::new(seed);
                 let mut timed = Timed {
-                    inner: &mut gt,
+                    inner: GroundTruth::new(seed),
                     ms: Vec::new(),
                 };
                 let config = EpisodeConfig {
@@ -249,7 +248,7 @@ fn tare_and_ground_truth_complete_140_m_maps_with_four_agents() {
                 let steps = std::mem::take(&mut timed.ms);
                 let extra = format!(
                     " (setup {:.1} ms, step median {:.2} ms)",
-                    gt.setup_ms,
+                    timed.inner.setup_ms,
                     median(steps[1..].to_vec())
                 );
                 (m, extra)

@@ -86,6 +86,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="run every episode as a task on this Ray cluster (auto, HOST:PORT, or local); see pcdp.cluster",
     )
     p.add_argument("--retries", type=int, default=3, help="--ray: retries of a task whose worker died")
+    p.add_argument(
+        "--rerun",
+        default="",
+        help="comma-separated methods (of --methods) to run again after their model or method changed: "
+        "their rows in --out are dropped first (the old CSV is kept as results.rerun-N.csv); "
+        "resume an interrupted re-run without it",
+    )
     p.add_argument("--out", required=True, help="output folder (resumable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
@@ -126,6 +133,23 @@ def main(argv: Sequence[str] | None = None) -> int:
                 file=sys.stderr,
             )
             return 2
+    rerun = [m.strip() for m in args.rerun.split(",") if m.strip()]
+    if not_run := [m for m in rerun if m not in methods]:
+        print(f"pcdp-eval: --rerun {not_run}: not in --methods", file=sys.stderr)
+        return 2
+    settings = {
+        "sampler": list(args.sampler),
+        "models": {k: str(Path(v).resolve()) for k, v in models.items()},
+        "model_sha256": {
+            k: sha256(models[k]) for k in sorted({DIFFUSION_METHODS[m].model for m in external})
+        },
+        "methods": {m: DIFFUSION_METHODS[m].describe() for m in external},
+    }
+    # Checked before the evaluation opens, which drops the rows of --rerun.
+    problem = settings_mismatch(Path(args.out) / SETTINGS_JSON, settings, rerun)
+    if problem:
+        print(f"pcdp-eval: {problem}", file=sys.stderr)
+        return 2
     try:
         ev = _core.Evaluation(
             args.out,
@@ -140,23 +164,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             seed=args.seed,
             max_steps=args.max_steps,
             physics=args.physics,
+            rerun=rerun,
         )
     except (_core.EvalError, OSError, ValueError) as e:
         print(f"pcdp-eval: {e}", file=sys.stderr)
         return 2
     pending = [(m, k) for m, k in ev.pending() if args.until_map is None or m < args.until_map]
-    settings = {
-        "sampler": list(args.sampler),
-        "models": {k: str(Path(v).resolve()) for k, v in models.items()},
-        "model_sha256": {
-            k: sha256(models[k]) for k in sorted({DIFFUSION_METHODS[m].model for m in external})
-        },
-        "methods": {m: DIFFUSION_METHODS[m].describe() for m in external},
-    }
-    problem = settings_mismatch(Path(args.out) / SETTINGS_JSON, settings)
-    if problem:
-        print(f"pcdp-eval: {problem}", file=sys.stderr)
-        return 2
     (Path(args.out) / SETTINGS_JSON).write_text(json.dumps(settings, indent=2) + "\n")
     bar = tqdm(total=len(pending), disable=args.quiet, unit="episode", dynamic_ncols=True)
     classical = [(m, k, ev.spec(m)) for m, k in pending if k not in DIFFUSION_METHODS]

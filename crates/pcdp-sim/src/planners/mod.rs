@@ -13,6 +13,7 @@ pub mod routing;
 pub mod tare;
 pub mod targeted;
 
+use dyn_clone::DynClone;
 use pcdp_graph::LatticeId;
 
 use crate::world::World;
@@ -28,13 +29,16 @@ pub struct TeamView<'a> {
     pub step: usize,
 }
 
-/// A planner for a team of agents.
-pub trait Planner: Send + Sync {
+/// A planner for a team of agents. A boxed planner clones with its state
+/// (`dyn_clone::clone_box`, or `Clone` on `Box<dyn Planner>`).
+pub trait Planner: Send + Sync + DynClone {
     /// The planner's name (as on the command line).
     fn name(&self) -> &'static str;
     /// One path per agent, each starting at that agent's node (a single node means stay).
     fn plan(&mut self, view: &TeamView) -> Vec<Vec<LatticeId>>;
 }
+
+dyn_clone::clone_trait_object!(Planner);
 
 /// The eight demonstrator classes of the paper, in class-id order.
 pub const DEMONSTRATOR_CLASSES: [&str; 8] = [
