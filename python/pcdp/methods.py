@@ -10,7 +10,9 @@ a selector and a score:
   coordination groups (25 m);
 - score ``paper``: overlap + 0.02 x travel of the cells each candidate crosses (the paper's);
   ``frontier_gain``: the frontier points each candidate would see, counted once per group, against
-  its travel and cost to go (ours; `crates/pcdp-sim/src/gain.rs`);
+  its travel and cost to go (ours; `crates/pcdp-sim/src/gain.rs`); ``coverage_tour``: every agent
+  alone takes the candidate after which TARE's min-max route over the remaining viewpoints is
+  shortest, a rollout with TARE's router as the base policy (ours; `crates/pcdp-sim/src/tour.rs`);
 - ``extra``: a classical planner whose next ``T_p - 1`` moves are one more candidate per agent
   (``*-gain-tare``: hybrids of ours, the diffusion candidates beside TARE's plan).
 
@@ -87,8 +89,11 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "pcdp-null-gain": DiffusionMethod("pcdp", "null", "exhaustive", "frontier_gain"),
     "dare-gain": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain"),
     "dare8k-gain": DiffusionMethod("dare8k", "sample", "exhaustive", "frontier_gain"),
+    "pcdp-tour": DiffusionMethod("pcdp", "planner", "independent", "coverage_tour"),
+    "dare-tour": DiffusionMethod("dare", "sample", "independent", "coverage_tour"),
     "pcdp-gain-tare": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain", extra="tare"),
     "dare-gain-tare": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain", extra="tare"),
+    "pcdp-tour-tare": DiffusionMethod("pcdp", "planner", "independent", "coverage_tour", extra="tare"),
 }
 
 #: Classical methods of the paper's table (any name of ``pcdp._core.PLANNER_NAMES`` works).

@@ -18,6 +18,7 @@ pub mod planners;
 pub mod progress;
 pub mod proposals;
 pub mod selection;
+pub mod tour;
 pub mod world;
 
 pub use episode::{Episode, EpisodeConfig, EpisodeError, StartRule};

@@ -7,7 +7,8 @@
 //! picks the combination minimising `1.0 * overlap + 0.02 * travel` (`pcdp-rerank`).
 //!
 //! [`Score::FrontierGain`] is our alternative description of the same candidates (what each
-//! would see, see [`crate::gain`]); [`Score::Paper`] is the paper's.
+//! would see, see [`crate::gain`]); [`Score::CoverageTour`] prices each by the coverage route it
+//! would leave ([`crate::tour`], ours); [`Score::Paper`] is the paper's.
 
 use std::str::FromStr;
 
@@ -19,6 +20,7 @@ use pcdp_rerank::{
 };
 
 use crate::gain::gain_candidate;
+use crate::tour::select_by_tour;
 use crate::world::World;
 
 /// One lattice offset `(di, dj)` of a trajectory, in lattice units (4 m).
@@ -34,24 +36,28 @@ pub enum Score {
     /// Predicted gain ([`crate::gain`]): the frontier points a candidate would see, counted once
     /// per group, against its length and cost to go; `1.0 * overlap − 1.0 * gain + 0.1 * travel`.
     FrontierGain,
+    /// Coverage tour ([`crate::tour`]): every agent alone takes the candidate after which TARE's
+    /// min-max route over the remaining viewpoints is shortest (no weights, no groups).
+    CoverageTour,
 }
 
 impl Score {
     /// Every score by name.
-    pub const NAMES: [&'static str; 2] = ["paper", "frontier_gain"];
+    pub const NAMES: [&'static str; 3] = ["paper", "frontier_gain", "coverage_tour"];
 
     /// The name of the score.
     pub fn name(self) -> &'static str {
         match self {
             Self::Paper => "paper",
             Self::FrontierGain => "frontier_gain",
+            Self::CoverageTour => "coverage_tour",
         }
     }
 
     /// The weights the score is used with.
     pub fn weights(self) -> Weights {
         match self {
-            Self::Paper => Weights::default(),
+            Self::Paper | Self::CoverageTour => Weights::default(),
             Self::FrontierGain => Weights {
                 overlap: 1.0,
                 travel: 0.1,
@@ -69,6 +75,7 @@ impl FromStr for Score {
         match s {
             "paper" => Ok(Self::Paper),
             "frontier_gain" => Ok(Self::FrontierGain),
+            "coverage_tour" => Ok(Self::CoverageTour),
             other => Err(format!(
                 "unknown score {other:?}; known: {}",
                 Self::NAMES.join(", ")
@@ -151,6 +158,7 @@ pub fn select_candidates(
         })
         .collect();
     let cands: Vec<Vec<Candidate>> = match config.score {
+        Score::CoverageTour => return Ok(select_by_tour(world, agents, candidates)),
         Score::Paper => agents
             .iter()
             .zip(candidates)

@@ -241,3 +241,59 @@ fn under_frontier_gain_a_leading_stay_is_skipped() {
     assert_eq!(first_move(g, at, &[(0, 0), step, (0, 0)]), at);
     assert_eq!(first_step(g, at, &[(0, 0); 8]), at);
 }
+
+/// The first 8 hops of a lattice path as offsets, padded with stays.
+fn path_offsets(ep: &Episode, path: &[pcdp_graph::LatticeId]) -> Vec<Offset> {
+    let mut out: Vec<Offset> = path.windows(2).map(|w| offset(ep, w[0], w[1])).collect();
+    out.resize(8, (0, 0));
+    out.truncate(8);
+    out
+}
+
+#[test]
+fn coverage_tour_follows_tares_route_over_a_detour_and_moves_when_a_candidate_moves() {
+    use pcdp_sim::planners::tare::Tare;
+    use pcdp_sim::planners::{Planner, TeamView};
+    use pcdp_sim::selection::Score;
+    let mut ep = episode(2);
+    let mut tare = Tare::new(1);
+    for _ in 0..4 {
+        ep.step(&mut tare);
+    }
+    let paths = tare.plan(&TeamView {
+        world: &ep.world,
+        agents: &ep.agents,
+        step: ep.steps(),
+    });
+    let g = &ep.world.graph;
+    let tour = SelectionConfig::with_score(Score::CoverageTour);
+    let mut candidates = Vec::new();
+    for (a, path) in paths.iter().enumerate() {
+        let at = ep.agents[a];
+        assert!(path.len() > 1, "agent {a} has a route to follow");
+        // A detour: to a neighbour and back, seven hops that end next to where they began.
+        let nb = g.neighbours(at).find(|&n| n != at).unwrap();
+        let (there, back) = (offset(&ep, at, nb), offset(&ep, nb, at));
+        let detour: Vec<Offset> = (0..8)
+            .map(|i| if i % 2 == 0 { there } else { back })
+            .collect();
+        candidates.push(vec![vec![(0, 0); 8], detour, path_offsets(&ep, path)]);
+    }
+    let choice = select_candidates(&ep.world, &ep.agents, &candidates, &tour).unwrap();
+    assert_eq!(
+        choice,
+        vec![2, 2],
+        "TARE's own route beats standing and the detour"
+    );
+    // Standing still is taken only when nothing moves.
+    let two: Vec<Vec<Vec<Offset>>> = candidates.iter().map(|c| c[..2].to_vec()).collect();
+    assert_eq!(
+        select_candidates(&ep.world, &ep.agents, &two, &tour).unwrap(),
+        vec![1, 1]
+    );
+    let still: Vec<Vec<Vec<Offset>>> = candidates.iter().map(|c| c[..1].to_vec()).collect();
+    assert_eq!(
+        select_candidates(&ep.world, &ep.agents, &still, &tour).unwrap(),
+        vec![0, 0]
+    );
+}

@@ -60,6 +60,11 @@ impl CoverProblem {
         self.candidates.is_empty()
     }
 
+    /// The target ids candidate slot `k` covers.
+    pub fn targets(&self, k: usize) -> &[u32] {
+        &self.node_targets[k]
+    }
+
     /// Random greedy set cover: first the `preferred` candidate slots (in order) that still
     /// cover more than one target, then random picks weighted by remaining counts. Returns
     /// candidate slots.

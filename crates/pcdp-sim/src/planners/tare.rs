@@ -16,6 +16,7 @@ use pcdp_map::CellXY;
 use super::coverage::{CoverProblem, CoverageRouter, signature};
 use super::ground_truth::{COVER_RANGE_CELLS, paths_from_routes};
 use super::{Planner, TeamView};
+use crate::world::World;
 use pcdp_graph::compact::{CompactGraph, PathTable};
 
 /// Restarts of the TARE-like planner.
@@ -59,32 +60,7 @@ impl Planner for Tare {
         for &a in &agent_idx {
             table.ensure(a);
         }
-        let frontiers: Vec<CellXY> = world.frontiers.points().collect();
-        let id_of: HashMap<CellXY, u32> = frontiers
-            .iter()
-            .enumerate()
-            .map(|(j, &f)| (f, j as u32))
-            .collect();
-        let r = COVER_RANGE_CELLS;
-        let l = graph.lattice();
-        let mut candidates = Vec::new();
-        for (v, &id) in graph.nodes().iter().enumerate() {
-            if graph.utility(id) == 0 || !agent_idx.iter().any(|&a| table.dist(a, v).is_finite()) {
-                continue;
-            }
-            let c = l.cell(id);
-            let list: Vec<u32> = world
-                .frontiers
-                .points_in_box(CellXY::new(c.x - r, c.y - r), CellXY::new(c.x + r, c.y + r))
-                .filter(|f| {
-                    let (dx, dy) = (f.x - c.x, f.y - c.y);
-                    dx * dx + dy * dy < r * r && sight(&world.belief, c, *f) == Sight::Clear
-                })
-                .map(|f| id_of[&f])
-                .collect();
-            candidates.push((v, list));
-        }
-        let problem = CoverProblem::new(candidates, frontiers.len());
+        let (problem, frontiers) = belief_cover_problem(world, &table, &agent_idx);
         let sig = signature(
             frontiers
                 .iter()
@@ -95,4 +71,41 @@ impl Planner for Tare {
             .plan(&problem, &agent_idx, &mut table, view.step, sig);
         paths_from_routes(world, view.agents, &agent_idx, &table, &routes)
     }
+}
+
+/// TARE's cover problem at one decision: the thinned belief frontier points (returned too, in
+/// target-id order) and, per node with utility reachable from one of `agents` (compact indices,
+/// rows ensured in `table`), the points within 16 m it sees through known free cells.
+pub(crate) fn belief_cover_problem(
+    world: &World,
+    table: &PathTable,
+    agents: &[usize],
+) -> (CoverProblem, Vec<CellXY>) {
+    let graph = &world.graph;
+    let frontiers: Vec<CellXY> = world.frontiers.points().collect();
+    let id_of: HashMap<CellXY, u32> = frontiers
+        .iter()
+        .enumerate()
+        .map(|(j, &f)| (f, j as u32))
+        .collect();
+    let r = COVER_RANGE_CELLS;
+    let l = graph.lattice();
+    let mut candidates = Vec::new();
+    for (v, &id) in graph.nodes().iter().enumerate() {
+        if graph.utility(id) == 0 || !agents.iter().any(|&a| table.dist(a, v).is_finite()) {
+            continue;
+        }
+        let c = l.cell(id);
+        let list: Vec<u32> = world
+            .frontiers
+            .points_in_box(CellXY::new(c.x - r, c.y - r), CellXY::new(c.x + r, c.y + r))
+            .filter(|f| {
+                let (dx, dy) = (f.x - c.x, f.y - c.y);
+                dx * dx + dy * dy < r * r && sight(&world.belief, c, *f) == Sight::Clear
+            })
+            .map(|f| id_of[&f])
+            .collect();
+        candidates.push((v, list));
+    }
+    (CoverProblem::new(candidates, frontiers.len()), frontiers)
 }

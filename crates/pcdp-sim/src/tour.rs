@@ -1,0 +1,135 @@
+//! Coverage-tour score (ours): each candidate judged by the exploration it would leave behind.
+//!
+//! The frontier-gain score ([`crate::gain`]) is greedy: it values what a candidate would see
+//! next. Late in an episode, when what is left is scattered, a team that chooses that way leaves
+//! stragglers behind and comes back for them, and most of its extra travel against TARE is
+//! spent there. The tour score prices a candidate as a rollout with TARE's router as the base
+//! policy: the candidate's reached path (as with frontier gain), then the min-max open VRP over
+//! the viewpoints of one greedy set cover of the belief frontiers (TARE's cover problem) that
+//! still see more than one point the candidate would not, from the candidate's end for its agent
+//! and from the current nodes for the others. The score is the VRP objective `(longest route,
+//! sum)` with the candidate's own travel added to its agent's route; the lowest wins, and of two
+//! equal ones the candidate that travels farther (the same total with more of it done now).
+//! A candidate that never leaves its node is taken only when no candidate moves: moving along
+//! the route and standing still cost the same total, and a standing agent would see the same
+//! choice again at the next decision. Every agent chooses alone, the others assumed where they
+//! are. The set cover is seeded by the frontier set, so the choice is a function of the world
+//! and the candidates.
+
+use std::collections::HashMap;
+
+use pcdp_graph::LatticeId;
+use pcdp_graph::compact::{CompactGraph, PathTable};
+use pcdp_graph::graph::visible_frontiers;
+use pcdp_map::CellXY;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::gain::reached_path;
+use crate::planners::coverage::signature;
+use crate::planners::routing::{self, DistanceMatrix};
+use crate::planners::tare::belief_cover_problem;
+use crate::selection::Offset;
+use crate::world::World;
+
+/// A VRP objective `(longest, sum)`.
+type Objective = (f64, f64);
+
+/// Travels closer than this (m) are equal when two objectives tie.
+const TIE_M: f64 = 1e-6;
+
+/// The chosen candidate index of every agent under the coverage-tour score; `candidates[a][k]`
+/// is agent `a`'s `k`-th trajectory (ties go to the lower index).
+pub fn select_by_tour(
+    world: &World,
+    agents: &[LatticeId],
+    candidates: &[Vec<Vec<Offset>>],
+) -> Vec<usize> {
+    let graph = &world.graph;
+    let lattice = graph.lattice();
+    let mut table = PathTable::new(CompactGraph::new(graph));
+    let Some(agent_idx) = agents
+        .iter()
+        .map(|&a| table.graph().index(a))
+        .collect::<Option<Vec<usize>>>()
+    else {
+        return vec![0; agents.len()];
+    };
+    for &a in &agent_idx {
+        table.ensure(a);
+    }
+    let (problem, frontiers) = belief_cover_problem(world, &table, &agent_idx);
+    let id_of: HashMap<CellXY, usize> =
+        frontiers.iter().enumerate().map(|(j, &f)| (f, j)).collect();
+    let sig = signature(
+        frontiers
+            .iter()
+            .map(|f| (u64::from(f.x as u32) << 32) | u64::from(f.y as u32)),
+    );
+    let cover = problem.greedy(&mut ChaCha8Rng::seed_from_u64(sig), &[]);
+    let views: Vec<(usize, &[u32])> = cover
+        .iter()
+        .map(|&k| (problem.candidates[k], problem.targets(k)))
+        .collect();
+    for &(v, _) in &views {
+        table.ensure(v);
+    }
+    let mut seen = vec![false; frontiers.len()];
+    let mut choice = Vec::with_capacity(agents.len());
+    for (a, (&at, list)) in agents.iter().zip(candidates).enumerate() {
+        let paths: Vec<Vec<LatticeId>> = list.iter().map(|o| reached_path(graph, at, o)).collect();
+        let any_moves = paths.iter().any(|p| p.iter().any(|&n| n != at));
+        // (objective, travel, index) of the best candidate so far.
+        let mut best: Option<(Objective, f64, usize)> = None;
+        for (k, path) in paths.iter().enumerate() {
+            if any_moves && path.iter().all(|&n| n == at) {
+                continue;
+            }
+            let travel: f64 = path.windows(2).map(|w| lattice.hop_m(w[0], w[1])).sum();
+            seen.fill(false);
+            for &n in &path[1..] {
+                if graph.utility(n) > 0 {
+                    for f in visible_frontiers(&world.belief, &world.frontiers, lattice.cell(n)) {
+                        if let Some(&j) = id_of.get(&f) {
+                            seen[j] = true;
+                        }
+                    }
+                }
+            }
+            let end = path.last().and_then(|&n| table.graph().index(n));
+            let Some(end) = end else { continue };
+            table.ensure(end);
+            let mut nodes = agent_idx.clone();
+            nodes[a] = end;
+            let depots: Vec<usize> = (0..nodes.len()).collect();
+            nodes.extend(
+                views
+                    .iter()
+                    .filter(|(_, t)| t.iter().filter(|&&j| !seen[j as usize]).count() > 1)
+                    .map(|&(v, _)| v),
+            );
+            let m = DistanceMatrix::from_fn(nodes.len(), |i, j| {
+                let d = table.dist(nodes[i], nodes[j]);
+                if d.is_finite() { d } else { 1e9 }
+            });
+            let customers: Vec<usize> = (depots.len()..nodes.len()).collect();
+            let routes = routing::solve_open_vrp(&m, &depots, &customers);
+            let lens = depots
+                .iter()
+                .zip(&routes)
+                .enumerate()
+                .map(|(r, (&d, route))| {
+                    routing::route_length(&m, d, route) + if r == a { travel } else { 0.0 }
+                });
+            let obj = lens.fold((0.0, 0.0), |(max, sum): Objective, l| (max.max(l), sum + l));
+            let wins = best.is_none_or(|(b, bt, _)| {
+                routing::better(obj, b) || (!routing::better(b, obj) && travel > bt + TIE_M)
+            });
+            if wins {
+                best = Some((obj, travel, k));
+            }
+        }
+        choice.push(best.map_or(0, |(_, _, k)| k));
+    }
+    choice
+}
