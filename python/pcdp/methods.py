@@ -93,7 +93,6 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "dare-tour": DiffusionMethod("dare", "sample", "independent", "coverage_tour"),
     "pcdp-gain-tare": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain", extra="tare"),
     "dare-gain-tare": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain", extra="tare"),
-    "pcdp-tour-tare": DiffusionMethod("pcdp", "planner", "independent", "coverage_tour", extra="tare"),
 }
 
 #: Classical methods of the paper's table (any name of ``pcdp._core.PLANNER_NAMES`` works).

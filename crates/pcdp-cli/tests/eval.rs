@@ -164,6 +164,44 @@ fn rerun_drops_only_its_methods_rows_and_keeps_the_old_csv() {
 }
 
 #[test]
+fn the_table_lists_every_method_of_the_folder_in_its_order() {
+    let all = methods();
+    if all.len() < 3 {
+        return;
+    }
+    let out = scratch("table_methods");
+    run_eval(&config(&out, 2, Some(2))).unwrap();
+    let names = |r: &EvalReport| -> Vec<String> {
+        r.summary.methods.iter().map(|m| m.method.clone()).collect()
+    };
+    // A run of one method keeps the other rows in the table, in the folder's order.
+    let mut one = config(&out, 2, Some(2));
+    one.methods = vec![all[1].clone()];
+    let r = run_eval(&one).unwrap();
+    assert_eq!((r.ran, names(&r)), (0, all.clone()));
+    let table = std::fs::read_to_string(out.join(TABLE_MD)).unwrap();
+    assert!(all.iter().all(|m| table.contains(&format!("| {m}"))));
+    // Naming every method reorders the table.
+    let mut reversed = config(&out, 2, Some(2));
+    reversed.methods.reverse();
+    let r = run_eval(&reversed).unwrap();
+    assert_eq!(names(&r), all.iter().rev().cloned().collect::<Vec<_>>());
+    // A new method goes after the folder's earlier order.
+    let mut first_two = config(&out, 2, Some(2));
+    first_two.methods = all[..2].to_vec();
+    let fresh = scratch("table_methods_new");
+    let mut start = config(&fresh, 2, Some(2));
+    start.methods = vec![all[2].clone(), all[0].clone()];
+    run_eval(&start).unwrap();
+    first_two.out = fresh.clone();
+    let r = run_eval(&first_two).unwrap();
+    assert_eq!(
+        names(&r),
+        vec![all[2].clone(), all[0].clone(), all[1].clone()]
+    );
+}
+
+#[test]
 fn results_of_other_arguments_are_refused() {
     let out = scratch("mismatch");
     run_eval(&config(&out, 2, Some(2))).unwrap();

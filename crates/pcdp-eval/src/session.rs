@@ -28,6 +28,8 @@ pub struct EvalSession {
     /// The resolved plan.
     pub plan: EvalPlan,
     done: Mutex<HashSet<(usize, String)>>,
+    /// The methods of the folder's table before this run (its `eval.json`).
+    earlier_methods: Vec<String>,
     /// Opened (and `eval.json` written) with the first recorded episode, so arguments that fail
     /// before any episode leave the folder untouched.
     appender: Mutex<Option<Appender>>,
@@ -64,8 +66,9 @@ impl EvalSession {
                     .unwrap_or(e));
             }
         };
+        let mut earlier_methods = Vec::new();
         if !existing.rows.is_empty() {
-            check_manifest(&manifest_path, &csv_path, &plan.manifest)?;
+            earlier_methods = check_manifest(&manifest_path, &csv_path, &plan.manifest)?;
             check_rows(&existing.rows, &plan, &csv_path)?;
         }
         if existing
@@ -88,6 +91,7 @@ impl EvalSession {
             _lock: lock,
             plan,
             done: Mutex::new(done),
+            earlier_methods,
             appender: Mutex::new(None),
             valid_len: existing.valid_len,
             reused,
@@ -219,18 +223,20 @@ impl EvalSession {
     }
 
     /// Rewrites the CSV sorted by (map index, method) and writes `table.md` and `summary.json`
-    /// over every recorded episode of the plan's methods.
+    /// over every recorded episode of the folder, one row per method ([`table_methods`]).
     pub fn finish(self) -> Result<EvalReport, EvalError> {
         let out = self.plan.out.clone();
         drop(self.appender);
-        let plan = self.plan;
-        write_json(&out.join(MANIFEST_JSON), &plan.manifest)?;
+        let mut plan = self.plan;
         let csv_path = out.join(RESULTS_CSV);
         let mut all = read_results(&csv_path, plan.agents, plan.physics)?.rows;
         check_rows(&all, &plan, &csv_path)?;
         let mut seen = HashSet::new();
         all.retain(|r| seen.insert((r.map_index, r.method.clone())));
         all.sort_by(|a, b| (a.map_index, &a.method).cmp(&(b.map_index, &b.method)));
+        plan.methods = table_methods(&plan.methods, &self.earlier_methods, &all);
+        plan.manifest.methods = plan.methods.clone();
+        write_json(&out.join(MANIFEST_JSON), &plan.manifest)?;
         let csv_bytes =
             to_csv(&all, plan.agents, plan.physics).map_err(|source| EvalError::Csv {
                 path: csv_path.clone(),
@@ -271,7 +277,9 @@ impl EvalSession {
 }
 
 /// Errors unless `eval.json` exists and describes the same evaluation as `current`.
-fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<(), EvalError> {
+/// Checks the folder's `eval.json` against `current`; returns the methods it lists (the order of
+/// the folder's table so far).
+fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<Vec<String>, EvalError> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -296,8 +304,32 @@ fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<(), Eva
             path: path.into(),
             what,
         }),
-        None => Ok(()),
+        None => Ok(saved.methods),
     }
+}
+
+/// The rows of a folder's table: every method with results in `rows`, in the order of
+/// `invoked` (this run's methods) when it names them all, else in the `earlier` order of the
+/// folder's table with this run's new methods after them (and any other method by name).
+pub fn table_methods(invoked: &[String], earlier: &[String], rows: &[EpisodeRow]) -> Vec<String> {
+    let mut with_rows: Vec<&String> = rows.iter().map(|r| &r.method).collect();
+    with_rows.sort();
+    with_rows.dedup();
+    if with_rows.iter().all(|m| invoked.contains(m)) {
+        return invoked.to_vec();
+    }
+    let mut order: Vec<String> = Vec::new();
+    let known = earlier
+        .iter()
+        .chain(invoked)
+        .chain(with_rows.iter().copied());
+    for m in known {
+        let listed = invoked.contains(m) || with_rows.contains(&m);
+        if listed && !order.contains(m) {
+            order.push(m.clone());
+        }
+    }
+    order
 }
 
 /// Keeps the results CSV of `out` as the first free `results.rerun-N.csv`, then rewrites it
