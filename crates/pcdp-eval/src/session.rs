@@ -276,9 +276,8 @@ impl EvalSession {
     }
 }
 
-/// Errors unless `eval.json` exists and describes the same evaluation as `current`.
-/// Checks the folder's `eval.json` against `current`; returns the methods it lists (the order of
-/// the folder's table so far).
+/// Errors unless `eval.json` exists and describes the same evaluation as `current`; returns the
+/// methods it lists (the order of the folder's table so far).
 fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<Vec<String>, EvalError> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
