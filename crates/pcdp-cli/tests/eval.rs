@@ -384,6 +384,15 @@ fn command_line_rejects_bad_arguments() {
     assert!(err.contains("/nonexistent/maps"), "{err}");
     let (code, _) = on_one_map(&["--agents", "1", "--quiet"]);
     assert_eq!(code, Some(0));
+    let (code, err) = on_one_map(&["--agents", "1", "--quiet", "--rerun", "tare"]);
+    assert_eq!(code, Some(1));
+    assert!(
+        err.contains("--rerun \"tare\": not one of --methods"),
+        "{err}"
+    );
+    let (code, _) = on_one_map(&["--agents", "1", "--quiet", "--rerun", "nearest"]);
+    assert_eq!(code, Some(0));
+    assert!(out.join("results.rerun-1.csv").exists());
 }
 
 #[test]
