@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from . import distributed
 from .actions import CURRENT_STEP, MAX_OFFSET, decode_actions, encode_actions
-from .checkpoint import save_checkpoint
+from .checkpoint import load_checkpoint, save_checkpoint
 from .config import ModelConfig, TrainConfig
 from .data import Batch
 from .diffusion import diffusion_loss, make_scheduler
@@ -140,8 +140,12 @@ def train(
     device: torch.device | str = "cpu",
     ranks: Ranks | None = None,
     amp: str | None = None,
+    init: str | os.PathLike | None = None,
 ) -> dict[str, Any]:
     """Train (or resume) and write ``out`` (EMA checkpoint) and ``out.state``; returns final metrics.
+
+    ``init``: a checkpoint whose weights a new run starts from (fine-tuning; its config must be
+    ``model_cfg``); a resumed run ignores it (its state holds the weights).
 
     ``run`` (JSON-able settings of the data stream, e.g. the demonstration folder) is saved with
     the state and must be equal to resume. A source with a ``position`` attribute (a
@@ -188,6 +192,9 @@ def train(
             noise.set_state(mine["noise_generator"])
         torch.set_rng_state(mine["torch_rng"])
         step = state.step
+    elif init is not None:
+        network.load_state_dict(load_checkpoint(init, expected=model_cfg)[0].state_dict())
+        ema.network.load_state_dict(network.state_dict())
     if compile:
         network.compile_neighbour_attention()
     objective: torch.nn.Module = Objective(

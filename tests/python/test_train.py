@@ -214,3 +214,37 @@ def test_cli_refuses_to_replace_a_model_it_is_not_resuming(tmp_path, capsys):
     assert load_checkpoint(out)[1]["step"] == 2
     assert tr.main([*argv, "--steps", "3"]) == 0  # a resume replaces it without --force
     assert tr.main([*argv, "--fresh"]) == 2  # starting over does not
+
+
+def test_cli_init_starts_a_new_run_from_a_checkpoints_weights(tmp_path, capsys):
+    core = pytest.importorskip("pcdp._core")
+    import pcdp.cli.train as tr
+
+    demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=4)
+    base = ["--demos", str(demos), "--preset", "cpu", "--batch-size", "4", "--holdout-every", "3"]
+    base += ["--chunk-files", "1", "--chunk-batches", "2", "--steps", "2"]
+    gt = [*base, "--planners", "ground_truth"]
+    first = tmp_path / "first.safetensors"
+    assert tr.main([*gt, "--out", str(first)]) == 0
+    start = load_checkpoint(first)[0].state_dict()
+
+    def same(path):
+        got = load_checkpoint(path)[0].state_dict()
+        return all(torch.allclose(v, start[k], atol=1e-7) for k, v in got.items())
+
+    # From first's weights with a vanishing learning rate the weights stay first's; without
+    # --init the same run starts from a fresh network.
+    tuned = tmp_path / "tuned.safetensors"
+    assert tr.main([*gt, "--out", str(tuned), "--init", str(first), "--lr", "1e-12"]) == 0
+    assert same(tuned)
+    run = load_checkpoint(tuned)[1]["run"]
+    assert run["init"]["path"] == str(first.resolve()) and run["lr"] == 1e-12
+    scratch = tmp_path / "scratch.safetensors"
+    assert tr.main([*gt, "--out", str(scratch), "--lr", "1e-12"]) == 0
+    assert not same(scratch)
+    # A checkpoint of another model (here: unconditioned for a planner-conditioned run) is refused.
+    capsys.readouterr()
+    pcdp = [*base, "--planners", "all", "--out", str(tmp_path / "p.safetensors")]
+    assert tr.main([*pcdp, "--init", str(first)]) == 2
+    err = capsys.readouterr().err
+    assert "first.safetensors" in err and "condition_on_planner" in err

@@ -75,6 +75,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--fresh", action="store_true", help="ignore CKPT.state and start over")
     p.add_argument(
+        "--init",
+        default=None,
+        help="start a new run from this checkpoint's weights (fine-tuning; same preset and planners)",
+    )
+    p.add_argument("--lr", type=float, default=None, help="peak learning rate (default: the preset's)")
+    p.add_argument(
         "--skip-damaged",
         action="store_true",
         help="read a damaged finished demonstration file up to the damage instead of refusing it",
@@ -114,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
         overrides["steps"] = args.steps
     if args.batch_size is not None:
         overrides["batch_size"] = args.batch_size
+    if args.lr is not None:
+        overrides["lr"] = args.lr
     train_cfg = TrainConfig.preset(args.preset, **overrides)
     model_cfg = ModelConfig.preset(args.preset, condition_on_planner=args.planners == "all")
     planners = None if args.planners == "all" else ["ground_truth"]
@@ -145,6 +153,22 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "batch_size": train_cfg.batch_size,
     }
+    if args.init is not None:
+        from ..checkpoint import CheckpointError, read_metadata
+        from ..evaluate import sha256
+
+        try:
+            init_cfg, _ = read_metadata(args.init)
+        except (CheckpointError, OSError) as e:
+            print(f"pcdp-train: --init: {e}", file=sys.stderr)
+            return 2
+        if init_cfg != model_cfg:
+            diffs = ", ".join(init_cfg.differences(model_cfg))
+            print(f"pcdp-train: --init {args.init}: another model ({diffs} differ)", file=sys.stderr)
+            return 2
+        run["init"] = {"path": str(Path(args.init).resolve()), "sha256": sha256(args.init)}
+    if args.lr is not None:
+        run["lr"] = args.lr
     if ranks.world > 1:  # a one-process run keeps the keys it always had, so old states resume
         run["world_size"] = ranks.world
     if state is not None:
@@ -196,6 +220,7 @@ def run(args: argparse.Namespace) -> int:
             device=device,
             ranks=ranks,
             amp=args.amp,
+            init=args.init,
         )
     finally:
         distributed.shutdown(ranks)
