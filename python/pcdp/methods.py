@@ -1,6 +1,6 @@
 """The evaluation methods of the paper's Table 1 (and ours beside them), by name.
 
-A diffusion method is a model (``pcdp``, ``dare`` or ``dare8k``), a way of proposing candidates,
+A diffusion method is a model (``pcdp``, ``dare``, ``dare8k`` or ``pcdpteam``), a way of proposing candidates,
 a selector and a score:
 
 - proposer ``planner``: one candidate per planner id (PCDP); ``null``: ``K`` samples under the
@@ -41,6 +41,8 @@ MODELS = {
     "pcdp": "pcdp-cpu.safetensors",
     "dare": "dare-cpu.safetensors",
     "dare8k": "dare8k-cpu.safetensors",
+    # pcdp-cpu fine-tuned on 4-agent team demonstrations (models/README.md).
+    "pcdpteam": "pcdp-team-cpu.safetensors",
 }
 
 
@@ -93,6 +95,7 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "dare-tour": DiffusionMethod("dare", "sample", "independent", "coverage_tour"),
     "pcdp-gain-tare": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain", extra="tare"),
     "dare-gain-tare": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain", extra="tare"),
+    "pcdpteam-gain-tare": DiffusionMethod("pcdpteam", "planner", "exhaustive", "frontier_gain", extra="tare"),
 }
 
 #: Classical methods of the paper's table (any name of ``pcdp._core.PLANNER_NAMES`` works).

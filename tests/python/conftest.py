@@ -18,14 +18,16 @@ def tiny_config() -> ModelConfig:
 
 @pytest.fixture
 def tiny_models(tiny_config, tmp_path):
-    """Untrained tiny checkpoints of the three evaluation models (pcdp conditioned, dare not)."""
+    """Untrained tiny checkpoints of every evaluation model (the pcdp ones conditioned, dare not)."""
     from dataclasses import replace
 
     from pcdp.checkpoint import save_checkpoint
+    from pcdp.methods import MODELS
     from pcdp.model import PolicyNetwork
 
     paths = {}
-    for name, conditioned in (("pcdp", True), ("dare", False), ("dare8k", False)):
+    for name in MODELS:
+        conditioned = name.startswith("pcdp")
         path = tmp_path / f"{name}.safetensors"
         config = replace(tiny_config, condition_on_planner=conditioned, planner_pooling=conditioned)
         save_checkpoint(path, PolicyNetwork(config))
