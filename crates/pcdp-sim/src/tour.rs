@@ -26,7 +26,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::gain::reached_path;
-use crate::planners::coverage::signature;
+use crate::planners::coverage::{cell_key, signature};
 use crate::planners::routing::{self, DistanceMatrix};
 use crate::planners::tare::belief_cover_problem;
 use crate::selection::Offset;
@@ -61,11 +61,7 @@ pub fn select_by_tour(
     let (problem, frontiers) = belief_cover_problem(world, &table, &agent_idx);
     let id_of: HashMap<CellXY, usize> =
         frontiers.iter().enumerate().map(|(j, &f)| (f, j)).collect();
-    let sig = signature(
-        frontiers
-            .iter()
-            .map(|f| (u64::from(f.x as u32) << 32) | u64::from(f.y as u32)),
-    );
+    let sig = signature(frontiers.iter().map(|&f| cell_key(f)));
     let cover = problem.greedy(&mut ChaCha8Rng::seed_from_u64(sig), &[]);
     let views: Vec<(usize, &[u32])> = cover
         .iter()

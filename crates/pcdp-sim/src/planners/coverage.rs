@@ -10,6 +10,7 @@
 
 use pcdp_graph::LatticeId;
 use pcdp_graph::compact::PathTable;
+use pcdp_map::CellXY;
 use pcdp_map::hash::Fnv1a;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -245,6 +246,11 @@ impl CoverageRouter {
         self.last_signature = Some(signature);
         routes
     }
+}
+
+/// One cell as a number for [`signature`] (x in the high 32 bits, y in the low).
+pub fn cell_key(c: CellXY) -> u64 {
+    (u64::from(c.x as u32) << 32) | u64::from(c.y as u32)
 }
 
 /// A 64-bit FNV-1a hash of a sequence of numbers (target-set signatures).

@@ -23,7 +23,7 @@ use pcdp_map::{Cell, CellXY, OccupancyGrid};
 
 use pcdp_graph::compact::{CompactGraph, PathTable};
 
-use super::coverage::{CoverProblem, CoverageRouter, route_path, signature};
+use super::coverage::{CoverProblem, CoverageRouter, cell_key, route_path, signature};
 use super::{Planner, TeamView};
 use crate::world::World;
 
@@ -304,7 +304,7 @@ impl Planner for GroundTruth {
         let sig = signature(
             frontiers
                 .iter()
-                .map(|f| (u64::from(f.x as u32) << 32) | u64::from(f.y as u32))
+                .map(|&f| cell_key(f))
                 .chain(std::iter::once(
                     s.observed.iter().filter(|&&o| o).count() as u64
                 )),

@@ -13,7 +13,7 @@ use pcdp_graph::LatticeId;
 use pcdp_graph::line_of_sight::{Sight, sight};
 use pcdp_map::CellXY;
 
-use super::coverage::{CoverProblem, CoverageRouter, signature};
+use super::coverage::{CoverProblem, CoverageRouter, cell_key, signature};
 use super::ground_truth::{COVER_RANGE_CELLS, paths_from_routes};
 use super::{Planner, TeamView};
 use crate::world::World;
@@ -61,11 +61,7 @@ impl Planner for Tare {
             table.ensure(a);
         }
         let (problem, frontiers) = belief_cover_problem(world, &table, &agent_idx);
-        let sig = signature(
-            frontiers
-                .iter()
-                .map(|f| (u64::from(f.x as u32) << 32) | u64::from(f.y as u32)),
-        );
+        let sig = signature(frontiers.iter().map(|&f| cell_key(f)));
         let routes = self
             .router
             .plan(&problem, &agent_idx, &mut table, view.step, sig);
