@@ -20,12 +20,12 @@ use crate::reader::{Detail, Filter, demo_files, read_file};
 use crate::resume::{
     check_against_plan, check_settings, remove_leftovers, repair_partial, run_metadata,
 };
-use crate::schema::{EpisodeHeader, StepObservation, StepRecord, class_name};
+use crate::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord, class_name};
 use crate::stats::DatasetStats;
 use crate::writer::{DEFAULT_ROTATE_BYTES, DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
 use pcdp_sim::Progress;
 use pcdp_sim::out_lock::OutputLock;
-use pcdp_sim::planners::planner_by_name;
+use pcdp_sim::planners::{Planner, planner_by_name};
 use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 
 /// Default decision limit of demonstration episodes: 256, twice the evaluation limit of 100 m
@@ -311,23 +311,59 @@ pub fn run_episode(
             error,
         }
     })?;
+    let id = EpisodeId {
+        index: spec.index,
+        seed: spec.seed,
+        map: map_ref,
+        planner: spec.planner,
+    };
+    Ok(record_episode(&mut ep, planner.as_mut(), id))
+}
+
+/// What names a recorded episode in its header.
+#[derive(Clone, Debug)]
+pub struct EpisodeId {
+    /// Global episode index.
+    pub index: u64,
+    /// Episode seed.
+    pub seed: u64,
+    /// The map.
+    pub map: MapRef,
+    /// Planner class id of the demonstrator.
+    pub planner: u8,
+}
+
+/// Drives `ep` with `planner` from its current state to its end, recording every agent's
+/// observation and move, and encodes the recording as one episode.
+///
+/// Steps are numbered from the state the recording starts in, so an episode taken over in the
+/// middle (a state a learned policy reached, DAgger) reads back as an episode of its own: its
+/// start cells are the agents' cells then, its step limit the steps left, its travel the
+/// recording's.
+pub fn record_episode(
+    ep: &mut Episode,
+    planner: &mut dyn Planner,
+    id: EpisodeId,
+) -> EncodedEpisode {
     let lattice = *ep.world.graph.lattice();
-    let cell = |id| {
-        let c = lattice.cell(id);
+    let cell = |node| {
+        let c = lattice.cell(node);
         [c.x, c.y]
     };
-    let start_cells: Vec<[i32; 2]> = ep.agents.iter().map(|&id| cell(id)).collect();
+    let start_cells: Vec<[i32; 2]> = ep.agents.iter().map(|&node| cell(node)).collect();
+    let start_step = ep.steps();
+    let start_travel = ep.travel_m().to_vec();
     let mut steps = Vec::new();
     while !ep.finished() {
-        let t = ep.steps() as u32;
+        let t = (ep.steps() - start_step) as u32;
         let first = steps.len();
         for a in 0..ep.agents.len() {
             let o = ep.observe(a);
             steps.push(StepRecord {
-                episode: spec.index,
+                episode: id.index,
                 t,
                 agent: a as u16,
-                planner: spec.planner,
+                planner: id.planner,
                 action: [0, 0],
                 cell: cell(ep.agents[a]),
                 nodes: o.features.len() as u32,
@@ -338,7 +374,7 @@ pub fn run_episode(
                 }),
             });
         }
-        let from = ep.step(planner.as_mut());
+        let from = ep.step(planner);
         for (a, s) in steps[first..].iter_mut().enumerate() {
             let (i0, j0) = lattice.ij(from[a]);
             let (i1, j1) = lattice.ij(ep.agents[a]);
@@ -347,18 +383,23 @@ pub fn run_episode(
     }
     let m = ep.metrics();
     let header = EpisodeHeader {
-        index: spec.index,
-        seed: spec.seed,
-        map: map_ref,
-        planner: spec.planner,
+        index: id.index,
+        seed: id.seed,
+        map: id.map,
+        planner: id.planner,
         start_cells,
-        step_limit: ep.max_steps() as u32,
+        step_limit: (ep.max_steps() - start_step) as u32,
         success: m.success,
-        steps: m.steps as u32,
+        steps: (m.steps - start_step) as u32,
         explored_rate: m.explored_rate,
-        travel_m: m.travel_m,
+        travel_m: m
+            .travel_m
+            .iter()
+            .zip(&start_travel)
+            .map(|(end, start)| end - start)
+            .collect(),
     };
-    Ok(EncodedEpisode::new(header, &steps))
+    EncodedEpisode::new(header, &steps)
 }
 
 /// The episode settings of a run, with episode seed `seed`.

@@ -421,3 +421,79 @@ fn map_count_keeps_the_first_files_in_numeric_order_and_uses_them_in_string_orde
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A take-over (DAgger) records the demonstrator's run from the state it starts in, numbered
+/// from there: start cells, step limit and travel are the recording's, the moves are those the
+/// episode itself makes with that demonstrator, and it reads back as training windows from t = 0.
+#[test]
+fn a_take_over_records_the_demonstrators_run_from_the_state_it_starts_in() {
+    use pcdp_demos::run::{EpisodeId, record_episode};
+    use pcdp_sim::planners::planner_by_name;
+    use pcdp_sim::{Episode, EpisodeConfig, StartRule};
+
+    let (map, map_ref) = small_maps(1).load(0).unwrap();
+    let config = EpisodeConfig {
+        agents: 2,
+        seed: 3,
+        start: StartRule::NearStart,
+        ..EpisodeConfig::default()
+    };
+    let mut ep = Episode::new(map, &config).unwrap();
+    let mut driver = planner_by_name("info_gain", 3).unwrap();
+    for _ in 0..5 {
+        ep.step(driver.as_mut());
+    }
+    assert!(!ep.finished(), "the map must take more than 5 steps");
+    let lattice = *ep.world.graph.lattice();
+    let cells_at_take_over: Vec<[i32; 2]> = ep
+        .agents
+        .iter()
+        .map(|&n| [lattice.cell(n).x, lattice.cell(n).y])
+        .collect();
+    let travel_at_take_over = ep.travel_m().to_vec();
+
+    // The episode itself, driven on by the demonstrator.
+    let mut twin = ep.clone();
+    let mut own = planner_by_name("nearest", 9).unwrap();
+    let mut moves = Vec::new();
+    while !twin.finished() {
+        let from = twin.step(own.as_mut());
+        for (a, &f) in from.iter().enumerate() {
+            let ((i0, j0), (i1, j1)) = (lattice.ij(f), lattice.ij(twin.agents[a]));
+            moves.push([(i1 - i0) as i8, (j1 - j0) as i8]);
+        }
+    }
+
+    let mut expert = planner_by_name("nearest", 9).unwrap();
+    let id = EpisodeId {
+        index: 1_000_042,
+        seed: 9,
+        map: map_ref.clone(),
+        planner: class_id("nearest").unwrap(),
+    };
+    let encoded = record_episode(&mut ep, expert.as_mut(), id);
+    let dir = scratch("take-over");
+    let path = dir.path().join("dagger-000000.mcap");
+    let mut writer = DemoWriter::single(&path, ".mcap.writing", BTreeMap::new()).unwrap();
+    writer.write(&encoded).unwrap();
+    assert_eq!(writer.finish().unwrap(), vec![path.clone()]);
+
+    let episodes = full(dir.path());
+    assert_eq!(episodes.len(), 1);
+    let h = &episodes[0].header;
+    assert_eq!(h.index, 1_000_042);
+    assert_eq!(h.map, map_ref);
+    assert_eq!(h.start_cells, cells_at_take_over);
+    assert_eq!(h.steps as usize, twin.steps() - 5);
+    assert_eq!(h.step_limit as usize, twin.max_steps() - 5);
+    assert_eq!(h.success, twin.metrics().success);
+    for (a, t) in h.travel_m.iter().enumerate() {
+        assert!((t - (twin.travel_m()[a] - travel_at_take_over[a])).abs() < 1e-9);
+    }
+    let recorded: Vec<[i8; 2]> = episodes[0].steps.iter().map(|s| s.action).collect();
+    assert_eq!(recorded, moves);
+    assert_eq!(episodes[0].steps[0].cell, cells_at_take_over[0]);
+    let windows = build_windows(&episodes, true);
+    assert_eq!(windows.len(), moves.len());
+    assert_eq!((windows[0].t, windows[0].obs_steps), (0, [0, 0]));
+}

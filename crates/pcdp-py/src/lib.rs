@@ -3,6 +3,7 @@
 
 mod batch;
 mod dataset;
+mod demo_file;
 mod episode;
 mod errors;
 mod evaluation;
@@ -54,6 +55,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<map::PyMap>()?;
     m.add_class::<episode::PyEpisode>()?;
     m.add_class::<dataset::PyDataset>()?;
+    m.add_class::<demo_file::PyDemoFile>()?;
     m.add_class::<evaluation::PyEvaluation>()?;
     m.add_class::<log::PyEpisodeLog>()?;
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;

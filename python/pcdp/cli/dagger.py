@@ -1,0 +1,158 @@
+"""``pcdp-dagger``: demonstrations from the states a learned method reaches (DAgger, :mod:`pcdp.dagger`).
+
+A diffusion method (``--method``, a row of :data:`pcdp.methods.DIFFUSION_METHODS`, with
+``--checkpoint`` or its shipped model) drives each episode; from ``--from-explored`` on, every
+``--every`` decisions a demonstrator (``--experts``, cycled) takes over a copy of the episode and
+its run to the end is recorded. The files read like those of ``pcdp demos``: train on a folder
+that holds them beside the original demonstrations (links are fine).
+
+    pcdp-dagger --generate 200 --size-m 140 --seed 20000 --agents 4 \\
+        --method pcdpteam-gain-tare --experts all --out data/dagger-pcdp
+
+A second run with the same arguments resumes; ``--shard K/N`` runs every N-th episode, so N
+processes can share one folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+
+from ..checkpoint import load_checkpoint
+from ..dagger import LearnedEpisode, TakeOvers, pending, run_learned_episode, summary
+from ..evaluate import parse_sampler, sha256
+from ..methods import DIFFUSION_METHODS, model_path
+from ..pipes import quiet_broken_pipe
+from ..policy import Policy
+from . import add_maps_or_generate, command_parser
+
+#: The settings a resumed run must repeat (kept in ``dagger.json``).
+SETTINGS_FILE = "dagger.json"
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line of ``pcdp-dagger``."""
+    p = command_parser("pcdp-dagger", __doc__)
+    add_maps_or_generate(p, "folder of DARE-format PNG maps", "number of generated maps")
+    p.add_argument("--first", type=int, default=0, help="with --maps: skip this many files (numeric order)")
+    p.add_argument("--count", type=int, default=None, help="with --maps: use this many files")
+    p.add_argument("--size-m", type=float, default=140.0, help="side of generated maps")
+    p.add_argument("--seed", type=int, default=0, help="first generated map seed; episode seeds follow it")
+    p.add_argument("--agents", type=int, default=4)
+    p.add_argument("--max-steps", type=int, default=None, help="decision limit (default: by map size)")
+    p.add_argument("--method", choices=sorted(DIFFUSION_METHODS), required=True, help="the learned method")
+    p.add_argument("--checkpoint", default=None, help="model file (default: the method's shipped model)")
+    p.add_argument("--sampler", type=parse_sampler, default=("ddim", 10), help="ddim:N or ddpm:N")
+    p.add_argument(
+        "--experts", default="ground_truth", help="demonstrator classes, comma-separated, or 'all'"
+    )
+    p.add_argument("--from-explored", type=float, default=0.8, help="explored fraction of the first take-over")
+    p.add_argument("--every", type=int, default=4, help="decisions between take-overs")
+    p.add_argument("--max-take-overs", type=int, default=12, help="take-overs per episode at most")
+    p.add_argument("--shard", default="1/1", help="K/N: run episodes i with i mod N == K - 1")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--compile", action="store_true", help="torch.compile the denoising step")
+    p.add_argument("--out", required=True, help="output folder")
+    return p.parse_args(argv)
+
+
+def learned_episodes(args: argparse.Namespace) -> list[LearnedEpisode]:
+    """The episodes of ``args``, in order (before sharding)."""
+    if args.generate is not None:
+        return [
+            LearnedEpisode(i, None, (args.seed + i, args.size_m), args.seed + i) for i in range(args.generate)
+        ]
+    folder = Path(args.maps)
+    if not folder.is_dir():
+        raise ValueError(f"{folder}: not a folder of maps")
+    files = sorted(folder.glob("*.png"), key=lambda f: (len(f.stem), f.stem))
+    files = files[args.first : None if args.count is None else args.first + args.count]
+    if not files:
+        raise ValueError(f"{folder}: no .png maps in the range asked for")
+    return [LearnedEpisode(i, str(f), None, args.seed + i) for i, f in enumerate(files)]
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """``K/N`` -> (K, N) with 1 <= K <= N."""
+    k, _, n = text.partition("/")
+    if not (k.isdigit() and n.isdigit() and 1 <= int(k) <= int(n)):
+        raise ValueError(f"--shard must be K/N with 1 <= K <= N, got {text!r}")
+    return int(k), int(n)
+
+
+def check_settings(out: Path, settings: dict) -> None:
+    """Writes ``dagger.json``, or refuses a folder written with other settings."""
+    path = out / SETTINGS_FILE
+    settings = json.loads(json.dumps(settings))  # tuples as JSON lists, as read back
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved != settings:
+            diff = sorted(k for k in set(saved) | set(settings) if saved.get(k) != settings.get(k))
+            raise ValueError(f"{path}: written with other settings ({', '.join(diff)}); use another --out")
+        return
+    path.write_text(json.dumps(settings, indent=1))
+
+
+def run(args: argparse.Namespace) -> dict:
+    """The run of ``args``; returns the folder's :func:`pcdp.dagger.summary`."""
+    from .. import _core
+
+    method = DIFFUSION_METHODS[args.method]
+    checkpoint = Path(args.checkpoint) if args.checkpoint else model_path(method.model)
+    experts = (
+        list(_core.DEMONSTRATOR_CLASSES) if args.experts == "all" else [e.strip() for e in args.experts.split(",")]
+    )
+    unknown = [e for e in experts if e not in _core.DEMONSTRATOR_CLASSES]
+    if unknown:
+        raise ValueError(f"--experts: not demonstrator classes: {', '.join(unknown)}")
+    take_overs = TakeOvers(tuple(experts), args.from_explored, args.every, args.max_take_overs)
+    k, n = parse_shard(args.shard)
+    specs = learned_episodes(args)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {
+        "method": args.method,
+        "describe": method.describe(),
+        "model_sha256": sha256(checkpoint),
+        "sampler": list(args.sampler),
+        "agents": args.agents,
+        "max_steps": args.max_steps,
+        "experts": experts,
+        "from_explored": args.from_explored,
+        "every": args.every,
+        "max_take_overs": args.max_take_overs,
+        "episodes": [[s.map_file, s.generated, s.seed] for s in specs],
+    }
+    check_settings(out, settings)
+    torch.set_num_threads(args.threads)
+    network, _ = load_checkpoint(checkpoint)
+    policy = Policy(network, method=args.sampler[0], steps=args.sampler[1], compile=args.compile)
+    metadata = {"dagger_method": args.method, "dagger_model_sha256": settings["model_sha256"]}
+    todo = [s for s in pending(out, specs) if s.index % n == k - 1]
+    from tqdm import tqdm
+
+    for spec in tqdm(todo, desc=f"pcdp-dagger {k}/{n}", unit="episode"):
+        run_learned_episode(policy, method, spec, take_overs, out, args.agents, args.max_steps, metadata)
+    return summary(out)
+
+
+@quiet_broken_pipe
+def main(argv: Sequence[str] | None = None) -> int:
+    """``pcdp-dagger``: records demonstrator take-overs of a learned method's episodes; prints totals."""
+    args = parse_args(argv)
+    try:
+        result = run(args)
+    except (OSError, ValueError) as e:
+        print(f"pcdp-dagger: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
