@@ -53,7 +53,9 @@ class TakeOvers:
         if not 0.0 <= self.from_explored <= 1.0:
             raise ValueError(f"from_explored must be in [0, 1], got {self.from_explored!r}")
         if self.every < 1 or self.max_per_episode < 1:
-            raise ValueError(f"every and max_per_episode must be >= 1, got {self.every}, {self.max_per_episode}")
+            raise ValueError(
+                f"every and max_per_episode must be >= 1, got {self.every}, {self.max_per_episode}"
+            )
 
 
 @dataclass(frozen=True)
@@ -125,7 +127,9 @@ def run_learned_episode(
         last[0] = t
 
     try:
-        metrics = run_diffusion_episode(policy, method, spec.build(agents, max_steps), seed=spec.seed, on_step=on_step)
+        metrics = run_diffusion_episode(
+            policy, method, spec.build(agents, max_steps), seed=spec.seed, on_step=on_step
+        )
     finally:
         demo.close()
     result = {"episode": spec.index, "seed": spec.seed, "metrics": metrics, "take_overs": taken}

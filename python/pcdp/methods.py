@@ -1,6 +1,6 @@
 """The evaluation methods of the paper's Table 1 (and ours beside them), by name.
 
-A diffusion method is a model (``pcdp``, ``dare``, ``dare8k`` or ``pcdpteam``), a way of proposing candidates,
+A diffusion method is a model (a key of :data:`MODELS`), a way of proposing candidates,
 a selector and a score:
 
 - proposer ``planner``: one candidate per planner id (PCDP); ``null``: ``K`` samples under the
@@ -43,6 +43,10 @@ MODELS = {
     "dare8k": "dare8k-cpu.safetensors",
     # pcdp-cpu fine-tuned on 4-agent team demonstrations (models/README.md).
     "pcdpteam": "pcdp-team-cpu.safetensors",
+    # DAgger (pcdp.dagger): the team model and dare-cpu fine-tuned on demonstrator take-overs of
+    # their own closed-loop episodes (models/README.md).
+    "pcdpdagger": "pcdp-dagger-cpu.safetensors",
+    "daredagger": "dare-dagger-cpu.safetensors",
 }
 
 
@@ -96,6 +100,11 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "pcdp-gain-tare": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain", extra="tare"),
     "dare-gain-tare": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain", extra="tare"),
     "pcdpteam-gain-tare": DiffusionMethod("pcdpteam", "planner", "exhaustive", "frontier_gain", extra="tare"),
+    "pcdpdagger-gain-tare": DiffusionMethod(
+        "pcdpdagger", "planner", "exhaustive", "frontier_gain", extra="tare"
+    ),
+    "daredagger-independent": DiffusionMethod("daredagger", "sample", "independent", "paper", k=1),
+    "daredagger-rerank": DiffusionMethod("daredagger", "sample", "exhaustive", "paper"),
 }
 
 #: Classical methods of the paper's table (any name of ``pcdp._core.PLANNER_NAMES`` works).

@@ -51,7 +51,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--experts", default="ground_truth", help="demonstrator classes, comma-separated, or 'all'"
     )
-    p.add_argument("--from-explored", type=float, default=0.8, help="explored fraction of the first take-over")
+    p.add_argument(
+        "--from-explored", type=float, default=0.8, help="explored fraction of the first take-over"
+    )
     p.add_argument("--every", type=int, default=4, help="decisions between take-overs")
     p.add_argument("--max-take-overs", type=int, default=12, help="take-overs per episode at most")
     p.add_argument("--shard", default="1/1", help="K/N: run episodes i with i mod N == K - 1")
@@ -105,7 +107,9 @@ def run(args: argparse.Namespace) -> dict:
     method = DIFFUSION_METHODS[args.method]
     checkpoint = Path(args.checkpoint) if args.checkpoint else model_path(method.model)
     experts = (
-        list(_core.DEMONSTRATOR_CLASSES) if args.experts == "all" else [e.strip() for e in args.experts.split(",")]
+        list(_core.DEMONSTRATOR_CLASSES)
+        if args.experts == "all"
+        else [e.strip() for e in args.experts.split(",")]
     )
     unknown = [e for e in experts if e not in _core.DEMONSTRATOR_CLASSES]
     if unknown:
