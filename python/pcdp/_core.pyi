@@ -135,6 +135,21 @@ class Dataset:
     def planner_index(self) -> npt.NDArray[np.int64]: ...
     def batch(self, indices: npt.NDArray[np.int64]) -> dict[str, npt.NDArray[Any]]: ...
 
+class DemoFile:
+    """One demonstration file of demonstrator take-overs (DAgger, ``pcdp.dagger``)."""
+
+    def __init__(self, path: str | PathLike[str], metadata: dict[str, str] = ...) -> None: ...
+    def record(
+        self,
+        episode: Episode,
+        planner: str,
+        index: int,
+        seed: int,
+        map_file: str | None = None,
+        generated: tuple[int, float] | None = None,
+    ) -> dict[str, Any]: ...
+    def close(self) -> bool: ...
+
 class EpisodeLog:
     """An MCAP episode log that Foxglove opens (``docs/foxglove_layout.json``)."""
 

@@ -14,8 +14,9 @@ take-over trains the condition of its own class).
 
 One file ``dagger-NNNNNN.mcap`` per learned episode, and after it a ``dagger-NNNNNN.json`` with the
 learned episode's metrics and the take-overs: a run resumes at the first episode without one.
-Episode indices in the files are ``INDEX_BASE * (episode + 1) + take-over``, apart from those of
-``pcdp demos`` runs (below ``INDEX_BASE``) that share a training folder.
+Episode indices in the files are ``INDEX_BASE * (seed + 1) + take-over`` with the learned
+episode's seed, so runs with disjoint seeds can share a training folder (a reader keeps one
+episode per index), apart from ``pcdp demos`` runs (indices below ``INDEX_BASE``).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from typing import Any
 from .methods import DiffusionMethod, run_diffusion_episode
 from .policy import Policy
 
-#: Take-over indices of learned episode ``i`` are ``INDEX_BASE * (i + 1) + k``.
+#: Take-over ``k`` of the learned episode with seed ``s`` has index ``INDEX_BASE * (s + 1) + k``.
 INDEX_BASE = 1_000_000
 
 
@@ -52,10 +53,10 @@ class TakeOvers:
             raise ValueError("take-overs need at least one demonstrator class")
         if not 0.0 <= self.from_explored <= 1.0:
             raise ValueError(f"from_explored must be in [0, 1], got {self.from_explored!r}")
-        if self.every < 1 or self.max_per_episode < 1:
-            raise ValueError(
-                f"every and max_per_episode must be >= 1, got {self.every}, {self.max_per_episode}"
-            )
+        if not 1 <= self.max_per_episode < INDEX_BASE:
+            raise ValueError(f"max_per_episode must be in 1..{INDEX_BASE - 1}, got {self.max_per_episode}")
+        if self.every < 1:
+            raise ValueError(f"every must be >= 1, got {self.every}")
 
 
 @dataclass(frozen=True)
@@ -118,7 +119,7 @@ def run_learned_episode(
         outcome = demo.record(
             episode,
             expert,
-            index=INDEX_BASE * (spec.index + 1) + k,
+            index=INDEX_BASE * (spec.seed + 1) + k,
             seed=spec.seed * 1009 + k,
             map_file=map_file,
             generated=spec.generated,

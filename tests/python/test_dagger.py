@@ -36,13 +36,13 @@ def test_take_overs_are_recorded_as_demonstrations_and_a_rerun_resumes(tiny_mode
         assert all(1 <= t["steps"] <= 12 - t["step"] for t in r["take_overs"])
 
     ds = _core.Dataset(str(out), planners=None, include_failed=True)
-    want = {INDEX_BASE * (r["episode"] + 1) + k for r in records for k in range(len(r["take_overs"]))}
+    want = {INDEX_BASE * (r["seed"] + 1) + k for r in records for k in range(len(r["take_overs"]))}
     assert set(np.unique(ds.episode_index()).tolist()) == want
     # one window per agent and recorded step, each with its demonstrator's class
     assert len(ds) == 2 * sum(t["steps"] for r in records for t in r["take_overs"])
     classes = list(_core.DEMONSTRATOR_CLASSES)
     planner_of = {
-        INDEX_BASE * (r["episode"] + 1) + k: classes.index(t["expert"])
+        INDEX_BASE * (r["seed"] + 1) + k: classes.index(t["expert"])
         for r in records
         for k, t in enumerate(r["take_overs"])
     }
@@ -72,6 +72,16 @@ def test_other_settings_and_bad_experts_are_refused(tiny_models, tmp_path, capsy
     assert "other settings (every)" in capsys.readouterr().err
     assert main(argv(tiny_models, tmp_path / "b", "--experts", "nearest,astar")) == 2
     assert "not demonstrator classes: astar" in capsys.readouterr().err
+    # a run from other seeds numbers its take-overs apart: one folder of links reads both
+    other = tmp_path / "other"
+    assert main(argv(tiny_models, other, "--shard", "2/2", "--seed", "5")) == 0
+    capsys.readouterr()
+    both = tmp_path / "both"
+    both.mkdir()
+    for run in (out, other):
+        (both / f"{run.name}.mcap").symlink_to(run / "dagger-000001.mcap")
+    counts = [_core.Dataset(str(d), planners=None, include_failed=True).episodes for d in (out, other, both)]
+    assert counts[2] == counts[0] + counts[1] > 0
 
 
 def test_a_demo_file_needs_a_map_and_an_mcap_name(tmp_path):
