@@ -43,9 +43,8 @@ MODELS = {
     "dare8k": "dare8k-cpu.safetensors",
     # pcdp-cpu fine-tuned on 4-agent team demonstrations (models/README.md).
     "pcdpteam": "pcdp-team-cpu.safetensors",
-    # DAgger (pcdp.dagger): the team model and dare-cpu fine-tuned on demonstrator take-overs of
-    # their own closed-loop episodes (models/README.md).
-    "pcdpdagger": "pcdp-dagger-cpu.safetensors",
+    # DAgger (pcdp.dagger): dare-cpu fine-tuned on ground-truth take-overs of its own
+    # closed-loop episodes (models/README.md).
     "daredagger": "dare-dagger-cpu.safetensors",
 }
 
@@ -100,9 +99,6 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "pcdp-gain-tare": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain", extra="tare"),
     "dare-gain-tare": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain", extra="tare"),
     "pcdpteam-gain-tare": DiffusionMethod("pcdpteam", "planner", "exhaustive", "frontier_gain", extra="tare"),
-    "pcdpdagger-gain-tare": DiffusionMethod(
-        "pcdpdagger", "planner", "exhaustive", "frontier_gain", extra="tare"
-    ),
     "daredagger-independent": DiffusionMethod("daredagger", "sample", "independent", "paper", k=1),
     "daredagger-rerank": DiffusionMethod("daredagger", "sample", "exhaustive", "paper"),
 }
