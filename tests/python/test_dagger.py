@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -95,3 +96,16 @@ def test_a_demo_file_needs_a_map_and_an_mcap_name(tmp_path):
         demo.record(episode, "astar", index=0, seed=0, generated=(1, 45.0))
     assert demo.close() is False and not (tmp_path / "x.mcap").exists()
     assert episode.steps == 0
+
+
+def test_map_folders_are_picked_as_pcdp_eval_picks_them(tmp_path):
+    from pcdp.cli.dagger import learned_episodes, parse_args
+
+    for name in ("1.png", "2.png", "10.png", "a.png"):
+        _core.Map.generate(45.0, 1).save(str(tmp_path / name))
+    argv = ["--maps", str(tmp_path), "--first", "1", "--count", "2", "--seed", "7"]
+    args = parse_args([*argv, "--method", "dare-independent", "--out", str(tmp_path / "out")])
+    specs = learned_episodes(args)
+    # positions 1..3 in numeric order (2.png, 10.png), in string order as DARE's episodes
+    assert [Path(s.map_file).name for s in specs] == ["10.png", "2.png"]
+    assert [(s.index, s.seed, s.generated) for s in specs] == [(0, 7, None), (1, 8, None)]

@@ -73,7 +73,11 @@ impl PyDemoFile {
             }
         };
         let mut ep = episode.ep.clone();
-        let mut expert = planner_by_name(planner, seed).expect("a demonstrator class is a planner");
+        let mut expert = planner_by_name(planner, seed).ok_or_else(|| {
+            DatasetError::new_err(format!(
+                "planner class {planner} is not available in this build"
+            ))
+        })?;
         let id = EpisodeId {
             index,
             seed,

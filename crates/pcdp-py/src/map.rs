@@ -77,3 +77,14 @@ impl PyMap {
         Ok(pythonize(py, &i)?.cast_into::<PyDict>()?)
     }
 }
+
+/// The map files (`*.png`, any case) of `folder` at positions `first..first + count` in numeric
+/// order of their names, returned in string order: the selection of `pcdp-eval --maps --first
+/// --count` (`pcdp_map::source::numeric_range`).
+#[pyfunction]
+#[pyo3(signature = (folder, first = 0, count = None))]
+pub fn map_files(folder: PathBuf, first: usize, count: Option<usize>) -> PyResult<Vec<PathBuf>> {
+    let paths = pcdp_map::source::png_files(&folder)
+        .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", folder.display())))?;
+    Ok(pcdp_map::source::numeric_range(paths, first, count))
+}

@@ -29,7 +29,7 @@ from ..evaluate import parse_sampler, sha256
 from ..methods import DIFFUSION_METHODS, model_path
 from ..pipes import quiet_broken_pipe
 from ..policy import Policy
-from . import add_maps_or_generate, command_parser
+from . import add_maps_or_generate, command_parser, print_json_result
 
 #: The settings a resumed run must repeat (kept in ``dagger.json``).
 SETTINGS_FILE = "dagger.json"
@@ -69,11 +69,12 @@ def learned_episodes(args: argparse.Namespace) -> list[LearnedEpisode]:
         return [
             LearnedEpisode(i, None, (args.seed + i, args.size_m), args.seed + i) for i in range(args.generate)
         ]
+    from .. import _core
+
     folder = Path(args.maps)
     if not folder.is_dir():
         raise ValueError(f"{folder}: not a folder of maps")
-    files = sorted(folder.glob("*.png"), key=lambda f: (len(f.stem), f.stem))
-    files = files[args.first : None if args.count is None else args.first + args.count]
+    files = _core.map_files(folder, args.first, args.count)
     if not files:
         raise ValueError(f"{folder}: no .png maps in the range asked for")
     return [LearnedEpisode(i, str(f), None, args.seed + i) for i, f in enumerate(files)]
@@ -148,14 +149,7 @@ def run(args: argparse.Namespace) -> dict:
 @quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-dagger``: records demonstrator take-overs of a learned method's episodes; prints totals."""
-    args = parse_args(argv)
-    try:
-        result = run(args)
-    except (OSError, ValueError) as e:
-        print(f"pcdp-dagger: {e}", file=sys.stderr)
-        return 2
-    print(json.dumps(result, indent=2))
-    return 0
+    return print_json_result("pcdp-dagger", run, parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ start nodes, as JSON.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Sequence
@@ -28,7 +27,7 @@ from ..checkpoint import load_checkpoint
 from ..methods import DIFFUSION_METHODS, model_path, run_diffusion_episode
 from ..pipes import quiet_broken_pipe
 from ..policy import RECOMMENDED_DDIM_STEPS, Policy
-from . import command_parser
+from . import command_parser, print_json_result
 
 #: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
 DEFAULT_METHOD = "pcdp-gain"
@@ -121,14 +120,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 @quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-explore``: one episode with a method beside a classical planner; prints both metrics as JSON."""
-    args = parse_args(argv)
-    try:
-        result = run(args)
-    except (OSError, ValueError) as e:
-        print(f"pcdp-explore: {e}", file=sys.stderr)
-        return 2
-    print(json.dumps(result, indent=2))
-    return 0
+    return print_json_result("pcdp-explore", run, parse_args(argv))
 
 
 if __name__ == "__main__":
