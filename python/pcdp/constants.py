@@ -33,4 +33,4 @@ UTILITY_SCALE = 39.0
 SELECTORS = ("independent", "exhaustive", "branch_and_bound", "anytime")
 #: Candidate scores (``step_candidates(score=...)``): the paper's, the predicted frontier gain, and
 #: the coverage route a candidate leaves.
-SCORES = ("paper", "frontier_gain", "coverage_tour")
+SCORES = ("paper", "frontier_gain", "coverage_tour", "team_tour")

@@ -99,6 +99,10 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "pcdp-gain-tare": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain", extra="tare"),
     "dare-gain-tare": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain", extra="tare"),
     "pcdpteam-gain-tare": DiffusionMethod("pcdpteam", "planner", "exhaustive", "frontier_gain", extra="tare"),
+    "pcdpteam-tour-tare": DiffusionMethod("pcdpteam", "planner", "independent", "coverage_tour", extra="tare"),
+    "pcdp-tour-tare": DiffusionMethod("pcdp", "planner", "independent", "coverage_tour", extra="tare"),
+    "pcdpteam-teamtour-tare": DiffusionMethod("pcdpteam", "planner", "independent", "team_tour", extra="tare"),
+    "dare-teamtour-tare": DiffusionMethod("dare", "sample", "independent", "team_tour", extra="tare"),
     "daredagger-independent": DiffusionMethod("daredagger", "sample", "independent", "paper", k=1),
     "daredagger-rerank": DiffusionMethod("daredagger", "sample", "exhaustive", "paper"),
 }

@@ -190,8 +190,8 @@ impl PyEpisode {
     /// `selector` (independent, exhaustive, branch_and_bound, anytime) and `score` (`paper`:
     /// overlap + 0.02 x travel; `frontier_gain`: predicted frontier gain, counted once per group,
     /// against travel and cost to go; `coverage_tour`: every agent alone, the coverage route the
-    /// candidate would leave, see `pcdp_sim::tour`), executes the first move of each choice and
-    /// returns the chosen indices.
+    /// candidate would leave, see `pcdp_sim::tour`; `team_tour`: the same with agents in turn),
+    /// executes the first move of each choice and returns the chosen indices.
     /// `travel_weight` overrides the score's weight per metre of travel.
     #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = 25.0, score = "paper",
         travel_weight = None))]

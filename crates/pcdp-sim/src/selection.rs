@@ -8,7 +8,8 @@
 //!
 //! [`Score::FrontierGain`] is our alternative description of the same candidates (what each
 //! would see, see [`crate::gain`]); [`Score::CoverageTour`] prices each by the coverage route it
-//! would leave ([`crate::tour`], ours); [`Score::Paper`] is the paper's.
+//! would leave ([`crate::tour`], ours; [`Score::TeamTour`] with agents in turn); [`Score::Paper`]
+//! is the paper's.
 
 use std::str::FromStr;
 
@@ -20,7 +21,7 @@ use pcdp_rerank::{
 };
 
 use crate::gain::gain_candidate;
-use crate::tour::select_by_tour;
+use crate::tour::{Turns, select_by_tour};
 use crate::world::World;
 
 /// One lattice offset `(di, dj)` of a trajectory, in lattice units (4 m).
@@ -39,11 +40,14 @@ pub enum Score {
     /// Coverage tour ([`crate::tour`]): every agent alone takes the candidate after which TARE's
     /// min-max route over the remaining viewpoints is shortest (no weights, no groups).
     CoverageTour,
+    /// Team tour ([`crate::tour`]): the coverage tour with agents choosing one at a time, each
+    /// knowing the choices before it (multi-agent rollout).
+    TeamTour,
 }
 
 impl Score {
     /// Every score by name.
-    pub const NAMES: [&'static str; 3] = ["paper", "frontier_gain", "coverage_tour"];
+    pub const NAMES: [&'static str; 4] = ["paper", "frontier_gain", "coverage_tour", "team_tour"];
 
     /// The name of the score.
     pub fn name(self) -> &'static str {
@@ -51,13 +55,14 @@ impl Score {
             Self::Paper => "paper",
             Self::FrontierGain => "frontier_gain",
             Self::CoverageTour => "coverage_tour",
+            Self::TeamTour => "team_tour",
         }
     }
 
     /// The weights the score is used with.
     pub fn weights(self) -> Weights {
         match self {
-            Self::Paper | Self::CoverageTour => Weights::default(),
+            Self::Paper | Self::CoverageTour | Self::TeamTour => Weights::default(),
             Self::FrontierGain => Weights {
                 overlap: 1.0,
                 travel: 0.1,
@@ -76,6 +81,7 @@ impl FromStr for Score {
             "paper" => Ok(Self::Paper),
             "frontier_gain" => Ok(Self::FrontierGain),
             "coverage_tour" => Ok(Self::CoverageTour),
+            "team_tour" => Ok(Self::TeamTour),
             other => Err(format!(
                 "unknown score {other:?}; known: {}",
                 Self::NAMES.join(", ")
@@ -158,7 +164,8 @@ pub fn select_candidates(
         })
         .collect();
     let cands: Vec<Vec<Candidate>> = match config.score {
-        Score::CoverageTour => return Ok(select_by_tour(world, agents, candidates)),
+        Score::CoverageTour => return Ok(select_by_tour(world, agents, candidates, Turns::Alone)),
+        Score::TeamTour => return Ok(select_by_tour(world, agents, candidates, Turns::InTurn)),
         Score::Paper => agents
             .iter()
             .zip(candidates)

@@ -12,9 +12,12 @@
 //! equal ones the candidate that travels farther (the same total with more of it done now).
 //! A candidate that never leaves its node is taken only when no candidate moves: moving along
 //! the route and standing still cost the same total, and a standing agent would see the same
-//! choice again at the next decision. Every agent chooses alone, the others assumed where they
-//! are. The set cover is seeded by the frontier set, so the choice is a function of the world
-//! and the candidates.
+//! choice again at the next decision. With [`Turns::Alone`] every agent chooses alone, the
+//! others assumed where they are; with [`Turns::InTurn`] agents choose one at a time (the
+//! multi-agent rollout of Bertsekas 2020): each takes its candidate knowing the ones chosen
+//! before it (their ends are their depots, their travel counts, what they see is no longer
+//! left), so two agents do not both take the same region. The set cover is seeded by the
+//! frontier set, so the choice is a function of the world and the candidates.
 
 use std::collections::HashMap;
 
@@ -38,12 +41,22 @@ type Objective = (f64, f64);
 /// Travels closer than this (m) are equal when two objectives tie.
 const TIE_M: f64 = 1e-6;
 
+/// How agents take their turns under the coverage-tour score.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Turns {
+    /// Every agent chooses alone, the others assumed at their current nodes.
+    Alone,
+    /// Agents choose in index order, each knowing the choices before it.
+    InTurn,
+}
+
 /// The chosen candidate index of every agent under the coverage-tour score; `candidates[a][k]`
 /// is agent `a`'s `k`-th trajectory (ties go to the lower index).
 pub fn select_by_tour(
     world: &World,
     agents: &[LatticeId],
     candidates: &[Vec<Vec<Offset>>],
+    turns: Turns,
 ) -> Vec<usize> {
     let graph = &world.graph;
     let lattice = graph.lattice();
@@ -71,6 +84,10 @@ pub fn select_by_tour(
         table.ensure(v);
     }
     let mut seen = vec![false; frontiers.len()];
+    // What the agents that chose before see, where they end and how far they travel.
+    let mut taken = vec![false; frontiers.len()];
+    let mut depots_now = agent_idx.clone();
+    let mut committed = vec![0.0; agents.len()];
     let mut choice = Vec::with_capacity(agents.len());
     for (a, (&at, list)) in agents.iter().zip(candidates).enumerate() {
         let paths: Vec<Vec<LatticeId>> = list.iter().map(|o| reached_path(graph, at, o)).collect();
@@ -82,20 +99,12 @@ pub fn select_by_tour(
                 continue;
             }
             let travel: f64 = path.windows(2).map(|w| lattice.hop_m(w[0], w[1])).sum();
-            seen.fill(false);
-            for &n in &path[1..] {
-                if graph.utility(n) > 0 {
-                    for f in visible_frontiers(&world.belief, &world.frontiers, lattice.cell(n)) {
-                        if let Some(&j) = id_of.get(&f) {
-                            seen[j] = true;
-                        }
-                    }
-                }
-            }
+            seen.copy_from_slice(&taken);
+            mark_seen(world, &id_of, path, &mut seen);
             let end = path.last().and_then(|&n| table.graph().index(n));
             let Some(end) = end else { continue };
             table.ensure(end);
-            let mut nodes = agent_idx.clone();
+            let mut nodes = depots_now.clone();
             nodes[a] = end;
             let depots: Vec<usize> = (0..nodes.len()).collect();
             nodes.extend(
@@ -115,7 +124,7 @@ pub fn select_by_tour(
                 .zip(&routes)
                 .enumerate()
                 .map(|(r, (&d, route))| {
-                    routing::route_length(&m, d, route) + if r == a { travel } else { 0.0 }
+                    routing::route_length(&m, d, route) + if r == a { travel } else { committed[r] }
                 });
             let obj = lens.fold((0.0, 0.0), |(max, sum): Objective, l| (max.max(l), sum + l));
             let wins = best.is_none_or(|(b, bt, _)| {
@@ -125,7 +134,30 @@ pub fn select_by_tour(
                 best = Some((obj, travel, k));
             }
         }
-        choice.push(best.map_or(0, |(_, _, k)| k));
+        let k = best.map_or(0, |(_, _, k)| k);
+        if turns == Turns::InTurn {
+            mark_seen(world, &id_of, &paths[k], &mut taken);
+            if let Some(end) = paths[k].last().and_then(|&n| table.graph().index(n)) {
+                depots_now[a] = end;
+            }
+            committed[a] = paths[k].windows(2).map(|w| lattice.hop_m(w[0], w[1])).sum();
+        }
+        choice.push(k);
     }
     choice
+}
+
+/// Marks in `seen` the frontier points that `path` would see (from its nodes with utility).
+fn mark_seen(world: &World, id_of: &HashMap<CellXY, usize>, path: &[LatticeId], seen: &mut [bool]) {
+    let graph = &world.graph;
+    for &n in &path[1..] {
+        if graph.utility(n) > 0 {
+            let at = graph.lattice().cell(n);
+            for f in visible_frontiers(&world.belief, &world.frontiers, at) {
+                if let Some(&j) = id_of.get(&f) {
+                    seen[j] = true;
+                }
+            }
+        }
+    }
 }

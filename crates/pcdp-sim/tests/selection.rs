@@ -297,3 +297,38 @@ fn coverage_tour_follows_tares_route_over_a_detour_and_moves_when_a_candidate_mo
         vec![0, 0]
     );
 }
+
+#[test]
+fn team_tour_sends_agents_that_choose_in_turn_apart_where_alone_they_take_one_route() {
+    use pcdp_sim::planners::tare::Tare;
+    use pcdp_sim::planners::{Planner, TeamView};
+    use pcdp_sim::selection::Score;
+    let ep = episode(2);
+    let paths = Tare::new(1).plan(&TeamView {
+        world: &ep.world,
+        agents: &ep.agents,
+        step: ep.steps(),
+    });
+    // Both agents (on neighbouring start nodes) are offered TARE's two routes as offsets.
+    let routes: Vec<Vec<Offset>> = paths.iter().map(|p| path_offsets(&ep, p)).collect();
+    assert_ne!(routes[0], routes[1]);
+    let pick = |candidates: &[Vec<Vec<Offset>>], score| {
+        let config = SelectionConfig::with_score(score);
+        select_candidates(&ep.world, &ep.agents, candidates, &config).unwrap()
+    };
+    let both = vec![routes.clone(), routes.clone()];
+    let alone = pick(&both, Score::CoverageTour);
+    let in_turn = pick(&both, Score::TeamTour);
+    assert_eq!(alone[0], alone[1], "alone, both take the same route");
+    assert_eq!(in_turn[0], alone[0], "the first agent has no one before it");
+    assert_ne!(
+        in_turn[1], in_turn[0],
+        "the second takes the route the first left"
+    );
+    // A first agent that stands still leaves the second the choice it has alone.
+    let after_stay = vec![vec![vec![(0, 0); 8]], routes];
+    assert_eq!(
+        pick(&after_stay, Score::TeamTour),
+        pick(&after_stay, Score::CoverageTour)
+    );
+}

@@ -263,7 +263,7 @@ impl Episode {
     /// One decision step from proposals: `candidates[a]` are agent `a`'s trajectories (lattice
     /// offsets). The team selects one per agent, every agent executes the first move of its
     /// choice (repaired if it is not an edge; with [`Score::FrontierGain`] and
-    /// [`Score::CoverageTour`] the first move that leaves its node, see [`first_step`]), and the
+    /// the tour scores the first move that leaves its node, see [`first_step`]), and the
     /// chosen indices are returned.
     pub fn step_with_candidates(
         &mut self,
@@ -286,7 +286,9 @@ impl Episode {
             .zip(candidates.iter().zip(&choice))
             .map(|(&at, (list, &k))| match config.score {
                 Score::Paper => first_move(g, at, &list[k]),
-                Score::FrontierGain | Score::CoverageTour => first_step(g, at, &list[k]),
+                Score::FrontierGain | Score::CoverageTour | Score::TeamTour => {
+                    first_step(g, at, &list[k])
+                }
             })
             .collect();
         self.plan_s += t.elapsed().as_secs_f64();
