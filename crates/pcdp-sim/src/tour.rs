@@ -16,7 +16,8 @@
 //! others assumed where they are; with [`Turns::InTurn`] agents choose one at a time (the
 //! multi-agent rollout of Bertsekas 2020): each takes its candidate knowing the ones chosen
 //! before it (their ends are their depots, their travel counts, what they see is no longer
-//! left), so two agents do not both take the same region. The set cover is seeded by the
+//! left), so two agents do not both take the same region; further rounds let each choose again
+//! knowing all the others' choices (best responses) until no one changes. The set cover is seeded by the
 //! frontier set, so the choice is a function of the world and the candidates.
 
 use std::collections::HashMap;
@@ -41,12 +42,17 @@ type Objective = (f64, f64);
 /// Travels closer than this (m) are equal when two objectives tie.
 const TIE_M: f64 = 1e-6;
 
+/// The most rounds of turns with [`Turns::InTurn`] (it stops when a round changes nothing).
+pub const IN_TURN_PASSES: usize = 3;
+
 /// How agents take their turns under the coverage-tour score.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Turns {
     /// Every agent chooses alone, the others assumed at their current nodes.
     Alone,
-    /// Agents choose in index order, each knowing the choices before it.
+    /// Agents choose in index order, each knowing the choices before it; then, in further
+    /// rounds, each chooses again knowing every other agent's choice, until a round changes
+    /// nothing (at most [`IN_TURN_PASSES`] rounds).
     InTurn,
 }
 
@@ -83,81 +89,158 @@ pub fn select_by_tour(
     for &(v, _) in &views {
         table.ensure(v);
     }
-    let mut seen = vec![false; frontiers.len()];
-    // What the agents that chose before see, where they end and how far they travel.
-    let mut taken = vec![false; frontiers.len()];
+    // Every candidate's reached path, its end (a compact index) and the frontier points it sees.
+    let options: Vec<Vec<TourCandidate>> = agents
+        .iter()
+        .zip(candidates)
+        .map(|(&at, list)| {
+            list.iter()
+                .map(|o| {
+                    let path = reached_path(graph, at, o);
+                    let mut sees = Vec::new();
+                    mark_seen(world, &id_of, &path, &mut sees);
+                    TourCandidate {
+                        stays: path.iter().all(|&n| n == at),
+                        travel: path.windows(2).map(|w| lattice.hop_m(w[0], w[1])).sum(),
+                        end: path.last().and_then(|&n| table.graph().index(n)),
+                        sees,
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    for end in options.iter().flatten().filter_map(|o| o.end) {
+        table.ensure(end);
+    }
+    let n = agents.len();
+    let mut choice = vec![0; n];
+    // Where every agent is taken to be (its current node, or its chosen candidate's end), how
+    // far it has travelled to get there, and whether it has chosen.
     let mut depots_now = agent_idx.clone();
-    let mut committed = vec![0.0; agents.len()];
-    let mut choice = Vec::with_capacity(agents.len());
-    for (a, (&at, list)) in agents.iter().zip(candidates).enumerate() {
-        let paths: Vec<Vec<LatticeId>> = list.iter().map(|o| reached_path(graph, at, o)).collect();
-        let any_moves = paths.iter().any(|p| p.iter().any(|&n| n != at));
-        // (objective, travel, index) of the best candidate so far.
-        let mut best: Option<(Objective, f64, usize)> = None;
-        for (k, path) in paths.iter().enumerate() {
-            if any_moves && path.iter().all(|&n| n == at) {
-                continue;
+    let mut committed = vec![0.0; n];
+    let mut chosen = vec![false; n];
+    let passes = match turns {
+        Turns::Alone => 1,
+        Turns::InTurn => IN_TURN_PASSES,
+    };
+    for pass in 0..passes {
+        let mut changed = false;
+        for a in 0..n {
+            let mut taken = vec![false; frontiers.len()];
+            if turns == Turns::InTurn {
+                for b in (0..n).filter(|&b| b != a && chosen[b]) {
+                    for &j in &options[b][choice[b]].sees {
+                        taken[j] = true;
+                    }
+                }
             }
-            let travel: f64 = path.windows(2).map(|w| lattice.hop_m(w[0], w[1])).sum();
-            seen.copy_from_slice(&taken);
-            mark_seen(world, &id_of, path, &mut seen);
-            let end = path.last().and_then(|&n| table.graph().index(n));
-            let Some(end) = end else { continue };
-            table.ensure(end);
-            let mut nodes = depots_now.clone();
-            nodes[a] = end;
-            let depots: Vec<usize> = (0..nodes.len()).collect();
-            nodes.extend(
-                views
-                    .iter()
-                    .filter(|(_, t)| t.iter().filter(|&&j| !seen[j as usize]).count() > 1)
-                    .map(|&(v, _)| v),
-            );
-            let m = DistanceMatrix::from_fn(nodes.len(), |i, j| {
-                let d = table.dist(nodes[i], nodes[j]);
-                if d.is_finite() { d } else { 1e9 }
-            });
-            let customers: Vec<usize> = (depots.len()..nodes.len()).collect();
-            let routes = routing::solve_open_vrp(&m, &depots, &customers);
-            let lens = depots
-                .iter()
-                .zip(&routes)
-                .enumerate()
-                .map(|(r, (&d, route))| {
-                    routing::route_length(&m, d, route) + if r == a { travel } else { committed[r] }
-                });
-            let obj = lens.fold((0.0, 0.0), |(max, sum): Objective, l| (max.max(l), sum + l));
-            let wins = best.is_none_or(|(b, bt, _)| {
-                routing::better(obj, b) || (!routing::better(b, obj) && travel > bt + TIE_M)
-            });
-            if wins {
-                best = Some((obj, travel, k));
+            let (mut depots, mut travelled) = (depots_now.clone(), committed.clone());
+            depots[a] = agent_idx[a];
+            travelled[a] = 0.0;
+            let k = best_option(&table, &views, &options[a], a, &depots, &travelled, &taken);
+            changed |= pass == 0 || k != choice[a];
+            choice[a] = k;
+            if turns == Turns::InTurn {
+                chosen[a] = true;
+                depots_now[a] = options[a][k].end.unwrap_or(agent_idx[a]);
+                committed[a] = options[a][k].travel;
             }
         }
-        let k = best.map_or(0, |(_, _, k)| k);
-        if turns == Turns::InTurn {
-            mark_seen(world, &id_of, &paths[k], &mut taken);
-            if let Some(end) = paths[k].last().and_then(|&n| table.graph().index(n)) {
-                depots_now[a] = end;
-            }
-            committed[a] = paths[k].windows(2).map(|w| lattice.hop_m(w[0], w[1])).sum();
+        if !changed {
+            break;
         }
-        choice.push(k);
     }
     choice
 }
 
-/// Marks in `seen` the frontier points that `path` would see (from its nodes with utility).
-fn mark_seen(world: &World, id_of: &HashMap<CellXY, usize>, path: &[LatticeId], seen: &mut [bool]) {
+/// One candidate of one agent, as the tour score sees it.
+struct TourCandidate {
+    /// Its reached path never leaves the agent's node.
+    stays: bool,
+    /// The reached path's length (m).
+    travel: f64,
+    /// The path's end (compact index), if it is in the graph.
+    end: Option<usize>,
+    /// The ids of the frontier points it would see.
+    sees: Vec<usize>,
+}
+
+/// The index of agent `a`'s best option, the others at `depots` having travelled `travelled`
+/// and leaving `taken` seen.
+fn best_option(
+    table: &PathTable,
+    views: &[(usize, &[u32])],
+    options: &[TourCandidate],
+    a: usize,
+    depots_now: &[usize],
+    travelled: &[f64],
+    taken: &[bool],
+) -> usize {
+    let any_moves = options.iter().any(|o| !o.stays);
+    let mut seen = taken.to_vec();
+    // (objective, travel, index) of the best candidate so far.
+    let mut best: Option<(Objective, f64, usize)> = None;
+    for (k, o) in options.iter().enumerate() {
+        if any_moves && o.stays {
+            continue;
+        }
+        let Some(end) = o.end else { continue };
+        seen.copy_from_slice(taken);
+        for &j in &o.sees {
+            seen[j] = true;
+        }
+        let mut nodes = depots_now.to_vec();
+        nodes[a] = end;
+        let depots: Vec<usize> = (0..nodes.len()).collect();
+        nodes.extend(
+            views
+                .iter()
+                .filter(|(_, t)| t.iter().filter(|&&j| !seen[j as usize]).count() > 1)
+                .map(|&(v, _)| v),
+        );
+        let m = DistanceMatrix::from_fn(nodes.len(), |i, j| {
+            let d = table.dist(nodes[i], nodes[j]);
+            if d.is_finite() { d } else { 1e9 }
+        });
+        let customers: Vec<usize> = (depots.len()..nodes.len()).collect();
+        let routes = routing::solve_open_vrp(&m, &depots, &customers);
+        let lens = depots
+            .iter()
+            .zip(&routes)
+            .enumerate()
+            .map(|(r, (&d, route))| {
+                routing::route_length(&m, d, route) + if r == a { o.travel } else { travelled[r] }
+            });
+        let obj = lens.fold((0.0, 0.0), |(max, sum): Objective, l| (max.max(l), sum + l));
+        let wins = best.is_none_or(|(b, bt, _)| {
+            routing::better(obj, b) || (!routing::better(b, obj) && o.travel > bt + TIE_M)
+        });
+        if wins {
+            best = Some((obj, o.travel, k));
+        }
+    }
+    best.map_or(0, |(_, _, k)| k)
+}
+
+/// Adds to `sees` the ids of the frontier points that `path` would see (from its nodes with
+/// utility), each once.
+fn mark_seen(
+    world: &World,
+    id_of: &HashMap<CellXY, usize>,
+    path: &[LatticeId],
+    sees: &mut Vec<usize>,
+) {
     let graph = &world.graph;
     for &n in &path[1..] {
         if graph.utility(n) > 0 {
             let at = graph.lattice().cell(n);
             for f in visible_frontiers(&world.belief, &world.frontiers, at) {
                 if let Some(&j) = id_of.get(&f) {
-                    seen[j] = true;
+                    sees.push(j);
                 }
             }
         }
     }
+    sees.sort_unstable();
+    sees.dedup();
 }
