@@ -13,6 +13,8 @@ a selector and a score:
   its travel and cost to go (ours; `crates/pcdp-sim/src/gain.rs`); ``coverage_tour``: every agent
   alone takes the candidate after which TARE's min-max route over the remaining viewpoints is
   shortest, a rollout with TARE's router as the base policy (ours; `crates/pcdp-sim/src/tour.rs`);
+  ``team_tour``: the same with the agents choosing in turn, each knowing the others' choices
+  (multi-agent rollout, ours);
 - ``extra``: a classical planner whose next ``T_p - 1`` moves are one more candidate per agent
   (``*-gain-tare``: hybrids of ours, the diffusion candidates beside TARE's plan).
 
@@ -66,6 +68,8 @@ class DiffusionMethod:
     proposer: str
     selector: str
     score: str
+    #: Candidates per agent; with proposer ``planner`` a multiple of the model's planner ids
+    #: (that many per id).
     k: int = 8
     paper: bool = False
     #: Weight per metre of travel, if not the score's own (paper 0.02, frontier_gain 0.1).
@@ -99,10 +103,16 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "pcdp-gain-tare": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain", extra="tare"),
     "dare-gain-tare": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain", extra="tare"),
     "pcdpteam-gain-tare": DiffusionMethod("pcdpteam", "planner", "exhaustive", "frontier_gain", extra="tare"),
-    "pcdpteam-tour-tare": DiffusionMethod("pcdpteam", "planner", "independent", "coverage_tour", extra="tare"),
-    "pcdp-tour-tare": DiffusionMethod("pcdp", "planner", "independent", "coverage_tour", extra="tare"),
-    "pcdpteam-teamtour-tare": DiffusionMethod("pcdpteam", "planner", "independent", "team_tour", extra="tare"),
+    "pcdpteam-tour-tare": DiffusionMethod(
+        "pcdpteam", "planner", "independent", "coverage_tour", extra="tare"
+    ),
+    "pcdpteam-teamtour-tare": DiffusionMethod(
+        "pcdpteam", "planner", "independent", "team_tour", extra="tare"
+    ),
     "dare-teamtour-tare": DiffusionMethod("dare", "sample", "independent", "team_tour", extra="tare"),
+    "pcdpteam2-teamtour-tare": DiffusionMethod(
+        "pcdpteam", "planner", "independent", "team_tour", k=16, extra="tare"
+    ),
     "daredagger-independent": DiffusionMethod("daredagger", "sample", "independent", "paper", k=1),
     "daredagger-rerank": DiffusionMethod("daredagger", "sample", "exhaustive", "paper"),
 }
@@ -133,7 +143,11 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
     if method.proposer == "planner":
         if not policy.config.condition_on_planner:
             raise ValueError(f"{method.describe()}: the model is not planner-conditioned")
-        return policy.planner_candidates(obs, generator=generator)
+        per_planner, rest = divmod(method.k, policy.config.num_planners)
+        if rest or not per_planner:
+            ids = policy.config.num_planners
+            raise ValueError(f"{method.describe()}: K must be a multiple of the model's {ids} planner ids")
+        return policy.planner_candidates(obs, generator=generator, per_planner=per_planner)
     if method.proposer in ("null", "sample"):
         return policy.unconditioned_candidates(obs, k=method.k, generator=generator)
     raise ValueError(f"unknown proposer {method.proposer!r}")

@@ -169,10 +169,15 @@ class Policy:
         now (``pcdp._core.Episode.step_candidates`` repairs it if it is not an edge)."""
         return decode_actions(self.sample_actions(obs, planner, generator))[:, :, CURRENT_STEP:]
 
-    def planner_candidates(self, obs, generator: torch.Generator | None = None) -> torch.Tensor:
-        """PCDP: one candidate per planner id, ``[A, num_planners, T_p - 1, 2]`` (see :meth:`sample`)."""
-        ids = torch.arange(self.config.num_planners, device=self.device).expand(len(obs), -1)
-        return self.sample(obs, ids, generator)
+    def planner_candidates(
+        self, obs, generator: torch.Generator | None = None, per_planner: int = 1
+    ) -> torch.Tensor:
+        """PCDP: ``per_planner`` candidates per planner id, ``[A, per_planner * num_planners, T_p -
+        1, 2]``, in the order of the ids, then again (see :meth:`sample`)."""
+        if per_planner < 1:
+            raise ValueError(f"per_planner must be at least 1, got {per_planner}")
+        ids = torch.arange(self.config.num_planners, device=self.device).repeat(per_planner)
+        return self.sample(obs, ids.expand(len(obs), -1), generator)
 
     def unconditioned_candidates(
         self, obs, k: int = 8, generator: torch.Generator | None = None

@@ -38,6 +38,19 @@ def test_k_candidates_reach_the_selector(tiny_config):
         assert cand.shape == (3, 5, 7, 2) and all(0 <= k < 5 for k in chosen)
 
 
+def test_planner_candidates_come_in_whole_rounds_of_ids(tiny_config):
+    policy = Policy(PolicyNetwork(tiny_config), method="ddim", steps=2)
+    seen = []
+    episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=2)
+    two_rounds = DiffusionMethod("pcdp", "planner", "independent", "team_tour", k=16, extra="tare")
+    run_diffusion_episode(policy, two_rounds, episode, on_step=lambda e, c, cand, ch: seen.append(cand))
+    assert [c.shape for c in seen] == [(2, 17, 7, 2)] * episode.steps  # 16 + TARE's plan
+    episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=2)
+    twelve = DiffusionMethod("pcdp", "planner", "exhaustive", "paper", k=12)
+    with pytest.raises(ValueError, match="multiple of the model's 8 planner ids"):
+        run_diffusion_episode(policy, twelve, episode)
+
+
 def test_a_planner_plan_is_its_moves_on_a_copy_and_the_extra_candidate(tiny_config):
     from pcdp.methods import planner_plan
 

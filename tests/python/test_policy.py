@@ -20,6 +20,19 @@ def test_pcdp_candidates_one_per_planner(tiny_config):
     assert out.min() >= -2 and out.max() <= 2
 
 
+def test_more_candidates_per_planner_repeat_the_ids_in_order(tiny_config):
+    """``per_planner=2``: 16 candidates, ids 0..7 then 0..7 again, the same as sampling those ids."""
+    policy = Policy(PolicyNetwork(tiny_config), "ddim", 3)
+    obs = synthetic_batch(2, num_nodes=25, seed=1).observation()
+    out = policy.planner_candidates(obs, torch.Generator().manual_seed(5), per_planner=2)
+    ids = torch.arange(8).repeat(2).expand(2, -1)
+    window = decode_actions(policy.sample_actions(obs, ids, torch.Generator().manual_seed(5)))
+    assert out.shape == (2, 16, 8 - CURRENT_STEP, 2)
+    assert torch.equal(out, window[:, :, CURRENT_STEP:])
+    with pytest.raises(ValueError, match="per_planner"):
+        policy.planner_candidates(obs, per_planner=0)
+
+
 def test_sampling_is_seeded_and_batched_consistently(tiny_config):
     policy = Policy(PolicyNetwork(tiny_config), "ddim", 5)
     obs = synthetic_batch(3, num_nodes=25, seed=0).observation()

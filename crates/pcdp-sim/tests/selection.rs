@@ -320,7 +320,10 @@ fn team_tour_sends_agents_that_choose_in_turn_apart_where_alone_they_take_one_ro
     let alone = pick(&both, Score::CoverageTour);
     let in_turn = pick(&both, Score::TeamTour);
     assert_eq!(alone[0], alone[1], "alone, both take the same route");
-    assert_eq!(in_turn[0], alone[0], "the first agent keeps the better route");
+    assert_eq!(
+        in_turn[0], alone[0],
+        "the first agent keeps the better route"
+    );
     assert_ne!(
         in_turn[1], in_turn[0],
         "the second takes the route the first left"
