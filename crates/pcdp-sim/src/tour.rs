@@ -17,8 +17,8 @@
 //! multi-agent rollout of Bertsekas 2020): each takes its candidate knowing the ones chosen
 //! before it (their ends are their depots, their travel counts, what they see is no longer
 //! left), so two agents do not both take the same region; further rounds let each choose again
-//! knowing all the others' choices (best responses) until no one changes. The set cover is seeded by the
-//! frontier set, so the choice is a function of the world and the candidates.
+//! knowing all the others' choices (best responses) until no one changes. The set cover is
+//! seeded by the frontier set, so the choice is a function of the world and the candidates.
 
 use std::collections::HashMap;
 
