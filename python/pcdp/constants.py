@@ -31,6 +31,6 @@ NODE_FEATURES = 5
 UTILITY_SCALE = 39.0
 #: Joint-selection names (``pcdp._core.Episode.step_candidates(selector=...)``).
 SELECTORS = ("independent", "exhaustive", "branch_and_bound", "anytime")
-#: Candidate scores (``step_candidates(score=...)``): the paper's, the predicted frontier gain, and
-#: the coverage route a candidate leaves.
+#: Candidate scores (``step_candidates(score=...)``): the paper's, the predicted frontier gain, the
+#: coverage route a candidate leaves (agents alone), and the same with the agents in turn.
 SCORES = ("paper", "frontier_gain", "coverage_tour", "team_tour")

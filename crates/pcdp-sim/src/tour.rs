@@ -114,11 +114,10 @@ pub fn select_by_tour(
     }
     let n = agents.len();
     let mut choice = vec![0; n];
-    // Where every agent is taken to be (its current node, or its chosen candidate's end), how
-    // far it has travelled to get there, and whether it has chosen.
+    // Where every agent is taken to be (its current node, or its chosen candidate's end) and
+    // how far it has travelled to get there; an agent's own entries are its candidate's.
     let mut depots_now = agent_idx.clone();
     let mut committed = vec![0.0; n];
-    let mut chosen = vec![false; n];
     let passes = match turns {
         Turns::Alone => 1,
         Turns::InTurn => IN_TURN_PASSES,
@@ -128,20 +127,25 @@ pub fn select_by_tour(
         for a in 0..n {
             let mut taken = vec![false; frontiers.len()];
             if turns == Turns::InTurn {
-                for b in (0..n).filter(|&b| b != a && chosen[b]) {
+                // Those before `a` in the first round, every other agent after it.
+                for b in (0..n).filter(|&b| b != a && (pass > 0 || b < a)) {
                     for &j in &options[b][choice[b]].sees {
                         taken[j] = true;
                     }
                 }
             }
-            let (mut depots, mut travelled) = (depots_now.clone(), committed.clone());
-            depots[a] = agent_idx[a];
-            travelled[a] = 0.0;
-            let k = best_option(&table, &views, &options[a], a, &depots, &travelled, &taken);
+            let k = best_option(
+                &table,
+                &views,
+                &options[a],
+                a,
+                &depots_now,
+                &committed,
+                &taken,
+            );
             changed |= pass == 0 || k != choice[a];
             choice[a] = k;
             if turns == Turns::InTurn {
-                chosen[a] = true;
                 depots_now[a] = options[a][k].end.unwrap_or(agent_idx[a]);
                 committed[a] = options[a][k].travel;
             }
@@ -165,8 +169,8 @@ struct TourCandidate {
     sees: Vec<usize>,
 }
 
-/// The index of agent `a`'s best option, the others at `depots` having travelled `travelled`
-/// and leaving `taken` seen.
+/// The index of agent `a`'s best option, the others at `depots_now` having travelled
+/// `travelled` and leaving `taken` seen (`a`'s own entries are replaced by each option's).
 fn best_option(
     table: &PathTable,
     views: &[(usize, &[u32])],
