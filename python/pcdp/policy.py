@@ -28,7 +28,7 @@ import torch
 
 from .actions import decode_actions
 from .constants import CURRENT_STEP
-from .diffusion import NUM_TRAIN_TIMESTEPS, make_scheduler, sample
+from .diffusion import NUM_TRAIN_TIMESTEPS, ReverseProcess, make_scheduler
 from .model import PolicyNetwork
 from .model.encoder import EncodedNodes
 
@@ -94,13 +94,17 @@ class Policy:
         """``compile``: ``torch.compile`` the cached denoising step (fused kernels; decisions about
         1.5x faster on this project's CPU machine, after a compilation per candidate count
         that took minutes the first time, then seconds from torch's on-disk cache; needs a C++
-        compiler)."""
+        compiler). The compiled step calls its kernels from C++ (``cpp_wrapper``) and guards its
+        inputs only, not the network's modules (which this policy never swaps): both cut per-call
+        overhead, neither changes a kernel, so samples are bit for bit those of the plain
+        compiled step."""
         self.network = network.eval()
         self.config = network.config
-        self.scheduler = make_scheduler(method, steps, network.config.prediction)
+        self.process = ReverseProcess(make_scheduler(method, steps, network.config.prediction))
         self.frames = FrameCache()
         step = network.denoiser.forward_cached
-        self.denoise_step = torch.compile(step, dynamic=False) if compile else step
+        options = {"cpp_wrapper": True, "guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
+        self.denoise_step = torch.compile(step, dynamic=False, options=options) if compile else step
 
     def encode_nodes(self, obs) -> EncodedNodes:
         """Node states of both frames of every agent; the previous frames come from
@@ -145,7 +149,7 @@ class Policy:
         def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
             return self.denoise_step(x, t, cache)
 
-        x = sample(eps, shape, self.scheduler, generator=generator, device=self.device)
+        x = self.process.sample(eps, shape, generator=generator, device=self.device)
         return x.view(a, k, self.config.pred_horizon, self.config.action_dim)
 
     def candidate_memory(self, obs, planner: torch.Tensor) -> torch.Tensor:

@@ -7,7 +7,7 @@ import torch
 from pcdp.actions import decode_actions, encode_actions
 from pcdp.constants import CURRENT_STEP
 from pcdp.data import BATCH_KEYS, Batch, synthetic_batch
-from pcdp.diffusion import diffusion_loss, make_scheduler, sample
+from pcdp.diffusion import ReverseProcess, diffusion_loss, make_scheduler, sample
 from pcdp.model import PolicyNetwork
 from pcdp.policy import FrameCache, Policy
 
@@ -166,3 +166,32 @@ def test_samplers_recover_actions_from_an_exact_prediction(prediction, method, s
     train = make_scheduler("ddpm", prediction=prediction)  # alphas of the training schedule
     out = sample(_oracle(clean, train, prediction), tuple(clean.shape), scheduler, torch.Generator())
     assert torch.equal(decode_actions(out), offsets)
+
+
+def _diffusers_reverse(predict, shape, scheduler, generator):
+    """The reverse process through diffusers' own ``step``: the reference of :class:`ReverseProcess`."""
+    from diffusers import DDIMScheduler
+
+    x = torch.randn(shape, generator=generator)
+    for t in scheduler.timesteps:
+        out = predict(x, t)
+        extra = {"eta": 0.0} if isinstance(scheduler, DDIMScheduler) else {}
+        x = scheduler.step(out, t, x, generator=generator, **extra).prev_sample
+    return x
+
+
+@pytest.mark.parametrize("prediction", ["epsilon", "sample"])
+@pytest.mark.parametrize("method,steps", [("ddpm", 100), ("ddpm", 25), ("ddim", 10), ("ddim", 100)])
+def test_reverse_process_is_bit_for_bit_diffusers_step(prediction, method, steps):
+    weight = torch.randn(10, 10, generator=torch.Generator().manual_seed(1))
+
+    def predict(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:  # varies with x and t, exceeds [-1, 1]
+        return 1.5 * torch.tanh(x @ weight + t.float() / 50)
+
+    scheduler = make_scheduler(method, steps, prediction)
+    shape = (32, 8, 10)
+    ours = ReverseProcess(scheduler).sample(predict, shape, torch.Generator().manual_seed(7))
+    reference = _diffusers_reverse(predict, shape, scheduler, torch.Generator().manual_seed(7))
+    assert torch.equal(ours, reference)
+    other = _diffusers_reverse(predict, shape, scheduler, torch.Generator().manual_seed(8))
+    assert not torch.equal(ours, other)  # the comparison sees the noise
