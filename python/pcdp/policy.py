@@ -94,16 +94,18 @@ class Policy:
         """``compile``: ``torch.compile`` the cached denoising step (fused kernels; decisions about
         1.5x faster on this project's CPU machine, after a compilation per candidate count
         that took minutes the first time, then seconds from torch's on-disk cache; needs a C++
-        compiler). The compiled step calls its kernels from C++ (``cpp_wrapper``) and guards its
-        inputs only, not the network's modules (which this policy never swaps): both cut per-call
-        overhead, neither changes a kernel, so samples are bit for bit those of the plain
-        compiled step."""
+        compiler). The compiled step calls its kernels from C++ (``cpp_wrapper``) and skips the
+        guards on torch's built-in modules inside the network (whose structure a policy never
+        changes; the network itself stays guarded, so another network recompiles): both cut
+        per-call overhead, neither changes a kernel, so samples are bit for bit those of the
+        plain compiled step."""
         self.network = network.eval()
         self.config = network.config
         self.process = ReverseProcess(make_scheduler(method, steps, network.config.prediction))
         self.frames = FrameCache()
         step = network.denoiser.forward_cached
-        options = {"cpp_wrapper": True, "guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
+        guards = torch.compiler.skip_guard_on_inbuilt_nn_modules_unsafe
+        options = {"cpp_wrapper": True, "guard_filter_fn": guards}
         self.denoise_step = torch.compile(step, dynamic=False, options=options) if compile else step
 
     def encode_nodes(self, obs) -> EncodedNodes:

@@ -195,3 +195,17 @@ def test_reverse_process_is_bit_for_bit_diffusers_step(prediction, method, steps
     assert torch.equal(ours, reference)
     other = _diffusers_reverse(predict, shape, scheduler, torch.Generator().manual_seed(8))
     assert not torch.equal(ours, other)  # the comparison sees the noise
+
+
+def test_compiled_policies_of_two_networks_sample_what_their_eager_steps_sample(tiny_config):
+    """``Policy(compile=True)`` builds here, and a second network of another width in the same
+    process gets its own compiled step (its module guards are kept) rather than the first's."""
+    obs = synthetic_batch(2, num_nodes=25, seed=2).observation()
+    ids = torch.arange(8).expand(2, -1)
+    for config in (tiny_config, replace(tiny_config, model_dim=48, denoiser_ff=96)):
+        net = PolicyNetwork(config)
+        eager, compiled = (
+            Policy(net, "ddim", 3, compile=c).sample_actions(obs, ids, torch.Generator().manual_seed(9))
+            for c in (False, True)
+        )
+        assert torch.allclose(compiled, eager, atol=1e-5)
