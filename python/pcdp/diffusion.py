@@ -2,7 +2,8 @@
 
 Schedulers are diffusers' ``DDPMScheduler`` / ``DDIMScheduler`` built by their constructors (never
 from a hub): 100 training steps, squared-cosine betas, samples clipped to [-1, 1]. Inference uses
-DDPM with 100 steps (the paper's evaluation) or DDIM with fewer steps.
+DDPM with 100 steps (the paper's evaluation) or DDIM with fewer steps, through
+:class:`ReverseProcess` (the schedulers' step arithmetic with its coefficients computed once).
 
 The network predicts the noise (``"epsilon"``, DARE's and the paper's choice) or the clean actions
 (``"sample"``, the ``cpu`` preset's): the loss is the MSE to that target either way. At high noise

@@ -113,6 +113,9 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "pcdpteam2-teamtour-tare": DiffusionMethod(
         "pcdpteam", "planner", "independent", "team_tour", k=16, extra="tare"
     ),
+    "pcdpteam3-teamtour-tare": DiffusionMethod(
+        "pcdpteam", "planner", "independent", "team_tour", k=24, extra="tare"
+    ),
     "daredagger-independent": DiffusionMethod("daredagger", "sample", "independent", "paper", k=1),
     "daredagger-rerank": DiffusionMethod("daredagger", "sample", "exhaustive", "paper"),
 }
