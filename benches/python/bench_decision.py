@@ -9,10 +9,8 @@ its tensors and the sampling of all 32 candidates (the selection, ~1 ms in Rust,
 included). Each sampler runs the same decisions in the same process, in rounds taken in turn:
 with the frame cache (:class:`pcdp.policy.FrameCache`, the previous frames' node states from the
 last decision) and without it, which is the baseline of the ratios; with ``--compile`` also with the compiled
-denoising step (``Policy(compile=True)``; compiled once before timing); with ``--before`` also
-the compiled policy as it was before :class:`pcdp.diffusion.ReverseProcess` and the compile
-options of :class:`pcdp.policy.Policy`: diffusers' ``scheduler.step`` and a plain
-``torch.compile`` (the same samples bit for bit). Reports the mean, median
+denoising step (``Policy(compile=True)``; compiled once before timing; ``--compiled-only``
+times that variant alone, for A/B runs of two checkouts under ``farm-bench``). Reports the mean, median
 and p95 per decision in ms and the mean node count per frame.
 """
 
@@ -28,24 +26,8 @@ import torch
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
 from pcdp.data import Batch
-from pcdp.diffusion import make_scheduler
 from pcdp.methods import model_path
 from pcdp.policy import FrameCache, Policy
-
-
-class DiffusersSteps:
-    """The reverse process through diffusers' ``scheduler.step``, the reference of
-    :class:`pcdp.diffusion.ReverseProcess` (see tests/python/test_policy.py)."""
-
-    def __init__(self, scheduler) -> None:
-        self.scheduler = scheduler
-
-    def sample(self, predict, shape, generator=None, device="cpu") -> torch.Tensor:
-        x = torch.randn(shape, generator=generator, device=device)
-        extra = {"eta": 0.0} if hasattr(self.scheduler, "final_alpha_cumprod") else {}  # DDIM
-        for t in self.scheduler.timesteps:
-            x = self.scheduler.step(predict(x, t.to(device)), t, x, generator=generator, **extra).prev_sample
-        return x
 
 
 def run(
@@ -78,7 +60,7 @@ def main() -> None:
     p.add_argument("--map-seed", type=int, default=0)
     p.add_argument("--samplers", nargs="+", default=["ddim:10", "ddpm:100"])
     p.add_argument("--compile", action="store_true", help="also time the compiled denoising step")
-    p.add_argument("--before", action="store_true", help="also time the compiled policy as it was before")
+    p.add_argument("--compiled-only", action="store_true", help="with --compile: skip the eager variants")
     p.add_argument("--rounds", type=int, default=3, help="rounds of every variant, taken in turn")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
@@ -89,19 +71,16 @@ def main() -> None:
     for spec in args.samplers:
         method, steps = spec.split(":")
         n = args.ddpm_decisions if method == "ddpm" else args.decisions
-        variants = [("eager", False, False), ("eager", True, False)]
+        variants = (
+            [] if args.compile and args.compiled_only else [("eager", False, False), ("eager", True, False)]
+        )
         if args.compile:
             variants.append(("compiled", True, True))
-        if args.compile and args.before:
-            variants.append(("compiled before", True, True))
         policies = {}
         for label, cache, compiled in variants:
             policies[label, cache] = policy = Policy(
                 network, method=method, steps=int(steps), compile=compiled
             )
-            if label == "compiled before":
-                policy.process = DiffusersSteps(make_scheduler(method, int(steps), network.config.prediction))
-                policy.denoise_step = torch.compile(network.denoiser.forward_cached, dynamic=False)
             if compiled:  # compile (or load from torch's cache) before timing
                 t0 = time.perf_counter()
                 run(policy, 1, args.size_m, args.map_seed, cache)
@@ -121,6 +100,8 @@ def main() -> None:
                 f"| {spec} {label} | {'on' if cache else 'off'} | {len(ms)} | {statistics.fmean(nodes):.0f} "
                 f"| {means[label, cache]:.1f} | {statistics.median(ms):.1f} | {p95:.1f} |"
             )
+        if ("eager", False) not in means:
+            continue
         base = means["eager", False]
         print(
             f"{spec}: against eager without the frame cache: "
