@@ -113,10 +113,8 @@ class ReverseProcess:
         current_beta = 1 - current_alpha
         c_orig = (alpha_prev**0.5 * current_beta) / beta_t
         c_sample = current_alpha**0.5 * beta_prev / beta_t
-        sigma = None
-        if t > 0:
-            beta_now = 1 - alpha_t / alpha_prev
-            sigma = torch.clamp((1 - alpha_prev) / (1 - alpha_t) * beta_now, min=1e-20) ** 0.5
+        # fixed_small variance, clamped as diffusers does before its square root
+        sigma = torch.clamp(beta_prev / beta_t * current_beta, min=1e-20) ** 0.5 if t > 0 else None
         return t, alpha_t**0.5, beta_t**0.5, c_orig, c_sample, sigma
 
     @torch.no_grad()
