@@ -209,3 +209,12 @@ def test_compiled_policies_of_two_networks_sample_what_their_eager_steps_sample(
             for c in (False, True)
         )
         assert torch.allclose(compiled, eager, atol=1e-5)
+
+
+def test_reverse_process_refuses_a_scheduler_it_does_not_reproduce():
+    from diffusers import DDPMScheduler
+
+    with pytest.raises(ValueError, match="fixed_small"):
+        ReverseProcess(DDPMScheduler(num_train_timesteps=10, variance_type="fixed_large"))
+    with pytest.raises(ValueError, match="clipped"):
+        ReverseProcess(DDPMScheduler(num_train_timesteps=10, thresholding=True))
