@@ -198,8 +198,8 @@ def test_reverse_process_is_bit_for_bit_diffusers_step(prediction, method, steps
 
 
 def test_compiled_policies_of_two_networks_sample_what_their_eager_steps_sample(tiny_config):
-    """``Policy(compile=True)`` builds here, and a second network of another width in the same
-    process gets its own compiled step (its module guards are kept) rather than the first's."""
+    """``Policy(compile=True)`` (``cpp_wrapper``, fewer guards) builds here, and networks of two
+    widths compiled in one process each sample what their eager step samples."""
     obs = synthetic_batch(2, num_nodes=25, seed=2).observation()
     ids = torch.arange(8).expand(2, -1)
     for config in (tiny_config, replace(tiny_config, model_dim=48, denoiser_ff=96)):
