@@ -76,11 +76,13 @@ def episode_from_spec(spec: dict[str, Any]):
 
 
 def run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
-    """One diffusion episode; returns (map index, method, metrics JSON)."""
+    """One diffusion episode; returns (map index, method, metrics JSON). The sampler's seed is the
+    episode's plus the spec's ``sampling_seed`` (``pcdp-eval --sampling-seed``; 0 if absent)."""
     map_index, name, spec = task
     episode = episode_from_spec(spec)
     method = DIFFUSION_METHODS[name]
-    metrics = run_diffusion_episode(_policy(method.model), method, episode, seed=spec["seed"])
+    seed = (spec["seed"] + spec.get("sampling_seed", 0)) % 2**64
+    metrics = run_diffusion_episode(_policy(method.model), method, episode, seed=seed)
     return map_index, name, json.dumps(metrics)
 
 
@@ -107,6 +109,10 @@ def settings_mismatch(path: Path, settings: dict[str, Any], rerun: Sequence[str]
     if saved.get("sampler") != settings["sampler"]:
         sampler = saved.get("sampler")
         return f"{path}: results were sampled with {sampler}, not {settings['sampler']}; use another --out"
+    # Folders written before --sampling-seed existed were sampled with 0.
+    if saved.get("sampling_seed", 0) != settings.get("sampling_seed", 0):
+        seed, now = saved.get("sampling_seed", 0), settings.get("sampling_seed", 0)
+        return f"{path}: results were sampled with --sampling-seed {seed}, not {now}; use another --out"
     saved_methods = saved.get("methods", {})
     for model, digest in settings["model_sha256"].items():
         old = saved.get("model_sha256", {}).get(model)

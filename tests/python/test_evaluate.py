@@ -117,3 +117,23 @@ def test_physics_evaluation_drives_every_row_and_adds_its_columns(tiny_models, t
     # The same folder without --physics is another evaluation.
     assert main(_argv(tiny_models, out, ["nearest"])) == 2
     assert "physics" in capsys.readouterr().err
+
+
+def test_sampling_seed_resamples_the_diffusion_rows_only_and_is_part_of_the_folder(
+    tiny_models, tmp_path, capsys
+):
+    from pcdp.cli.eval import main
+
+    methods = ["nearest", "dare-rerank"]
+    rows = {}
+    for seed in (0, 1):
+        out = tmp_path / f"s{seed}"
+        assert main(_argv(tiny_models, out, methods) + ["--sampling-seed", str(seed)]) == 0
+        with open(out / "results.csv") as f:
+            rows[seed] = {r["method"]: r for r in csv.DictReader(f)}
+    assert rows[0]["nearest"]["seed"] == rows[1]["nearest"]["seed"]  # same maps and starts
+    assert rows[0]["nearest"]["d_sum"] == rows[1]["nearest"]["d_sum"]
+    assert rows[0]["dare-rerank"]["d_sum"] != rows[1]["dare-rerank"]["d_sum"]
+    capsys.readouterr()
+    other = _argv(tiny_models, tmp_path / "s1", methods) + ["--sampling-seed", "2"]
+    assert main(other) == 2 and "--sampling-seed 1, not 2" in capsys.readouterr().err

@@ -58,6 +58,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--methods", default=",".join(DEFAULT_METHODS), help="comma-separated table rows")
     p.add_argument("--sampler", type=parse_sampler, default=("ddim", 10), help="ddim:N or ddpm:N")
+    p.add_argument(
+        "--sampling-seed",
+        type=int,
+        default=0,
+        help="added to each episode's seed for the diffusion samples only: the same maps, starts and "
+        "classical rows, other candidates (repeats a diffusion row to measure its sampling noise)",
+    )
     for model in MODELS:
         p.add_argument(
             f"--{model}-model", default=str(model_path(model)), help=f"checkpoint of the {model} model"
@@ -139,6 +146,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     settings = {
         "sampler": list(args.sampler),
+        "sampling_seed": args.sampling_seed,
         "models": {k: str(Path(v).resolve()) for k, v in models.items()},
         "model_sha256": {
             k: sha256(models[k]) for k in sorted({DIFFUSION_METHODS[m].model for m in external})
@@ -173,7 +181,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     (Path(args.out) / SETTINGS_JSON).write_text(json.dumps(settings, indent=2) + "\n")
     bar = tqdm(total=len(pending), disable=args.quiet, unit="episode", dynamic_ncols=True)
     classical = [(m, k, ev.spec(m)) for m, k in pending if k not in DIFFUSION_METHODS]
-    tasks = [(m, k, ev.spec(m)) for m, k in pending if k in DIFFUSION_METHODS]
+    tasks = [
+        (m, k, {**ev.spec(m), "sampling_seed": args.sampling_seed})
+        for m, k in pending
+        if k in DIFFUSION_METHODS
+    ]
     init = (models, args.sampler, args.threads, args.compile)
     if args.ray is not None:
         from ..cluster import ClusterError, connect, run_episodes
