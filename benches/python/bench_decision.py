@@ -10,7 +10,7 @@ included). Each sampler runs the same decisions in the same process, in rounds t
 with the frame cache (:class:`pcdp.policy.FrameCache`, the previous frames' node states from the
 last decision) and without it, which is the baseline of the ratios; with ``--compile`` also with the compiled
 denoising step (``Policy(compile=True)``; compiled once before timing; ``--compiled-only``
-times that variant alone, for A/B runs of two checkouts under ``farm-bench``). Reports the mean, median
+times that variant alone, for A/B runs of two checkouts taken in turn). Reports the mean, median
 and p95 per decision in ms and the mean node count per frame.
 """
 
