@@ -25,7 +25,7 @@ from pcdp.evaluate import episode_from_spec
 from pcdp.methods import DIFFUSION_METHODS, MODELS, run_diffusion_episode
 from pcdp.policy import Policy
 
-#: The gen140 table's team size and the paper's coordination radius (m).
+#: The gen140 table's team size, the paper's coordination radius (m) and DARE's cell side (m).
 AGENTS = 4
 RADIUS_M = 25.0
 CELL_M = 0.4
@@ -37,8 +37,9 @@ def main(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
     net, _ = load_checkpoint(f"{models}/{MODELS[method.model]}")
     names = list(net.config.planners) if method.proposer == "planner" else ["sample"]
     policy = Policy(net, method="ddim", steps=10, compile=True)
-    folder = tempfile.mkdtemp()
-    ev = _core.Evaluation(folder, [name], [name], generate=n_maps, size_m=140.0, agents=AGENTS, seed=0)
+    with tempfile.TemporaryDirectory() as folder:  # only the episodes' specs are wanted
+        ev = _core.Evaluation(folder, [name], [name], generate=n_maps, size_m=140.0, agents=AGENTS, seed=0)
+        specs = [ev.spec(m) for m in range(n_maps)]
     chosen, chosen_alone = Counter(), Counter()
     decisions = shortest = alone = 0
     d_max = []
@@ -57,8 +58,7 @@ def main(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
                 alone += 1
                 chosen_alone[style] += 1
 
-    for m in range(n_maps):
-        spec = ev.spec(m)
+    for m, spec in enumerate(specs):
         seed = (spec["seed"] + sampling_seed) % 2**64
         metrics = run_diffusion_episode(policy, method, episode_from_spec(spec), seed=seed, on_step=on_step)
         d_max.append(metrics["d_max"])
