@@ -21,14 +21,13 @@ import torch
 
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
-from pcdp.evaluate import episode_from_spec
+from pcdp.evaluate import episode_from_spec, sampler_seed
 from pcdp.methods import DIFFUSION_METHODS, MODELS, run_diffusion_episode
 from pcdp.policy import Policy
 
-#: The gen140 table's team size, the paper's coordination radius (m) and DARE's cell side (m).
+#: The gen140 table's team size and the paper's coordination radius (m).
 AGENTS = 4
 RADIUS_M = 25.0
-CELL_M = 0.4
 
 
 def main(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
@@ -39,7 +38,7 @@ def main(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
     policy = Policy(net, method="ddim", steps=10, compile=True)
     with tempfile.TemporaryDirectory() as folder:  # only the episodes' specs are wanted
         ev = _core.Evaluation(folder, [name], [name], generate=n_maps, size_m=140.0, agents=AGENTS, seed=0)
-        specs = [ev.spec(m) for m in range(n_maps)]
+        specs = [{**ev.spec(m), "sampling_seed": sampling_seed} for m in range(n_maps)]
     chosen, chosen_alone = Counter(), Counter()
     decisions = shortest = alone = 0
     d_max = []
@@ -47,7 +46,7 @@ def main(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
     def on_step(episode, cells, candidates, picks):
         nonlocal decisions, shortest, alone
         length = np.linalg.norm(candidates.astype(float), axis=-1).sum(-1)  # [A, K]
-        xy = np.array(cells, dtype=float) * CELL_M
+        xy = np.array(cells, dtype=float) * _core.CELL_SIZE_M
         gaps = np.linalg.norm(xy[:, None] - xy[None], axis=-1)
         for a, k in enumerate(picks):
             style = names[k % len(names)] if k < method.k else f"{method.extra} (extra)"
@@ -59,8 +58,8 @@ def main(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
                 chosen_alone[style] += 1
 
     for m, spec in enumerate(specs):
-        seed = (spec["seed"] + sampling_seed) % 2**64
-        metrics = run_diffusion_episode(policy, method, episode_from_spec(spec), seed=seed, on_step=on_step)
+        episode = episode_from_spec(spec)
+        metrics = run_diffusion_episode(policy, method, episode, seed=sampler_seed(spec), on_step=on_step)
         d_max.append(metrics["d_max"])
         print(f"map {m}: D_max {metrics['d_max']:.2f} m", flush=True)
     print(

@@ -75,14 +75,19 @@ def episode_from_spec(spec: dict[str, Any]):
     )
 
 
+def sampler_seed(spec: dict[str, Any]) -> int:
+    """The diffusion sampler's seed of an episode: its seed plus the spec's ``sampling_seed``
+    (``pcdp-eval --sampling-seed``; 0 if absent), modulo 2**64."""
+    return (spec["seed"] + spec.get("sampling_seed", 0)) % 2**64
+
+
 def run_task(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
-    """One diffusion episode; returns (map index, method, metrics JSON). The sampler's seed is the
-    episode's plus the spec's ``sampling_seed`` (``pcdp-eval --sampling-seed``; 0 if absent)."""
+    """One diffusion episode; returns (map index, method, metrics JSON), sampled with
+    :func:`sampler_seed`."""
     map_index, name, spec = task
     episode = episode_from_spec(spec)
     method = DIFFUSION_METHODS[name]
-    seed = (spec["seed"] + spec.get("sampling_seed", 0)) % 2**64
-    metrics = run_diffusion_episode(_policy(method.model), method, episode, seed=seed)
+    metrics = run_diffusion_episode(_policy(method.model), method, episode, seed=sampler_seed(spec))
     return map_index, name, json.dumps(metrics)
 
 
@@ -110,8 +115,8 @@ def settings_mismatch(path: Path, settings: dict[str, Any], rerun: Sequence[str]
         sampler = saved.get("sampler")
         return f"{path}: results were sampled with {sampler}, not {settings['sampler']}; use another --out"
     # Folders written before --sampling-seed existed were sampled with 0.
-    if saved.get("sampling_seed", 0) != settings.get("sampling_seed", 0):
-        seed, now = saved.get("sampling_seed", 0), settings.get("sampling_seed", 0)
+    seed, now = saved.get("sampling_seed", 0), settings.get("sampling_seed", 0)
+    if seed != now:
         return f"{path}: results were sampled with --sampling-seed {seed}, not {now}; use another --out"
     saved_methods = saved.get("methods", {})
     for model, digest in settings["model_sha256"].items():
