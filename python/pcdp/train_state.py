@@ -14,8 +14,10 @@ top level, and ``ranks`` (every rank's) when more than one rank trained.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +28,21 @@ from .config import ModelConfig
 
 #: The per-rank entries of a state.
 RANK_KEYS = ("stream_position", "generator", "torch_rng", "noise_generator")
+
+#: Run keys that states written before them lack; such a state resumes without their check.
+LATER_RUN_KEYS = ("files_fingerprint",)
+
+
+def files_fingerprint(files: Sequence[str | os.PathLike]) -> str:
+    """A hex SHA-256 over the demonstration files' names and byte sizes, in order.
+
+    A rebuilt folder whose files are cut or compressed differently changes it, so a resume
+    (whose stream position counts files and windows) cannot silently read other data."""
+    digest = hashlib.sha256()
+    for f in files:
+        path = Path(f)
+        digest.update(f"{path.name}\0{path.stat().st_size}\n".encode())
+    return digest.hexdigest()
 
 
 def state_path(out: str | os.PathLike) -> Path:
@@ -100,16 +117,22 @@ class TrainState:
         self, model_config: ModelConfig, run: dict[str, Any], path: str | os.PathLike
     ) -> None:
         """Errors (naming ``path`` and ``--fresh``) unless this state's model config and run
-        configuration equal the ones given."""
+        configuration equal the ones given (keys of :data:`LATER_RUN_KEYS` only where the state
+        has them)."""
         if self.model_config != model_config:
             diffs = ", ".join(
                 f"{k}: {a!r} vs {b!r}" for k, (a, b) in self.model_config.differences(model_config).items()
             )
             raise ValueError(f"{path}: cannot resume, model config differs ({diffs}); use --fresh")
-        keys = sorted({*self.run, *run})
+        keys = sorted({*self.run, *run} - {k for k in LATER_RUN_KEYS if k not in self.run})
         diffs = {k: (self.run.get(k), run.get(k)) for k in keys if self.run.get(k) != run.get(k)}
         if diffs:
-            text = ", ".join(f"{k}: {a!r} vs {b!r}" for k, (a, b) in diffs.items())
+            text = ", ".join(
+                f"{k}: the demonstration files' names or sizes changed since this state"
+                if k == "files_fingerprint"
+                else f"{k}: {a!r} vs {b!r}"
+                for k, (a, b) in diffs.items()
+            )
             raise ValueError(f"{path}: cannot resume, the run differs ({text}); use --fresh")
 
 

@@ -162,6 +162,32 @@ def test_cli_streams_windows_from_the_reader_and_resumes(tmp_path, capsys):
     assert "the run differs" in err and "batch_size" in err and "--fresh" in err
 
 
+def test_cli_refuses_to_resume_on_rebuilt_demonstration_files(tmp_path, capsys):
+    core = pytest.importorskip("pcdp._core")
+    import pcdp.cli.train as tr
+    from pcdp.train_state import TrainState, state_path
+
+    demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=4)
+    out = tmp_path / "dare.safetensors"
+    argv = ["--demos", str(demos), "--preset", "cpu", "--planners", "ground_truth", "--out", str(out)]
+    argv += ["--batch-size", "4", "--holdout-every", "3", "--chunk-files", "1", "--chunk-batches", "2"]
+    assert tr.main(argv + ["--steps", "2"]) == 0
+    # A state written before the fingerprint existed still resumes (and then records it).
+    state = TrainState.load(state_path(out))
+    del state.run["files_fingerprint"]
+    state.save(state_path(out))
+    assert tr.main(argv + ["--steps", "3"]) == 0
+    assert "files_fingerprint" in TrainState.load(state_path(out)).run
+    # The same folder rebuilt with other files (same count): the resume is refused, the state kept.
+    victim = sorted(demos.glob("*.mcap"))[0]
+    victim.write_bytes(victim.read_bytes() + b"\0")
+    capsys.readouterr()
+    assert tr.main(argv + ["--steps", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "names or sizes changed" in err and "--fresh" in err and str(state_path(out)) in err
+    assert TrainState.load(state_path(out)).step == 3
+
+
 def test_streaming_source_visits_every_file_and_resumes_at_its_position(tmp_path):
     core = pytest.importorskip("pcdp._core")
     from pcdp.stream import StreamingSource

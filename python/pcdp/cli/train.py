@@ -26,7 +26,7 @@ from ..pipes import quiet_broken_pipe
 from ..sources import DatasetSource
 from ..stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
 from ..train import train
-from ..train_state import read_state, state_path
+from ..train_state import files_fingerprint, read_state, state_path
 from . import command_parser
 
 
@@ -144,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
     run = {
         "demos": str(Path(args.demos).resolve()),
         "files": len(files),
+        "files_fingerprint": files_fingerprint(files),
         "planners": args.planners,
         "episodes": args.episodes,
         "holdout_every": args.holdout_every,
