@@ -73,6 +73,32 @@ def test_a_planner_plan_is_its_moves_on_a_copy_and_the_extra_candidate(tiny_conf
     assert seen and all(cand.shape == (2, 4, 7, 2) for cand in seen)
 
 
+def test_each_kept_planner_keeps_its_state_and_solo_plans_each_agent_alone():
+    from pcdp.methods import planner_plan
+
+    # Asking another planner in between does not reset TARE: its moves follow its own row's.
+    own = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=8)
+    mixed = own.copy()
+    while not own.finished:
+        mixed.planner_moves("nearest")
+        moves = mixed.planner_moves("tare")
+        expected = own.planner_moves("tare")
+        assert np.array_equal(moves, expected), own.steps
+        mixed.step_actions(moves)
+        own.step_actions(expected)
+    # One agent: planned alone is the planner's own move; a solo plan rolls out solo moves.
+    one = core.Episode(core.Map.generate(45.0, 1), agents=1, seed=0, max_steps=8)
+    for name in ("nearest", "ground_truth"):
+        assert np.array_equal(one.planner_moves(name, solo=True), one.planner_moves(name)), name
+    two = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=8)
+    plan = planner_plan(two, "nearest", 3, solo=True)
+    for t in range(3):
+        assert np.array_equal(two.planner_moves("nearest", solo=True), plan[:, t]), t
+        two.step_actions(plan[:, t])
+    with pytest.raises(ValueError, match='unknown planner "nope"'):
+        two.planner_moves("nope", solo=True)
+
+
 def test_each_planner_id_conditions_the_candidate_of_its_index(tiny_config):
     import torch
 

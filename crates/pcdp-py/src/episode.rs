@@ -2,6 +2,8 @@
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
+use std::collections::BTreeMap;
+
 use pcdp_graph::Observation;
 use pcdp_rerank::Selector;
 use pcdp_sim::frames::{Frame, FrameHistory, PaddedBatch};
@@ -22,7 +24,10 @@ use pythonize::pythonize;
 pub struct PyEpisode {
     pub(crate) ep: Episode,
     seed: u64,
-    planner: Option<Box<dyn Planner>>,
+    /// The kept classical planners by name (each keeps its state across calls).
+    planners: BTreeMap<String, Box<dyn Planner>>,
+    /// The kept solo planners by name: one instance per agent (`planner_moves(solo=True)`).
+    solo_planners: BTreeMap<String, Vec<Box<dyn Planner>>>,
     /// The frames of the last `observe` call.
     history: FrameHistory,
 }
@@ -73,7 +78,8 @@ impl PyEpisode {
         Ok(Self {
             ep,
             seed,
-            planner: None,
+            planners: BTreeMap::new(),
+            solo_planners: BTreeMap::new(),
             history: FrameHistory::new(),
         })
     }
@@ -107,8 +113,7 @@ impl PyEpisode {
     /// Executes one step with the classical planner `name` (kept across calls).
     fn step_planner(&mut self, py: Python<'_>, name: &str) -> PyResult<()> {
         self.ensure_running()?;
-        self.ensure_planner(name)?;
-        let planner = self.planner.as_mut().expect("planner set");
+        let planner = kept_planner(&mut self.planners, name, self.seed)?;
         let ep = &mut self.ep;
         py.detach(|| ep.step(planner.as_mut()));
         Ok(())
@@ -116,8 +121,7 @@ impl PyEpisode {
 
     /// Runs the episode to its end with the classical planner `name`; returns the metrics.
     fn run_planner<'py>(&mut self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
-        self.ensure_planner(name)?;
-        let planner = self.planner.as_mut().expect("planner set");
+        let planner = kept_planner(&mut self.planners, name, self.seed)?;
         let ep = &mut self.ep;
         py.detach(|| {
             while !ep.finished() {
@@ -128,17 +132,26 @@ impl PyEpisode {
     }
 
     /// The lattice offset (di, dj) of every agent's next hop under the classical planner `name`
-    /// (kept across calls), as int64 [A, 2], without moving: `step_actions` of the result is
-    /// `step_planner(name)`. (0, 0) means stay.
+    /// (kept across calls, each name its own), as int64 [A, 2], without moving: `step_actions`
+    /// of the result is `step_planner(name)`. (0, 0) means stay. With `solo`, each agent is
+    /// planned as if it explored alone on the shared belief (one kept planner per agent and name,
+    /// agent `a` seeded with the episode's seed + `a`): a single-agent demonstrator's move.
+    #[pyo3(signature = (name, solo = false))]
     fn planner_moves<'py>(
         &mut self,
         py: Python<'py>,
         name: &str,
+        solo: bool,
     ) -> PyResult<Bound<'py, PyArray2<i64>>> {
-        self.ensure_planner(name)?;
-        let planner = self.planner.as_mut().expect("planner set");
         let ep = &mut self.ep;
-        let wanted = py.detach(|| ep.plan(planner.as_mut()));
+        let wanted = if solo {
+            let planners =
+                solo_planners(&mut self.solo_planners, name, self.seed, ep.agents.len())?;
+            py.detach(|| ep.plan_solo(planners))
+        } else {
+            let planner = kept_planner(&mut self.planners, name, self.seed)?;
+            py.detach(|| ep.plan(planner.as_mut()))
+        };
         let lattice = self.ep.world.graph.lattice();
         let mut out = Array2::<i64>::zeros((wanted.len(), 2));
         for (a, (&at, &to)) in self.ep.agents.iter().zip(&wanted).enumerate() {
@@ -227,13 +240,14 @@ impl PyEpisode {
         self.ep.add_plan_time(seconds);
     }
 
-    /// An independent copy of the episode, with the state of its kept classical planner (so a
-    /// roll-out on the copy continues that planner's plan, e.g. TARE's tour and warm start).
+    /// An independent copy of the episode, with the state of its kept classical planners (so a
+    /// roll-out on the copy continues each planner's plan, e.g. TARE's tour and warm start).
     fn copy(&self) -> Self {
         Self {
             ep: self.ep.clone(),
             seed: self.seed,
-            planner: self.planner.clone(),
+            planners: self.planners.clone(),
+            solo_planners: self.solo_planners.clone(),
             history: FrameHistory::new(),
         }
     }
@@ -320,7 +334,8 @@ impl PyEpisode {
         Self {
             ep,
             seed,
-            planner: None,
+            planners: BTreeMap::new(),
+            solo_planners: BTreeMap::new(),
             history: FrameHistory::new(),
         }
     }
@@ -333,19 +348,44 @@ impl PyEpisode {
         }
         Ok(())
     }
+}
 
-    fn ensure_planner(&mut self, name: &str) -> PyResult<()> {
-        if self.planner.as_ref().is_none_or(|p| p.name() != name) {
-            let p = planner_by_name(name, self.seed).ok_or_else(|| {
-                EpisodeError::new_err(format!(
-                    "unknown planner {name:?}; known: {}",
-                    pcdp_sim::planners::PLANNER_NAMES.join(", ")
-                ))
-            })?;
-            self.planner = Some(p);
-        }
-        Ok(())
+/// The planner `name` seeded with `seed`, or an error listing the known names.
+fn new_planner(name: &str, seed: u64) -> PyResult<Box<dyn Planner>> {
+    planner_by_name(name, seed).ok_or_else(|| {
+        EpisodeError::new_err(format!(
+            "unknown planner {name:?}; known: {}",
+            pcdp_sim::planners::PLANNER_NAMES.join(", ")
+        ))
+    })
+}
+
+/// The kept planner `name` (made on first use, seeded with `seed`).
+fn kept_planner<'a>(
+    kept: &'a mut BTreeMap<String, Box<dyn Planner>>,
+    name: &str,
+    seed: u64,
+) -> PyResult<&'a mut Box<dyn Planner>> {
+    if !kept.contains_key(name) {
+        kept.insert(name.to_string(), new_planner(name, seed)?);
     }
+    Ok(kept.get_mut(name).expect("just inserted"))
+}
+
+/// The kept solo planners `name`, one per agent (agent `a` seeded with `seed + a`).
+fn solo_planners<'a>(
+    kept: &'a mut BTreeMap<String, Vec<Box<dyn Planner>>>,
+    name: &str,
+    seed: u64,
+    agents: usize,
+) -> PyResult<&'a mut [Box<dyn Planner>]> {
+    if !kept.contains_key(name) {
+        let planners = (0..agents as u64)
+            .map(|a| new_planner(name, seed.wrapping_add(a)))
+            .collect::<PyResult<Vec<_>>>()?;
+        kept.insert(name.to_string(), planners);
+    }
+    Ok(kept.get_mut(name).expect("just inserted"))
 }
 
 /// Actions int64 `[agents, 2]` as offsets, checked on the int64 values before narrowing: one

@@ -202,3 +202,54 @@ fn directional_planners_sweep_their_way() {
         assert!(progress > 0, "{name}: mean progress {} cells", progress / 8);
     }
 }
+
+#[test]
+fn solo_planning_of_one_agent_is_the_planners_own_move() {
+    // Stateful planners (tare, ground_truth) included: each solo instance keeps its own state.
+    for &name in &["nearest", "info_gain", "tare", "ground_truth"] {
+        let config = EpisodeConfig {
+            agents: 1,
+            seed: 4,
+            max_steps: Some(40),
+            ..EpisodeConfig::default()
+        };
+        let mut team = Episode::new(small_map(4), &config).unwrap();
+        let mut solo = team.clone();
+        let (mut p, mut solo_p) = (planner(name, 4), vec![planner(name, 4)]);
+        while !team.finished() {
+            let wanted = team.plan(p.as_mut());
+            assert_eq!(
+                solo.plan_solo(&mut solo_p),
+                wanted,
+                "{name} at step {}",
+                team.steps()
+            );
+            team.execute(&wanted);
+            solo.execute(&wanted);
+        }
+    }
+}
+
+#[test]
+fn solo_planning_ignores_the_other_agents_claims() {
+    // In the team form of nearest, agent 0 chooses first (no claims yet), later agents skip
+    // targets it claimed; planned alone, no agent skips anything.
+    let config = EpisodeConfig {
+        agents: 3,
+        seed: 1,
+        max_steps: Some(60),
+        ..EpisodeConfig::default()
+    };
+    let mut ep = Episode::new(small_map(1), &config).unwrap();
+    let mut team = planner("nearest", 1);
+    let mut solo: Vec<_> = (0..3).map(|_| planner("nearest", 1)).collect();
+    let mut differ = 0;
+    while !ep.finished() {
+        let wanted = ep.plan(team.as_mut());
+        let alone = ep.plan_solo(&mut solo);
+        assert_eq!(alone[0], wanted[0], "agent 0 at step {}", ep.steps());
+        differ += usize::from(alone != wanted);
+        ep.execute(&wanted);
+    }
+    assert!(differ > 0, "solo and team planning never differed");
+}
