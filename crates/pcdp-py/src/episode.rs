@@ -1,9 +1,9 @@
 //! `pcdp._core.Episode`: a multi-agent episode driven from Python.
 
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use std::collections::BTreeMap;
 
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use pcdp_graph::Observation;
 use pcdp_rerank::Selector;
 use pcdp_sim::frames::{Frame, FrameHistory, PaddedBatch};
