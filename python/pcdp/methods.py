@@ -171,7 +171,7 @@ def planner_plan(episode: Any, planner: str, steps: int, solo: bool = False) -> 
         return plan
     plan[:, 0] = episode.planner_moves(planner, solo)
     t = time.perf_counter()
-    sim = episode.copy()
+    sim = episode.copy(planners=[planner])  # only this planner's state travels
     sim.step_actions(plan[:, 0])
     for k in range(1, steps):
         if sim.finished:

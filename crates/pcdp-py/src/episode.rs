@@ -241,13 +241,21 @@ impl PyEpisode {
     }
 
     /// An independent copy of the episode, with the state of its kept classical planners (so a
-    /// roll-out on the copy continues each planner's plan, e.g. TARE's tour and warm start).
-    fn copy(&self) -> Self {
+    /// roll-out on the copy continues each planner's plan, e.g. TARE's tour and warm start);
+    /// with `planners`, only the kept planners of those names travel (a planner's state can be
+    /// large: the expert's all-pairs table), the others start afresh on the copy.
+    #[pyo3(signature = (planners = None))]
+    fn copy(&self, planners: Option<Vec<String>>) -> Self {
+        let wanted = |name: &String| planners.as_ref().is_none_or(|p| p.contains(name));
         Self {
             ep: self.ep.clone(),
             seed: self.seed,
-            planners: self.planners.clone(),
-            solo_planners: self.solo_planners.clone(),
+            planners: (self.planners.iter().filter(|(n, _)| wanted(n)))
+                .map(|(n, p)| (n.clone(), p.clone()))
+                .collect(),
+            solo_planners: (self.solo_planners.iter().filter(|(n, _)| wanted(n)))
+                .map(|(n, p)| (n.clone(), p.clone()))
+                .collect(),
             history: FrameHistory::new(),
         }
     }
