@@ -1,9 +1,10 @@
 """PCDP's and DARE's selection with perfect imitation: the demonstrators' own plans as candidates.
 
     .venv/bin/python benches/python/demonstrator_candidates.py MAPS [--first F] [--selector S]
-        [--score paper|frontier_gain] [--classes all|ground_truth] [--solo]
+        [--score paper|frontier_gain] [--classes all|ground_truth] [--samples K] [--solo]
     # e.g. 100 --solo                       PCDP's paper row, perfect imitation
     #      100 --solo --classes ground_truth DARE's rows, perfect imitation
+    #      100 --solo --classes ground_truth --samples 8   ... of the expert's random restarts
 
 A trained PCDP model can at best propose, for each planner id, what that planner would do; a
 trained DARE model at best the expert's move. This runs the paper's configuration with that best
@@ -12,14 +13,17 @@ themselves (``pcdp.methods.planner_plan``: each planner rolled out on a copy of 
 every planner keeping its state from decision to decision), selected with the paper's score
 (overlap + 0.02 x travel) in 25 m groups by the exhaustive reranking, as ``pcdp-rerank`` (or
 ``--selector independent``; ``--score frontier_gain``, as ``pcdp-gain``). ``--classes
-ground_truth`` offers the expert's plan alone: DARE's rows with a perfect model (all eight of
-its samples would be that plan). With ``--solo`` each agent's candidates are the plans the
-planners make for it alone on the shared belief, as the single-agent demonstrations the models
-imitate; without it, the planners' team forms (claimed targets, the min-max route of TARE and the
-expert), which no single-agent model is shown. Privileged wherever the expert's plan is a
-candidate. The episodes are ``runs/gen140``'s (maps F..F+MAPS-1, the same starts and seeds), so
-the rows compare map for map with its table; one line per map, then the mean and which class's
-candidate the selector took. No model is loaded.
+ground_truth`` offers the expert's plan alone: DARE's rows with a perfect model of a
+deterministic expert (all eight of its samples would be that plan); ``--samples K`` offers K
+plans of each class from K differently seeded instances (the expert is random through its
+restarts, so K = 8 is DARE's reranking with a perfect model of that randomness). With
+``--solo`` each agent's candidates are the plans the planners make for it alone on the shared
+belief, as the single-agent demonstrations the models imitate; without it, the planners' team
+forms (claimed targets, the min-max route of TARE and the expert), which no single-agent model
+is shown. Privileged wherever the expert's plan is a candidate. The episodes are
+``runs/gen140``'s (maps F..F+MAPS-1, the same starts and seeds), so the rows compare map for map
+with its table; one line per map, then the mean and which class's candidate the selector took.
+No model is loaded.
 """
 
 import argparse
@@ -37,11 +41,14 @@ AGENTS = 4
 RADIUS_M = 25.0
 
 
-def run_episode(episode, args: argparse.Namespace, names: list[str], chosen: Counter, alone: Counter) -> dict:
-    """One episode with the demonstrators' plans as candidates; counts the chosen classes."""
+def run_episode(
+    episode, args: argparse.Namespace, names: list[str], seeds: list, chosen: Counter, alone: Counter
+) -> dict:
+    """One episode with the demonstrators' plans as candidates (each class once per seed, class
+    major); counts the chosen classes."""
     steps = _core.PRED_HORIZON - 1
     while not episode.finished:
-        plans = [planner_plan(episode, name, steps, solo=args.solo) for name in names]  # [A, steps, 2]
+        plans = [planner_plan(episode, n, steps, solo=args.solo, seed=s) for n in names for s in seeds]
         candidates = np.stack(plans, axis=1)  # [A, K, steps, 2]
         xy = np.array(episode.agent_cells, dtype=float) * _core.CELL_SIZE_M
         picks = episode.step_candidates(
@@ -49,9 +56,9 @@ def run_episode(episode, args: argparse.Namespace, names: list[str], chosen: Cou
         )
         gaps = np.linalg.norm(xy[:, None] - xy[None], axis=-1)
         for a, k in enumerate(picks):
-            chosen[names[k]] += 1
+            chosen[names[k // len(seeds)]] += 1
             if (gaps[a] <= RADIUS_M).sum() == 1:
-                alone[names[k]] += 1
+                alone[names[k // len(seeds)]] += 1
     return episode.metrics()
 
 
@@ -62,6 +69,7 @@ def main() -> None:
     parser.add_argument("--selector", default="exhaustive", choices=["exhaustive", "independent"])
     parser.add_argument("--score", default="paper", choices=["paper", "frontier_gain"])
     parser.add_argument("--classes", default="all", choices=["all", "ground_truth"])
+    parser.add_argument("--samples", type=int, default=1, help="plans per class (seeded instances)")
     parser.add_argument("--solo", action="store_true")
     args = parser.parse_args()
     names = list(_core.DEMONSTRATOR_CLASSES) if args.classes == "all" else ["ground_truth"]
@@ -72,7 +80,9 @@ def main() -> None:
     chosen, alone = Counter(), Counter()
     rows = []
     for m, spec in zip(range(args.first, last), specs, strict=True):
-        metrics = run_episode(episode_from_spec(spec), args, names, chosen, alone)
+        # Sample 0 is the episode's own planner seed; the others are further draws.
+        seeds = [None] + [(spec["seed"] + 7919 * k) % 2**64 for k in range(1, args.samples)]
+        metrics = run_episode(episode_from_spec(spec), args, names, seeds, chosen, alone)
         rows.append(metrics)
         print(
             f"map {m}: D_max {metrics['d_max']:.2f} m, success {metrics['success']}, "
@@ -83,8 +93,8 @@ def main() -> None:
     done = sum(bool(r["success"]) for r in rows)
     form = "solo" if args.solo else "team"
     print(
-        f"{args.classes} demonstrators ({form}), {args.selector}, {args.score} score: maps {args.first}-"
-        f"{last - 1}, {done}/{args.maps} finished, mean D_max {d_max.mean():.1f} m"
+        f"{args.classes} demonstrators x{args.samples} ({form}), {args.selector}, {args.score} score: "
+        f"maps {args.first}-{last - 1}, {done}/{args.maps} finished, mean D_max {d_max.mean():.1f} m"
     )
     decisions, lone = sum(chosen.values()), sum(alone.values())
     print(f"agent decisions {decisions}, alone {lone / decisions:.3f}")

@@ -156,7 +156,9 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
     raise ValueError(f"unknown proposer {method.proposer!r}")
 
 
-def planner_plan(episode: Any, planner: str, steps: int, solo: bool = False) -> np.ndarray:
+def planner_plan(
+    episode: Any, planner: str, steps: int, solo: bool = False, seed: int | None = None
+) -> np.ndarray:
     """The offsets ``[A, steps, 2]`` that classical ``planner`` would move every agent by in the
     next ``steps`` decisions; stays once the episode would be finished.
 
@@ -165,18 +167,19 @@ def planner_plan(episode: Any, planner: str, steps: int, solo: bool = False) -> 
     counts as the episode's planning time); the rest is rolled out on a copy of the episode,
     which senses as it goes and carries that planner's state, and its time is added too. With
     ``solo`` every agent is planned as if it explored alone (``Episode.planner_moves(solo=True)``:
-    a single-agent demonstrator on the shared belief) and the roll-out moves every agent so."""
+    a single-agent demonstrator on the shared belief) and the roll-out moves every agent so;
+    ``seed`` picks a planner instance of its own (default: the episode's seed)."""
     plan = np.zeros((len(episode.agent_cells), steps, 2), dtype=np.int64)
     if episode.finished or steps == 0:
         return plan
-    plan[:, 0] = episode.planner_moves(planner, solo)
+    plan[:, 0] = episode.planner_moves(planner, solo, seed)
     t = time.perf_counter()
     sim = episode.copy(planners=[planner])  # only this planner's state travels
     sim.step_actions(plan[:, 0])
     for k in range(1, steps):
         if sim.finished:
             break
-        plan[:, k] = sim.planner_moves(planner, solo)
+        plan[:, k] = sim.planner_moves(planner, solo, seed)
         sim.step_actions(plan[:, k])
     episode.add_plan_time(time.perf_counter() - t)
     return plan

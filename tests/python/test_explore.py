@@ -76,12 +76,14 @@ def test_a_planner_plan_is_its_moves_on_a_copy_and_the_extra_candidate(tiny_conf
 def test_each_kept_planner_keeps_its_state_and_solo_plans_each_agent_alone():
     from pcdp.methods import planner_plan
 
-    # Asking another planner in between does not reset TARE: its moves follow its own row's.
+    # Asking another planner, or TARE of another seed, in between does not reset TARE: its
+    # moves follow its own row's; the episode's seed is the default instance.
     own = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0, max_steps=8)
     mixed = own.copy()
     while not own.finished:
         mixed.planner_moves("nearest")
-        moves = mixed.planner_moves("tare")
+        mixed.planner_moves("tare", seed=99)
+        moves = mixed.planner_moves("tare", seed=0 if own.steps % 2 else None)
         expected = own.planner_moves("tare")
         assert np.array_equal(moves, expected), own.steps
         mixed.step_actions(moves)

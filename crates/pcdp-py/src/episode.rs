@@ -24,13 +24,16 @@ use pythonize::pythonize;
 pub struct PyEpisode {
     pub(crate) ep: Episode,
     seed: u64,
-    /// The kept classical planners by name (each keeps its state across calls).
-    planners: BTreeMap<String, Box<dyn Planner>>,
-    /// The kept solo planners by name: one instance per agent (`planner_moves(solo=True)`).
-    solo_planners: BTreeMap<String, Vec<Box<dyn Planner>>>,
+    /// The kept classical planners by name and seed (each keeps its state across calls).
+    planners: Kept<Box<dyn Planner>>,
+    /// The kept solo planners by name and seed: one instance per agent (`planner_moves(solo=True)`).
+    solo_planners: Kept<Vec<Box<dyn Planner>>>,
     /// The frames of the last `observe` call.
     history: FrameHistory,
 }
+
+/// Kept planners by (name, seed).
+type Kept<T> = BTreeMap<(String, u64), T>;
 
 /// The selector `name` ([`Selector::NAMES`]); `anytime` restarts from the episode's seed.
 fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
@@ -78,8 +81,8 @@ impl PyEpisode {
         Ok(Self {
             ep,
             seed,
-            planners: BTreeMap::new(),
-            solo_planners: BTreeMap::new(),
+            planners: Kept::new(),
+            solo_planners: Kept::new(),
             history: FrameHistory::new(),
         })
     }
@@ -132,24 +135,27 @@ impl PyEpisode {
     }
 
     /// The lattice offset (di, dj) of every agent's next hop under the classical planner `name`
-    /// (kept across calls, each name its own), as int64 [A, 2], without moving: `step_actions`
-    /// of the result is `step_planner(name)`. (0, 0) means stay. With `solo`, each agent is
-    /// planned as if it explored alone on the shared belief (one kept planner per agent and name,
-    /// agent `a` seeded with the episode's seed + `a`): a single-agent demonstrator's move.
-    #[pyo3(signature = (name, solo = false))]
+    /// (kept across calls, each name and seed its own), as int64 [A, 2], without moving:
+    /// `step_actions` of the result is `step_planner(name)`. (0, 0) means stay. `seed` (default:
+    /// the episode's) seeds a planner of its own, e.g. another draw of the expert's random
+    /// restarts. With `solo`, each agent is planned as if it explored alone on the shared belief
+    /// (one kept planner per agent, agent `a` seeded with the seed + `a`): a single-agent
+    /// demonstrator's move.
+    #[pyo3(signature = (name, solo = false, seed = None))]
     fn planner_moves<'py>(
         &mut self,
         py: Python<'py>,
         name: &str,
         solo: bool,
+        seed: Option<u64>,
     ) -> PyResult<Bound<'py, PyArray2<i64>>> {
         let ep = &mut self.ep;
+        let seed = seed.unwrap_or(self.seed);
         let wanted = if solo {
-            let planners =
-                solo_planners(&mut self.solo_planners, name, self.seed, ep.agents.len())?;
+            let planners = solo_planners(&mut self.solo_planners, name, seed, ep.agents.len())?;
             py.detach(|| ep.plan_solo(planners))
         } else {
-            let planner = kept_planner(&mut self.planners, name, self.seed)?;
+            let planner = kept_planner(&mut self.planners, name, seed)?;
             py.detach(|| ep.plan(planner.as_mut()))
         };
         let lattice = self.ep.world.graph.lattice();
@@ -246,7 +252,7 @@ impl PyEpisode {
     /// large: the expert's all-pairs table), the others start afresh on the copy.
     #[pyo3(signature = (planners = None))]
     fn copy(&self, planners: Option<Vec<String>>) -> Self {
-        let wanted = |name: &String| planners.as_ref().is_none_or(|p| p.contains(name));
+        let wanted = |(name, _): &(String, u64)| planners.as_ref().is_none_or(|p| p.contains(name));
         Self {
             ep: self.ep.clone(),
             seed: self.seed,
@@ -342,8 +348,8 @@ impl PyEpisode {
         Self {
             ep,
             seed,
-            planners: BTreeMap::new(),
-            solo_planners: BTreeMap::new(),
+            planners: Kept::new(),
+            solo_planners: Kept::new(),
             history: FrameHistory::new(),
         }
     }
@@ -368,32 +374,34 @@ fn new_planner(name: &str, seed: u64) -> PyResult<Box<dyn Planner>> {
     })
 }
 
-/// The kept planner `name` (made on first use, seeded with `seed`).
+/// The kept planner `name` of `seed` (made on first use).
 fn kept_planner<'a>(
-    kept: &'a mut BTreeMap<String, Box<dyn Planner>>,
+    kept: &'a mut Kept<Box<dyn Planner>>,
     name: &str,
     seed: u64,
 ) -> PyResult<&'a mut Box<dyn Planner>> {
-    if !kept.contains_key(name) {
-        kept.insert(name.to_string(), new_planner(name, seed)?);
+    let key = (name.to_string(), seed);
+    if !kept.contains_key(&key) {
+        kept.insert(key.clone(), new_planner(name, seed)?);
     }
-    Ok(kept.get_mut(name).expect("just inserted"))
+    Ok(kept.get_mut(&key).expect("just inserted"))
 }
 
-/// The kept solo planners `name`, one per agent (agent `a` seeded with `seed + a`).
+/// The kept solo planners `name` of `seed`, one per agent (agent `a` seeded with `seed + a`).
 fn solo_planners<'a>(
-    kept: &'a mut BTreeMap<String, Vec<Box<dyn Planner>>>,
+    kept: &'a mut Kept<Vec<Box<dyn Planner>>>,
     name: &str,
     seed: u64,
     agents: usize,
 ) -> PyResult<&'a mut [Box<dyn Planner>]> {
-    if !kept.contains_key(name) {
+    let key = (name.to_string(), seed);
+    if !kept.contains_key(&key) {
         let planners = (0..agents as u64)
             .map(|a| new_planner(name, seed.wrapping_add(a)))
             .collect::<PyResult<Vec<_>>>()?;
-        kept.insert(name.to_string(), planners);
+        kept.insert(key.clone(), planners);
     }
-    Ok(kept.get_mut(name).expect("just inserted"))
+    Ok(kept.get_mut(&key).expect("just inserted"))
 }
 
 /// Actions int64 `[agents, 2]` as offsets, checked on the int64 values before narrowing: one
