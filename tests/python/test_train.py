@@ -141,14 +141,19 @@ def _native_demos(core, path, planners="nearest,directional_+x", episodes=3):
     return path
 
 
+def _dare_argv(demos, out):
+    """A small streamed ground-truth run of ``demos`` into ``out`` (no ``--steps``)."""
+    argv = ["--demos", str(demos), "--preset", "cpu", "--planners", "ground_truth", "--out", str(out)]
+    return argv + ["--batch-size", "4", "--holdout-every", "3", "--chunk-files", "1", "--chunk-batches", "2"]
+
+
 def test_cli_streams_windows_from_the_reader_and_resumes(tmp_path, capsys):
     core = pytest.importorskip("pcdp._core")
     import pcdp.cli.train as tr
 
     demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=6)
     out = tmp_path / "dare.safetensors"
-    argv = ["--demos", str(demos), "--preset", "cpu", "--planners", "ground_truth", "--out", str(out)]
-    argv += ["--batch-size", "4", "--holdout-every", "3", "--chunk-files", "1", "--chunk-batches", "2"]
+    argv = _dare_argv(demos, out)
     assert tr.main(argv + ["--steps", "2"]) == 0
     net, extra = load_checkpoint(out)
     assert not net.config.condition_on_planner
@@ -169,8 +174,7 @@ def test_cli_refuses_to_resume_on_rebuilt_demonstration_files(tmp_path, capsys):
 
     demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=4)
     out = tmp_path / "dare.safetensors"
-    argv = ["--demos", str(demos), "--preset", "cpu", "--planners", "ground_truth", "--out", str(out)]
-    argv += ["--batch-size", "4", "--holdout-every", "3", "--chunk-files", "1", "--chunk-batches", "2"]
+    argv = _dare_argv(demos, out)
     assert tr.main(argv + ["--steps", "2"]) == 0
     # A state written before the fingerprint existed still resumes (and then records it).
     state = TrainState.load(state_path(out))
