@@ -1,7 +1,7 @@
 """PCDP's and DARE's selection with perfect imitation: the demonstrators' own plans as candidates.
 
     .venv/bin/python benches/python/demonstrator_candidates.py MAPS [--first F] [--selector S]
-        [--score paper|frontier_gain] [--classes all|ground_truth] [--samples K] [--solo]
+        [--score paper|frontier_gain] [--classes all|ground_truth] [--samples K] [--solo] [--blind]
     # e.g. 100 --solo                       PCDP's paper row, perfect imitation
     #      100 --solo --classes ground_truth DARE's rows, perfect imitation
     #      100 --solo --classes ground_truth --samples 8   ... of the expert's random restarts
@@ -20,7 +20,10 @@ restarts, so K = 8 is DARE's reranking with a perfect model of that randomness).
 ``--solo`` each agent's candidates are the plans the planners make for it alone on the shared
 belief, as the single-agent demonstrations the models imitate; without it, the planners' team
 forms (claimed targets, the min-max route of TARE and the expert), which no single-agent model
-is shown. Privileged wherever the expert's plan is a candidate. The episodes are
+is shown. A plan's later moves come from a roll-out that senses the true map as it goes, which
+no observation holds; with ``--blind`` the roll-out does not sense (``planner_plan(...,
+sensing=False)``), so every move is planned on the belief the model would see. Privileged
+wherever the expert's plan is a candidate. The episodes are
 ``runs/gen140``'s (maps F..F+MAPS-1, the same starts and seeds), so the rows compare map for map
 with its table; one line per map, then the mean and which class's candidate the selector took.
 No model is loaded.
@@ -48,7 +51,11 @@ def run_episode(
     major); counts the chosen classes."""
     steps = _core.PRED_HORIZON - 1
     while not episode.finished:
-        plans = [planner_plan(episode, n, steps, solo=args.solo, seed=s) for n in names for s in seeds]
+        plans = [
+            planner_plan(episode, n, steps, solo=args.solo, seed=s, sensing=not args.blind)
+            for n in names
+            for s in seeds
+        ]
         candidates = np.stack(plans, axis=1)  # [A, K, steps, 2]
         xy = np.array(episode.agent_cells, dtype=float) * _core.CELL_SIZE_M
         picks = episode.step_candidates(
@@ -71,6 +78,7 @@ def main() -> None:
     parser.add_argument("--classes", default="all", choices=["all", "ground_truth"])
     parser.add_argument("--samples", type=int, default=1, help="plans per class (seeded instances)")
     parser.add_argument("--solo", action="store_true")
+    parser.add_argument("--blind", action="store_true", help="roll-outs do not sense (current belief only)")
     args = parser.parse_args()
     names = list(_core.DEMONSTRATOR_CLASSES) if args.classes == "all" else ["ground_truth"]
     last = args.first + args.maps
@@ -91,7 +99,7 @@ def main() -> None:
         )
     d_max = np.array([r["d_max"] for r in rows])
     done = sum(bool(r["success"]) for r in rows)
-    form = "solo" if args.solo else "team"
+    form = ("solo" if args.solo else "team") + (", blind roll-outs" if args.blind else "")
     print(
         f"{args.classes} demonstrators x{args.samples} ({form}), {args.selector}, {args.score} score: "
         f"maps {args.first}-{last - 1}, {done}/{args.maps} finished, mean D_max {d_max.mean():.1f} m"

@@ -157,7 +157,12 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
 
 
 def planner_plan(
-    episode: Any, planner: str, steps: int, solo: bool = False, seed: int | None = None
+    episode: Any,
+    planner: str,
+    steps: int,
+    solo: bool = False,
+    seed: int | None = None,
+    sensing: bool = True,
 ) -> np.ndarray:
     """The offsets ``[A, steps, 2]`` that classical ``planner`` would move every agent by in the
     next ``steps`` decisions; stays once the episode would be finished.
@@ -168,13 +173,16 @@ def planner_plan(
     which senses as it goes and carries that planner's state, and its time is added too. With
     ``solo`` every agent is planned as if it explored alone (``Episode.planner_moves(solo=True)``:
     a single-agent demonstrator on the shared belief) and the roll-out moves every agent so;
-    ``seed`` picks a planner instance of its own (default: the episode's seed)."""
+    ``seed`` picks a planner instance of its own (default: the episode's seed). Without
+    ``sensing`` the roll-out does not sense as it goes (``Episode.copy(sensing=False)``): the
+    later moves are planned on the current belief alone, as a model sees it, instead of with
+    what the true map would show on the way."""
     plan = np.zeros((len(episode.agent_cells), steps, 2), dtype=np.int64)
     if episode.finished or steps == 0:
         return plan
     plan[:, 0] = episode.planner_moves(planner, solo, seed)
     t = time.perf_counter()
-    sim = episode.copy(planners=[planner])  # only this planner's state travels
+    sim = episode.copy(planners=[planner], sensing=sensing)  # only this planner's state travels
     sim.step_actions(plan[:, 0])
     for k in range(1, steps):
         if sim.finished:

@@ -101,6 +101,24 @@ def test_each_kept_planner_keeps_its_state_and_solo_plans_each_agent_alone():
         two.planner_moves("nope", solo=True)
 
 
+def test_a_copy_without_sensing_rolls_out_on_the_belief_as_it_stands():
+    from pcdp.methods import planner_plan
+
+    ep = core.Episode(core.Map.generate(60.0, 3), agents=2, seed=0, max_steps=30)
+    belief, frontiers = ep.belief(), ep.frontier_cells()
+    blind, sensing = ep.copy(sensing=False), ep.copy()
+    for _ in range(4):
+        moves = blind.planner_moves("nearest")
+        blind.step_actions(moves)
+        sensing.step_actions(moves)
+    assert np.array_equal(blind.belief(), belief) and blind.frontier_cells() == frontiers
+    assert blind.known_free_cells == ep.known_free_cells < sensing.known_free_cells
+    # The first move is planned on the current belief either way; the roll-outs part after it.
+    plans = [planner_plan(ep, "nearest", 7, sensing=s) for s in (True, False)]
+    assert np.array_equal(plans[0][:, 0], plans[1][:, 0])
+    assert np.array_equal(ep.belief(), belief), "planning moved the episode itself"
+
+
 def test_each_planner_id_conditions_the_candidate_of_its_index(tiny_config):
     import torch
 

@@ -249,12 +249,15 @@ impl PyEpisode {
     /// An independent copy of the episode, with the state of its kept classical planners (so a
     /// roll-out on the copy continues each planner's plan, e.g. TARE's tour and warm start);
     /// with `planners`, only the kept planners of those names travel (a planner's state can be
-    /// large: the expert's all-pairs table), the others start afresh on the copy.
-    #[pyo3(signature = (planners = None))]
-    fn copy(&self, planners: Option<Vec<String>>) -> Self {
+    /// large: the expert's all-pairs table), the others start afresh on the copy. With
+    /// `sensing=False` the copy's agents no longer sense where they arrive (a roll-out on the
+    /// current belief alone, `pcdp_sim::Episode::without_sensing`).
+    #[pyo3(signature = (planners = None, sensing = true))]
+    fn copy(&self, planners: Option<Vec<String>>, sensing: bool) -> Self {
         let wanted = |(name, _): &(String, u64)| planners.as_ref().is_none_or(|p| p.contains(name));
+        let ep = self.ep.clone();
         Self {
-            ep: self.ep.clone(),
+            ep: if sensing { ep } else { ep.without_sensing() },
             seed: self.seed,
             planners: (self.planners.iter().filter(|(n, _)| wanted(n)))
                 .map(|(n, p)| (n.clone(), p.clone()))

@@ -253,3 +253,47 @@ fn solo_planning_ignores_the_other_agents_claims() {
     }
     assert!(differ > 0, "solo and team planning never differed");
 }
+
+#[test]
+fn a_roll_out_without_sensing_plans_on_the_belief_as_it_stands() {
+    let config = EpisodeConfig {
+        agents: 2,
+        seed: 2,
+        max_steps: Some(200),
+        ..EpisodeConfig::default()
+    };
+    let mut ep = Episode::new(small_map(2), &config).unwrap();
+    let mut p = planner("nearest", 2);
+    for _ in 0..3 {
+        let wanted = ep.plan(p.as_mut());
+        ep.execute(&wanted);
+    }
+    let (mut blind, mut sensing) = (ep.clone().without_sensing(), ep.clone());
+    let belief = ep.world.belief.cells().to_vec();
+    let mut revealed = 0;
+    while !blind.finished() {
+        let wanted = blind.plan(p.as_mut());
+        blind.execute(&wanted);
+        if !sensing.finished() {
+            sensing.execute(&wanted);
+        }
+        revealed = revealed.max(sensing.world.known_free() - ep.world.known_free());
+        assert_eq!(
+            blind.world.belief.cells(),
+            &belief[..],
+            "step {}",
+            blind.steps()
+        );
+        assert_eq!(blind.world.known_free(), ep.world.known_free());
+        for &a in &blind.agents {
+            assert!(blind.world.graph.visited(a) && blind.world.graph.utility(a) == 0);
+        }
+    }
+    // The same moves with sensing reveal the map; without it the useful nodes run out.
+    assert!(revealed > 0, "the sensing twin revealed nothing");
+    assert!(
+        blind.exploration_done(),
+        "stopped at the step limit: {}",
+        blind.steps()
+    );
+}

@@ -128,6 +128,8 @@ pub struct Episode {
     blocked_hops: usize,
     /// Per agent: decisions in a row whose hop was blocked (physics only).
     blocked_streak: Vec<usize>,
+    /// Whether agents sense where they arrive ([`Self::without_sensing`]).
+    sensing: bool,
 }
 
 impl Episode {
@@ -187,6 +189,7 @@ impl Episode {
             robots: None,
             blocked_hops: 0,
             blocked_streak: vec![0; config.agents],
+            sensing: true,
         };
         if ep.agents.is_empty() {
             let first = ep.world.graph.start();
@@ -326,6 +329,15 @@ impl Episode {
         Ok(choice)
     }
 
+    /// From now on agents do not sense where they arrive: the belief, frontiers and graph stay
+    /// as they are, and a node an agent reaches only becomes visited (its utility 0). A
+    /// roll-out on such a copy is a plan made on the current belief alone, without the
+    /// look-ahead a sensing roll-out takes from the true map.
+    pub fn without_sensing(mut self) -> Self {
+        self.sensing = false;
+        self
+    }
+
     /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.
     pub fn execute(&mut self, wanted: &[LatticeId]) {
         let mut next = resolve_conflicts(&self.world, &self.agents, wanted);
@@ -359,7 +371,11 @@ impl Episode {
             self.agents[a] = n;
         }
         for a in 0..self.agents.len() {
-            self.sense(a);
+            if self.sensing {
+                self.sense(a);
+            } else {
+                self.world.graph.mark_visited(self.agents[a]);
+            }
         }
         self.steps += 1;
         self.check_90();
