@@ -98,6 +98,7 @@ def main() -> None:
         parser.add_argument(
             f"--{part}", default="model", choices=["model", "planner"], help="offered to the selector"
         )
+    parser.add_argument("--blind", action="store_true", help="the planners' roll-outs do not sense")
     args = parser.parse_args()
     torch.set_num_threads(1)
     method = DIFFUSION_METHODS[args.method]
