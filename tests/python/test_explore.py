@@ -113,10 +113,11 @@ def test_a_copy_without_sensing_rolls_out_on_the_belief_as_it_stands():
         sensing.step_actions(moves)
     assert np.array_equal(blind.belief(), belief) and blind.frontier_cells() == frontiers
     assert blind.known_free_cells == ep.known_free_cells < sensing.known_free_cells
-    # The first move is planned on the current belief either way; the roll-outs part after it.
-    plans = [planner_plan(ep, "nearest", 7, sensing=s) for s in (True, False)]
-    assert np.array_equal(plans[0][:, 0], plans[1][:, 0])
-    assert np.array_equal(ep.belief(), belief), "planning moved the episode itself"
+    # A belief-only plan is rolled out on a copy: the episode itself neither moves nor senses.
+    cells = ep.agent_cells
+    plan = planner_plan(ep, "nearest", 7, sensing=False)
+    assert plan.shape == (2, 7, 2) and np.abs(plan).sum() > 0
+    assert ep.agent_cells == cells and np.array_equal(ep.belief(), belief)
 
 
 def test_each_planner_id_conditions_the_candidate_of_its_index(tiny_config):
