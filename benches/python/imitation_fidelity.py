@@ -1,12 +1,12 @@
 """How closely PCDP's candidates imitate their planners in closed loop, class by class.
 
     .venv/bin/python benches/python/imitation_fidelity.py MODELS_DIR MAPS [--first F] [--method M]
-    #     [--first-move model|planner] [--later-moves model|planner] [--blind]
+    #     [--first-move model|planner] [--later-moves model|planner] [--blind] [--sampler ddpm:100]
     # e.g. models 20        (models/next for the 20,000-step model)
 
 Runs ``--method`` (default ``pcdp-rerank``, the paper's row) on ``runs/gen140``'s episodes (maps
-F..F+MAPS-1, same starts and seeds, sampling seed 0, so each D_max printed is its table row's)
-and, at every decision before the move, asks each demonstrator class for the plan it would make
+F..F+MAPS-1, same starts and seeds, sampling seed 0, so each D_max printed is its table row's;
+``--sampler ddpm:100`` as ``runs/gen140-ddpm100``) and, at every decision before the move, asks each demonstrator class for the plan it would make
 for every agent alone on the shared belief (``pcdp.methods.planner_plan(..., solo=True)``: the
 single-agent demonstrations the model was trained on; the candidates of
 ``demonstrator_candidates.py --solo``, the perfect-imitation bound). Per class, over agent
@@ -34,7 +34,7 @@ import torch
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
 from pcdp.data import Batch
-from pcdp.evaluate import episode_from_spec, sampler_seed
+from pcdp.evaluate import episode_from_spec, parse_sampler, sampler_seed
 from pcdp.methods import DIFFUSION_METHODS, MODELS, planner_plan, propose
 from pcdp.policy import Policy
 
@@ -99,6 +99,7 @@ def main() -> None:
             f"--{part}", default="model", choices=["model", "planner"], help="offered to the selector"
         )
     parser.add_argument("--blind", action="store_true", help="the planners' roll-outs do not sense")
+    parser.add_argument("--sampler", type=parse_sampler, default=("ddim", 10), help="ddim:N or ddpm:N")
     args = parser.parse_args()
     torch.set_num_threads(1)
     method = DIFFUSION_METHODS[args.method]
@@ -108,7 +109,7 @@ def main() -> None:
     names = list(net.config.planners)
     if names != list(_core.DEMONSTRATOR_CLASSES):
         parser.error(f"the model's planner ids {names} are not the demonstrator classes")
-    policy = Policy(net, method="ddim", steps=10, compile=True)
+    policy = Policy(net, method=args.sampler[0], steps=args.sampler[1], compile=True)
     last = args.first + args.maps
     with tempfile.TemporaryDirectory() as folder:  # only the episodes' specs are wanted
         ev = _core.Evaluation(
@@ -126,7 +127,7 @@ def main() -> None:
         print(f"map {m}: D_max {metrics['d_max']:.2f} m, success {metrics['success']}", flush=True)
     print(
         f"{args.method}, {args.models}, first move {args.first_move}'s, later moves {args.later_moves}'s"
-        f"{' (blind roll-outs)' if args.blind else ''}: "
+        f"{' (blind roll-outs)' if args.blind else ''}, {args.sampler[0]}-{args.sampler[1]}: "
         f"maps {args.first}-{last - 1}, mean D_max {np.mean(d_max):.1f} m"
     )
     print(
