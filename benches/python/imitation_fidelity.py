@@ -12,10 +12,10 @@ each demonstrator class for the plan it would make for every agent alone on the 
 trained on; the candidates of ``demonstrator_candidates.py --solo``, the perfect-imitation bound).
 Per class, over agent decisions: how often the model's candidate for that planner id starts with
 the planner's move, how many of its ``T_p - 1`` moves agree before the first difference, its
-travel and stand-still moves against the planner's, how often the selector took it, and the same
-agreement over the decisions where it was taken (a selector that favours a model's mistakes takes
-the candidates that imitate worst). One torch thread, the compiled denoising step, as
-``pcdp-eval``'s workers.
+travel and stand-still moves against the planner's (a plan stays once its roll-out ends the
+episode), how often the selector took it, and the same agreement over the decisions where it
+was taken (a selector that favours a model's mistakes takes the candidates that imitate worst).
+One torch thread, the compiled denoising step, as ``pcdp-eval``'s workers.
 
 ``--first-move planner`` offers the selector each candidate with the planner's first move in place
 of the model's (a model that imitates the executed move perfectly), ``--later-moves planner`` with
