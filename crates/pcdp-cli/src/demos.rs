@@ -4,6 +4,7 @@
 //! pcdp demos (--maps DIR [--map-count N] | --generate N [--size-m 100]) [--planners all|LIST]
 //!            [--episodes-per-planner N] [--seed S] --out DIR [--shard K/N] [--resume]
 //!            [--agents 1] [--threads T] [--max-steps N] [--rotate-mb 64]
+//!            [--labels executed|plan]
 //! pcdp demos stats DIR [--json] [--skip-damaged]
 //! pcdp demos windows DIR [--count-only] [--planners LIST] [--include-failed] [--skip-damaged]
 //! pcdp demos log DIR --episode I [--maps DIR] --out RUN.mcap
@@ -25,7 +26,7 @@ use crate::output::{out, outln};
 use pcdp_demos::DemoError;
 use pcdp_demos::plan::{MapSet, Shard};
 use pcdp_demos::reader::{Dataset, Detail, Filter, OnDamage, demo_files};
-use pcdp_demos::run::{GenerateConfig, generate};
+use pcdp_demos::run::{GenerateConfig, Labels, generate};
 use pcdp_demos::schema::parse_planners;
 use pcdp_demos::stats::DatasetStats;
 use pcdp_demos::windows::build_windows;
@@ -134,6 +135,11 @@ struct GenerateArgs {
     /// Rotate files at this many MB.
     #[arg(long, default_value_t = 64, value_parser = in_range::<1, MAX_ROTATE_MB>)]
     rotate_mb: u64,
+    /// What training windows take after the current move: `executed` (the moves made later,
+    /// DARE's) or `plan` (the demonstrator's own plan at the step, made on its belief without
+    /// sensing on the way: targets the observation determines).
+    #[arg(long, default_value = "executed", value_parser = ["executed", "plan"])]
+    labels: String,
 }
 
 /// Runs `pcdp demos …`, printing to stdout.
@@ -252,6 +258,7 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
             config.threads = g.threads;
             config.max_steps = Some(g.max_steps);
             config.rotate_bytes = g.rotate_mb << 20;
+            config.labels = Labels::parse(&g.labels)?;
             config.progress = crate::progress::demos_bar();
             let r = generate(&config)?;
             out!("{}", r.stats)?;

@@ -48,6 +48,7 @@ fn episode(index: u64, steps: u32, seed: u64) -> EpisodeRecord {
                 agent: 0,
                 planner: 0,
                 action: [1, -1],
+                plan: None,
                 cell: [t as i32 + seed as i32, 2],
                 nodes: 3,
                 observation: Some(StepObservation {

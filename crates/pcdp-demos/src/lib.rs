@@ -15,15 +15,16 @@
 //! Two channels, message encoding [`schema::MESSAGE_ENCODING`] (hand-packed little-endian, see
 //! [`schema`] for the byte layout), each with channel metadata `schema_version`; the file also
 //! holds a metadata record [`schema::METADATA_NAME`] with `schema_version`, the planner classes
-//! and the generation settings. A reader refuses an unknown version with
-//! [`DemoError::UnknownSchemaVersion`].
+//! and the generation settings. A reader reads versions [`schema::READABLE_VERSIONS`] (version 1
+//! steps have no plan) and refuses an unknown version with [`DemoError::UnknownSchemaVersion`].
 //!
 //! - [`schema::EPISODE_TOPIC`]: one [`schema::EpisodeHeader`] per episode (index, seed, map, start
 //!   cells, planner class, agents, step limit, outcome).
 //! - [`schema::STEP_TOPIC`]: one [`schema::StepRecord`] per agent and decision step (the
 //!   observation before the step: 5 node features as f32, sparse directed edges with self loops
 //!   as u16 pairs (u32 above 65 536 nodes), the current node index; the executed lattice action
-//!   `(di, dj)` in `-2..=2` (4 m per unit); the planner class).
+//!   `(di, dj)` in `-2..=2` (4 m per unit); the planner class; with `--labels plan` the
+//!   demonstrator's next 6 moves as it planned them on that step's belief, [`run::Labels`]).
 //!
 //! Planner classes ([`schema::PLANNER_CLASSES`], ids 0..7): 0 nearest, 1 info_gain,
 //! 2 directional_+x, 3 directional_-x, 4 directional_+y, 5 directional_-y, 6 tare,
@@ -51,7 +52,8 @@
 //! [`windows`]: `T_o = 2` observations `[o_{t-1}, o_t]` (at `t = 0` the first observation is
 //! repeated, as DARE pads) and `T_p = 8` actions `[a_{t-1}, …, a_{t+6}]`: the current action is
 //! at index `T_o - 1 = 1`, `a_{-1}` is the zero move and actions past the episode end are zero
-//! moves (stay). Failed episodes (step limit reached) are kept in the files and skipped by default.
+//! moves (stay); a step with a plan takes `a_{t+1} …` from its plan. Failed episodes (step limit
+//! reached) are kept in the files and skipped by default.
 
 mod dataset;
 pub mod mcap_scan;
@@ -100,14 +102,14 @@ pub enum DemoError {
     },
     /// The file was written with a schema version this reader does not know.
     #[error(
-        "{path}: demonstration schema version {found} is not supported (this reader knows version {supported})"
+        "{path}: demonstration schema version {found} is not supported (this reader knows versions 1 to {supported})"
     )]
     UnknownSchemaVersion {
         /// The file.
         path: PathBuf,
         /// The version found in the file.
         found: String,
-        /// The version this reader reads.
+        /// The newest version this reader reads.
         supported: u32,
     },
     /// The file is MCAP but not a demonstration file, or a record is malformed.

@@ -16,8 +16,8 @@ use crate::DemoError;
 pub use crate::dataset::{Dataset, check_collisions, demo_files};
 use crate::mcap_scan::{Event, MAGIC, walk};
 use crate::schema::{
-    EPISODE_TOPIC, EpisodeHeader, METADATA_NAME, SCHEMA_VERSION, STEP_TOPIC, StepRecord,
-    VERSION_KEY,
+    EPISODE_TOPIC, EpisodeHeader, METADATA_NAME, READABLE_VERSIONS, SCHEMA_VERSION, STEP_TOPIC,
+    StepRecord, VERSION_KEY,
 };
 use crate::writer::PARTIAL_SUFFIX;
 use pcdp_map::hash::fnv1a64;
@@ -155,7 +155,8 @@ struct Pending {
 #[derive(Clone, Copy)]
 enum Kind {
     Episode,
-    Step,
+    /// Steps of this schema version.
+    Step(u32),
     Other,
 }
 
@@ -221,15 +222,18 @@ pub fn read_file_with(
                 topic,
                 metadata,
             } => {
+                let demo = topic == EPISODE_TOPIC || topic == STEP_TOPIC;
+                let version = if demo {
+                    demo_channels = true;
+                    check_version(path, &topic, &metadata)?
+                } else {
+                    0
+                };
                 let k = match topic.as_str() {
                     EPISODE_TOPIC => Kind::Episode,
-                    STEP_TOPIC => Kind::Step,
+                    STEP_TOPIC => Kind::Step(version),
                     _ => Kind::Other,
                 };
-                if !matches!(k, Kind::Other) {
-                    check_version(path, &topic, &metadata)?;
-                    demo_channels = true;
-                }
                 kinds.insert(id, k);
             }
             Event::Metadata { name, metadata } => {
@@ -287,7 +291,7 @@ pub fn read_file_with(
                             report.incomplete_messages += old.seen + 1;
                         }
                     }
-                    Kind::Step => {
+                    Kind::Step(version) => {
                         let episode = data
                             .get(..8)
                             .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
@@ -295,7 +299,7 @@ pub fn read_file_with(
                         let Some(p) = pending.get_mut(&episode) else {
                             return Err(at(format!("step of episode {episode} before its header")));
                         };
-                        let step = StepRecord::decode(data, full && p.keep).map_err(at)?;
+                        let step = StepRecord::decode(data, full && p.keep, version).map_err(at)?;
                         p.seen += 1;
                         p.fingerprint = p
                             .fingerprint
@@ -344,14 +348,16 @@ pub fn read_file_with(
     Ok(report)
 }
 
-/// A channel of the demonstration topics must carry the schema version this reader knows.
+/// A channel of the demonstration topics must carry a schema version this reader knows; returns
+/// it.
 fn check_version(
     path: &Path,
     topic: &str,
     metadata: &BTreeMap<String, String>,
-) -> Result<(), DemoError> {
+) -> Result<u32, DemoError> {
+    let known = |v: &String| READABLE_VERSIONS.into_iter().find(|r| v == &r.to_string());
     match metadata.get(VERSION_KEY) {
-        Some(v) if v == &SCHEMA_VERSION.to_string() => Ok(()),
+        Some(v) if known(v).is_some() => Ok(known(v).expect("checked")),
         Some(v) => Err(DemoError::UnknownSchemaVersion {
             path: path.into(),
             found: v.clone(),

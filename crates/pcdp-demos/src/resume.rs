@@ -8,13 +8,15 @@ use std::path::{Path, PathBuf};
 use crate::DemoError;
 use crate::plan::{EpisodePlan, MapSet};
 use crate::reader::{Detail, EpisodeRecord, Filter, read_file};
-use crate::run::GenerateConfig;
+use crate::run::{GenerateConfig, Labels};
 use crate::schema::{EpisodeHeader, MapRef};
 use crate::writer::{DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
 
 /// Metadata keys of the settings that shape an episode; a resume refuses files that recorded
 /// other values. (`episodes_per_planner` only says how many, `shard` which; `maps` describes.)
-pub(crate) const SHAPING_KEYS: [&str; 5] = ["seed", "planners", "agents", "max_steps", "map_set"];
+pub(crate) const SHAPING_KEYS: [&str; 6] = [
+    "seed", "planners", "agents", "max_steps", "map_set", "labels",
+];
 
 /// The metadata record of the run's files: every setting, `map_set` the maps' fingerprint.
 pub(crate) fn run_metadata(
@@ -38,6 +40,7 @@ pub(crate) fn run_metadata(
             .max_steps
             .map_or("default".to_string(), |n| n.to_string()),
     );
+    metadata.insert("labels".into(), config.labels.name().to_string());
     metadata.insert(
         "shard".into(),
         format!("{}/{}", config.shard.index, config.shard.count),
@@ -46,14 +49,19 @@ pub(crate) fn run_metadata(
 }
 
 /// A file's recorded settings must equal this run's (keys a file lacks, written by an older
-/// version, are not compared; its episodes are still checked one by one).
+/// version, are not compared, except `labels`: such a file holds executed labels; its episodes
+/// are still checked one by one).
 pub(crate) fn check_settings(
     path: &Path,
     found: &BTreeMap<String, String>,
     run: &BTreeMap<String, String>,
 ) -> Result<(), DemoError> {
+    let executed = Labels::Executed.name().to_string();
     for key in SHAPING_KEYS {
-        if let (Some(was), Some(now)) = (found.get(key), run.get(key))
+        let was = found
+            .get(key)
+            .or_else(|| (key == "labels").then_some(&executed));
+        if let (Some(was), Some(now)) = (was, run.get(key))
             && was != now
         {
             return Err(DemoError::Config(format!(

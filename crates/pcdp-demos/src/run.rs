@@ -26,6 +26,7 @@ use crate::writer::{DEFAULT_ROTATE_BYTES, DemoWriter, EncodedEpisode, PARTIAL_SU
 use pcdp_sim::Progress;
 use pcdp_sim::out_lock::OutputLock;
 use pcdp_sim::planners::{Planner, planner_by_name};
+use pcdp_graph::LatticeId;
 use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 
 /// Default decision limit of demonstration episodes: 256, twice the evaluation limit of 100 m
@@ -33,6 +34,42 @@ use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 /// the directional planners completed only 12-19% of random-start episodes on DARE's training
 /// maps; with 256, all of a 40-episode sample).
 pub const DEMO_MAX_STEPS: usize = 256;
+
+/// What the training windows take as the actions after the current one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Labels {
+    /// The moves the demonstrator executed later (DARE's windows).
+    #[default]
+    Executed,
+    /// The demonstrator's own plan at the step: its next moves rolled out on a copy of the
+    /// episode that does not sense ([`pcdp_sim::Episode::without_sensing`]), so the targets
+    /// are a function of the step's belief and the planner's state.
+    Plan,
+}
+
+impl Labels {
+    /// The name on the command line and in the files' metadata.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Executed => "executed",
+            Self::Plan => "plan",
+        }
+    }
+
+    /// The labels of a name (`executed` or `plan`).
+    pub fn parse(s: &str) -> Result<Self, DemoError> {
+        match s {
+            "executed" => Ok(Self::Executed),
+            "plan" => Ok(Self::Plan),
+            _ => Err(DemoError::Config(format!(
+                "unknown labels {s:?}; expected executed or plan"
+            ))),
+        }
+    }
+}
+
+/// Moves a plan label holds after the executed one: the window's actions past `a_t`.
+pub const PLAN_MOVES: usize = crate::windows::PRED_HORIZON - crate::windows::OBS_HORIZON;
 
 /// Settings of a generation run.
 #[derive(Clone, Debug)]
@@ -59,6 +96,8 @@ pub struct GenerateConfig {
     pub threads: Option<usize>,
     /// Rotation size of files in bytes.
     pub rotate_bytes: u64,
+    /// What the windows take after the current action.
+    pub labels: Labels,
     /// Where the run reports its progress (episodes written).
     pub progress: Progress,
 }
@@ -85,6 +124,7 @@ impl GenerateConfig {
             max_steps: Some(DEMO_MAX_STEPS),
             threads: None,
             rotate_bytes: DEFAULT_ROTATE_BYTES,
+            labels: Labels::Executed,
             progress: Progress::none(),
         }
     }
@@ -317,7 +357,7 @@ pub fn run_episode(
         map: map_ref,
         planner: spec.planner,
     };
-    Ok(record_episode(&mut ep, planner.as_mut(), id))
+    Ok(record_episode(&mut ep, planner.as_mut(), id, config.labels))
 }
 
 /// What names a recorded episode in its header.
@@ -339,11 +379,13 @@ pub struct EpisodeId {
 /// Steps are numbered from the state the recording starts in, so an episode taken over in the
 /// middle (a state a learned policy reached, DAgger) reads back as an episode of its own: its
 /// start cells are the agents' cells then, its step limit the steps left, its travel the
-/// recording's.
+/// recording's. With [`Labels::Plan`] every step also records the planner's own continuation
+/// ([`planned_moves`]).
 pub fn record_episode(
     ep: &mut Episode,
     planner: &mut dyn Planner,
     id: EpisodeId,
+    labels: Labels,
 ) -> EncodedEpisode {
     let lattice = *ep.world.graph.lattice();
     let cell = |node| {
@@ -365,6 +407,7 @@ pub fn record_episode(
                 agent: a as u16,
                 planner: id.planner,
                 action: [0, 0],
+                plan: None,
                 cell: cell(ep.agents[a]),
                 nodes: o.features.len() as u32,
                 observation: Some(StepObservation {
@@ -374,11 +417,18 @@ pub fn record_episode(
                 }),
             });
         }
+        let before = (labels == Labels::Plan).then(|| ep.clone());
         let from = ep.step(planner);
         for (a, s) in steps[first..].iter_mut().enumerate() {
             let (i0, j0) = lattice.ij(from[a]);
             let (i1, j1) = lattice.ij(ep.agents[a]);
             s.action = [(i1 - i0) as i8, (j1 - j0) as i8];
+        }
+        if let Some(before) = before {
+            let plans = planned_moves(before, &ep.agents, planner);
+            for (s, plan) in steps[first..].iter_mut().zip(plans) {
+                s.plan = Some(plan);
+            }
         }
     }
     let m = ep.metrics();
@@ -400,6 +450,31 @@ pub fn record_episode(
             .collect(),
     };
     EncodedEpisode::new(header, &steps)
+}
+
+/// Every agent's next [`PLAN_MOVES`] lattice moves under `planner` after the move to `arrived`,
+/// planned on the belief of `before` (the episode before that move) without sensing on the way:
+/// the demonstrator's plan as the step's observation allows it. `planner` is the state that
+/// made the move; a clone of it plans the rest. A plan stops where it explores the belief to
+/// its end (no reachable node with utility left) or at the step limit.
+pub fn planned_moves(
+    before: Episode,
+    arrived: &[LatticeId],
+    planner: &dyn Planner,
+) -> Vec<Vec<[i8; 2]>> {
+    let lattice = *before.world.graph.lattice();
+    let mut sim = before.without_sensing();
+    let mut planner = dyn_clone::clone_box(planner);
+    sim.execute(arrived);
+    let mut plans = vec![Vec::with_capacity(PLAN_MOVES); arrived.len()];
+    while plans[0].len() < PLAN_MOVES && !sim.finished() {
+        let from = sim.step(planner.as_mut());
+        for (plan, (&f, &to)) in plans.iter_mut().zip(from.iter().zip(&sim.agents)) {
+            let ((i0, j0), (i1, j1)) = (lattice.ij(f), lattice.ij(to));
+            plan.push([(i1 - i0) as i8, (j1 - j0) as i8]);
+        }
+    }
+    plans
 }
 
 /// The episode settings of a run, with episode seed `seed`.

@@ -10,10 +10,13 @@
 //! f64 explored rate, agents x f64 travel in metres`.
 //!
 //! [`StepRecord`] on [`STEP_TOPIC`]:
-//! `u64 episode index, u32 step t, u16 agent, u8 planner class, i8 di, i8 dj, i32 cell x,
-//! i32 cell y` (the agent's cell before the step), `u32 node count n, u32 edge count e,
-//! u32 current node index, n x 5 f32 features, e x (from, to)` with the node indices as `u16`
-//! when `n <= 65536`, else `u32`.
+//! `u64 episode index, u32 step t, u16 agent, u8 planner class, i8 di, i8 dj, u8 plan length
+//! k, k x (i8 di, i8 dj), i32 cell x, i32 cell y` (the agent's cell before the step), `u32 node
+//! count n, u32 edge count e, u32 current node index, n x 5 f32 features, e x (from, to)` with
+//! the node indices as `u16` when `n <= 65536`, else `u32`. The plan (version 2; `k = 255`:
+//! none, as every step of a version 1 file, which has no such field) is the demonstrator's own
+//! continuation after the executed move, planned on the belief of the step
+//! ([`StepRecord::plan`]).
 //!
 //! MCAP log time is the episode index and publish time the step, so generic tools can order
 //! messages.
@@ -21,7 +24,11 @@
 use pcdp_graph::observation::{NODE_FEATURES, Observation};
 
 /// The schema version this code writes and reads.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
+/// The plan length byte of a step without a plan (executed labels).
+pub const NO_PLAN: u8 = u8::MAX;
+/// The schema versions this code reads (version 1: no plan field).
+pub const READABLE_VERSIONS: [u32; 2] = [1, 2];
 /// Message encoding of both channels.
 pub const MESSAGE_ENCODING: &str = "pcdp-demos-le";
 /// Schema encoding (the schema data is a text description of the layout).
@@ -265,6 +272,10 @@ pub struct StepRecord {
     pub planner: u8,
     /// Executed lattice action `(di, dj)`, each in `-2..=2` (4 m per unit, x then y).
     pub action: [i8; 2],
+    /// The demonstrator's own next moves after `action`, planned on this step's belief without
+    /// sensing on the way (`pcdp demos --labels plan`; at most `T_p - T_o` = 6, fewer where that
+    /// plan explores the belief to its end); `None` when the windows take the executed moves.
+    pub plan: Option<Vec<[i8; 2]>>,
     /// The agent's cell before the step.
     pub cell: [i32; 2],
     /// Node count of the observation (kept when the observation is not decoded).
@@ -286,6 +297,16 @@ impl StepRecord {
         out.push(self.planner);
         out.push(self.action[0] as u8);
         out.push(self.action[1] as u8);
+        match &self.plan {
+            None => out.push(NO_PLAN),
+            Some(plan) => {
+                let k = plan.len().min(NO_PLAN as usize - 1);
+                out.push(k as u8);
+                for m in &plan[..k] {
+                    out.extend(m.map(|v| v as u8));
+                }
+            }
+        }
         put(out, &self.cell[0].to_le_bytes());
         put(out, &self.cell[1].to_le_bytes());
         put(out, &(n as u32).to_le_bytes());
@@ -308,8 +329,9 @@ impl StepRecord {
         }
     }
 
-    /// Decodes a step; with `observation` false the features and edges are skipped.
-    pub fn decode(bytes: &[u8], observation: bool) -> Result<Self, String> {
+    /// Decodes a step of schema `version` (1 or 2); with `observation` false the features and
+    /// edges are skipped.
+    pub fn decode(bytes: &[u8], observation: bool, version: u32) -> Result<Self, String> {
         let mut r = Bytes::new(bytes, "step");
         let episode = r.u64()?;
         let t = r.u32()?;
@@ -319,6 +341,20 @@ impl StepRecord {
         if action.iter().any(|a| !(-2..=2).contains(a)) {
             return Err(format!("step: action {action:?} outside -2..=2"));
         }
+        let k = if version >= 2 { r.u8()? } else { NO_PLAN };
+        let plan = if k == NO_PLAN {
+            None
+        } else {
+            let mut plan = Vec::with_capacity(k as usize);
+            for _ in 0..k {
+                let m = [r.u8()? as i8, r.u8()? as i8];
+                if m.iter().any(|a| !(-2..=2).contains(a)) {
+                    return Err(format!("step: planned move {m:?} outside -2..=2"));
+                }
+                plan.push(m);
+            }
+            Some(plan)
+        };
         let cell = [r.i32()?, r.i32()?];
         let n = r.u32()? as usize;
         let e = r.u32()? as usize;
@@ -373,6 +409,7 @@ impl StepRecord {
             agent,
             planner,
             action,
+            plan,
             cell,
             nodes: n as u32,
             observation,
@@ -387,8 +424,8 @@ pub fn schema_text(schema: &str) -> String {
          seed, f32 size_m), u8 planner class, u16 agents, agents x (i32 x, i32 y) start cells, \
          u32 step limit, u8 success, u32 steps, f64 explored rate, agents x f64 travel_m"
     } else {
-        "u64 episode index, u32 t, u16 agent, u8 planner class, i8 di, i8 dj, i32 cell x, i32 cell \
-         y, u32 nodes n, u32 edges e, u32 current, n x 5 f32 features (dx/192m, dy/192m, \
+        "u64 episode index, u32 t, u16 agent, u8 planner class, i8 di, i8 dj, u8 plan length k (255: \
+         none), k x (i8 di, i8 dj) planned moves after this one, i32 cell x, i32 cell y, u32 nodes n, u32 edges e, u32 current, n x 5 f32 features (dx/192m, dy/192m, \
          utility/39, guidepost, occupancy), e x (from, to) as u16 if n <= 65536 else u32"
     };
     format!(

@@ -4,8 +4,12 @@
 //! `o_{-1}` is `o_0` repeated, DARE's padding: [`pcdp_sim::frames::frame_steps`], the rule live
 //! episodes follow too) and the actions `[a_{t-1}, a_t, …, a_{t+6}]`:
 //! the action of the current observation sits at index `T_o - 1 = 1`. `a_{-1}` at the episode
-//! start and every action past the episode end are the zero move `(0, 0)` (stay). One window
-//! per agent and step; failed episodes (step limit reached) are skipped unless asked for.
+//! start and every action past the episode end are the zero move `(0, 0)` (stay). A step that
+//! carries its demonstrator's plan ([`crate::StepRecord::plan`], `pcdp demos --labels plan`)
+//! takes `a_{t+1} …` from that plan instead of from the moves executed later (stays past the
+//! plan's end): the targets are then a function of what the step's observation holds, not of
+//! what the true map showed on the way. One window per agent and step; failed episodes (step
+//! limit reached) are skipped unless asked for.
 
 use crate::reader::EpisodeRecord;
 use crate::schema::StepObservation;
@@ -73,7 +77,10 @@ pub fn build_windows(episodes: &[EpisodeRecord], include_failed: bool) -> Vec<Wi
             let a = s.agent as usize;
             let mut actions = [[0i8; 2]; PRED_HORIZON];
             for (k, slot) in actions.iter_mut().enumerate() {
-                *slot = action(t + k as i64 - (OBS_HORIZON as i64 - 1), a);
+                *slot = match (k.checked_sub(OBS_HORIZON), &s.plan) {
+                    (Some(ahead), Some(plan)) => plan.get(ahead).copied().unwrap_or([0, 0]),
+                    _ => action(t + k as i64 - (OBS_HORIZON as i64 - 1), a),
+                };
             }
             let obs_steps = frame_steps(s.t);
             out.push(Window {

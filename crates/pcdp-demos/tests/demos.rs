@@ -72,6 +72,7 @@ fn step(episode: u64, t: u32, agent: u16, planner: u8, nodes: usize) -> StepReco
         agent,
         planner,
         action: [(t % 5) as i8 - 2, 2 - (agent as i8 % 5)],
+        plan: None,
         cell: [t as i32 * 10 + 3, -(agent as i32)],
         nodes: nodes as u32,
         observation: Some(StepObservation {
@@ -427,7 +428,7 @@ fn map_count_keeps_the_first_files_in_numeric_order_and_uses_them_in_string_orde
 /// episode itself makes with that demonstrator, and it reads back as training windows from t = 0.
 #[test]
 fn a_take_over_records_the_demonstrators_run_from_the_state_it_starts_in() {
-    use pcdp_demos::run::{EpisodeId, record_episode};
+    use pcdp_demos::run::{EpisodeId, Labels, record_episode};
     use pcdp_sim::planners::planner_by_name;
     use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 
@@ -471,7 +472,7 @@ fn a_take_over_records_the_demonstrators_run_from_the_state_it_starts_in() {
         map: map_ref.clone(),
         planner: class_id("nearest").unwrap(),
     };
-    let encoded = record_episode(&mut ep, expert.as_mut(), id);
+    let encoded = record_episode(&mut ep, expert.as_mut(), id, Labels::Executed);
     let dir = scratch("take-over");
     let path = dir.path().join("dagger-000000.mcap");
     let mut writer = DemoWriter::single(&path, ".mcap.writing", BTreeMap::new()).unwrap();
@@ -496,4 +497,107 @@ fn a_take_over_records_the_demonstrators_run_from_the_state_it_starts_in() {
     let windows = build_windows(&episodes, true);
     assert_eq!(windows.len(), moves.len());
     assert_eq!((windows[0].t, windows[0].obs_steps), (0, [0, 0]));
+}
+
+/// Plan labels: every step records the demonstrator's own next moves made on that step's
+/// belief (a replay of the episode to the step, not sensing from then on, driven by the planner
+/// as it stood after its move); the episode itself is the one executed labels record, and the
+/// windows take the plan after the current move where the executed moves differ.
+#[test]
+fn plan_labels_are_the_demonstrators_moves_on_the_steps_belief() {
+    use pcdp_demos::run::{EpisodeId, Labels, PLAN_MOVES, record_episode};
+    use pcdp_sim::planners::planner_by_name;
+    use pcdp_sim::{Episode, EpisodeConfig, StartRule};
+
+    let (map, map_ref) = small_maps(1).load(0).unwrap();
+    let config = EpisodeConfig {
+        agents: 1,
+        seed: 4,
+        start: StartRule::RandomNode,
+        ..EpisodeConfig::default()
+    };
+    let fresh = || Episode::new(map.clone(), &config).unwrap();
+    let id = EpisodeId {
+        index: 7,
+        seed: 4,
+        map: map_ref,
+        planner: class_id("nearest").unwrap(),
+    };
+    let record = |labels| {
+        let mut expert = planner_by_name("nearest", 4).unwrap();
+        let encoded = record_episode(&mut fresh(), expert.as_mut(), id.clone(), labels);
+        let dir = scratch("plan-labels");
+        let path = dir.path().join("demos-000000.mcap");
+        let mut writer = DemoWriter::single(&path, ".mcap.writing", BTreeMap::new()).unwrap();
+        writer.write(&encoded).unwrap();
+        writer.finish().unwrap();
+        full(dir.path())
+    };
+    let (executed, planned) = (record(Labels::Executed), record(Labels::Plan));
+    assert_eq!(executed[0].header, planned[0].header);
+    let steps = &planned[0].steps;
+    assert!(steps.len() > PLAN_MOVES, "the map must take a few steps");
+    for (e, p) in executed[0].steps.iter().zip(steps) {
+        assert_eq!((e.action, &e.observation), (p.action, &p.observation));
+        assert!(e.plan.is_none() && p.plan.as_ref().unwrap().len() <= PLAN_MOVES);
+    }
+
+    // Each step's plan, recomputed: replay the executed moves to the step, stop sensing, make
+    // the step's move, and let the planner that made it (itself replayed) go on.
+    let lattice = *fresh().world.graph.lattice();
+    let offset = |from: u32, to: u32| {
+        let ((i0, j0), (i1, j1)) = (lattice.ij(from), lattice.ij(to));
+        [(i1 - i0) as i8, (j1 - j0) as i8]
+    };
+    let mut ep = fresh();
+    let mut expert = planner_by_name("nearest", 4).unwrap();
+    for s in steps {
+        let before = ep.clone();
+        let from = ep.step(expert.as_mut());
+        assert_eq!(offset(from[0], ep.agents[0]), s.action);
+        let mut sim = before.without_sensing();
+        let mut planner = expert.clone();
+        sim.execute(&ep.agents);
+        let mut plan = Vec::new();
+        while plan.len() < PLAN_MOVES && !sim.finished() {
+            let from = sim.step(planner.as_mut());
+            plan.push(offset(from[0], sim.agents[0]));
+        }
+        assert_eq!(Some(plan), s.plan, "step {}", s.t);
+    }
+
+    let (we, wp) = (build_windows(&executed, true), build_windows(&planned, true));
+    let mut differ = 0;
+    for ((we, wp), s) in we.iter().zip(&wp).zip(steps) {
+        assert_eq!(we.actions[..2], wp.actions[..2]);
+        let mut want = s.plan.clone().unwrap();
+        want.resize(PLAN_MOVES, [0, 0]);
+        assert_eq!(wp.actions[2..], want[..]);
+        differ += usize::from(we.actions != wp.actions);
+    }
+    assert!(differ > 0, "on a map with unknown space the plans must differ from the moves made");
+}
+
+/// A step with a plan round-trips; version 1 records (no plan field) still read, as steps
+/// without a plan; a planned move outside the lattice's reach is refused.
+#[test]
+fn steps_carry_their_plan_and_version_1_steps_still_read() {
+    let mut s = step(3, 4, 1, 2, 5);
+    s.plan = Some(vec![[1, 0], [-2, 2], [0, 0]]);
+    let mut bytes = Vec::new();
+    s.encode(&mut bytes);
+    assert_eq!(StepRecord::decode(&bytes, true, 2).unwrap(), s);
+
+    s.plan = None;
+    let mut v2 = Vec::new();
+    s.encode(&mut v2);
+    let mut v1 = v2.clone();
+    v1.remove(8 + 4 + 2 + 1 + 2); // the plan length byte, after episode, t, agent, class, move
+    assert_eq!(StepRecord::decode(&v1, true, 1).unwrap(), s);
+    assert_eq!(StepRecord::decode(&v2, true, 2).unwrap(), s);
+
+    let bad = 8 + 4 + 2 + 1 + 2 + 1; // the first planned move
+    bytes[bad] = 3;
+    let err = StepRecord::decode(&bytes, true, 2).unwrap_err();
+    assert!(err.contains("planned move [3, 0] outside -2..=2"), "{err}");
 }

@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use pcdp_demos::run::{EpisodeId, record_episode};
+use pcdp_demos::run::{EpisodeId, Labels, record_episode};
 use pcdp_demos::schema::{MapRef, class_id};
 use pcdp_demos::writer::DemoWriter;
 use pcdp_sim::planners::planner_by_name;
@@ -84,7 +84,7 @@ impl PyDemoFile {
             map,
             planner: class,
         };
-        let encoded = py.detach(|| record_episode(&mut ep, expert.as_mut(), id));
+        let encoded = py.detach(|| record_episode(&mut ep, expert.as_mut(), id, Labels::Executed));
         writer.write(&encoded).map_err(demo_error)?;
         let d = PyDict::new(py);
         d.set_item("steps", encoded.header.steps)?;
