@@ -15,7 +15,12 @@ use crate::writer::{DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
 /// Metadata keys of the settings that shape an episode; a resume refuses files that recorded
 /// other values. (`episodes_per_planner` only says how many, `shard` which; `maps` describes.)
 pub(crate) const SHAPING_KEYS: [&str; 6] = [
-    "seed", "planners", "agents", "max_steps", "map_set", "labels",
+    "seed",
+    "planners",
+    "agents",
+    "max_steps",
+    "map_set",
+    "labels",
 ];
 
 /// The metadata record of the run's files: every setting, `map_set` the maps' fingerprint.

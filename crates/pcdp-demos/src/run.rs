@@ -1,14 +1,16 @@
 //! The parallel generation driver: workers run episodes, one writer thread writes them.
 //!
-//! Worker threads (rayon, all cores by default) each run whole episodes and send them, encoded,
-//! through a bounded channel to a single writer thread ([`DemoWriter`]). Files therefore hold
-//! episodes in completion order, but the set of episodes depends on the plan alone. With
+//! Worker threads (rayon, all cores by default) take the episodes to run in index order from a
+//! shared counter, run them whole and send them, encoded, through a bounded channel to a single
+//! writer thread ([`DemoWriter`]), which writes them in index order (holding the few that finish
+//! early): the same plan gives the same files, byte for byte, on any thread count. With
 //! `resume`, the folder's files are scanned first (cut `.partial` files up to their last
 //! complete episode), every episode found is checked against the plan, cut files are rewritten
 //! as closed files, and only the missing indices of the shard are run.
 
-use std::collections::HashSet;
+use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
@@ -23,10 +25,10 @@ use crate::resume::{
 use crate::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord, class_name};
 use crate::stats::DatasetStats;
 use crate::writer::{DEFAULT_ROTATE_BYTES, DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
+use pcdp_graph::LatticeId;
 use pcdp_sim::Progress;
 use pcdp_sim::out_lock::OutputLock;
 use pcdp_sim::planners::{Planner, planner_by_name};
-use pcdp_graph::LatticeId;
 use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 
 /// Default decision limit of demonstration episodes: 256, twice the evaluation limit of 100 m
@@ -285,15 +287,22 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
 
     let mut writer = DemoWriter::new(&config.out, &prefix, config.rotate_bytes, metadata)?;
 
-    let (tx, rx) = mpsc::sync_channel::<EncodedEpisode>(16);
+    let (tx, rx) = mpsc::sync_channel::<(usize, EncodedEpisode)>(16);
     let writer_bar = bar.clone();
     let writer_thread = std::thread::spawn(move || {
         let mut written = Vec::new();
         let result = (|| {
-            for episode in rx {
-                writer.write(&episode)?;
-                written.push(episode.header);
-                writer_bar.advance(1);
+            // Episodes arrive in completion order; position `next` of `todo` is written next.
+            let mut early = BTreeMap::new();
+            let mut next = 0;
+            for (position, episode) in rx {
+                early.insert(position, episode);
+                while let Some(episode) = early.remove(&next) {
+                    writer.write(&episode)?;
+                    written.push(episode.header);
+                    writer_bar.advance(1);
+                    next += 1;
+                }
             }
             writer.finish()
         })();
@@ -304,11 +313,28 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
         .num_threads(config.threads.unwrap_or(0))
         .build()
         .map_err(|e| DemoError::Config(format!("cannot start worker threads: {e}")))?;
+    let taken = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
     let work = pool.install(|| {
-        todo.par_iter().try_for_each_with(tx, |tx, &i| {
-            let episode = run_episode(&plan.spec(i), config)?;
-            tx.send(episode).map_err(|_| DemoError::WriterGone)
-        })
+        (0..rayon::current_num_threads())
+            .into_par_iter()
+            .try_for_each_with(tx, |tx, _| {
+                while !failed.load(Ordering::Relaxed) {
+                    let position = taken.fetch_add(1, Ordering::Relaxed);
+                    let Some(&i) = todo.get(position) else {
+                        break;
+                    };
+                    let sent = run_episode(&plan.spec(i), config).and_then(|episode| {
+                        tx.send((position, episode))
+                            .map_err(|_| DemoError::WriterGone)
+                    });
+                    if sent.is_err() {
+                        failed.store(true, Ordering::Relaxed);
+                        return sent;
+                    }
+                }
+                Ok(())
+            })
     });
     let (written_files, written) = writer_thread.join().expect("the writer thread panicked");
     bar.end();

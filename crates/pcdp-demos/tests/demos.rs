@@ -566,7 +566,10 @@ fn plan_labels_are_the_demonstrators_moves_on_the_steps_belief() {
         assert_eq!(Some(plan), s.plan, "step {}", s.t);
     }
 
-    let (we, wp) = (build_windows(&executed, true), build_windows(&planned, true));
+    let (we, wp) = (
+        build_windows(&executed, true),
+        build_windows(&planned, true),
+    );
     let mut differ = 0;
     for ((we, wp), s) in we.iter().zip(&wp).zip(steps) {
         assert_eq!(we.actions[..2], wp.actions[..2]);
@@ -575,7 +578,10 @@ fn plan_labels_are_the_demonstrators_moves_on_the_steps_belief() {
         assert_eq!(wp.actions[2..], want[..]);
         differ += usize::from(we.actions != wp.actions);
     }
-    assert!(differ > 0, "on a map with unknown space the plans must differ from the moves made");
+    assert!(
+        differ > 0,
+        "on a map with unknown space the plans must differ from the moves made"
+    );
 }
 
 /// A step with a plan round-trips; version 1 records (no plan field) still read, as steps
@@ -600,4 +606,36 @@ fn steps_carry_their_plan_and_version_1_steps_still_read() {
     bytes[bad] = 3;
     let err = StepRecord::decode(&bytes, true, 2).unwrap_err();
     assert!(err.contains("planned move [3, 0] outside -2..=2"), "{err}");
+}
+
+#[test]
+fn the_same_plan_writes_the_same_bytes_on_any_thread_count() {
+    let files = |threads: usize| {
+        let dir_guard = scratch(&format!("threads{threads}"));
+        let mut cfg = config(dir_guard.path(), &["nearest", "tare", "info_gain"], 3);
+        cfg.threads = Some(threads);
+        cfg.rotate_bytes = 20_000;
+        let report = generate(&cfg).unwrap();
+        let indices: Vec<u64> = full(dir_guard.path())
+            .iter()
+            .map(|e| e.header.index)
+            .collect();
+        assert_eq!(indices, (0..9).collect::<Vec<u64>>(), "{threads} threads");
+        let mut bytes: Vec<(String, Vec<u8>)> = report
+            .files
+            .iter()
+            .map(|f| {
+                let name = f.file_name().unwrap().to_string_lossy().into_owned();
+                (name, std::fs::read(f).unwrap())
+            })
+            .collect();
+        bytes.sort();
+        bytes
+    };
+    let one = files(1);
+    assert!(one.len() > 1, "the run should rotate files");
+    assert!(
+        one == files(3),
+        "1 and 3 worker threads wrote different files"
+    );
 }
