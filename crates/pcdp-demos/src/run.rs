@@ -25,7 +25,7 @@ use crate::resume::{
 use crate::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord, class_name};
 use crate::stats::DatasetStats;
 use crate::writer::{DEFAULT_ROTATE_BYTES, DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
-use pcdp_graph::LatticeId;
+use pcdp_graph::{Lattice, LatticeId};
 use pcdp_sim::Progress;
 use pcdp_sim::out_lock::OutputLock;
 use pcdp_sim::planners::{Planner, planner_by_name};
@@ -446,9 +446,7 @@ pub fn record_episode(
         let before = (labels == Labels::Plan).then(|| ep.clone());
         let from = ep.step(planner);
         for (a, s) in steps[first..].iter_mut().enumerate() {
-            let (i0, j0) = lattice.ij(from[a]);
-            let (i1, j1) = lattice.ij(ep.agents[a]);
-            s.action = [(i1 - i0) as i8, (j1 - j0) as i8];
+            s.action = lattice_move(&lattice, from[a], ep.agents[a]);
         }
         if let Some(before) = before {
             let plans = planned_moves(before, &ep.agents, planner);
@@ -496,11 +494,16 @@ pub fn planned_moves(
     while plans[0].len() < PLAN_MOVES && !sim.finished() {
         let from = sim.step(planner.as_mut());
         for (plan, (&f, &to)) in plans.iter_mut().zip(from.iter().zip(&sim.agents)) {
-            let ((i0, j0), (i1, j1)) = (lattice.ij(f), lattice.ij(to));
-            plan.push([(i1 - i0) as i8, (j1 - j0) as i8]);
+            plan.push(lattice_move(&lattice, f, to));
         }
     }
     plans
+}
+
+/// The recorded action of a hop from lattice point `from` to `to`: `(di, dj)` in lattice units.
+pub fn lattice_move(lattice: &Lattice, from: LatticeId, to: LatticeId) -> [i8; 2] {
+    let ((i0, j0), (i1, j1)) = (lattice.ij(from), lattice.ij(to));
+    [(i1 - i0) as i8, (j1 - j0) as i8]
 }
 
 /// The episode settings of a run, with episode seed `seed`.

@@ -9,6 +9,7 @@ use std::path::Path;
 use crate::episode_log::EpisodeLog;
 use pcdp_demos::DemoError;
 use pcdp_demos::reader::{Dataset, Detail, Filter};
+use pcdp_demos::run::lattice_move;
 use pcdp_demos::schema::{MapRef, class_name};
 use pcdp_map::MapFile;
 use pcdp_map::generator::{GeneratorParams, generate};
@@ -110,9 +111,7 @@ pub fn replay_to_log(
         let t = ep.steps();
         let from = ep.step(planner.as_mut());
         for (a, (&before, &now)) in from.iter().zip(&ep.agents).enumerate() {
-            let (i0, j0) = lattice.ij(before);
-            let (i1, j1) = lattice.ij(now);
-            let moved = [(i1 - i0) as i8, (j1 - j0) as i8];
+            let moved = lattice_move(&lattice, before, now);
             let want = record.step(t as u32, a as u16).map(|s| s.action);
             if want != Some(moved) {
                 return Err(differs(format!(
