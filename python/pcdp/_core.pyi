@@ -46,7 +46,7 @@ Observation = dict[str, npt.NDArray[Any]]
 #: ``d_max``, ``d_sum``, ``d_imbalance``, ``d_max_at_90`` (None if never reached), ``overlap_ratio``,
 #: ``wall_s``, ``plan_ms_per_step``, ``stand_still_steps``, ``return_steps``, and their rates;
 #: with physics also ``physics``: ``makespan_s``, ``driven_m``, ``collisions``, ``wall_contacts``,
-#: ``near_misses``, ``blocked_hops``.
+#: ``near_misses``, ``blocked_hops``; with stall recovery also ``recovery_steps``.
 Metrics = dict[str, Any]
 
 class Map:
@@ -77,6 +77,7 @@ class Episode:
         max_steps: int | None = None,
         random_start: bool = False,
         physics: bool = False,
+        recovery: int | None = None,
     ) -> None: ...
     def observe(self, pad_to: int | None = None) -> Observation: ...
     def step_planner(self, name: str) -> None: ...
@@ -183,6 +184,7 @@ class Evaluation:
         max_steps: int | None = None,
         physics: bool = False,
         rerun: Sequence[str] = (),
+        recovery: int | None = None,
     ) -> None: ...
     def pending(self) -> list[tuple[int, str]]: ...
     @property

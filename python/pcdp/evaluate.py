@@ -71,7 +71,12 @@ def episode_from_spec(spec: dict[str, Any]):
     else:
         m = _core.Map.generate(spec["size_m"], spec["map_seed"])
     return _core.Episode(
-        m, agents=spec["agents"], seed=spec["seed"], max_steps=spec["max_steps"], physics=spec["physics"]
+        m,
+        agents=spec["agents"],
+        seed=spec["seed"],
+        max_steps=spec["max_steps"],
+        physics=spec["physics"],
+        recovery=spec.get("recovery"),
     )
 
 

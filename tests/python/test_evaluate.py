@@ -137,3 +137,38 @@ def test_sampling_seed_resamples_the_diffusion_rows_only_and_is_part_of_the_fold
     capsys.readouterr()
     other = _argv(tiny_models, tmp_path / "s1", methods) + ["--sampling-seed", "2"]
     assert main(other) == 2 and "--sampling-seed 1, not 2" in capsys.readouterr().err
+
+
+def test_stall_recovery_adds_its_column_and_section_and_is_part_of_the_folder(tiny_models, tmp_path, capsys):
+    from pcdp.cli.eval import main
+
+    out = tmp_path / "recovery"
+    argv = [a if a != "4" else "12" for a in _argv(tiny_models, out, ["nearest", "dare-independent"])]
+    assert main(argv + ["--recovery", "1"]) == 0
+    with open(out / "results.csv") as f:
+        rows = {r["method"]: r for r in csv.DictReader(f)}
+    assert list(rows["nearest"])[-1] == "recovery_steps"
+    assert rows["nearest"]["recovery_steps"] == "0"  # classical planners never use it
+    assert 0 <= int(rows["dare-independent"]["recovery_steps"]) <= int(rows["dare-independent"]["steps"])
+    table = (out / "table.md").read_text()
+    assert "## Stall recovery" in table and "after 1 decisions in which no useful node was used up" in table
+    capsys.readouterr()
+    # The same folder without it, or with another window, is another evaluation.
+    assert main(argv) == 2 and "stall recovery" in capsys.readouterr().err
+    assert main(argv + ["--recovery", "2"]) == 2 and "stall recovery" in capsys.readouterr().err
+    assert main(argv + ["--recovery", "0"]) == 2 and "at least 1" in capsys.readouterr().err
+
+
+def test_the_recovery_moves_a_team_whose_candidates_all_stay():
+    import numpy as np
+
+    m = core.Map.generate(45.0, 0)
+    stay = np.zeros((2, 3, 7, 2), dtype=np.int64)
+    plain = core.Episode(m, agents=2, seed=0, max_steps=10)
+    rescued = core.Episode(m, agents=2, seed=0, max_steps=10, recovery=2)
+    while not plain.finished:
+        plain.step_candidates(stay)
+    while not rescued.finished:
+        rescued.step_candidates(stay)
+    assert plain.metrics()["d_max"] == 0.0 and "recovery_steps" not in plain.metrics()
+    assert rescued.metrics()["d_max"] > 0.0 and rescued.metrics()["recovery_steps"] > 0

@@ -84,6 +84,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         map_count: None,
         external_methods: Vec::new(),
         physics: args.physics,
+        recovery: None,
         rerun: args.rerun,
     })?;
     out!("{}", markdown(&report.summary))?;

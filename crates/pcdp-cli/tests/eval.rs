@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use pcdp_eval::{
-    EvalConfig, EvalError, EvalReport, MapSource, RESULTS_CSV, TABLE_MD, TIMING_HEADING,
+    Columns, EvalConfig, EvalError, EvalReport, MapSource, RESULTS_CSV, TABLE_MD, TIMING_HEADING,
     episode_seed, read_results, run_eval,
 };
 use pcdp_map::generator::{GeneratorParams, generate};
@@ -54,7 +54,7 @@ fn table_without_timing(out: &Path) -> String {
 }
 
 fn csv_without_timing(out: &Path) -> Vec<pcdp_eval::EpisodeRow> {
-    let r = read_results(&out.join(RESULTS_CSV), 2, false).unwrap();
+    let r = read_results(&out.join(RESULTS_CSV), Columns::plain(2)).unwrap();
     r.rows.iter().map(|r| r.without_timing()).collect()
 }
 
@@ -448,7 +448,15 @@ fn physics_evaluations_add_their_columns_resume_and_refuse_a_plain_rerun() {
         let p = r.metrics.physics.as_ref().expect("physics metrics");
         assert!(p.makespan_s > 0.0 && p.driven_m.len() == 2);
     }
-    let rows = read_results(&out.join(RESULTS_CSV), 2, true).unwrap().rows;
+    let rows = read_results(
+        &out.join(RESULTS_CSV),
+        Columns {
+            physics: true,
+            ..Columns::plain(2)
+        },
+    )
+    .unwrap()
+    .rows;
     assert_eq!(
         no_timing(&first),
         rows.iter().map(|r| r.without_timing()).collect::<Vec<_>>()

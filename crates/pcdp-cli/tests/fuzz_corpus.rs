@@ -3,7 +3,7 @@
 //! reads or is a clear error naming the file, and nothing panics.
 
 use pcdp_demos::{Detail, Filter, OnDamage, build_windows, read_file_with};
-use pcdp_eval::read_results;
+use pcdp_eval::{Columns, read_results};
 use pcdp_map::MapFile;
 use std::path::{Path, PathBuf};
 
@@ -92,8 +92,11 @@ fn eval_csv_inputs() {
         let (&mode, body) = data.split_first().expect("an input has its mode byte");
         let path = dir.join("results.csv");
         std::fs::write(&path, body).unwrap();
-        let file = read_results(&path, 1 + (mode & 3) as usize, mode & 4 != 0)
-            .map_err(|e| e.to_string())?;
+        let columns = Columns {
+            physics: mode & 4 != 0,
+            ..Columns::plain(1 + (mode & 3) as usize)
+        };
+        let file = read_results(&path, columns).map_err(|e| e.to_string())?;
         Ok(file.rows.len())
     });
 }

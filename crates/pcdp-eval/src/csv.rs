@@ -4,7 +4,7 @@
 //! d_imbalance, travel_m_0 .. travel_m_{agents-1}, d_max_at_90, overlap_ratio, wall_s,
 //! plan_ms_per_step, stand_still_steps, return_steps`, and under physics (`--physics`) also
 //! `makespan_s, driven_m_0 .. driven_m_{agents-1}, collisions, wall_contacts, near_misses,
-//! blocked_hops`. Floats are written in Rust's shortest round-trip form, so a row read back
+//! blocked_hops`, and with stall recovery (`--recovery`) last `recovery_steps`. Floats are written in Rust's shortest round-trip form, so a row read back
 //! and written again is byte-identical; `d_max_at_90` is empty when 90% was never reached.
 //! `wall_s` and `plan_ms_per_step` are timings and vary between runs; every other column is a
 //! function of the arguments alone.
@@ -17,6 +17,29 @@ use csv::StringRecord;
 
 use crate::error::EvalError;
 use pcdp_sim::metrics::{EpisodeMetrics, PhysicsMetrics};
+
+/// Which columns a results CSV has: the agents' travel columns, the physics columns and the
+/// stall recovery's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Columns {
+    /// Agents per episode (one `travel_m_*` column each).
+    pub agents: usize,
+    /// Hops under physics (`makespan_s`, `driven_m_*`, ...).
+    pub physics: bool,
+    /// Stall recovery on (`recovery_steps`).
+    pub recovery: bool,
+}
+
+impl Columns {
+    /// Plain columns for `agents` agents.
+    pub fn plain(agents: usize) -> Self {
+        Self {
+            agents,
+            physics: false,
+            recovery: false,
+        }
+    }
+}
 
 /// One finished episode.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,7 +67,7 @@ impl EpisodeRow {
         r
     }
 
-    fn record(&self) -> Vec<String> {
+    fn record(&self, columns: Columns) -> Vec<String> {
         let m = &self.metrics;
         let mut f = vec![
             self.map.clone(),
@@ -74,11 +97,19 @@ impl EpisodeRow {
                     .map(|n| n.to_string()),
             );
         }
+        if columns.recovery {
+            f.push(m.recovery_steps.unwrap_or(0).to_string());
+        }
         f
     }
 
-    fn parse(r: &StringRecord, agents: usize, physics: bool) -> Result<Self, String> {
-        let fields = 17 + agents + if physics { 5 + agents } else { 0 };
+    fn parse(r: &StringRecord, columns: Columns) -> Result<Self, String> {
+        let Columns {
+            agents,
+            physics,
+            recovery,
+        } = columns;
+        let fields = 17 + agents + if physics { 5 + agents } else { 0 } + usize::from(recovery);
         if r.len() != fields {
             return Err(format!("{} fields, expected {fields}", r.len()));
         }
@@ -119,6 +150,11 @@ impl EpisodeRow {
                 plan_ms_per_step: num(r, t + 3)?,
                 stand_still_steps: num(r, t + 4)?,
                 return_steps: num(r, t + 5)?,
+                recovery_steps: if recovery {
+                    Some(num(r, fields - 1)?)
+                } else {
+                    None
+                },
                 physics: if physics {
                     let p = t + 6;
                     Some(PhysicsMetrics {
@@ -139,8 +175,13 @@ impl EpisodeRow {
     }
 }
 
-/// The CSV header for `agents` agents (with the physics columns when `physics`).
-pub fn header(agents: usize, physics: bool) -> Vec<String> {
+/// The CSV header of `columns`.
+pub fn header(columns: Columns) -> Vec<String> {
+    let Columns {
+        agents,
+        physics,
+        recovery,
+    } = columns;
     let mut h: Vec<String> = [
         "map",
         "map_index",
@@ -173,6 +214,9 @@ pub fn header(agents: usize, physics: bool) -> Vec<String> {
         h.extend((0..agents).map(|a| format!("driven_m_{a}")));
         h.extend(["collisions", "wall_contacts", "near_misses", "blocked_hops"].map(String::from));
     }
+    if recovery {
+        h.push("recovery_steps".into());
+    }
     h
 }
 
@@ -187,7 +231,7 @@ pub struct ResultsFile {
 
 /// Reads the results CSV at `path` (no file: no rows). A last line without its newline, left by
 /// an interrupted write, is ignored; any other bad line is an error.
-pub fn read_results(path: &Path, agents: usize, physics: bool) -> Result<ResultsFile, EvalError> {
+pub fn read_results(path: &Path, columns: Columns) -> Result<ResultsFile, EvalError> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(ResultsFile::default()),
@@ -209,7 +253,7 @@ pub fn read_results(path: &Path, agents: usize, physics: bool) -> Result<Results
             source,
         };
         let found = reader.headers().map_err(csv_err)?.clone();
-        let expected = header(agents, physics);
+        let expected = header(columns);
         if found.iter().ne(expected.iter().map(String::as_str)) {
             if bytes[..valid_len].iter().filter(|&&b| b == b'\n').count() == 1 {
                 // A header of other arguments and no rows: nothing to keep.
@@ -228,12 +272,10 @@ pub fn read_results(path: &Path, agents: usize, physics: bool) -> Result<Results
         for record in reader.records() {
             let record = record.map_err(csv_err)?;
             let line = record.position().map_or(0, |p| p.line());
-            let row = EpisodeRow::parse(&record, agents, physics).map_err(|reason| {
-                EvalError::BadRow {
-                    path: path.into(),
-                    line,
-                    reason,
-                }
+            let row = EpisodeRow::parse(&record, columns).map_err(|reason| EvalError::BadRow {
+                path: path.into(),
+                line,
+                reason,
             })?;
             rows.push(row);
         }
@@ -248,17 +290,13 @@ pub fn read_results(path: &Path, agents: usize, physics: bool) -> Result<Results
 pub struct Appender {
     path: PathBuf,
     writer: csv::Writer<File>,
+    columns: Columns,
 }
 
 impl Appender {
     /// Opens `path` for appending after its first `valid_len` bytes (dropping a torn last line);
     /// writes the header when the file holds no complete line.
-    pub fn open(
-        path: &Path,
-        valid_len: u64,
-        agents: usize,
-        physics: bool,
-    ) -> Result<Self, EvalError> {
+    pub fn open(path: &Path, valid_len: u64, columns: Columns) -> Result<Self, EvalError> {
         let io = |source| EvalError::Io {
             path: path.into(),
             source,
@@ -274,16 +312,17 @@ impl Appender {
             writer: csv::WriterBuilder::new()
                 .has_headers(false)
                 .from_writer(file),
+            columns,
         };
         if valid_len == 0 {
-            a.write(&header(agents, physics))?;
+            a.write(&header(columns))?;
         }
         Ok(a)
     }
 
     /// Appends one row and flushes it to the file.
     pub fn append(&mut self, row: &EpisodeRow) -> Result<(), EvalError> {
-        self.write(&row.record())
+        self.write(&row.record(self.columns))
     }
 
     fn write(&mut self, fields: &[String]) -> Result<(), EvalError> {
@@ -301,13 +340,13 @@ impl Appender {
 }
 
 /// The whole CSV text of `rows` (header first).
-pub fn to_csv(rows: &[EpisodeRow], agents: usize, physics: bool) -> Result<Vec<u8>, csv::Error> {
+pub fn to_csv(rows: &[EpisodeRow], columns: Columns) -> Result<Vec<u8>, csv::Error> {
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_writer(Vec::new());
-    w.write_record(header(agents, physics))?;
+    w.write_record(header(columns))?;
     for r in rows {
-        w.write_record(r.record())?;
+        w.write_record(r.record(columns))?;
     }
     w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
 }
@@ -356,6 +395,7 @@ mod tests {
                 plan_ms_per_step: 1.5,
                 stand_still_steps: i,
                 return_steps: 2 * i,
+                recovery_steps: None,
                 physics: None,
             },
         }
@@ -367,16 +407,16 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("results.csv");
         let _ = std::fs::remove_file(&path);
-        let mut a = Appender::open(&path, 0, 2, false).unwrap();
+        let mut a = Appender::open(&path, 0, Columns::plain(2)).unwrap();
         a.append(&row(0)).unwrap();
         a.append(&row(1)).unwrap();
         drop(a);
         let full = std::fs::read(&path).unwrap();
-        assert_eq!(full, to_csv(&[row(0), row(1)], 2, false).unwrap());
+        assert_eq!(full, to_csv(&[row(0), row(1)], Columns::plain(2)).unwrap());
         std::fs::write(&path, &full[..full.len() - 5]).unwrap();
-        let r = read_results(&path, 2, false).unwrap();
+        let r = read_results(&path, Columns::plain(2)).unwrap();
         assert_eq!(r.rows, vec![row(0)]);
-        let mut a = Appender::open(&path, r.valid_len, 2, false).unwrap();
+        let mut a = Appender::open(&path, r.valid_len, Columns::plain(2)).unwrap();
         a.append(&row(1)).unwrap();
         drop(a);
         assert_eq!(std::fs::read(&path).unwrap(), full);
@@ -397,12 +437,45 @@ mod tests {
             near_misses: 3,
             blocked_hops: 4,
         });
-        std::fs::write(&path, to_csv(std::slice::from_ref(&r), 2, true).unwrap()).unwrap();
-        assert_eq!(read_results(&path, 2, true).unwrap().rows, vec![r]);
-        assert!(header(2, true).contains(&"driven_m_1".to_string()));
+        let physics = Columns {
+            physics: true,
+            ..Columns::plain(2)
+        };
+        std::fs::write(&path, to_csv(std::slice::from_ref(&r), physics).unwrap()).unwrap();
+        assert_eq!(read_results(&path, physics).unwrap().rows, vec![r]);
+        assert!(header(physics).contains(&"driven_m_1".to_string()));
         // The same file read as a plain evaluation: its header does not match.
         assert!(matches!(
-            read_results(&path, 2, false),
+            read_results(&path, Columns::plain(2)),
+            Err(EvalError::BadRow { line: 1, .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn recovery_column_round_trips_last_and_a_plain_file_is_not_read_with_it() {
+        let dir = std::env::temp_dir().join(format!("pcdp-eval-csv-rc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("results.csv");
+        let mut r = row(1);
+        r.metrics.recovery_steps = Some(17);
+        let recovery = Columns {
+            recovery: true,
+            ..Columns::plain(2)
+        };
+        std::fs::write(&path, to_csv(std::slice::from_ref(&r), recovery).unwrap()).unwrap();
+        assert_eq!(read_results(&path, recovery).unwrap().rows, vec![r.clone()]);
+        assert_eq!(
+            header(recovery).last().map(String::as_str),
+            Some("recovery_steps")
+        );
+        assert!(matches!(
+            read_results(&path, Columns::plain(2)),
+            Err(EvalError::BadRow { line: 1, .. })
+        ));
+        std::fs::write(&path, to_csv(&[r], Columns::plain(2)).unwrap()).unwrap();
+        assert!(matches!(
+            read_results(&path, recovery),
             Err(EvalError::BadRow { line: 1, .. })
         ));
         std::fs::remove_dir_all(&dir).unwrap();

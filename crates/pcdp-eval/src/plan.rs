@@ -45,6 +45,10 @@ pub struct EvalConfig {
     /// Execute every hop with mecanum robots under rapier physics (see [`pcdp_sim::physics`]);
     /// the results gain the physics columns.
     pub physics: bool,
+    /// Stall recovery of the methods run from proposals (see
+    /// [`pcdp_sim::EpisodeConfig::recovery`]; classical planners never stall into it); the
+    /// results gain the `recovery_steps` column.
+    pub recovery: Option<usize>,
     /// Methods (each also in `methods`) whose earlier rows in the folder are dropped before the
     /// run, so they run again (a changed model or method); the CSV as it was is kept beside it
     /// as `results.rerun-N.csv`.
@@ -73,6 +77,7 @@ impl EvalConfig {
             map_count: None,
             external_methods: Vec::new(),
             physics: false,
+            recovery: None,
             rerun: Vec::new(),
         }
     }
@@ -133,6 +138,9 @@ pub struct Manifest {
     /// Hops executed under physics (absent in folders of plain evaluations).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub physics: bool,
+    /// The stall recovery's window (absent in folders run without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recovery: Option<usize>,
 }
 
 impl Manifest {
@@ -149,6 +157,12 @@ impl Manifest {
         }
         if self.physics != other.physics {
             return Some(format!("physics {} vs {}", other.physics, self.physics));
+        }
+        if self.recovery != other.recovery {
+            return Some(format!(
+                "stall recovery {:?} vs {:?}",
+                other.recovery, self.recovery
+            ));
         }
         if self.max_steps != other.max_steps {
             return Some(format!(
@@ -243,6 +257,8 @@ pub struct EvalPlan {
     pub max_steps: Option<usize>,
     /// Hops executed under physics.
     pub physics: bool,
+    /// The stall recovery's window of proposal-driven episodes.
+    pub recovery: Option<usize>,
     /// The configuration to save as `eval.json`.
     pub manifest: Manifest,
     /// The output folder.
@@ -305,6 +321,7 @@ impl EvalPlan {
             seed: config.seed,
             max_steps: config.max_steps,
             physics: config.physics,
+            recovery: config.recovery,
             manifest: Manifest {
                 format: 1,
                 agents: config.agents,
@@ -313,9 +330,19 @@ impl EvalPlan {
                 maps: maps_manifest,
                 methods: config.methods.clone(),
                 physics: config.physics,
+                recovery: config.recovery,
             },
             out: config.out.clone(),
         })
+    }
+
+    /// The columns of the results CSV.
+    pub fn columns(&self) -> crate::Columns {
+        crate::Columns {
+            agents: self.agents,
+            physics: self.physics,
+            recovery: self.recovery.is_some(),
+        }
     }
 
     /// The episode seed of map `map_index` (see [`episode_seed`]).

@@ -57,7 +57,7 @@ impl EvalSession {
         if let Some(m) = config.rerun.iter().find(|m| !plan.methods.contains(m)) {
             return Err(EvalError::RerunNotInMethods(m.clone()));
         }
-        let mut existing = match read_results(&csv_path, plan.agents, plan.physics) {
+        let mut existing = match read_results(&csv_path, plan.columns()) {
             Ok(e) => e,
             // A CSV of other arguments (e.g. another agent count) fails to parse: say why.
             Err(e) => {
@@ -115,6 +115,7 @@ impl EvalSession {
             seed: self.plan.episode_seed(map_index),
             max_steps: self.plan.max_steps,
             physics: self.plan.physics.then(PhysicsConfig::default),
+            recovery: self.plan.recovery,
             ..EpisodeConfig::default()
         }
     }
@@ -182,6 +183,13 @@ impl EvalSession {
                 "the episode ran under physics, the evaluation does not".into()
             }));
         }
+        if metrics.recovery_steps.is_some() != self.plan.recovery.is_some() {
+            return Err(bad(if self.plan.recovery.is_some() {
+                "the evaluation runs with stall recovery, the episode did not".into()
+            } else {
+                "the episode ran with stall recovery, the evaluation does not".into()
+            }));
+        }
         if metrics.travel_m.len() != self.plan.agents {
             return Err(bad(format!(
                 "{} agents, the evaluation has {}",
@@ -213,8 +221,7 @@ impl EvalSession {
             *appender = Some(Appender::open(
                 &out.join(RESULTS_CSV),
                 self.valid_len,
-                self.plan.agents,
-                self.plan.physics,
+                self.plan.columns(),
             )?);
         }
         appender.as_mut().expect("opened above").append(&row)?;
@@ -229,7 +236,7 @@ impl EvalSession {
         drop(self.appender);
         let mut plan = self.plan;
         let csv_path = out.join(RESULTS_CSV);
-        let mut all = read_results(&csv_path, plan.agents, plan.physics)?.rows;
+        let mut all = read_results(&csv_path, plan.columns())?.rows;
         check_rows(&all, &plan, &csv_path)?;
         let mut seen = HashSet::new();
         all.retain(|r| seen.insert((r.map_index, r.method.clone())));
@@ -237,11 +244,10 @@ impl EvalSession {
         plan.methods = table_methods(&plan.methods, &self.earlier_methods, &all);
         plan.manifest.methods = plan.methods.clone();
         write_json(&out.join(MANIFEST_JSON), &plan.manifest)?;
-        let csv_bytes =
-            to_csv(&all, plan.agents, plan.physics).map_err(|source| EvalError::Csv {
-                path: csv_path.clone(),
-                source,
-            })?;
+        let csv_bytes = to_csv(&all, plan.columns()).map_err(|source| EvalError::Csv {
+            path: csv_path.clone(),
+            source,
+        })?;
         write_atomic(&csv_path, &csv_bytes)?;
 
         let order = |r: &EpisodeRow| plan.methods.iter().position(|m| *m == r.method);
@@ -354,7 +360,7 @@ fn drop_rows(
         .filter(|r| !methods.contains(&r.method))
         .cloned()
         .collect();
-    let bytes = to_csv(&rows, plan.agents, plan.physics).map_err(|source| EvalError::Csv {
+    let bytes = to_csv(&rows, plan.columns()).map_err(|source| EvalError::Csv {
         path: csv_path.clone(),
         source,
     })?;

@@ -74,6 +74,30 @@ pub struct MethodSummary {
     /// Under physics: what the robots did (absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub physics: Option<PhysicsSummary>,
+    /// With stall recovery: decisions it moved per decision, and episodes in which it moved
+    /// any (absent otherwise; see [`pcdp_sim::EpisodeMetrics::recovery_steps`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recovery: Option<RecoverySummary>,
+}
+
+/// One method's stall-recovery aggregates (episodes run with `--recovery`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RecoverySummary {
+    /// Decisions moved by the recovery over all decisions, per episode.
+    pub rate: Stat,
+    /// Episodes in which it moved at least one decision.
+    pub episodes: usize,
+}
+
+fn recovery_summary(rows: &[&pcdp_sim::EpisodeMetrics]) -> Option<RecoverySummary> {
+    let r: Vec<_> = rows.iter().filter(|m| m.recovery_steps.is_some()).collect();
+    if r.is_empty() {
+        return None;
+    }
+    Some(RecoverySummary {
+        rate: Stat::of(r.iter().filter_map(|m| m.recovery_rate())),
+        episodes: r.iter().filter(|m| m.recovery_steps > Some(0)).count(),
+    })
 }
 
 /// One method's physics aggregates (episodes run under `--physics`).
@@ -149,6 +173,7 @@ pub fn summarize(rows: &[EpisodeRow], methods: &[String]) -> Vec<MethodSummary> 
                 wall_s: stat(|m| m.wall_s),
                 plan_ms_per_step: stat(|m| m.plan_ms_per_step),
                 physics: physics_summary(&r),
+                recovery: recovery_summary(&r),
             }
         })
         .collect()

@@ -73,10 +73,16 @@ pub fn markdown(s: &EvalSummary) -> String {
     } else {
         ""
     };
+    let recovery = c.recovery.map_or(String::new(), |w| {
+        format!(
+            "; stall recovery: after {w} decisions in which no useful node was used up, the \
+             diffusion methods' agents follow their guideposts until one is"
+        )
+    });
     let _ = writeln!(
         t,
-        "{maps}; {} agents; seed {}; {steps}{physics}. Every method on the same maps; mean ± \
-         std (population) over episodes.\n",
+        "{maps}; {} agents; seed {}; {steps}{physics}{recovery}. Every method on the same maps; \
+         mean ± std (population) over episodes.\n",
         c.agents, c.seed
     );
     let _ = writeln!(
@@ -120,6 +126,28 @@ pub fn markdown(s: &EvalSummary) -> String {
             pm(&m.stand_still_rate, 4),
             pm(&m.return_rate, 4)
         );
+    }
+    if s.methods.iter().any(|m| m.recovery.is_some()) {
+        let _ = writeln!(t, "\n## Stall recovery\n");
+        let _ = writeln!(
+            t,
+            "Decisions whose moves the stall recovery made (the agents' guidepost hops), per \
+             decision, and the episodes in which it made any.\n"
+        );
+        let _ = writeln!(t, "| Method | Recovered decisions | Episodes with any |");
+        let _ = writeln!(t, "|---|---|---|");
+        for m in &s.methods {
+            if let Some(r) = &m.recovery {
+                let _ = writeln!(
+                    t,
+                    "| {} | {} | {}/{} |",
+                    name(m),
+                    pm(&r.rate, 4),
+                    r.episodes,
+                    m.episodes
+                );
+            }
+        }
     }
     if s.methods.iter().any(|m| m.physics.is_some()) {
         let _ = writeln!(t, "\n## Physics\n");

@@ -48,10 +48,13 @@ fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
 impl PyEpisode {
     /// An episode on `map` with `agents` agents near the start (or one at a random node);
     /// with `physics`, every hop is driven by mecanum robots under rapier (see `pcdp run
-    /// --physics`) and the metrics gain a `physics` dict.
+    /// --physics`) and the metrics gain a `physics` dict; with `recovery`, `step_candidates`
+    /// hands the team to its guideposts after that many decisions without progress
+    /// (`pcdp_sim::EpisodeConfig::recovery`) and the metrics gain `recovery_steps`.
     #[new]
     #[pyo3(signature = (map, agents = 1, seed = 0, max_steps = None, random_start = false,
-        physics = false))]
+        physics = false, recovery = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         map: &PyMap,
@@ -60,6 +63,7 @@ impl PyEpisode {
         max_steps: Option<usize>,
         random_start: bool,
         physics: bool,
+        recovery: Option<usize>,
     ) -> PyResult<Self> {
         let start = if random_start {
             StartRule::RandomNode
@@ -72,6 +76,7 @@ impl PyEpisode {
             max_steps,
             start,
             physics: physics.then(PhysicsConfig::default),
+            recovery,
             ..EpisodeConfig::default()
         };
         let map = map.inner.clone();

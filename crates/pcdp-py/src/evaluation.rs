@@ -32,11 +32,13 @@ impl PyEvaluation {
     /// (`first`, `count` select a range) or `generate` generated maps of `size_m` metres (seeds
     /// `seed ..`); `methods` in table order, of which `external` are run by the caller; with
     /// `physics` every hop runs under rapier and the results gain the physics columns; the
-    /// folder's rows of `rerun` are dropped first (kept as `results.rerun-N.csv`).
+    /// folder's rows of `rerun` are dropped first (kept as `results.rerun-N.csv`); with
+    /// `recovery` the caller's episodes run with that stall recovery and the results gain the
+    /// `recovery_steps` column.
     #[new]
     #[pyo3(signature = (out, methods, external, maps_dir = None, generate = None, size_m = 140.0,
         first = 0, count = None, agents = 4, seed = 0, max_steps = None, physics = false,
-        rerun = Vec::new()))]
+        rerun = Vec::new(), recovery = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -53,6 +55,7 @@ impl PyEvaluation {
         max_steps: Option<usize>,
         physics: bool,
         rerun: Vec<String>,
+        recovery: Option<usize>,
     ) -> PyResult<Self> {
         let maps = match (maps_dir, generate) {
             (Some(dir), None) => MapSource::Folder(dir),
@@ -65,6 +68,7 @@ impl PyEvaluation {
             map_count: count,
             external_methods: external,
             physics,
+            recovery,
             rerun,
             ..EvalConfig::new(maps, methods, agents, seed, out)
         };
@@ -103,8 +107,8 @@ impl PyEvaluation {
 
     /// How to rebuild the episode of map `map_index` elsewhere (another process): `map_file`
     /// (a folder map) or `size_m` and `map_seed` (a generated one), and the episode's `seed`,
-    /// `agents`, `max_steps` and `physics`, as `Episode(map, agents, seed, max_steps,
-    /// physics=physics)` takes them.
+    /// `agents`, `max_steps`, `physics` and `recovery`, as `Episode(map, agents, seed,
+    /// max_steps, physics=physics, recovery=recovery)` takes them.
     fn spec<'py>(&self, py: Python<'py>, map_index: usize) -> PyResult<Bound<'py, PyDict>> {
         let s = self.session()?;
         let m = s
@@ -121,6 +125,7 @@ impl PyEvaluation {
         d.set_item("agents", s.plan.agents)?;
         d.set_item("max_steps", s.plan.max_steps)?;
         d.set_item("physics", s.plan.physics)?;
+        d.set_item("recovery", s.plan.recovery)?;
         Ok(d)
     }
 

@@ -31,6 +31,10 @@ pub struct EpisodeMetrics {
     pub stand_still_steps: usize,
     /// Agent-steps in which an agent moved back to the node it had just left.
     pub return_steps: usize,
+    /// Decisions whose moves the stall recovery made (`None`: run without it, see
+    /// [`crate::EpisodeConfig::recovery`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recovery_steps: Option<usize>,
     /// Continuous-time execution figures, for episodes run with physics.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub physics: Option<PhysicsMetrics>,
@@ -45,6 +49,16 @@ impl EpisodeMetrics {
     /// Return agent-steps over all agent-steps (0 without steps).
     pub fn return_rate(&self) -> f64 {
         self.per_agent_step(self.return_steps)
+    }
+
+    /// Decisions moved by the stall recovery over all decisions (`None` without it).
+    pub fn recovery_rate(&self) -> Option<f64> {
+        let n = self.recovery_steps?;
+        Some(if self.steps == 0 {
+            0.0
+        } else {
+            n as f64 / self.steps as f64
+        })
     }
 
     fn per_agent_step(&self, count: usize) -> f64 {

@@ -335,3 +335,85 @@ fn team_tour_sends_agents_that_choose_in_turn_apart_where_alone_they_take_one_ro
         pick(&after_stay, Score::CoverageTour)
     );
 }
+
+/// Runs `ep` with every agent proposing only trajectories that stay, to its end.
+fn run_staying(ep: &mut Episode) {
+    let stay = vec![vec![vec![(0, 0); 7]; 2]; ep.agents.len()];
+    let config = SelectionConfig::default();
+    while !ep.finished() {
+        let before = ep.agents.clone();
+        let recovering = ep.recovering();
+        ep.step_with_candidates(&stay, &config).unwrap();
+        if !recovering {
+            assert_eq!(ep.agents, before, "a staying proposal moved an agent");
+        }
+    }
+}
+
+#[test]
+fn stall_recovery_finishes_an_episode_whose_proposals_stay_and_not_before_its_window() {
+    let config = |recovery| EpisodeConfig {
+        agents: 2,
+        seed: 1,
+        max_steps: Some(400),
+        recovery,
+        ..EpisodeConfig::default()
+    };
+    let map = generate(&GeneratorParams::for_size(60.0).unwrap(), 2).unwrap();
+    // Without recovery the agents never move: the step limit ends the episode unexplored.
+    let mut plain = Episode::new(map.clone(), &config(None)).unwrap();
+    run_staying(&mut plain);
+    let m = plain.metrics();
+    assert!(!m.success);
+    assert_eq!((m.steps, m.recovery_steps, m.d_max), (400, None, 0.0));
+
+    let mut ep = Episode::new(map, &config(Some(3))).unwrap();
+    for _ in 0..3 {
+        assert!(!ep.recovering());
+        run_one_staying(&mut ep);
+    }
+    assert!(
+        ep.recovering(),
+        "three decisions without progress start the recovery"
+    );
+    let hops = ep.guidepost_hops();
+    let g = &ep.world.graph;
+    for (&at, &to) in ep.agents.iter().zip(&hops) {
+        assert!(
+            g.neighbours(at).any(|n| n == to) && to != at,
+            "a guidepost hop is an edge"
+        );
+    }
+    // Once started it holds for the window, whatever the guideposts use up.
+    for _ in 0..3 {
+        assert!(ep.recovering());
+        let stay = vec![vec![vec![(0, 0); 7]; 2]; ep.agents.len()];
+        let before = ep.agents.clone();
+        ep.step_with_candidates(&stay, &SelectionConfig::default())
+            .unwrap();
+        assert_ne!(
+            ep.agents, before,
+            "the recovery moves the team by its guideposts"
+        );
+    }
+    run_staying(&mut ep);
+    let m = ep.metrics();
+    assert!(m.success, "the guideposts explore the map");
+    let recovered = m.recovery_steps.unwrap();
+    // Every stall costs three staying decisions before the recovery moves the team.
+    assert!(
+        recovered > 0 && 3 + recovered < m.steps,
+        "{recovered} of {}",
+        m.steps
+    );
+    assert!(m.stand_still_steps >= 3 * ep.agents.len());
+    assert_eq!(m.recovery_rate(), Some(recovered as f64 / m.steps as f64));
+}
+
+fn run_one_staying(ep: &mut Episode) {
+    let stay = vec![vec![vec![(0, 0); 7]; 2]; ep.agents.len()];
+    let before = ep.agents.clone();
+    ep.step_with_candidates(&stay, &SelectionConfig::default())
+        .unwrap();
+    assert_eq!(ep.agents, before);
+}

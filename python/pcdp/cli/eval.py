@@ -81,6 +81,15 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="execute every hop with mecanum robots under rapier (adds makespan, driven distance, "
         "collisions, near misses, blocked hops)",
     )
+    p.add_argument(
+        "--recovery",
+        type=int,
+        default=None,
+        metavar="W",
+        help="stall recovery of the diffusion methods: after W decisions in which no node with utility was "
+        "used up (visited, or its frontiers seen) every agent follows its guidepost until one is "
+        "(default: off, the paper's configuration; adds recovery_steps to the CSV)",
+    )
     p.add_argument("--workers", type=int, default=2, help="processes for the diffusion episodes")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads per worker")
     p.add_argument(
@@ -140,6 +149,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 file=sys.stderr,
             )
             return 2
+    if args.recovery is not None and args.recovery < 1:
+        print(f"pcdp-eval: --recovery must be at least 1, got {args.recovery}", file=sys.stderr)
+        return 2
     rerun = [m.strip() for m in args.rerun.split(",") if m.strip()]
     if not_run := [m for m in rerun if m not in methods]:
         print(f"pcdp-eval: --rerun {not_run}: not in --methods", file=sys.stderr)
@@ -173,6 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             max_steps=args.max_steps,
             physics=args.physics,
             rerun=rerun,
+            recovery=args.recovery,
         )
     except (_core.EvalError, OSError, ValueError) as e:
         print(f"pcdp-eval: {e}", file=sys.stderr)

@@ -64,6 +64,11 @@ pub struct EpisodeConfig {
     /// Execute every hop with mecanum robots under rapier (None: hops are instantaneous). The
     /// graph then keeps only edges the footprint clears (its circumradius plus 5 cm).
     pub physics: Option<PhysicsConfig>,
+    /// Stall recovery of proposal-driven steps ([`Episode::step_with_candidates`]): after this
+    /// many decisions in a row in which no node with utility was used up, every agent follows
+    /// its guidepost for as many decisions ([`Episode::recovering`]). `None`: never (the
+    /// paper's runs).
+    pub recovery: Option<usize>,
 }
 
 impl Default for EpisodeConfig {
@@ -75,6 +80,7 @@ impl Default for EpisodeConfig {
             start: StartRule::NearStart,
             graph: GraphConfig::default(),
             physics: None,
+            recovery: None,
         }
     }
 }
@@ -130,6 +136,14 @@ pub struct Episode {
     blocked_streak: Vec<usize>,
     /// Whether agents sense where they arrive ([`Self::without_sensing`]).
     sensing: bool,
+    /// The stall window of [`EpisodeConfig::recovery`].
+    recovery: Option<usize>,
+    /// Decisions since a node with utility was last used up (visited, or its frontiers seen).
+    stalled: usize,
+    /// Decisions the running stall recovery still moves.
+    recovery_left: usize,
+    /// Decisions whose moves the stall recovery made.
+    recovery_steps: usize,
 }
 
 impl Episode {
@@ -190,6 +204,10 @@ impl Episode {
             blocked_hops: 0,
             blocked_streak: vec![0; config.agents],
             sensing: true,
+            recovery: config.recovery,
+            stalled: 0,
+            recovery_left: 0,
+            recovery_steps: 0,
         };
         if ep.agents.is_empty() {
             let first = ep.world.graph.start();
@@ -324,9 +342,57 @@ impl Episode {
                 }
             })
             .collect();
+        let wanted = if self.recovering() {
+            if self.recovery_left == 0 {
+                self.recovery_left = self.recovery.unwrap_or(1).max(1);
+            }
+            self.recovery_left -= 1;
+            self.recovery_steps += 1;
+            self.guidepost_hops()
+        } else {
+            wanted
+        };
         self.plan_s += t.elapsed().as_secs_f64();
         self.execute(&wanted);
         Ok(choice)
+    }
+
+    /// Whether the stall recovery moves the team this decision: [`EpisodeConfig::recovery`]
+    /// is set to `W` and either for `W` decisions in a row no node with utility lost it (the
+    /// agents circle or wait in explored space, perhaps seeing a few cells now and then), or a
+    /// recovery so started has moved fewer than `W` decisions. Holding it for `W` decisions,
+    /// not until the first useful node is used up, keeps a policy that walks back to where it
+    /// circled from undoing it.
+    pub fn recovering(&self) -> bool {
+        self.recovery_left > 0 || self.recovery.is_some_and(|w| self.stalled >= w)
+    }
+
+    /// Every agent's guidepost hop: the first hop of its shortest graph path to the nearest node
+    /// with utility (its observation's guidepost feature), or its own node if none is left.
+    pub fn guidepost_hops(&self) -> Vec<LatticeId> {
+        let g = &self.world.graph;
+        self.agents
+            .iter()
+            .map(|&at| {
+                pcdp_graph::paths::nearest_useful(g, at)
+                    .and_then(|(_, path)| path.get(1).copied())
+                    .unwrap_or(at)
+            })
+            .collect()
+    }
+
+    /// The nodes with utility, when the stall recovery watches them (else none).
+    fn useful_nodes(&self) -> Vec<LatticeId> {
+        let g = &self.world.graph;
+        match self.recovery {
+            Some(_) => g
+                .nodes()
+                .iter()
+                .copied()
+                .filter(|&n| g.utility(n) > 0)
+                .collect(),
+            None => Vec::new(),
+        }
     }
 
     /// From now on agents do not sense where they arrive: the belief, frontiers and graph stay
@@ -340,6 +406,7 @@ impl Episode {
 
     /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.
     pub fn execute(&mut self, wanted: &[LatticeId]) {
+        let useful = self.useful_nodes();
         let mut next = resolve_conflicts(&self.world, &self.agents, wanted);
         if self.robots.is_some() {
             self.step_aside(&mut next);
@@ -378,6 +445,12 @@ impl Episode {
             }
         }
         self.steps += 1;
+        let g = &self.world.graph;
+        if useful.iter().any(|&n| g.utility(n) == 0) {
+            self.stalled = 0;
+        } else {
+            self.stalled += 1;
+        }
         self.check_90();
     }
 
@@ -454,6 +527,7 @@ impl Episode {
             },
             stand_still_steps: self.stand_still_steps,
             return_steps: self.return_steps,
+            recovery_steps: self.recovery.map(|_| self.recovery_steps),
             physics: self.robots.as_ref().map(|r| {
                 let c = r.counts();
                 PhysicsMetrics {
