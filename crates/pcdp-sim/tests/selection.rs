@@ -338,16 +338,20 @@ fn team_tour_sends_agents_that_choose_in_turn_apart_where_alone_they_take_one_ro
 
 /// Runs `ep` with every agent proposing only trajectories that stay, to its end.
 fn run_staying(ep: &mut Episode) {
-    let stay = vec![vec![vec![(0, 0); 7]; 2]; ep.agents.len()];
-    let config = SelectionConfig::default();
     while !ep.finished() {
-        let before = ep.agents.clone();
         let recovering = ep.recovering();
-        ep.step_with_candidates(&stay, &config).unwrap();
-        if !recovering {
-            assert_eq!(ep.agents, before, "a staying proposal moved an agent");
-        }
+        let moved = step_staying(ep);
+        assert!(recovering || !moved, "a staying proposal moved an agent");
     }
+}
+
+/// One decision in which every agent proposes only trajectories that stay; whether any moved.
+fn step_staying(ep: &mut Episode) -> bool {
+    let stay = vec![vec![vec![(0, 0); 7]; 2]; ep.agents.len()];
+    let before = ep.agents.clone();
+    ep.step_with_candidates(&stay, &SelectionConfig::default())
+        .unwrap();
+    ep.agents != before
 }
 
 #[test]
@@ -370,7 +374,7 @@ fn stall_recovery_finishes_an_episode_whose_proposals_stay_and_not_before_its_wi
     let mut ep = Episode::new(map, &config(Some(3))).unwrap();
     for _ in 0..3 {
         assert!(!ep.recovering());
-        run_one_staying(&mut ep);
+        assert!(!step_staying(&mut ep));
     }
     assert!(
         ep.recovering(),
@@ -387,12 +391,8 @@ fn stall_recovery_finishes_an_episode_whose_proposals_stay_and_not_before_its_wi
     // Once started it holds for the window, whatever the guideposts use up.
     for _ in 0..3 {
         assert!(ep.recovering());
-        let stay = vec![vec![vec![(0, 0); 7]; 2]; ep.agents.len()];
-        let before = ep.agents.clone();
-        ep.step_with_candidates(&stay, &SelectionConfig::default())
-            .unwrap();
-        assert_ne!(
-            ep.agents, before,
+        assert!(
+            step_staying(&mut ep),
             "the recovery moves the team by its guideposts"
         );
     }
@@ -408,12 +408,4 @@ fn stall_recovery_finishes_an_episode_whose_proposals_stay_and_not_before_its_wi
     );
     assert!(m.stand_still_steps >= 3 * ep.agents.len());
     assert_eq!(m.recovery_rate(), Some(recovered as f64 / m.steps as f64));
-}
-
-fn run_one_staying(ep: &mut Episode) {
-    let stay = vec![vec![vec![(0, 0); 7]; 2]; ep.agents.len()];
-    let before = ep.agents.clone();
-    ep.step_with_candidates(&stay, &SelectionConfig::default())
-        .unwrap();
-    assert_eq!(ep.agents, before);
 }

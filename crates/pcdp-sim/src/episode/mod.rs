@@ -315,7 +315,8 @@ impl Episode {
     /// offsets). The team selects one per agent, every agent executes the first move of its
     /// choice (repaired if it is not an edge; with [`Score::FrontierGain`] and
     /// the tour scores the first move that leaves its node, see [`first_step`]), and the
-    /// chosen indices are returned.
+    /// chosen indices are returned. While the stall recovery runs ([`Self::recovering`]) the
+    /// agents take their guidepost hops instead; the selector's choice is still returned.
     pub fn step_with_candidates(
         &mut self,
         candidates: &[Vec<Vec<Offset>>],
