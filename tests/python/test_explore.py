@@ -167,6 +167,21 @@ def test_explore_cli_writes_metrics_beside_nearest_and_a_gif(tiny_config, tmp_pa
         assert im.n_frames == 3
 
 
+def test_explore_recovery_reaches_the_episode_and_counts_its_moves(tiny_config, tmp_path, capsys):
+    from pcdp.cli.explore import main
+
+    ckpt = tmp_path / "m.safetensors"
+    save_checkpoint(ckpt, PolicyNetwork(tiny_config))
+    argv = ["--checkpoint", str(ckpt), "--generate", "1", "--size-m", "45", "--agents", "2"]
+    argv += ["--max-steps", "6", "--steps", "2", "--compare", ""]
+    assert main(argv) == 0
+    assert "recovery_steps" not in json.loads(capsys.readouterr().out)["pcdp-gain"]
+    assert main(argv + ["--recovery", "1"]) == 0
+    metrics = json.loads(capsys.readouterr().out)["pcdp-gain"]
+    assert 0 <= metrics["recovery_steps"] <= metrics["steps"]
+    assert main(argv + ["--recovery", "0"]) == 2 and "at least 1" in capsys.readouterr().err
+
+
 def test_explore_names_a_missing_checkpoint(tmp_path, capsys):
     from pcdp.cli.explore import main
 

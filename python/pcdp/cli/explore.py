@@ -67,6 +67,14 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="write the run as an MCAP log Foxglove opens (docs/foxglove_layout.json), candidates included",
     )
     p.add_argument("--physics", action="store_true", help="drive every hop with mecanum robots under rapier")
+    p.add_argument(
+        "--recovery",
+        type=int,
+        default=None,
+        metavar="W",
+        help="stall recovery, as pcdp-eval --recovery: after W decisions in which no node with utility was "
+        "used up every agent follows its guidepost for W decisions (default: off, the paper's configuration)",
+    )
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument(
         "--compile", action="store_true", help="torch.compile the denoising step (faster decisions)"
@@ -79,6 +87,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from .. import _core
     from ..gif import GifRecorder
 
+    if args.recovery is not None and args.recovery < 1:
+        raise ValueError(f"--recovery must be at least 1, got {args.recovery}")
     torch.set_num_threads(args.threads)
     checkpoint = (
         Path(args.checkpoint) if args.checkpoint else model_path(DIFFUSION_METHODS[args.method].model)
@@ -90,7 +100,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     policy = Policy(network, method=args.sampler, steps=args.steps, compile=args.compile)
     m = _core.Map.load(args.map) if args.map else _core.Map.generate(args.size_m, args.generate)
     episode = _core.Episode(
-        m, agents=args.agents, seed=args.seed, max_steps=args.max_steps, physics=args.physics
+        m,
+        agents=args.agents,
+        seed=args.seed,
+        max_steps=args.max_steps,
+        physics=args.physics,
+        recovery=args.recovery,
     )
     baseline = episode.copy() if args.compare else None
     recorder = GifRecorder() if args.gif else None
