@@ -3,9 +3,9 @@
 A diffusion method is a model (a key of :data:`MODELS`), a way of proposing candidates,
 a selector and a score:
 
-- proposer ``planner``: one candidate per planner id (PCDP); ``null``: ``K`` samples under the
-  null id (the same network, unconditioned); ``sample``: ``K`` samples of an unconditioned model
-  (DARE);
+- proposer ``planner``: one candidate per planner id (PCDP; ``pcdp-cfg*``: with classifier-free
+  guidance of the ids); ``null``: ``K`` samples under the null id (the same network,
+  unconditioned); ``sample``: ``K`` samples of an unconditioned model (DARE);
 - selector ``independent``: every agent alone; ``exhaustive``: the paper's joint reranking in
   coordination groups (25 m);
 - score ``paper``: overlap + 0.02 x travel of the cells each candidate crosses (the paper's);
@@ -77,12 +77,16 @@ class DiffusionMethod:
     #: A classical planner whose plan (rolled out on a copy of the episode) is offered to each
     #: agent beside the K candidates.
     extra: str | None = None
+    #: Classifier-free guidance scale of the planner ids (proposer ``planner`` only; None: plain
+    #: conditioning, :meth:`pcdp.policy.Policy.sample_actions`).
+    guidance: float | None = None
 
     def describe(self) -> str:
         """One line: model, proposer x K, selector, score (and a travel weight if set)."""
         travel = "" if self.travel is None else f", travel weight {self.travel}"
         extra = "" if self.extra is None else f" + {self.extra}'s plan (its state kept across decisions)"
-        proposer = f"{self.proposer} x{self.k}{extra}"
+        guided = "" if self.guidance is None else f" at guidance {self.guidance:g}"
+        proposer = f"{self.proposer} x{self.k}{guided}{extra}"
         return f"{self.model} model, {proposer}, {self.selector}, {self.score} score{travel}"
 
 
@@ -94,6 +98,10 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     "pcdp-independent": DiffusionMethod("pcdp", "planner", "independent", "paper", paper=True),
     "pcdp-rerank": DiffusionMethod("pcdp", "planner", "exhaustive", "paper", paper=True),
     "pcdp-null-rerank": DiffusionMethod("pcdp", "null", "exhaustive", "paper"),
+    # The paper's row with classifier-free guidance of the planner ids: halfway to the null id,
+    # and twice the id's pull.
+    "pcdp-cfg05-rerank": DiffusionMethod("pcdp", "planner", "exhaustive", "paper", guidance=0.5),
+    "pcdp-cfg2-rerank": DiffusionMethod("pcdp", "planner", "exhaustive", "paper", guidance=2.0),
     "pcdp-gain": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain"),
     "pcdp-null-gain": DiffusionMethod("pcdp", "null", "exhaustive", "frontier_gain"),
     "dare-gain": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain"),
@@ -150,7 +158,11 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
         if rest or not per_planner:
             ids = policy.config.num_planners
             raise ValueError(f"{method.describe()}: K must be a multiple of the model's {ids} planner ids")
-        return policy.planner_candidates(obs, generator=generator, per_planner=per_planner)
+        return policy.planner_candidates(
+            obs, generator=generator, per_planner=per_planner, guidance=method.guidance
+        )
+    if method.guidance is not None:
+        raise ValueError(f"{method.describe()}: guidance needs planner ids (proposer 'planner')")
     if method.proposer in ("null", "sample"):
         return policy.unconditioned_candidates(obs, k=method.k, generator=generator)
     raise ValueError(f"unknown proposer {method.proposer!r}")

@@ -139,51 +139,84 @@ class Policy:
 
     @torch.inference_mode()
     def sample_actions(
-        self, obs, planner: torch.Tensor, generator: torch.Generator | None = None
+        self,
+        obs,
+        planner: torch.Tensor,
+        generator: torch.Generator | None = None,
+        guidance: float | None = None,
     ) -> torch.Tensor:
-        """Continuous samples ``[A, K, T_p, 10]`` for observations of A agents and ids ``planner`` [A, K]."""
+        """Continuous samples ``[A, K, T_p, 10]`` for observations of A agents and ids ``planner`` [A, K].
+
+        ``guidance`` ``w`` (classifier-free guidance with the null id the model learnt under planner
+        dropout, REFERENCE.md A): every denoising step predicts under the candidate's id and under
+        the null id and takes ``null + w * (id - null)``; ``w = 1`` (or None) is plain conditioning,
+        ``w = 0`` the null id's prediction, ``w > 1`` pushes each candidate towards its style. It
+        costs a second pass of the denoiser per step."""
         a, k = planner.shape
         if len(obs) != a:
             raise ValueError(f"planner ids are for {a} agents but the observation has {len(obs)}")
-        cache = self.network.denoiser.cache(self.candidate_memory(obs, planner))
+        if guidance is not None and not self.config.condition_on_planner:
+            raise ValueError("guidance needs a planner-conditioned model")
+        nodes = self.encode_nodes(obs)
+        memory = self.candidate_memory(nodes, planner)
+        guided = guidance is not None and guidance != 1.0
+        if guided:
+            null = torch.full_like(planner, self.config.null_planner_id)
+            memory = torch.cat([memory, self.candidate_memory(nodes, null)])
+        cache = self.network.denoiser.cache(memory)
         shape = (a * k, self.config.pred_horizon, self.config.action_dim)
 
         def eps(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-            return self.denoise_step(x, t, cache)
+            if not guided:
+                return self.denoise_step(x, t, cache)
+            conditioned, unconditioned = self.denoise_step(torch.cat([x, x]), t, cache).chunk(2)
+            return unconditioned + guidance * (conditioned - unconditioned)
 
         x = self.process.sample(eps, shape, generator=generator, device=self.device)
         return x.view(a, k, self.config.pred_horizon, self.config.action_dim)
 
-    def candidate_memory(self, obs, planner: torch.Tensor) -> torch.Tensor:
+    def candidate_memory(self, nodes: EncodedNodes, planner: torch.Tensor) -> torch.Tensor:
         """The denoiser's static memory for every (agent, candidate) pair, ``[A * K, S, D]``: the
-        agents' frames encoded once, pooled per planner id (with ``planner_pooling``, else once)."""
-        k = planner.shape[1]
+        agents' encoded frames (:meth:`encode_nodes`) pooled per planner id (with
+        ``planner_pooling``, else once)."""
+        a, k = planner.shape
         ids = planner.reshape(-1)
-        nodes = self.encode_nodes(obs)
         if self.network.pool_query is None:
             z = self.network.pool(nodes, None).repeat_interleave(k, dim=0)
         else:
-            bias = self.network.pool_query(self.network.planner(ids)).view(len(obs), k, -1)
+            bias = self.network.pool_query(self.network.planner(ids)).view(a, k, -1)
             z = self.network.encoder.pool_candidates(nodes, bias)
         return self.network.memory(z, ids)
 
-    def sample(self, obs, planner: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    def sample(
+        self,
+        obs,
+        planner: torch.Tensor,
+        generator: torch.Generator | None = None,
+        guidance: float | None = None,
+    ) -> torch.Tensor:
         """Decoded candidate trajectories ``[A, K, T_p - 1, 2]`` (lattice offsets) that start at the
         current action: a window's index ``T_o - 1`` (:data:`pcdp.constants.CURRENT_STEP`). The
         window's index 0 is the model's reconstruction of the move that led to the current
         observation (already executed), so it is dropped; the first offset is the move to make
-        now (``pcdp._core.Episode.step_candidates`` repairs it if it is not an edge)."""
-        return decode_actions(self.sample_actions(obs, planner, generator))[:, :, CURRENT_STEP:]
+        now (``pcdp._core.Episode.step_candidates`` repairs it if it is not an edge). ``guidance``:
+        see :meth:`sample_actions`."""
+        return decode_actions(self.sample_actions(obs, planner, generator, guidance))[:, :, CURRENT_STEP:]
 
     def planner_candidates(
-        self, obs, generator: torch.Generator | None = None, per_planner: int = 1
+        self,
+        obs,
+        generator: torch.Generator | None = None,
+        per_planner: int = 1,
+        guidance: float | None = None,
     ) -> torch.Tensor:
         """PCDP: ``per_planner`` candidates per planner id, ``[A, per_planner * num_planners, T_p -
-        1, 2]``, in the order of the ids, then again (see :meth:`sample`)."""
+        1, 2]``, in the order of the ids, then again (see :meth:`sample`; ``guidance``: the
+        classifier-free guidance scale of :meth:`sample_actions`)."""
         if per_planner < 1:
             raise ValueError(f"per_planner must be at least 1, got {per_planner}")
         ids = torch.arange(self.config.num_planners, device=self.device).repeat(per_planner)
-        return self.sample(obs, ids.expand(len(obs), -1), generator)
+        return self.sample(obs, ids.expand(len(obs), -1), generator, guidance)
 
     def unconditioned_candidates(
         self, obs, k: int = 8, generator: torch.Generator | None = None

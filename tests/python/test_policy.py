@@ -55,7 +55,7 @@ def test_candidate_memory_matches_the_training_path(tiny_config, planner_pooling
     repeated = Batch(**{f: getattr(obs, f).repeat_interleave(3, dim=0) for f in BATCH_KEYS[:4]})
     with torch.no_grad():
         expect = net.memory(net.encode(repeated, ids.reshape(-1)), ids.reshape(-1))
-        got = policy.candidate_memory(obs, ids)
+        got = policy.candidate_memory(policy.encode_nodes(obs), ids)
     torch.testing.assert_close(got, expect, rtol=1e-5, atol=1e-6)
 
 
@@ -71,7 +71,7 @@ def test_cached_denoiser_matches_the_module_path(tiny_config, planner_pooling):
     ids = torch.tensor([[0, 3], [2, 8], [7, 1]])
     x = torch.randn(6, 8, 10, generator=torch.Generator().manual_seed(1))
     with torch.no_grad():
-        memory = policy.candidate_memory(obs, ids)
+        memory = policy.candidate_memory(policy.encode_nodes(obs), ids)
         cache = net.denoiser.cache(memory)
         for t in (0, 37, 99):
             expect = net.predict_noise(x, torch.full((6,), t), memory)
@@ -94,9 +94,9 @@ def test_frame_cache_reuses_the_last_current_frames_exactly(tiny_config):
         frame0 = (obs.features[:, 0], obs.node_mask[:, 0], obs.neighbours[:, 0], obs.current[:, 0])
         hits += cached.frames.lookup(*frame0) is not None
         with torch.no_grad():
-            got = cached.candidate_memory(obs, ids)
+            got = cached.candidate_memory(cached.encode_nodes(obs), ids)
             fresh.frames = FrameCache()
-            expect = fresh.candidate_memory(obs, ids)
+            expect = fresh.candidate_memory(fresh.encode_nodes(obs), ids)
         assert torch.equal(got, expect)
         episode.step_actions(np.array([[1, 0]] * 3, dtype=np.int64))
     assert hits == 5  # every decision but the first
@@ -218,3 +218,36 @@ def test_reverse_process_refuses_a_scheduler_it_does_not_reproduce():
         ReverseProcess(DDPMScheduler(num_train_timesteps=10, variance_type="fixed_large"))
     with pytest.raises(ValueError, match="clipped"):
         ReverseProcess(DDPMScheduler(num_train_timesteps=10, thresholding=True))
+
+
+def test_guidance_one_is_plain_conditioning_zero_the_null_id_and_two_neither(tiny_config):
+    policy = Policy(PolicyNetwork(tiny_config), "ddim", 3)
+    obs = synthetic_batch(2, num_nodes=25, seed=3).observation()
+    ids = torch.arange(8).expand(2, -1)
+    null = torch.full((2, 8), tiny_config.null_planner_id)
+
+    def draw(planner, guidance=None):
+        return policy.sample_actions(obs, planner, torch.Generator().manual_seed(7), guidance)
+
+    plain, unconditioned = draw(ids), draw(null)
+    torch.testing.assert_close(draw(ids, 1.0), plain)
+    torch.testing.assert_close(draw(ids, 0.0), unconditioned, rtol=1e-5, atol=1e-5)
+    pushed = draw(ids, 2.0)
+    assert not torch.allclose(pushed, plain, atol=1e-4)
+    assert not torch.allclose(pushed, unconditioned, atol=1e-4)
+    assert pushed.abs().max() <= 1.0
+
+
+def test_guidance_is_refused_without_planner_ids(tiny_config):
+    from pcdp.methods import DiffusionMethod, propose
+
+    obs = synthetic_batch(1, num_nodes=25, seed=0).observation()
+    unconditioned = replace(tiny_config, condition_on_planner=False, planner_pooling=False)
+    dare = Policy(PolicyNetwork(unconditioned), "ddim", 2)
+    with pytest.raises(ValueError, match="planner-conditioned"):
+        dare.sample_actions(obs, torch.zeros(1, 2, dtype=torch.long), guidance=2.0)
+    method = DiffusionMethod("pcdp", "null", "exhaustive", "paper", guidance=2.0)
+    policy = Policy(PolicyNetwork(tiny_config), "ddim", 2)
+    with pytest.raises(ValueError, match="guidance needs planner ids"):
+        propose(policy, method, obs, torch.Generator().manual_seed(0))
+    assert "guidance 2" in DiffusionMethod("pcdp", "planner", "exhaustive", "paper", guidance=2.0).describe()
