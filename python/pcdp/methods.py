@@ -82,7 +82,8 @@ class DiffusionMethod:
     guidance: float | None = None
 
     def describe(self) -> str:
-        """One line: model, proposer x K, selector, score (and a travel weight if set)."""
+        """One line: model, proposer x K (and its guidance scale if set), selector, score (and a
+        travel weight if set)."""
         travel = "" if self.travel is None else f", travel weight {self.travel}"
         extra = "" if self.extra is None else f" + {self.extra}'s plan (its state kept across decisions)"
         guided = "" if self.guidance is None else f" at guidance {self.guidance:g}"

@@ -167,7 +167,7 @@ def test_explore_cli_writes_metrics_beside_nearest_and_a_gif(tiny_config, tmp_pa
         assert im.n_frames == 3
 
 
-def test_explore_recovery_reaches_the_episode_and_counts_its_moves(tiny_config, tmp_path, capsys):
+def test_explore_recovery_is_off_unless_asked_and_counts_its_moves(tiny_config, tmp_path, capsys):
     from pcdp.cli.explore import main
 
     ckpt = tmp_path / "m.safetensors"
