@@ -103,6 +103,9 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
     # and twice the id's pull.
     "pcdp-cfg05-rerank": DiffusionMethod("pcdp", "planner", "exhaustive", "paper", guidance=0.5),
     "pcdp-cfg2-rerank": DiffusionMethod("pcdp", "planner", "exhaustive", "paper", guidance=2.0),
+    # Stronger pulls, for choosing the scale on the validation maps (models/README.md).
+    "pcdp-cfg3-rerank": DiffusionMethod("pcdp", "planner", "exhaustive", "paper", guidance=3.0),
+    "pcdp-cfg4-rerank": DiffusionMethod("pcdp", "planner", "exhaustive", "paper", guidance=4.0),
     "pcdp-gain": DiffusionMethod("pcdp", "planner", "exhaustive", "frontier_gain"),
     "pcdp-null-gain": DiffusionMethod("pcdp", "null", "exhaustive", "frontier_gain"),
     "dare-gain": DiffusionMethod("dare", "sample", "exhaustive", "frontier_gain"),
