@@ -25,7 +25,8 @@ no observation holds; with ``--blind`` the roll-out does not sense (``planner_pl
 sensing=False)``), so every move is planned on the belief the model would see. Privileged
 wherever the expert's plan is a candidate. The episodes are
 ``runs/gen140``'s (maps F..F+MAPS-1, the same starts and seeds), so the rows compare map for map
-with its table; one line per map, then the mean and which class's candidate the selector took.
+with its table (with ``--maps-dir ../shared/maps/dare-train --dir-first 3900``: ``runs/val``'s);
+one line per map, then the mean and which class's candidate the selector took.
 No model is loaded.
 """
 
@@ -79,11 +80,21 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=1, help="plans per class (seeded instances)")
     parser.add_argument("--solo", action="store_true")
     parser.add_argument("--blind", action="store_true", help="roll-outs do not sense (current belief only)")
+    parser.add_argument(
+        "--maps-dir",
+        default=None,
+        help="map files instead of the generated 140 m maps (MAPS and --first count within --dir-first..)",
+    )
+    parser.add_argument("--dir-first", type=int, default=0, help="with --maps-dir: files skipped")
     args = parser.parse_args()
     names = list(_core.DEMONSTRATOR_CLASSES) if args.classes == "all" else ["ground_truth"]
     last = args.first + args.maps
     with tempfile.TemporaryDirectory() as folder:  # only the episodes' specs are wanted
-        ev = _core.Evaluation(folder, ["nearest"], [], generate=last, size_m=140.0, agents=AGENTS, seed=0)
+        if args.maps_dir is None:
+            where = dict(generate=last, size_m=140.0)
+        else:
+            where = dict(maps_dir=args.maps_dir, first=args.dir_first, count=last)
+        ev = _core.Evaluation(folder, ["nearest"], [], **where, agents=AGENTS, seed=0)
         specs = [ev.spec(m) for m in range(args.first, last)]
     chosen, alone = Counter(), Counter()
     rows = []
