@@ -200,6 +200,9 @@ class ModelConfig:
         ``"cpu"``: small and fast on 2 cores (about 0.3 M): neighbour-mean encoder with Fourier
         positions, planner-biased pooling, clean-action prediction and the auxiliary action head,
         which is what lets it learn planner-specific behaviour within an hour on this machine.
+        ``"wide"``: the ``cpu`` encoder with a denoiser four times its size (model width 128, 4
+        layers, FF 512; about 1.5 M parameters) at about the ``cpu`` preset's training speed (the
+        encoder costs the time), to test whether capacity limits the imitation of eight styles.
         ``"tiny"``: the ``cpu`` structure at a fraction of its size (about 0.06 M), for tests and
         smoke runs."""
         cpu = dict(
@@ -221,7 +224,8 @@ class ModelConfig:
         tiny = dict(
             encoder_dim=16, encoder_ff=32, model_dim=32, denoiser_layers=2, denoiser_ff=64, dropout=0.0
         )
-        presets = {"paper": {}, "cpu": cpu, "tiny": {**cpu, **tiny}}
+        wide = dict(model_dim=128, denoiser_layers=4, denoiser_ff=512)
+        presets = {"paper": {}, "cpu": cpu, "wide": {**cpu, **wide}, "tiny": {**cpu, **tiny}}
         if name not in presets:
             raise ConfigError(f"unknown model preset {name!r}; expected one of {sorted(presets)}")
         settings = {**presets[name], **overrides}
@@ -309,12 +313,12 @@ class TrainConfig:
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> TrainConfig:
         """``"paper"``: DARE's schedule (a run shorter than 40,000 steps warms up for 5% of them).
-        ``"cpu"``: same optimiser, warm-up scaled to a short run (``warmup_steps = 5%`` of
-        ``steps`` unless given) and a higher learning rate."""
+        ``"cpu"`` (and ``"wide"``, the same schedule): same optimiser, warm-up scaled to a short
+        run (``warmup_steps = 5%`` of ``steps`` unless given) and a higher learning rate."""
         if name == "paper":
             steps = overrides.get("steps", cls.steps)
             return cls(**{"warmup_steps": min(cls.warmup_steps, max(1, steps // 20)), **overrides})
-        if name == "cpu":
+        if name in ("cpu", "wide"):
             steps = overrides.get("steps", 10_000)
             base = dict(
                 lr=1e-3,
@@ -325,7 +329,7 @@ class TrainConfig:
                 checkpoint_every=max(1, min(500, steps // 10)),
             )
             return cls(**{**base, **overrides})
-        raise ConfigError(f"unknown training preset {name!r}; expected one of ['cpu', 'paper']")
+        raise ConfigError(f"unknown training preset {name!r}; expected one of ['cpu', 'paper', 'wide']")
 
     def to_dict(self) -> dict[str, Any]:
         """The config as plain JSON-ready values (saved with a training run)."""

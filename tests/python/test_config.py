@@ -5,7 +5,7 @@ from pcdp.model import PolicyNetwork, count_parameters
 
 
 def test_presets_and_round_trip():
-    for name in ("paper", "cpu"):
+    for name in ("paper", "cpu", "wide"):
         cfg = ModelConfig.preset(name)
         assert ModelConfig.from_dict(cfg.to_dict()) == cfg
     assert ModelConfig.preset("paper").planners == PLANNERS
@@ -30,6 +30,14 @@ def test_errors_quote_the_bad_value():
         TrainConfig(planner_dropout=1.5)
     with pytest.raises(ConfigError, match="bogus"):
         ModelConfig.from_dict({"bogus": 1})
+
+
+def test_wide_preset_is_cpu_with_a_larger_denoiser():
+    cpu, wide = ModelConfig.preset("cpu"), ModelConfig.preset("wide")
+    assert set(cpu.differences(wide)) == {"model_dim", "denoiser_layers", "denoiser_ff"}
+    n_cpu, n_wide = (count_parameters(PolicyNetwork(c)) for c in (cpu, wide))
+    assert 4 * n_cpu < n_wide < 5 * n_cpu
+    assert TrainConfig.preset("wide", steps=4000) == TrainConfig.preset("cpu", steps=4000)
 
 
 def test_cpu_training_preset_scales_warmup():

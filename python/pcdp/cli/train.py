@@ -1,6 +1,6 @@
 """``pcdp-train``: trains (or resumes) a policy on a folder of demonstrations.
 
-``pcdp-train --demos DIR --preset cpu|paper --planners all|ground_truth --out CKPT`` streams the
+``pcdp-train --demos DIR --preset cpu|wide|paper --planners all|ground_truth --out CKPT`` streams the
 demonstrations in DIR (read by ``pcdp._core``), holds out whole episodes for validation and
 writes ``CKPT`` and ``CKPT.state`` (:mod:`pcdp.train`). Run again with the same arguments (a
 larger ``--steps`` continues the schedule) to resume; ``--fresh`` starts over.
@@ -36,9 +36,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--demos", required=True, help="folder of demonstration files")
     p.add_argument(
         "--preset",
-        choices=["cpu", "paper"],
+        choices=["cpu", "wide", "paper"],
         default="cpu",
-        help="model size (cpu: 0.3 M parameters; paper: DARE's 12.5 M)",
+        help="model size (cpu: 0.3 M parameters; wide: cpu with a 4x denoiser, 1.5 M; paper: DARE's 12.5 M)",
     )
     p.add_argument(
         "--planners",
