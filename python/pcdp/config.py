@@ -202,7 +202,8 @@ class ModelConfig:
         which is what lets it learn planner-specific behaviour within an hour on this machine.
         ``"wide"``: the ``cpu`` encoder with a denoiser four times its size (model width 128, 4
         layers, FF 512; about 1.5 M parameters) at about the ``cpu`` preset's training speed (the
-        encoder costs the time), to test whether capacity limits the imitation of eight styles.
+        encoder costs it) and twice its decision time, to test whether capacity limits the
+        imitation of eight styles.
         ``"tiny"``: the ``cpu`` structure at a fraction of its size (about 0.06 M), for tests and
         smoke runs."""
         cpu = dict(
