@@ -84,6 +84,9 @@ ENCODER_MIXING = ("attention", "mean")
 """How encoder nodes combine their graph neighbours: DARE's neighbour attention, or message passing
 by the neighbour mean (a constant sparse matrix product, about 17x cheaper per layer on CPU)."""
 
+CPU_SCHEDULE_PRESETS = ("cpu", "wide", "wide-encoder")
+"""Training presets that share the ``cpu`` schedule (:meth:`TrainConfig.preset`)."""
+
 
 @dataclass(frozen=True)
 class ModelConfig:
@@ -204,6 +207,9 @@ class ModelConfig:
         layers, FF 512; about 1.5 M parameters) at about the ``cpu`` preset's training speed (the
         encoder costs it) and twice its decision time, to test whether capacity limits the
         imitation of eight styles.
+        ``"wide-encoder"``: the ``cpu`` denoiser with a wider and deeper encoder (width 64, FF 128,
+        3 layers: three hops of graph neighbours instead of two), to test whether what the network sees
+        of the graph limits the imitation.
         ``"tiny"``: the ``cpu`` structure at a fraction of its size (about 0.06 M), for tests and
         smoke runs."""
         cpu = dict(
@@ -226,7 +232,14 @@ class ModelConfig:
             encoder_dim=16, encoder_ff=32, model_dim=32, denoiser_layers=2, denoiser_ff=64, dropout=0.0
         )
         wide = dict(model_dim=128, denoiser_layers=4, denoiser_ff=512)
-        presets = {"paper": {}, "cpu": cpu, "wide": {**cpu, **wide}, "tiny": {**cpu, **tiny}}
+        wide_encoder = dict(encoder_dim=64, encoder_ff=128, encoder_layers=3)
+        presets = {
+            "paper": {},
+            "cpu": cpu,
+            "wide": {**cpu, **wide},
+            "wide-encoder": {**cpu, **wide_encoder},
+            "tiny": {**cpu, **tiny},
+        }
         if name not in presets:
             raise ConfigError(f"unknown model preset {name!r}; expected one of {sorted(presets)}")
         settings = {**presets[name], **overrides}
@@ -314,12 +327,13 @@ class TrainConfig:
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> TrainConfig:
         """``"paper"``: DARE's schedule (a run shorter than 40,000 steps warms up for 5% of them).
-        ``"cpu"`` (and ``"wide"``, the same schedule): same optimiser, warm-up scaled to a short
-        run (``warmup_steps = 5%`` of ``steps`` unless given) and a higher learning rate."""
+        ``"cpu"`` (and ``"wide"`` and ``"wide-encoder"``, the same schedule): same optimiser, warm-up
+        scaled to a short run (``warmup_steps = 5%`` of ``steps`` unless given) and a higher learning
+        rate."""
         if name == "paper":
             steps = overrides.get("steps", cls.steps)
             return cls(**{"warmup_steps": min(cls.warmup_steps, max(1, steps // 20)), **overrides})
-        if name in ("cpu", "wide"):
+        if name in CPU_SCHEDULE_PRESETS:
             steps = overrides.get("steps", 10_000)
             base = dict(
                 lr=1e-3,
@@ -330,7 +344,9 @@ class TrainConfig:
                 checkpoint_every=max(1, min(500, steps // 10)),
             )
             return cls(**{**base, **overrides})
-        raise ConfigError(f"unknown training preset {name!r}; expected one of ['cpu', 'paper', 'wide']")
+        raise ConfigError(
+            f"unknown training preset {name!r}; expected one of {['paper', *CPU_SCHEDULE_PRESETS]}"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The config as plain JSON-ready values (saved with a training run)."""

@@ -5,7 +5,7 @@ from pcdp.model import PolicyNetwork, count_parameters
 
 
 def test_presets_and_round_trip():
-    for name in ("paper", "cpu", "wide"):
+    for name in ("paper", "cpu", "wide", "wide-encoder"):
         cfg = ModelConfig.preset(name)
         assert ModelConfig.from_dict(cfg.to_dict()) == cfg
     assert ModelConfig.preset("paper").planners == PLANNERS
@@ -38,6 +38,15 @@ def test_wide_preset_is_cpu_with_a_larger_denoiser():
     n_cpu, n_wide = (count_parameters(PolicyNetwork(c)) for c in (cpu, wide))
     assert 4 * n_cpu < n_wide < 5 * n_cpu
     assert TrainConfig.preset("wide", steps=4000) == TrainConfig.preset("cpu", steps=4000)
+
+
+def test_wide_encoder_preset_is_cpu_with_a_larger_encoder():
+    cpu, wide = ModelConfig.preset("cpu"), ModelConfig.preset("wide-encoder")
+    assert set(cpu.differences(wide)) == {"encoder_dim", "encoder_layers", "encoder_ff"}
+    assert wide.encoder_layers == cpu.encoder_layers + 1 and wide.encoder_dim == 2 * cpu.encoder_dim
+    assert TrainConfig.preset("wide-encoder", steps=4000) == TrainConfig.preset("cpu", steps=4000)
+    dare = ModelConfig.preset("wide-encoder", condition_on_planner=False)
+    assert not dare.planner_pooling and dare.encoder_dim == wide.encoder_dim
 
 
 def test_cpu_training_preset_scales_warmup():

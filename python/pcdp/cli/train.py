@@ -1,7 +1,7 @@
 """``pcdp-train``: trains (or resumes) a policy on a folder of demonstrations.
 
-``pcdp-train --demos DIR --preset cpu|wide|paper --planners all|ground_truth --out CKPT`` streams the
-demonstrations in DIR (read by ``pcdp._core``), holds out whole episodes for validation and
+``pcdp-train --demos DIR --preset cpu|wide|wide-encoder|paper --planners all|ground_truth --out CKPT``
+streams the demonstrations in DIR (read by ``pcdp._core``), holds out whole episodes for validation and
 writes ``CKPT`` and ``CKPT.state`` (:mod:`pcdp.train`). Run again with the same arguments (a
 larger ``--steps`` continues the schedule) to resume; ``--fresh`` starts over.
 ``--planners ground_truth`` trains the DARE baseline: ground-truth windows only, no planner
@@ -20,7 +20,7 @@ from typing import Any
 import torch
 
 from .. import distributed, out_lock
-from ..config import ModelConfig, TrainConfig
+from ..config import CPU_SCHEDULE_PRESETS, ModelConfig, TrainConfig
 from ..model import PolicyNetwork, count_parameters
 from ..pipes import quiet_broken_pipe
 from ..sources import DatasetSource
@@ -36,9 +36,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--demos", required=True, help="folder of demonstration files")
     p.add_argument(
         "--preset",
-        choices=["cpu", "wide", "paper"],
+        choices=[*CPU_SCHEDULE_PRESETS, "paper"],
         default="cpu",
-        help="model size (cpu: 0.3 M parameters; wide: cpu with a 4x denoiser, 1.5 M; paper: DARE's 12.5 M)",
+        help=(
+            "model size (cpu: 0.3 M parameters; wide: cpu with a 4x denoiser, 1.5 M; "
+            "wide-encoder: cpu with a 64-wide 3-layer encoder, 0.4 M; paper: DARE's 12.5 M)"
+        ),
     )
     p.add_argument(
         "--planners",
