@@ -32,3 +32,11 @@ lint: venv
 	cargo clippy --workspace --all-targets -- -D warnings
 	$(PY) -m ruff check python tests benches examples fuzz
 	$(PY) -m ruff format --check python tests benches examples fuzz
+
+## The docs site (mkdocs.yml, docs/): installs mkdocs-material and mkdocstrings into .docs-venv
+## on first use, then builds site/ with `mkdocs build --strict` (offline: the Python API pages
+## are read from the sources by griffe, nothing is imported). The Rust API: cargo doc.
+.PHONY: docs
+docs:
+	test -x .docs-venv/bin/mkdocs || { python3 -m venv .docs-venv && .docs-venv/bin/python -m pip install -q "mkdocs-material>=9.8,<10" "mkdocstrings-python>=2.0,<3"; }
+	NO_MKDOCS_2_WARNING=1 .docs-venv/bin/mkdocs build --strict
