@@ -11,13 +11,28 @@ from collections.abc import Callable
 from typing import Any
 
 
-def command_parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
+class ReadableDefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``--help`` with each default shown once: ``(default: X)`` is added only where it tells
+    something, not for a required option, a flag (default False), an option without a default
+    (None) or one whose help text already speaks of its default."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if action.required or action.default is None or action.default is False or "default" in text:
+            return text
+        return super()._get_help_string(action)
+
+
+def command_parser(prog: str, doc: str | None, readable_defaults: bool = False) -> argparse.ArgumentParser:
     """The parser of console script ``prog``: the first paragraph of its module docstring ``doc``
-    as the description, every option's default in ``--help``."""
+    as the description, every option's default in ``--help`` (with ``readable_defaults``, each
+    default once, see :class:`ReadableDefaultsFormatter`)."""
     return argparse.ArgumentParser(
         prog=prog,
         description=(doc or "").split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=(
+            ReadableDefaultsFormatter if readable_defaults else argparse.ArgumentDefaultsHelpFormatter
+        ),
     )
 
 

@@ -37,7 +37,7 @@ SETTINGS_FILE = "dagger.json"
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-dagger``."""
-    p = command_parser("pcdp-dagger", __doc__)
+    p = command_parser("pcdp-dagger", __doc__, readable_defaults=True)
     add_maps_or_generate(p, "folder of DARE-format PNG maps", "number of generated maps")
     p.add_argument("--first", type=int, default=0, help="with --maps: skip this many files (numeric order)")
     p.add_argument("--count", type=int, default=None, help="with --maps: use this many files")
@@ -47,7 +47,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--max-steps", type=int, default=None, help="decision limit (default: by map size)")
     p.add_argument("--method", choices=sorted(DIFFUSION_METHODS), required=True, help="the learned method")
     p.add_argument("--checkpoint", default=None, help="model file (default: the method's shipped model)")
-    p.add_argument("--sampler", type=parse_sampler, default=("ddim", 10), help="ddim:N or ddpm:N")
+    p.add_argument("--sampler", type=parse_sampler, default="ddim:10", help="ddim:N or ddpm:N")
     p.add_argument(
         "--experts", default="ground_truth", help="demonstrator classes, comma-separated, or 'all'"
     )

@@ -31,7 +31,7 @@ MAX_SHARDS = 100_000
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-demos`` (``--help`` lists every option with its default)."""
-    p = command_parser("pcdp-demos", __doc__)
+    p = command_parser("pcdp-demos", __doc__, readable_defaults=True)
     add_maps_or_generate(p, "folder of PNG training maps", "generate N maps (map k from seed SEED + k)")
     p.add_argument(
         "--map-count", type=int, default=None, help="--maps: only the first N files in numeric order of names"

@@ -35,7 +35,7 @@ DEFAULT_METHOD = "pcdp-gain"
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-explore`` (``--help`` lists every option with its default)."""
-    p = command_parser("pcdp-explore", __doc__)
+    p = command_parser("pcdp-explore", __doc__, readable_defaults=True)
     p.add_argument("--checkpoint", default=None, help="model file (default: the shipped model of --method)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")

@@ -171,7 +171,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-figure`` (``--help`` lists every option with its default)."""
     from ..evaluate import parse_sampler
 
-    p = command_parser("pcdp-figure", __doc__)
+    p = command_parser("pcdp-figure", __doc__, readable_defaults=True)
     p.add_argument("figure", choices=["diversity"], help="which figure")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")
@@ -179,7 +179,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--size-m", type=float, default=140.0, help="side of a generated map")
     p.add_argument("--warmup", type=int, default=12, help="steps of nearest before the observation")
     p.add_argument("--seed", type=int, default=0, help="episode and noise seed")
-    p.add_argument("--sampler", type=parse_sampler, default=("ddim", 10), help="ddim:N or ddpm:N")
+    p.add_argument("--sampler", type=parse_sampler, default="ddim:10", help="ddim:N or ddpm:N")
     p.add_argument("--pcdp-model", default=None, help="PCDP checkpoint (default: the shipped one)")
     p.add_argument("--dare-model", default=None, help="DARE checkpoint (default: the shipped one)")
     p.add_argument("--window-m", type=float, default=48.0, help="side of the area shown, metres")

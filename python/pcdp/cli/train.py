@@ -32,7 +32,7 @@ from . import command_parser
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-train`` (``--help`` lists every option with its default)."""
-    p = command_parser("pcdp-train", __doc__)
+    p = command_parser("pcdp-train", __doc__, readable_defaults=True)
     p.add_argument("--demos", required=True, help="folder of demonstration files")
     p.add_argument(
         "--preset",
