@@ -36,11 +36,57 @@ def command_parser(prog: str, doc: str | None, readable_defaults: bool = False) 
     )
 
 
+#: Seeds are unsigned 64-bit integers (the simulator's and torch's).
+MAX_SEED = 2**64 - 1
+#: The simulator's limits (``pcdp_sim::bounds``): maps per run, agents per episode, decisions.
+MAX_MAPS = 100_000
+MAX_AGENTS = 64
+MAX_STEPS = 1_000_000
+MAX_EPISODES_PER_PLANNER = 1_000_000
+MAX_ROTATE_MB = 1 << 20
+#: Most threads or processes one command starts.
+MAX_THREADS = 1024
+
+
+def int_range(low: int, high: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type``: a decimal integer in ``low..=high`` (no upper end if None); anything
+    else is an argparse error (exit status 2) naming the option, the value and the range."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            where = f"at least {low}" if high is None else f"in {low}..={high}"
+            raise argparse.ArgumentTypeError(f"must be {where}, got {value}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+#: Argument types: a seed (0..=2^64-1), a count of at least 1, a count that may be 0, an agent
+#: count, a decision limit, a thread count.
+SEED = int_range(0, MAX_SEED)
+POSITIVE = int_range(1)
+NON_NEGATIVE = int_range(0)
+AGENTS = int_range(1, MAX_AGENTS)
+STEPS = int_range(1, MAX_STEPS)
+THREADS = int_range(1, MAX_THREADS)
+
+
+def check_seed_range(p: argparse.ArgumentParser, seed: int, count: int, what: str) -> None:
+    """An argparse error unless the ``count`` seeds ``seed, seed + 1, ...`` are all seeds."""
+    if count > 0 and seed + count - 1 > MAX_SEED:
+        p.error(f"--seed {seed} with {count} {what}: seeds past {MAX_SEED} (2^64 - 1)")
+
+
 def add_maps_or_generate(p: argparse.ArgumentParser, maps_help: str, generate_help: str) -> None:
     """The required choice ``--maps DIR | --generate N`` of the commands that run many maps."""
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--maps", type=str, help=maps_help)
-    src.add_argument("--generate", type=int, help=generate_help)
+    src.add_argument("--generate", type=int_range(1, MAX_MAPS), metavar="N", help=generate_help)
 
 
 def print_json_result(prog: str, run: Callable[[argparse.Namespace], Any], args: argparse.Namespace) -> int:

@@ -24,12 +24,26 @@ from pathlib import Path
 import torch
 
 from ..checkpoint import load_checkpoint
-from ..dagger import LearnedEpisode, TakeOvers, pending, run_learned_episode, summary
+from ..dagger import INDEX_BASE, LearnedEpisode, TakeOvers, pending, run_learned_episode, summary
 from ..evaluate import parse_sampler, sha256
 from ..methods import DIFFUSION_METHODS, model_path
 from ..pipes import quiet_broken_pipe
 from ..policy import Policy
-from . import add_maps_or_generate, command_parser, print_json_result
+from . import (
+    AGENTS,
+    MAX_MAPS,
+    MAX_SEED,
+    NON_NEGATIVE,
+    POSITIVE,
+    SEED,
+    STEPS,
+    THREADS,
+    add_maps_or_generate,
+    check_seed_range,
+    command_parser,
+    int_range,
+    print_json_result,
+)
 
 #: The settings a resumed run must repeat (kept in ``dagger.json``).
 SETTINGS_FILE = "dagger.json"
@@ -39,12 +53,16 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-dagger``."""
     p = command_parser("pcdp-dagger", __doc__, readable_defaults=True)
     add_maps_or_generate(p, "folder of DARE-format PNG maps", "number of generated maps")
-    p.add_argument("--first", type=int, default=0, help="with --maps: skip this many files (numeric order)")
-    p.add_argument("--count", type=int, default=None, help="with --maps: use this many files")
+    p.add_argument(
+        "--first", type=NON_NEGATIVE, default=0, help="with --maps: skip this many files (numeric order)"
+    )
+    p.add_argument(
+        "--count", type=int_range(1, MAX_MAPS), default=None, help="with --maps: use this many files"
+    )
     p.add_argument("--size-m", type=float, default=140.0, help="side of generated maps")
-    p.add_argument("--seed", type=int, default=0, help="first generated map seed; episode seeds follow it")
-    p.add_argument("--agents", type=int, default=4)
-    p.add_argument("--max-steps", type=int, default=None, help="decision limit (default: by map size)")
+    p.add_argument("--seed", type=SEED, default=0, help="first generated map seed; episode seeds follow it")
+    p.add_argument("--agents", type=AGENTS, default=4, help="agents per episode")
+    p.add_argument("--max-steps", type=STEPS, default=None, help="decision limit (default: by map size)")
     p.add_argument("--method", choices=sorted(DIFFUSION_METHODS), required=True, help="the learned method")
     p.add_argument("--checkpoint", default=None, help="model file (default: the method's shipped model)")
     p.add_argument("--sampler", type=parse_sampler, default="ddim:10", help="ddim:N or ddpm:N")
@@ -54,13 +72,25 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--from-explored", type=float, default=0.8, help="explored fraction of the first take-over"
     )
-    p.add_argument("--every", type=int, default=4, help="decisions between take-overs")
-    p.add_argument("--max-take-overs", type=int, default=12, help="take-overs per episode at most")
+    p.add_argument("--every", type=POSITIVE, default=4, help="decisions between take-overs")
+    p.add_argument(
+        "--max-take-overs",
+        type=int_range(1, INDEX_BASE - 1),
+        default=12,
+        help="take-overs per episode at most",
+    )
     p.add_argument("--shard", default="1/1", help="K/N: run episodes i with i mod N == K - 1")
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--threads", type=THREADS, default=1, help="torch CPU threads")
     p.add_argument("--compile", action="store_true", help="torch.compile the denoising step")
     p.add_argument("--out", required=True, help="output folder")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    try:
+        parse_shard(args.shard)
+    except ValueError as e:
+        p.error(str(e))
+    # Generated maps use seeds SEED + i; episodes SEED + i for maps from a folder too.
+    check_seed_range(p, args.seed, args.generate or args.count or 1, "episodes")
+    return args
 
 
 def learned_episodes(args: argparse.Namespace) -> list[LearnedEpisode]:
@@ -77,6 +107,10 @@ def learned_episodes(args: argparse.Namespace) -> list[LearnedEpisode]:
     files = _core.map_files(folder, args.first, args.count)
     if not files:
         raise ValueError(f"{folder}: no .png maps in the range asked for")
+    if args.seed + len(files) - 1 > MAX_SEED:
+        raise ValueError(
+            f"--seed {args.seed} with {len(files)} maps: episode seeds past {MAX_SEED} (2^64 - 1)"
+        )
     return [LearnedEpisode(i, str(f), None, args.seed + i) for i, f in enumerate(files)]
 
 

@@ -23,7 +23,20 @@ from typing import Any
 from tqdm import tqdm
 
 from ..pipes import quiet_broken_pipe
-from . import add_maps_or_generate, command_parser
+from . import (
+    AGENTS,
+    MAX_EPISODES_PER_PLANNER,
+    MAX_MAPS,
+    MAX_ROTATE_MB,
+    NON_NEGATIVE,
+    SEED,
+    STEPS,
+    THREADS,
+    add_maps_or_generate,
+    check_seed_range,
+    command_parser,
+    int_range,
+)
 
 #: Largest shard count (one task per shard; more shards than episodes only adds empty tasks).
 MAX_SHARDS = 100_000
@@ -34,21 +47,31 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p = command_parser("pcdp-demos", __doc__, readable_defaults=True)
     add_maps_or_generate(p, "folder of PNG training maps", "generate N maps (map k from seed SEED + k)")
     p.add_argument(
-        "--map-count", type=int, default=None, help="--maps: only the first N files in numeric order of names"
+        "--map-count",
+        type=int_range(1, MAX_MAPS),
+        default=None,
+        help="--maps: only the first N files in numeric order of names",
     )
     p.add_argument("--size-m", type=float, default=100.0, help="side in metres of generated maps")
     p.add_argument("--planners", default="all", help="all, or comma-separated class names")
-    p.add_argument("--episodes-per-planner", type=int, default=1000)
-    p.add_argument("--seed", type=int, default=0, help="run seed")
+    p.add_argument(
+        "--episodes-per-planner",
+        type=int_range(1, MAX_EPISODES_PER_PLANNER),
+        default=1000,
+        help="episodes per demonstrator class",
+    )
+    p.add_argument("--seed", type=SEED, default=0, help="run seed")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
-    p.add_argument("--agents", type=int, default=1, help="agents per episode")
-    p.add_argument("--max-steps", type=int, default=256, help="decision limit per episode")
-    p.add_argument("--rotate-mb", type=int, default=64, help="rotate files at this many MB")
-    p.add_argument("--shards", type=int, default=1, help="split the run into N shards")
+    p.add_argument("--agents", type=AGENTS, default=1, help="agents per episode")
+    p.add_argument("--max-steps", type=STEPS, default=256, help="decision limit per episode")
+    p.add_argument(
+        "--rotate-mb", type=int_range(1, MAX_ROTATE_MB), default=64, help="rotate files at this many MB"
+    )
+    p.add_argument("--shards", type=int_range(1, MAX_SHARDS), default=1, help="split the run into N shards")
     p.add_argument(
         "--threads",
-        type=int,
+        type=THREADS,
         default=None,
         help="threads per shard (default: all cores locally, 1 per Ray task)",
     )
@@ -58,8 +81,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         default=None,
         help="run the shards as tasks on this Ray cluster (auto, HOST:PORT, or local)",
     )
-    p.add_argument("--retries", type=int, default=3, help="--ray: retries of a task whose worker died")
-    return p.parse_args(argv)
+    p.add_argument(
+        "--retries", type=NON_NEGATIVE, default=3, help="--ray: retries of a task whose worker died"
+    )
+    args = p.parse_args(argv)
+    check_seed_range(p, args.seed, args.generate or 0, "generated maps")
+    return args
 
 
 def settings(args: argparse.Namespace) -> dict[str, Any]:
@@ -87,12 +114,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ..cluster import ClusterError
 
     args = parse_args(argv)
-    if not 1 <= args.shards <= MAX_SHARDS:
-        print(f"pcdp-demos: --shards must be in 1..={MAX_SHARDS}, got {args.shards}", file=sys.stderr)
-        return 2
-    if args.threads is not None and args.threads < 1:
-        print(f"pcdp-demos: --threads must be at least 1, got {args.threads}", file=sys.stderr)
-        return 2
     try:
         existing = _core.demo_files(args.out) if args.out.is_dir() else []
     except (_core.DatasetError, OSError) as e:

@@ -24,10 +24,11 @@ from typing import Any
 import torch
 
 from ..checkpoint import load_checkpoint
+from ..diffusion import NUM_TRAIN_TIMESTEPS
 from ..methods import DIFFUSION_METHODS, model_path, run_diffusion_episode
 from ..pipes import quiet_broken_pipe
 from ..policy import RECOMMENDED_DDIM_STEPS, Policy
-from . import command_parser, print_json_result
+from . import AGENTS, SEED, STEPS, THREADS, command_parser, int_range, print_json_result
 
 #: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
 DEFAULT_METHOD = "pcdp-gain"
@@ -39,12 +40,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--checkpoint", default=None, help="model file (default: the shipped model of --method)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")
-    src.add_argument("--generate", type=int, default=0, help="seed of a generated map")
+    src.add_argument("--generate", type=SEED, default=0, help="seed of a generated map")
     p.add_argument("--size-m", type=float, default=140.0, help="side of a generated map")
-    p.add_argument("--agents", type=int, default=4, help="agents in the team")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--agents", type=AGENTS, default=4, help="agents in the team")
+    p.add_argument("--seed", type=SEED, default=0, help="episode and noise seed")
     p.add_argument(
-        "--max-steps", type=int, default=None, help="decision limit (default: 128/256 by map size)"
+        "--max-steps", type=STEPS, default=None, help="decision limit (default: 128/256 by map size)"
     )
     p.add_argument(
         "--method",
@@ -55,7 +56,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--sampler", choices=["ddpm", "ddim"], default="ddim", help="sampler of the diffusion policy"
     )
-    p.add_argument("--steps", type=int, default=RECOMMENDED_DDIM_STEPS, help="denoising steps")
+    p.add_argument(
+        "--steps",
+        type=int_range(1, NUM_TRAIN_TIMESTEPS),
+        default=RECOMMENDED_DDIM_STEPS,
+        help="denoising steps",
+    )
     p.add_argument(
         "--compare", default="nearest", help="classical planner run on the same episode ('' for none)"
     )
@@ -69,13 +75,13 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--physics", action="store_true", help="drive every hop with mecanum robots under rapier")
     p.add_argument(
         "--recovery",
-        type=int,
+        type=STEPS,
         default=None,
         metavar="W",
         help="stall recovery, as pcdp-eval --recovery: after W decisions in which no node with utility was "
         "used up every agent follows its guidepost for W decisions (default: off, the paper's configuration)",
     )
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--threads", type=THREADS, default=1, help="torch CPU threads")
     p.add_argument(
         "--compile", action="store_true", help="torch.compile the denoising step (faster decisions)"
     )
@@ -87,8 +93,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from .. import _core
     from ..gif import GifRecorder
 
-    if args.recovery is not None and args.recovery < 1:
-        raise ValueError(f"--recovery must be at least 1, got {args.recovery}")
     torch.set_num_threads(args.threads)
     checkpoint = (
         Path(args.checkpoint) if args.checkpoint else model_path(DIFFUSION_METHODS[args.method].model)

@@ -28,7 +28,10 @@ from PIL import Image, ImageDraw
 from ..config import PLANNERS
 from ..gif import BELIEF_GREY, CELL_M, trajectory_cells
 from ..pipes import quiet_broken_pipe
-from . import command_parser
+from . import SEED, THREADS, command_parser, int_range
+
+#: Largest side of one panel in pixels (``--window-m`` / 0.4 m x ``--scale``).
+MAX_PANEL_PX = 8192
 
 #: One colour per planner id (the eight demonstrator classes), also used for the DARE samples.
 PLANNER_COLOURS = [
@@ -175,16 +178,18 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("figure", choices=["diversity"], help="which figure")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")
-    src.add_argument("--generate", type=int, default=0, help="seed of a generated map")
+    src.add_argument("--generate", type=SEED, default=0, help="seed of a generated map")
     p.add_argument("--size-m", type=float, default=140.0, help="side of a generated map")
-    p.add_argument("--warmup", type=int, default=12, help="steps of nearest before the observation")
-    p.add_argument("--seed", type=int, default=0, help="episode and noise seed")
+    p.add_argument(
+        "--warmup", type=int_range(0, 1_000_000), default=12, help="steps of nearest before the observation"
+    )
+    p.add_argument("--seed", type=SEED, default=0, help="episode and noise seed")
     p.add_argument("--sampler", type=parse_sampler, default="ddim:10", help="ddim:N or ddpm:N")
     p.add_argument("--pcdp-model", default=None, help="PCDP checkpoint (default: the shipped one)")
     p.add_argument("--dare-model", default=None, help="DARE checkpoint (default: the shipped one)")
     p.add_argument("--window-m", type=float, default=48.0, help="side of the area shown, metres")
-    p.add_argument("--scale", type=int, default=4, help="pixels per cell")
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--scale", type=int_range(1, 64), default=4, help="pixels per cell")
+    p.add_argument("--threads", type=THREADS, default=1, help="torch CPU threads")
     p.add_argument("--out", default="diversity.png", help="PNG to write")
     return p.parse_args(argv)
 
@@ -196,8 +201,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ..checkpoint import CheckpointError
 
     args = parse_args(argv)
-    if args.scale < 1 or args.window_m <= 0 or args.warmup < 0:
-        print("pcdp-figure: --scale >= 1, --window-m > 0 and --warmup >= 0 are needed", file=sys.stderr)
+    if not 0 < args.window_m <= 1000 or round(args.window_m / CELL_M) * args.scale > MAX_PANEL_PX:
+        print(
+            f"pcdp-figure: --window-m must be in (0, 1000] metres and --window-m / {CELL_M} m x --scale "
+            f"at most {MAX_PANEL_PX} pixels, got {args.window_m} m at scale {args.scale}",
+            file=sys.stderr,
+        )
         return 2
     try:
         result = diversity_figure(args)

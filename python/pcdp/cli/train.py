@@ -27,7 +27,7 @@ from ..sources import DatasetSource
 from ..stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
 from ..train import train
 from ..train_state import files_fingerprint, read_state, state_path
-from . import command_parser
+from . import MAX_SEED, NON_NEGATIVE, POSITIVE, SEED, THREADS, command_parser
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -50,29 +50,32 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="all: PCDP (planner-conditioned); ground_truth: the DARE baseline (unconditioned)",
     )
     p.add_argument("--out", required=True, help="checkpoint file to write (.safetensors)")
-    p.add_argument("--steps", type=int, default=None, help="training steps (default: the preset's)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--steps", type=POSITIVE, default=None, help="training steps (default: the preset's)")
+    p.add_argument("--seed", type=SEED, default=0, help="run seed (rank r draws from seed + r)")
     p.add_argument(
         "--episodes",
-        type=int,
+        type=POSITIVE,
         default=None,
         help="use only episodes of global index below this (a prefix of the run; default: all)",
     )
     p.add_argument(
         "--holdout-every",
-        type=int,
+        type=POSITIVE,
         default=DEFAULT_HOLDOUT_EVERY,
         help="hold out one episode in N for validation (by a hash of its index)",
     )
     p.add_argument(
-        "--val-files", type=int, default=2, help="files whose held-out episodes form the validation set"
+        "--val-files",
+        type=NON_NEGATIVE,
+        default=2,
+        help="files whose held-out episodes form the validation set",
     )
     p.add_argument(
-        "--chunk-files", type=int, default=8, help="demonstration files in memory at a time (streaming)"
+        "--chunk-files", type=POSITIVE, default=8, help="demonstration files in memory at a time (streaming)"
     )
-    p.add_argument("--chunk-batches", type=int, default=400, help="batches drawn from each chunk")
-    p.add_argument("--batch-size", type=int, default=None, help="default: the preset's")
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    p.add_argument("--chunk-batches", type=POSITIVE, default=400, help="batches drawn from each chunk")
+    p.add_argument("--batch-size", type=POSITIVE, default=None, help="default: the preset's")
+    p.add_argument("--threads", type=THREADS, default=None, help="torch CPU threads (default: torch's)")
     p.add_argument(
         "--compile", action="store_true", help="torch.compile the neighbour attention (~3x faster)"
     )
@@ -115,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
     from .. import _core
 
     ranks = distributed.from_env()
+    if args.seed + ranks.world - 1 > MAX_SEED:
+        raise ValueError(f"--seed {args.seed} with {ranks.world} ranks: seeds past {MAX_SEED} (2^64 - 1)")
     device = distributed.resolve_device(args.device, ranks)
     if args.threads:
         torch.set_num_threads(args.threads)
