@@ -31,10 +31,11 @@ from typing import Any
 
 import torch
 from safetensors import SafetensorError, safe_open
-from safetensors.torch import save_file
+from safetensors.torch import save as safetensors_bytes
 
 from . import constants
-from .config import ConfigError, ModelConfig
+from .atomic import replacing
+from .config import ConfigError, ModelConfig, planner_list
 from .model import PolicyNetwork
 
 FORMAT = "pcdp-policy/1"
@@ -52,6 +53,20 @@ CONTRACT = {
 }
 
 
+#: The safetensors header's name of each torch dtype a network holds.
+SAFETENSORS_DTYPES = {
+    torch.float32: "F32",
+    torch.float64: "F64",
+    torch.float16: "F16",
+    torch.bfloat16: "BF16",
+    torch.int64: "I64",
+    torch.int32: "I32",
+    torch.int8: "I8",
+    torch.uint8: "U8",
+    torch.bool: "BOOL",
+}
+
+
 class CheckpointError(ValueError):
     """A checkpoint file is unreadable, or does not fit the expected model or vocabulary."""
 
@@ -64,6 +79,17 @@ def save_checkpoint(
 ) -> None:
     """Write ``network``'s weights (or ``state_dict``, e.g. EMA weights) with its config."""
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with replacing(path) as (f,):
+        f.write(checkpoint_bytes(network, extra, state_dict))
+
+
+def checkpoint_bytes(
+    network: PolicyNetwork,
+    extra: dict[str, Any] | None = None,
+    state_dict: dict[str, torch.Tensor] | None = None,
+) -> bytes:
+    """The checkpoint file :func:`save_checkpoint` writes, as bytes."""
     tensors = {k: v.detach().contiguous().cpu() for k, v in (state_dict or network.state_dict()).items()}
     metadata = {
         "pcdp_format": FORMAT,
@@ -71,10 +97,7 @@ def save_checkpoint(
         "contract": json.dumps(CONTRACT),
         "extra": json.dumps(extra or {}),
     }
-    tmp = path.with_name(path.name + ".tmp")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    save_file(tensors, str(tmp), metadata=metadata)
-    os.replace(tmp, path)
+    return safetensors_bytes(tensors, metadata=metadata)
 
 
 def read_metadata(path: str | os.PathLike) -> tuple[ModelConfig, dict[str, Any]]:
@@ -116,8 +139,10 @@ def load_checkpoint(
     ``expected``: the config the caller needs (a mismatch names the differing fields);
     ``planners``: the planner vocabulary the caller's ids refer to (a mismatch is an error).
     """
+    if planners is not None:
+        planners = planner_list(planners)
     config, extra = read_metadata(path)
-    if planners is not None and tuple(planners) != config.planners:
+    if planners is not None and planners != config.planners:
         raise CheckpointError(
             f"{path}: planner vocabulary {list(config.planners)} does not match the expected {list(planners)}"
         )
@@ -146,18 +171,23 @@ def _check_weights(
     load: bool = True,
     map_location: str | torch.device = "cpu",
 ) -> dict[str, torch.Tensor]:
-    """The file's tensors, checked against ``own`` (names, shapes, finite values); with
-    ``load=False`` only names and shapes, read from the header without loading a tensor."""
+    """The file's tensors, checked against ``own`` (names, shapes, dtypes, finite values); with
+    ``load=False`` only names, shapes and dtypes, read from the header without loading a tensor."""
     try:
         with safe_open(str(path), framework="pt", device=str(map_location)) as f:
             keys = set(f.keys())
             missing, unexpected = sorted(set(own) - keys), sorted(keys - set(own))
-            wrong, nonfinite = [], []
+            wrong, dtypes, nonfinite = [], [], []
             tensors = {}
             for k in sorted(keys & set(own)):
-                shape = tuple(f.get_slice(k).get_shape())
+                header = f.get_slice(k)
+                shape = tuple(header.get_shape())
                 if shape != tuple(own[k].shape):
                     wrong.append(f"{k}: file {shape}, model {tuple(own[k].shape)}")
+                    continue
+                want = SAFETENSORS_DTYPES.get(own[k].dtype, str(own[k].dtype))
+                if header.get_dtype() != want:  # load_state_dict would cast it silently
+                    dtypes.append(f"{k}: file {header.get_dtype()}, model {want}")
                     continue
                 if not load:
                     continue
@@ -170,6 +200,8 @@ def _check_weights(
     problems = []
     if wrong:
         problems.append("shape mismatch " + "; ".join(wrong[:5]) + (" ..." if len(wrong) > 5 else ""))
+    if dtypes:
+        problems.append("dtype mismatch " + "; ".join(dtypes[:5]) + (" ..." if len(dtypes) > 5 else ""))
     if nonfinite:
         problems.append(f"NaN or infinite values in {nonfinite[:5]}" + (" ..." if len(nonfinite) > 5 else ""))
     if missing:

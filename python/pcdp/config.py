@@ -70,6 +70,18 @@ SIZE_LIMITS = {
 MAX_PLANNERS = 256
 
 
+def planner_list(value: Any, what: str = "planners") -> tuple[str, ...]:
+    """``value`` (a list or tuple of planner names) as a tuple; a string (``"nearest"``, which
+    would be seven one-letter planners) or any other value is a :class:`ConfigError` naming
+    ``what``."""
+    _check(
+        isinstance(value, list | tuple) and all(isinstance(p, str) and p for p in value),
+        f"{what} must be a list of planner names, got {value!r}"
+        + (f" (a string; did you mean [{value!r}]?)" if isinstance(value, str) else ""),
+    )
+    return tuple(value)
+
+
 def _fraction(name: str, value: Any, *, closed_top: bool = False) -> None:
     ok = isinstance(value, int | float) and not isinstance(value, bool)
     ok = ok and 0.0 <= value and (value <= 1.0 if closed_top else value < 1.0)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .config import planner_list
 from .methods import DiffusionMethod, run_diffusion_episode
 from .policy import Policy
 
@@ -49,6 +50,7 @@ class TakeOvers:
     max_per_episode: int = 12
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "experts", planner_list(self.experts, "experts"))
         if not self.experts:
             raise ValueError("take-overs need at least one demonstrator class")
         if not 0.0 <= self.from_explored <= 1.0:

@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
+from .config import planner_list
 from .data import BATCH_KEYS, Batch
 
 
@@ -108,7 +109,9 @@ def load_demonstrations(
     from . import _core  # the native reader; only needed for real data
 
     ds = _core.Dataset(
-        str(demos), planners=None if planners is None else list(planners), include_failed=include_failed
+        str(demos),
+        planners=None if planners is None else list(planner_list(planners)),
+        include_failed=include_failed,
     )
     return ds, np.asarray(ds.episode_index())
 

@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from . import distributed
 from .actions import CURRENT_STEP, MAX_OFFSET, decode_actions, encode_actions
-from .checkpoint import load_checkpoint, save_checkpoint
+from .checkpoint import checkpoint_bytes, load_checkpoint
 from .config import ModelConfig, TrainConfig
 from .data import Batch
 from .diffusion import diffusion_loss, make_scheduler
@@ -35,7 +35,7 @@ from .model import PolicyNetwork, planner_dropout
 from .optim import EMA, cosine_with_warmup
 from .policy import RECOMMENDED_DDIM_STEPS, Policy
 from .sources import BatchSource
-from .train_state import TrainState, read_state, state_path
+from .train_state import TrainState, check_names, read_state, save_checkpoint_and_state, state_path
 
 __all__ = ["Objective", "train", "training_loss", "validate"]
 
@@ -157,6 +157,7 @@ def train(
     step draws ``batch_size / world`` windows per rank and DistributedDataParallel averages the
     gradients; rank 0 alone validates and writes."""
     out = Path(out)
+    check_names(out)
     run = dict(run or {})
     ranks = ranks or Ranks()
     device = torch.device(device)
@@ -214,8 +215,7 @@ def train(
         if not ranks.main:
             return
         extra = {"step": step, "train_config": train_cfg.to_dict(), "metrics": metrics, "run": run}
-        save_checkpoint(out, ema.network, extra=extra)
-        TrainState(
+        state = TrainState(
             model=network.state_dict(),
             ema=ema.network.state_dict(),
             optimizer=optimizer.state_dict(),
@@ -225,7 +225,8 @@ def train(
             train_config=train_cfg.to_dict(),
             run=run,
             ranks=per_rank,
-        ).save(state_path(out))
+        )
+        save_checkpoint_and_state(out, checkpoint_bytes(ema.network, extra=extra), state)
 
     bar = tqdm(total=train_cfg.steps, initial=step, disable=not (progress and ranks.main), dynamic_ncols=True)
     t_last, n_last = time.perf_counter(), 0

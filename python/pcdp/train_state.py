@@ -4,7 +4,8 @@ Raw weights, EMA weights, optimiser, LR schedule, step, the configs, the run con
 settings that shape the data stream: demonstration folder, episode prefix, validation hold-out,
 seed, batch size) and, per rank, the data-stream position and random-generator states. It is
 written with ``torch.save`` of tensors and plain containers only (loaded with
-``weights_only=True``), to a temporary name then renamed, so a kill never leaves a partial file.
+``weights_only=True``), to a temporary name then renamed, so a kill never leaves a partial file;
+a run writes it and its checkpoint together (:func:`save_checkpoint_and_state`).
 
 The layout on disk: ``model``, ``ema``, ``optimizer``, ``lr_schedule``, ``step``,
 ``model_config`` / ``train_config`` / ``run`` (JSON strings), rank 0's ``stream_position``,
@@ -20,10 +21,11 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import torch
 
+from .atomic import replacing
 from .config import ModelConfig
 
 #: The per-rank entries of a state.
@@ -72,7 +74,11 @@ class TrainState:
 
     def save(self, path: str | os.PathLike) -> None:
         """Writes the state to ``path`` atomically (temporary file, then rename)."""
-        path = Path(path)
+        with replacing(path) as (f,):
+            self.write(f)
+
+    def write(self, f: BinaryIO) -> None:
+        """Writes the state into the open binary file ``f``."""
         state = {
             "model": self.model,
             "ema": self.ema,
@@ -86,9 +92,7 @@ class TrainState:
         }
         if len(self.ranks) > 1:
             state["ranks"] = self.ranks
-        tmp = path.with_name(path.name + ".tmp")
-        torch.save(state, tmp)
-        os.replace(tmp, path)
+        torch.save(state, f)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> TrainState:
@@ -134,6 +138,32 @@ class TrainState:
                 for k, (a, b) in diffs.items()
             )
             raise ValueError(f"{path}: cannot resume, the run differs ({text}); use --fresh")
+
+
+def save_checkpoint_and_state(out: str | os.PathLike, checkpoint: bytes, state: TrainState) -> None:
+    """Writes checkpoint ``out`` (its file's bytes) and its state ``CKPT.state`` together: both
+    to temporary files, then renamed, the state first (a state without its checkpoint resumes; a
+    checkpoint without its state would be a finished model). A failed write (disk full) leaves
+    the previous pair as it was and no temporary file."""
+    with replacing(state_path(out), out) as (state_file, checkpoint_file):
+        state.write(state_file)
+        checkpoint_file.write(checkpoint)
+
+
+def check_names(out: str | os.PathLike) -> None:
+    """A ``ValueError`` unless the folder of checkpoint ``out`` takes the names of the files a
+    run writes (``CKPT``, ``CKPT.state``), so that a too long name fails before training."""
+    out = Path(out)
+    try:
+        limit = os.pathconf(out.parent if str(out.parent) else ".", "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    name = state_path(out).name
+    if len(os.fsencode(name)) > limit:
+        raise ValueError(
+            f"{out}: the training state's file name {name!r} is longer than the {limit} bytes "
+            "its folder allows; use a shorter checkpoint name"
+        )
 
 
 def read_state(out: str | os.PathLike) -> TrainState | None:

@@ -113,3 +113,18 @@ def test_the_contract_is_stored_and_a_different_one_refused(tiny_config, tmp_pat
         load_checkpoint(path)
     _rewrite_metadata(path, contract=None)  # a file written before the contract was stored
     assert load_checkpoint(path)[0].config == tiny_config
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float16, torch.int64])
+def test_tensors_of_another_dtype_are_refused_naming_the_file_and_tensor(tiny_config, tmp_path, dtype):
+    net = PolicyNetwork(tiny_config)
+    path = tmp_path / "cast.safetensors"
+    state = net.state_dict()
+    name = sorted(state)[0]
+    save_checkpoint(path, net, state_dict={**state, name: state[name].to(dtype)})
+    with pytest.raises(
+        CheckpointError, match=rf"cast\.safetensors.*dtype mismatch {name}: file \w+, model F32"
+    ):
+        load_checkpoint(path)
+    with pytest.raises(CheckpointError, match="dtype mismatch"):
+        load_weights(path, PolicyNetwork(tiny_config))
