@@ -20,6 +20,7 @@ Example::
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import torch
@@ -124,9 +125,25 @@ class ReverseProcess:
         shape: tuple[int, ...],
         generator: torch.Generator | None = None,
         device: torch.device | str = "cpu",
+        noise: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """Run the reverse process from Gaussian noise of ``shape``; returns samples in [-1, 1]."""
-        x = torch.randn(shape, generator=generator, device=device)
+        """Run the reverse process from Gaussian noise of ``shape``; returns samples in [-1, 1].
+
+        ``noise``: the Gaussian draws given instead (a flat float32 tensor, consumed in order:
+        the initial sample, then one per DDPM step with ``t > 0``), as the Rust runtime's
+        ``pcdp._core.Policy.sample_actions(noise=...)`` takes them; the parity tests give both
+        the same."""
+        given = iter(noise.split(math.prod(shape))) if noise is not None else None
+
+        def randn() -> torch.Tensor:
+            if given is None:
+                return torch.randn(shape, generator=generator, device=device)
+            draw = next(given, None)
+            if draw is None or draw.numel() != math.prod(shape):
+                raise ValueError(f"the given noise is too short for the draws of shape {shape}")
+            return draw.reshape(shape).to(device)
+
+        x = randn()
         for t, sqrt_alpha, sqrt_beta, c_orig, c_other, sigma in self.steps:
             out = predict(x, t.to(device))
             orig = (x - sqrt_beta * out) / sqrt_alpha if self.epsilon else out
@@ -136,8 +153,7 @@ class ReverseProcess:
             else:
                 x = c_orig * orig.clamp(-self.clip, self.clip) + c_other * x
                 if sigma is not None:
-                    noise = torch.randn(out.shape, generator=generator, device=device, dtype=out.dtype)
-                    x = x + sigma * noise
+                    x = x + sigma * randn().to(out.dtype)
         return x
 
 

@@ -144,6 +144,7 @@ class Policy:
         planner: torch.Tensor,
         generator: torch.Generator | None = None,
         guidance: float | None = None,
+        noise: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """Continuous samples ``[A, K, T_p, 10]`` for observations of A agents and ids ``planner`` [A, K].
 
@@ -151,7 +152,8 @@ class Policy:
         dropout, REFERENCE.md A): every denoising step predicts under the candidate's id and under
         the null id and takes ``null + w * (id - null)``; ``w = 1`` (or None) is plain conditioning,
         ``w = 0`` the null id's prediction, ``w > 1`` pushes each candidate towards its style. It
-        costs a second pass of the denoiser per step."""
+        costs a second pass of the denoiser per step. ``noise``: the Gaussian draws to use
+        instead of ``generator``'s (see :meth:`pcdp.diffusion.ReverseProcess.sample`)."""
         a, k = planner.shape
         if len(obs) != a:
             raise ValueError(f"planner ids are for {a} agents but the observation has {len(obs)}")
@@ -172,7 +174,7 @@ class Policy:
             conditioned, unconditioned = self.denoise_step(torch.cat([x, x]), t, cache).chunk(2)
             return unconditioned + guidance * (conditioned - unconditioned)
 
-        x = self.process.sample(eps, shape, generator=generator, device=self.device)
+        x = self.process.sample(eps, shape, generator=generator, device=self.device, noise=noise)
         return x.view(a, k, self.config.pred_horizon, self.config.action_dim)
 
     def candidate_memory(self, nodes: EncodedNodes, planner: torch.Tensor) -> torch.Tensor:

@@ -37,6 +37,17 @@ create_exception!(
     PyValueError,
     "An evaluation cannot run, resume or record an episode."
 );
+create_exception!(
+    _core,
+    ModelError,
+    PyValueError,
+    "A model file cannot be loaded, or a policy cannot sample from its input."
+);
+
+/// A policy-runtime error as `ModelError` (its message names the file or the value).
+pub fn model_error(e: pcdp_policy::PolicyError) -> PyErr {
+    ModelError::new_err(e.to_string())
+}
 
 /// An I/O error as Python's own class by its kind: `FileNotFoundError`, `NotADirectoryError`,
 /// `PermissionError`, or `OSError`, with `message` (the library error's text, naming the path).
@@ -102,5 +113,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RerankError", py.get_type::<RerankError>())?;
     m.add("DatasetError", py.get_type::<DatasetError>())?;
     m.add("EvalError", py.get_type::<EvalError>())?;
+    m.add("ModelError", py.get_type::<ModelError>())?;
     Ok(())
 }

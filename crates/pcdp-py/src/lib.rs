@@ -9,6 +9,7 @@ mod errors;
 mod evaluation;
 mod log;
 mod map;
+mod policy;
 
 use pyo3::prelude::*;
 
@@ -58,6 +59,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<demo_file::PyDemoFile>()?;
     m.add_class::<evaluation::PyEvaluation>()?;
     m.add_class::<log::PyEpisodeLog>()?;
+    m.add_class::<policy::PyPolicy>()?;
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
     m.add_function(wrap_pyfunction!(map::map_files, m)?)?;

@@ -1,0 +1,307 @@
+//! The graph encoder (DARE's, `pcdp.model.encoder.GraphEncoder`): node features (and Fourier
+//! positions) embedded, blocks of neighbour mixing and feed-forward, a final norm; then a
+//! cross-attention from the current node (plus a planner's query bias) over every node gives
+//! the frame's latent.
+
+use ndarray::{Array2, ArrayView2, Axis, Slice};
+
+use crate::checkpoint::Checkpoint;
+use crate::config::{Mixing, ModelConfig};
+use crate::error::PolicyError;
+use crate::nn::{LayerNorm, Linear, Mlp, axpy, dot, flat, gelu, softmax};
+
+/// Graph neighbours per node slot (the 5 x 5 neighbourhood, the node itself included).
+pub const NEIGHBOURHOOD: usize = pcdp_graph::lattice::NEIGHBOURHOOD;
+
+/// One observation frame without padding: node features, each node's neighbours (indices of
+/// nodes of the frame, -1 after the last) and the agent's node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameInput {
+    /// `[n][5]`.
+    pub features: Vec<[f32; 5]>,
+    /// `[n][25]`, -1 padded.
+    pub neighbours: Vec<[i32; NEIGHBOURHOOD]>,
+    /// The agent's node.
+    pub current: usize,
+}
+
+impl FrameInput {
+    /// The frame of a live graph or dataset (`pcdp_sim::frames::Frame`), its neighbours filled
+    /// in edge order as `pcdp_sim::frames::PaddedBatch` fills them.
+    pub fn from_frame(f: &pcdp_sim::frames::Frame<'_>) -> Self {
+        let n = f.features.len();
+        let mut neighbours = vec![[-1i32; NEIGHBOURHOOD]; n];
+        let mut fill = vec![0usize; n];
+        for &[from, to] in f.edges {
+            let from = from as usize;
+            if from < n && fill[from] < NEIGHBOURHOOD {
+                neighbours[from][fill[from]] = to as i32;
+                fill[from] += 1;
+            }
+        }
+        Self {
+            features: f.features.to_vec(),
+            neighbours,
+            current: f.current as usize,
+        }
+    }
+}
+
+/// Node states of one encoded frame: `[n, encoder_dim]` and the agent's node.
+#[derive(Clone, Debug)]
+pub struct EncodedFrame {
+    /// After the final norm.
+    pub nodes: Array2<f32>,
+    /// The agent's node.
+    pub current: usize,
+}
+
+enum NeighbourMix {
+    Mean { own: Linear, neighbour: Linear },
+    Attention { q: Linear, k: Linear, v: Linear, out: Linear, heads: usize },
+}
+
+struct Block {
+    norm1: LayerNorm,
+    mix: NeighbourMix,
+    norm2: LayerNorm,
+    ff: Mlp,
+}
+
+/// The encoder's weights.
+pub struct GraphEncoder {
+    octaves: usize,
+    embed: Linear,
+    blocks: Vec<Block>,
+    norm: LayerNorm,
+    pool_q: Linear,
+    pool_k: Linear,
+    pool_v: Linear,
+    pool_out: Linear,
+    proj: Linear,
+    heads: usize,
+}
+
+impl GraphEncoder {
+    /// The encoder of `config` from the checkpoint's `encoder.*` tensors.
+    pub fn load(ck: &mut Checkpoint, config: &ModelConfig) -> Result<Self, PolicyError> {
+        let d = config.encoder_dim;
+        let inp = config.node_features + 4 * config.position_octaves;
+        let mut blocks = Vec::new();
+        for l in 0..config.encoder_layers {
+            let p = format!("encoder.layers.{l}");
+            let mix = match config.encoder_mixing {
+                Mixing::Mean => NeighbourMix::Mean {
+                    own: ck.linear(&format!("{p}.attn.own"), d, d, true)?,
+                    neighbour: ck.linear(&format!("{p}.attn.neighbour"), d, d, false)?,
+                },
+                Mixing::Attention => NeighbourMix::Attention {
+                    q: ck.linear(&format!("{p}.attn.query"), d, d, true)?,
+                    k: ck.linear(&format!("{p}.attn.key"), d, d, true)?,
+                    v: ck.linear(&format!("{p}.attn.value"), d, d, true)?,
+                    out: ck.linear(&format!("{p}.attn.out"), d, d, true)?,
+                    heads: config.encoder_heads,
+                },
+            };
+            blocks.push(Block {
+                norm1: ck.layer_norm(&format!("{p}.norm1"), d)?,
+                mix,
+                norm2: ck.layer_norm(&format!("{p}.norm2"), d)?,
+                ff: Mlp {
+                    first: ck.linear(&format!("{p}.ff.0"), d, config.encoder_ff, true)?,
+                    second: ck.linear(&format!("{p}.ff.3"), config.encoder_ff, d, true)?,
+                    activation: gelu,
+                },
+            });
+        }
+        let [pool_q, pool_k, pool_v] = ck.in_proj("encoder.pool_attn", d)?;
+        Ok(Self {
+            octaves: config.position_octaves,
+            embed: ck.linear("encoder.embed", inp, d, true)?,
+            blocks,
+            norm: ck.layer_norm("encoder.norm", d)?,
+            pool_q,
+            pool_k,
+            pool_v,
+            pool_out: ck.linear("encoder.pool_attn.out_proj", d, d, true)?,
+            proj: ck.linear("encoder.proj", d, config.model_dim, true)?,
+            heads: config.encoder_heads,
+        })
+    }
+
+    /// Node states of every frame, encoded together (rows of all frames packed).
+    pub fn encode(&self, frames: &[&FrameInput]) -> Vec<EncodedFrame> {
+        let starts: Vec<usize> = frames
+            .iter()
+            .scan(0, |acc, f| {
+                let s = *acc;
+                *acc += f.features.len();
+                Some(s)
+            })
+            .collect();
+        let rows: usize = frames.iter().map(|f| f.features.len()).sum();
+        // Each packed row's valid neighbour rows (the `valid` / `index` of the torch encoder).
+        let mut index: Vec<Vec<usize>> = Vec::with_capacity(rows);
+        for (f, &start) in frames.iter().zip(&starts) {
+            let n = f.features.len();
+            for nb in &f.neighbours {
+                let mut valid: Vec<usize> = nb
+                    .iter()
+                    .filter(|&&j| j >= 0 && (j as usize) < n)
+                    .map(|&j| start + j as usize)
+                    .collect();
+                if valid.is_empty() {
+                    // A node without edges reads its first slot, clamped (keeps the mean finite).
+                    valid.push(start + (nb[0].max(0) as usize).min(n - 1));
+                }
+                index.push(valid);
+            }
+        }
+        let inp = 5 + 4 * self.octaves;
+        let mut x0 = Array2::<f32>::zeros((rows, inp));
+        for (row, feat) in frames.iter().flat_map(|f| &f.features).enumerate() {
+            let mut r = x0.row_mut(row);
+            for (c, &v) in feat.iter().enumerate() {
+                r[c] = v;
+            }
+            fourier(&feat[..2], self.octaves, &mut r.as_slice_mut().expect("row")[5..]);
+        }
+        let mut x = self.embed.forward(x0.view());
+        for b in &self.blocks {
+            let h = b.norm1.forward(x.view());
+            x += &b.mix.forward(h.view(), &index);
+            let h = b.norm2.forward(x.view());
+            x += &b.ff.forward(h.view());
+        }
+        let x = self.norm.forward(x.view());
+        frames
+            .iter()
+            .zip(&starts)
+            .map(|(f, &s)| EncodedFrame {
+                nodes: x.slice_axis(Axis(0), Slice::from(s..s + f.features.len())).to_owned(),
+                current: f.current,
+            })
+            .collect()
+    }
+
+    /// The latents `[K, model_dim]` of one encoded frame pooled under `K` query biases
+    /// `[K, encoder_dim]` (or one latent without a bias: `None`).
+    pub fn pool(&self, frame: &EncodedFrame, bias: Option<ArrayView2<'_, f32>>) -> Array2<f32> {
+        let cur = frame.nodes.row(frame.current);
+        let k = bias.map_or(1, |b| b.nrows());
+        let mut query = Array2::<f32>::zeros((k, cur.len()));
+        for (i, mut row) in query.axis_iter_mut(Axis(0)).enumerate() {
+            row.assign(&cur);
+            if let Some(b) = bias {
+                row += &b.row(i);
+            }
+        }
+        let keys = self.pool_k.forward(frame.nodes.view());
+        let values = self.pool_v.forward(frame.nodes.view());
+        let q = self.pool_q.forward(query.view());
+        let y = attend(q.view(), keys.view(), values.view(), self.heads);
+        self.proj.forward(self.pool_out.forward(y.view()).view())
+    }
+}
+
+impl NeighbourMix {
+    fn forward(&self, h: ArrayView2<'_, f32>, index: &[Vec<usize>]) -> Array2<f32> {
+        match self {
+            NeighbourMix::Mean { own, neighbour } => {
+                let mut y = own.forward(h);
+                let nb = neighbour.forward(h);
+                for (mut row, idx) in y.axis_iter_mut(Axis(0)).zip(index) {
+                    let w = 1.0 / idx.len() as f32;
+                    for &j in idx {
+                        row.scaled_add(w, &nb.row(j));
+                    }
+                }
+                y
+            }
+            NeighbourMix::Attention {
+                q,
+                k,
+                v,
+                out,
+                heads,
+            } => {
+                let (qs, ks, vs) = (q.forward(h), k.forward(h), v.forward(h));
+                let d = qs.ncols();
+                let hd = d / heads;
+                let scale = (hd as f32).powf(-0.5);
+                let mut y = Array2::<f32>::zeros(qs.raw_dim());
+                let mut scores = Vec::new();
+                for (r, idx) in index.iter().enumerate() {
+                    for hh in 0..*heads {
+                        let cols = hh * hd..(hh + 1) * hd;
+                        scores.clear();
+                        for &j in idx {
+                            let dot: f32 = (cols.clone())
+                                .map(|c| qs[[r, c]] * scale * ks[[j, c]])
+                                .sum();
+                            scores.push(dot);
+                        }
+                        softmax(&mut scores);
+                        for (&j, &p) in idx.iter().zip(&scores) {
+                            for c in cols.clone() {
+                                y[[r, c]] += p * vs[[j, c]];
+                            }
+                        }
+                    }
+                }
+                out.forward(y.view())
+            }
+        }
+    }
+}
+
+/// Multi-head attention of queries `q` `[k, d]` (projected, not yet scaled) over keys and
+/// values `[n, d]`: `[k, d]`.
+pub fn attend(
+    q: ArrayView2<'_, f32>,
+    keys: ArrayView2<'_, f32>,
+    values: ArrayView2<'_, f32>,
+    heads: usize,
+) -> Array2<f32> {
+    let d = q.ncols();
+    let hd = d / heads;
+    let scale = (hd as f32).powf(-0.5);
+    let (q, keys, values) = (q.to_owned(), keys.to_owned(), values.to_owned());
+    let (qs, ks, vs) = (flat(&q), flat(&keys), flat(&values));
+    let mut y = Array2::<f32>::zeros((q.nrows(), d));
+    let ys = y.as_slice_mut().expect("standard layout");
+    let mut scores = vec![0.0f32; keys.nrows()];
+    let mut qh = vec![0.0f32; hd];
+    for i in 0..q.nrows() {
+        for h in 0..heads {
+            let c = h * hd;
+            for (o, &v) in qh.iter_mut().zip(&qs[i * d + c..][..hd]) {
+                *o = v * scale;
+            }
+            for (j, s) in scores.iter_mut().enumerate() {
+                *s = dot(&qh, &ks[j * d + c..][..hd]);
+            }
+            softmax(&mut scores);
+            let yh = &mut ys[i * d + c..][..hd];
+            for (j, &p) in scores.iter().enumerate() {
+                axpy(p, &vs[j * d + c..][..hd], yh);
+            }
+        }
+    }
+    y
+}
+
+/// Sines and cosines of a node's position `xy` (feature units) at wavelengths `16 m * 2^k`,
+/// `k < octaves`, into `out` `[4 * octaves]`: x's sines, x's cosines, y's sines, y's cosines
+/// (`pcdp.model.encoder.fourier_positions`).
+fn fourier(xy: &[f32], octaves: usize, out: &mut [f32]) {
+    let scale = pcdp_graph::observation::POSITION_SCALE_M as f32;
+    for (c, &v) in xy.iter().enumerate() {
+        for o in 0..octaves {
+            let wavelength = 16.0 * (1u32 << o) as f32;
+            let angle = (v * scale) * (std::f32::consts::TAU / wavelength);
+            out[c * 2 * octaves + o] = angle.sin();
+            out[c * 2 * octaves + octaves + o] = angle.cos();
+        }
+    }
+}

@@ -1,0 +1,229 @@
+//! Learned methods in the episode loop: at every decision the agents' frames are sampled into
+//! candidates ([`crate::Policy`]), a classical plan is added where the method says so, and the
+//! team selects and moves (`pcdp_sim::Episode::step_with_candidates`). Everything but the
+//! timing metrics depends only on the episode, the method and the sampling seed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use pcdp_rerank::Selector;
+use pcdp_sim::frames::{Frame, FrameHistory};
+use pcdp_sim::planners::{Planner, planner_by_name};
+use pcdp_sim::selection::{Offset, SelectionConfig};
+use pcdp_sim::{Episode, EpisodeMetrics};
+
+use crate::encoder::FrameInput;
+use crate::error::PolicyError;
+use crate::method::{LearnedMethod, Proposer, Selection};
+use crate::noise::SeededNoise;
+use crate::policy::{Network, Policy};
+
+/// The models index: `index.json` of a models folder, a list of `{name, file, ...}`.
+pub const MODELS_INDEX: &str = "index.json";
+
+/// The models folder: `$PCDP_MODELS`, else `./models`, else the `models` folder two levels
+/// above the running executable (a repository's `target/release/pcdp`).
+pub fn models_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("PCDP_MODELS") {
+        return PathBuf::from(d);
+    }
+    let here = PathBuf::from("models");
+    if here.join(MODELS_INDEX).is_file() {
+        return here;
+    }
+    std::env::current_exe()
+        .ok()
+        .and_then(|e| Some(e.parent()?.parent()?.parent()?.join("models")))
+        .filter(|d| d.join(MODELS_INDEX).is_file())
+        .unwrap_or(here)
+}
+
+/// The checkpoint file of `model`: a path ending in `.safetensors`, or a name of the models
+/// index of `dir`.
+pub fn model_file(model: &str, dir: &Path) -> Result<PathBuf, PolicyError> {
+    if model.ends_with(".safetensors") {
+        return Ok(PathBuf::from(model));
+    }
+    let index = dir.join(MODELS_INDEX);
+    let text = std::fs::read_to_string(&index)
+        .map_err(|e| PolicyError::checkpoint(&index, format!("cannot read the models index ({e})")))?;
+    #[derive(serde::Deserialize)]
+    struct Entry {
+        name: String,
+        file: String,
+    }
+    let entries: Vec<Entry> = serde_json::from_str(&text)
+        .map_err(|e| PolicyError::checkpoint(&index, format!("not a models index ({e})")))?;
+    match entries.iter().find(|e| e.name == model) {
+        Some(e) if !e.file.contains("..") && !Path::new(&e.file).is_absolute() => Ok(dir.join(&e.file)),
+        Some(e) => Err(PolicyError::checkpoint(&index, format!("model file {:?} leaves the folder", e.file))),
+        None => Err(PolicyError::Invalid(format!(
+            "unknown model {model:?}; {} names {}",
+            index.display(),
+            entries.iter().map(|e| e.name.as_str()).collect::<Vec<_>>().join(", ")
+        ))),
+    }
+}
+
+/// A learned method ready to run: its spec, network and the network file's SHA-256.
+#[derive(Clone)]
+pub struct ResolvedMethod {
+    /// The spec.
+    pub spec: LearnedMethod,
+    /// The network (shared by every episode).
+    pub network: Arc<Network>,
+    /// Hex SHA-256 of the checkpoint's bytes as loaded.
+    pub model_sha256: String,
+}
+
+impl ResolvedMethod {
+    /// Loads the model of `spec` (from `dir`'s index or its path) and checks that the spec
+    /// fits it (planner ids need a planner-conditioned model; so does guidance).
+    pub fn resolve(spec: LearnedMethod, dir: &Path) -> Result<Self, PolicyError> {
+        let path = model_file(&spec.model, dir)?;
+        let bytes = std::fs::read(&path)
+            .map_err(|e| PolicyError::checkpoint(&path, format!("cannot read ({e})")))?;
+        let network = Network::load(&path)?;
+        let c = &network.config;
+        if matches!(spec.proposer, Proposer::PerPlanner(_) | Proposer::Null(_)) && !c.condition_on_planner {
+            return Err(PolicyError::checkpoint(
+                &path,
+                format!("not planner-conditioned, but {spec} proposes by planner id"),
+            ));
+        }
+        Ok(Self {
+            spec,
+            network: Arc::new(network),
+            model_sha256: sha256_hex(&bytes),
+        })
+    }
+
+    /// The planner ids of every agent's candidates.
+    fn ids(&self, agents: usize) -> Vec<Vec<usize>> {
+        let c = &self.network.config;
+        let row: Vec<usize> = match self.spec.proposer {
+            Proposer::PerPlanner(n) => (0..n).flat_map(|_| 0..c.planners.len()).collect(),
+            Proposer::Null(k) | Proposer::Samples(k) => vec![c.null_id(); k],
+        };
+        vec![row; agents]
+    }
+
+    /// The selection configuration of the spec.
+    pub fn selection(&self, seed: u64) -> SelectionConfig {
+        let mut config = SelectionConfig::with_score(self.spec.score);
+        config.selector = match self.spec.selection {
+            Selection::Independent => Selector::Independent,
+            Selection::Joint => Selector::Exhaustive,
+        };
+        let _ = seed;
+        if let Some(w) = self.spec.travel {
+            config.weights.travel = w;
+        }
+        config
+    }
+}
+
+/// Runs `ep` to its end with `method`, sampling with `sampler` from the noise stream of
+/// `sampling_seed`; returns its metrics. Sampling time counts as planning time.
+pub fn run_episode(
+    mut ep: Episode,
+    method: &ResolvedMethod,
+    sampler: crate::Sampler,
+    sampling_seed: u64,
+) -> Result<EpisodeMetrics, PolicyError> {
+    let mut policy = Policy::new(method.network.clone(), sampler);
+    let mut noise = SeededNoise::new(sampling_seed);
+    let mut history = FrameHistory::new();
+    let mut extra = match &method.spec.extra {
+        Some(name) => Some(planner_by_name(name, sampling_seed).ok_or_else(|| {
+            PolicyError::Invalid(format!("unknown planner {name:?}"))
+        })?),
+        None => None,
+    };
+    let config = method.selection(sampling_seed);
+    config
+        .weights
+        .validate()
+        .map_err(|e| PolicyError::Invalid(e.to_string()))?;
+    let ids = method.ids(ep.agents.len());
+    let horizon = method.network.config.pred_horizon - crate::config::CURRENT_STEP;
+    while !ep.finished() {
+        let t = Instant::now();
+        let now = (0..ep.agents.len()).map(|a| ep.observe(a)).collect();
+        let [prev, now] = history.frames(ep.steps(), now);
+        let frames: Vec<[FrameInput; 2]> = prev
+            .iter()
+            .zip(now)
+            .map(|(p, n)| {
+                [
+                    FrameInput::from_frame(&Frame::from(p)),
+                    FrameInput::from_frame(&Frame::from(n)),
+                ]
+            })
+            .collect();
+        let actions = policy.sample_actions(&frames, &ids, method.spec.guidance, &mut noise)?;
+        let mut candidates = actions.all_offsets();
+        ep.add_plan_time(t.elapsed().as_secs_f64());
+        if let Some(planner) = extra.as_mut() {
+            for (list, plan) in candidates.iter_mut().zip(planner_plan(&mut ep, planner, horizon)) {
+                list.push(plan);
+            }
+        }
+        ep.step_with_candidates(&candidates, &config)
+            .map_err(|e| PolicyError::Invalid(e.to_string()))?;
+    }
+    Ok(ep.metrics())
+}
+
+/// The offsets `[agent][step]` that `planner` would move every agent by in the next `steps`
+/// decisions (staying once the episode would be finished): its first move on `ep` (the kept
+/// planner, whose state carries across decisions), the rest rolled out on a copy of the
+/// episode with a copy of the planner; the roll-out's time counts as `ep`'s planning time.
+pub fn planner_plan(ep: &mut Episode, planner: &mut Box<dyn Planner>, steps: usize) -> Vec<Vec<Offset>> {
+    let agents = ep.agents.len();
+    let mut plan = vec![vec![(0, 0); steps]; agents];
+    if ep.finished() || steps == 0 {
+        return plan;
+    }
+    let offsets = |ep: &Episode, wanted: &[pcdp_graph::LatticeId]| -> Vec<Offset> {
+        let l = ep.world.graph.lattice();
+        ep.agents
+            .iter()
+            .zip(wanted)
+            .map(|(&at, &to)| {
+                let ((i0, j0), (i1, j1)) = (l.ij(at), l.ij(to));
+                (i1 - i0, j1 - j0)
+            })
+            .collect()
+    };
+    let wanted = ep.plan(planner.as_mut());
+    for (a, o) in offsets(ep, &wanted).into_iter().enumerate() {
+        plan[a][0] = o;
+    }
+    let t = Instant::now();
+    let mut sim = ep.clone();
+    let mut copy = planner.clone();
+    sim.execute(&wanted);
+    for k in 1..steps {
+        if sim.finished() {
+            break;
+        }
+        let wanted = sim.plan(copy.as_mut());
+        for (a, o) in offsets(&sim, &wanted).into_iter().enumerate() {
+            plan[a][k] = o;
+        }
+        sim.execute(&wanted);
+    }
+    ep.add_plan_time(t.elapsed().as_secs_f64());
+    plan
+}
+
+/// Hex SHA-256 of `bytes` (a model's identity in `eval.json`).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
