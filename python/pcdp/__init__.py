@@ -3,7 +3,9 @@
 The public names: the simulator's :class:`Map`, :class:`Episode` and the demonstration
 :class:`Dataset` (from the native extension ``pcdp._core``), their error classes, and the model
 and training configs. The diffusion model, training and sampling are pure PyTorch and import
-without the extension; the native names load on first use, so ``import pcdp`` works without it.
+without the extension; the native names load on first use, so ``import pcdp`` works without it
+(and without torch). ``import pcdp`` registers the Gymnasium environment ``pcdp/Exploration-v0``
+(:mod:`pcdp.env`).
 
     >>> import pcdp
     >>> pcdp.ModelConfig.preset("cpu").condition_on_planner
@@ -29,6 +31,20 @@ _NATIVE = (
 )
 #: Names served by pure-Python modules that import torch (loaded on first access).
 _LAZY = {"CheckpointError": "checkpoint", "Policy": "policy"}
+
+
+def _register_environments() -> None:
+    """Registers :class:`pcdp.env.ExplorationEnv` with Gymnasium (by name: nothing of it loads
+    until ``gymnasium.make``)."""
+    try:
+        import gymnasium
+    except ImportError:  # an install without the environment dependencies
+        return
+    if "pcdp/Exploration-v0" not in gymnasium.registry:
+        gymnasium.register(id="pcdp/Exploration-v0", entry_point="pcdp.env:ExplorationEnv")
+
+
+_register_environments()
 
 
 def __getattr__(name: str) -> Any:

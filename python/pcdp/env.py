@@ -4,41 +4,57 @@ Both run ``pcdp._core.Episode`` (the project's simulator; no second implementati
 map file or a generated map.
 
 - :class:`ExplorationParallelEnv`: a PettingZoo ``ParallelEnv`` with agents ``agent_0`` ...
-  ``agent_{A-1}`` exploring one shared belief map.
+  ``agent_{A-1}`` exploring one shared belief map; :func:`parallel_env` and :func:`env` (its AEC
+  form) are the PettingZoo factories.
 - :class:`ExplorationEnv`: a Gymnasium ``Env`` for one agent, registered as
-  ``pcdp/Exploration-v0`` (``gymnasium.make("pcdp/Exploration-v0")`` after ``import pcdp.env``).
+  ``pcdp/Exploration-v0`` by ``import pcdp`` (``gymnasium.make("pcdp/Exploration-v0")``).
+
+**Spaces** are fixed by the first map (``map_file``, or a generated map of ``size_m``): a reset to
+a map wider or taller than it, or whose graph can hold more than ``max_nodes`` nodes (its free
+lattice points), fails at ``reset()``. Build the environment with the largest map you reset to.
 
 **Observation** (per agent, a ``Dict`` space): the agent's previous and current graph frames
 (``T_o = 2``; the first step repeats the current frame), padded to ``max_nodes`` nodes:
 
 - ``features`` float32 ``[2, N, 5]``: per node ``dx``, ``dy`` (its offset from the agent's node,
-  metres / 192), ``utility`` (frontier points visible from it / 39), ``guidepost`` (1 on the
-  nodes of the shortest path to the nearest node with utility), ``occupancy`` (1 where another
-  agent stands, -1 at the agent's own node); padding rows are 0;
+  metres / 192, within the first map's extent), ``utility`` (frontier points visible from it /
+  39, at most 484 / 39), ``guidepost`` (1 on the nodes of the shortest path to the nearest node
+  with utility), ``occupancy`` (1 where another agent stands, -1 at the agent's own node);
+  padding rows are 0;
 - ``node_mask`` int8 ``[2, N]``: 1 for real nodes;
 - ``neighbours`` int64 ``[2, N, 25]``: per node, the indices of its graph neighbours (itself
   included), ascending, padded with -1;
 - ``current`` int64 ``[2]``: the agent's node index in each frame;
 - ``action_mask`` int8 ``[25]``: 1 for the offsets that are edges of the agent's node (the
-  stay offset 12 always).
+  stay offset 12 always); ``action_masks()`` gives the same as booleans, for maskable trainers.
 
-**Action** (per agent): ``Discrete(25)``, the lattice offset ``k = (dj + 2) * 5 + (di + 2)``
-(``di`` along x, ``dj`` along y, each -2..=2, 4 m per step; ``k = 12`` stays). A move that is not
-an edge is repaired as DARE does (the neighbour whose direction matches best; see
-``pcdp_sim::selection::first_move``); ``action_mask`` says which moves need no repair. With
-``candidates=K`` an action is instead ``MultiDiscrete([25] * 8K)``: K trajectories of 8 offsets,
-and the team's joint selection (``selector``, default ``branch_and_bound``: the paper's exhaustive
-reranking, the same choice found faster; ``score``) picks one per agent and executes its first move.
+**State** (``state()``, ``state_space``): the team's shared belief, uint8 ``[H, W]`` of the first
+map's size: 0 unknown, 1 free, 2 occupied (also outside a smaller map).
+
+**Action** (per agent): ``Discrete(25)``, an integer (a float or bool is refused), the lattice
+offset ``k = (dj + 2) * 5 + (di + 2)`` (``di`` along x, ``dj`` along y, each -2..=2, 4 m per
+step; ``k = 12`` stays). A move that is not an edge is repaired as DARE does (the neighbour whose
+direction matches best; see ``pcdp_sim::selection::first_move``); ``action_mask`` says which
+moves need no repair. With ``candidates=K`` an action is instead ``MultiDiscrete([25] * 8K)``: K
+trajectories of 8 offsets, and the team's joint selection (``selector``, default
+``branch_and_bound``: the paper's exhaustive reranking, the same choice found faster; ``score``)
+picks one per agent and executes its first move.
 
 **Reward** (per agent, every step): ``area_weight`` x the team's newly explored free area (m²,
 shared: the belief is shared) minus ``travel_weight`` x the agent's own travel this step (m).
 Defaults 0.01 per m² and 0.1 per m.
 
+**Seeding** (Gymnasium's convention): ``reset(seed=S)`` seeds the environment's ``np_random`` and
+plays episode ``S`` (start, and the generated map unless ``map_seed``); a ``reset()`` without a
+seed plays the episode of the next seed drawn from ``np_random``, so the episodes after one seeded
+reset differ and repeat with the seed. ``info["seed"]`` at a reset is the episode's seed.
+
 **Episode end**: ``terminated`` when no node the team can reach has utility (exploration done),
 ``truncated`` at the step limit (128 decisions on maps up to 100 m, 256 above, or
 ``max_steps``). ``info`` holds ``step`` and ``travel_m`` (metres per agent), and at the end
 ``metrics``: the paper's metrics (``d_max``, ``d_sum``, ``d_imbalance`` in metres,
-``overlap_ratio``, ``success``, ... as ``pcdp._core.Episode.metrics``).
+``overlap_ratio``, ``success``, ... as ``pcdp._core.Episode.metrics``, less its wall-clock
+timings, so that the info of a seed is reproducible).
 
 Example::
 
@@ -56,25 +72,58 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from .constants import NUM_OFFSETS
+from .constants import FEATURE_SCALE_M, NUM_OFFSETS, UTILITY_SCALE
 
 #: Offsets (di, dj) of the 25 actions, in action order.
 OFFSETS = np.array([(k % 5 - 2, k // 5 - 2) for k in range(NUM_OFFSETS)], dtype=np.int64)
 #: Steps of one trajectory action (``T_p``).
 TRAJECTORY_STEPS = 8
+#: The Gymnasium id of :class:`ExplorationEnv` (registered by ``import pcdp``).
+ENV_ID = "pcdp/Exploration-v0"
+#: Seeds are unsigned 64-bit integers.
+MAX_SEED = 2**64 - 1
+#: The most agents of one episode (``pcdp_sim::bounds::MAX_AGENTS``).
+MAX_AGENTS = 64
+#: The most thinned frontier points a node sees: one per 1.6 m bin within 16 m, at most 22 bins
+#: per axis.
+MAX_VISIBLE_FRONTIERS = 22 * 22
+#: Metrics of ``Episode.metrics`` that are wall-clock timings (left out of ``info``).
+WALL_CLOCK_METRICS = ("wall_s", "plan_ms_per_step")
+#: Belief codes of the state: unknown, free, occupied.
+UNKNOWN, FREE, OCCUPIED = 0, 1, 2
 
 
 def _core():
     from . import _core
 
     return _core
+
+
+def _integer(value: Any, what: str, low: int, high: int) -> int:
+    """``value`` as an int if it is an integer (a Python or NumPy integer, or a 0-d integer array)
+    in ``low..=high``; a float, bool or other value is a TypeError, one out of range a ValueError."""
+    ok = isinstance(value, int | np.integer) or (
+        isinstance(value, np.ndarray) and value.shape == () and np.issubdtype(value.dtype, np.integer)
+    )
+    if not ok or isinstance(value, bool | np.bool_):
+        raise TypeError(f"{what} must be an integer in {low}..={high}, got {value!r}")
+    v = int(value)
+    if not low <= v <= high:
+        raise ValueError(f"{what} must be in {low}..={high}, got {v}")
+    return v
+
+
+def _seed(value: Any, what: str = "seed") -> int | None:
+    return None if value is None else _integer(value, what, 0, MAX_SEED)
 
 
 class _Task:
@@ -95,14 +144,15 @@ class _Task:
         selector: str = "branch_and_bound",
         score: str = "paper",
     ) -> None:
-        if agents < 1:
-            raise ValueError(f"agents must be at least 1, got {agents}")
+        agents = _integer(agents, "agents", 1, MAX_AGENTS)
         if size_m <= 0 or not math.isfinite(size_m):
             raise ValueError(f"size_m must be a positive number of metres, got {size_m}")
-        if candidates is not None and candidates < 1:
-            raise ValueError(f"candidates must be at least 1, got {candidates}")
+        if candidates is not None:
+            candidates = _integer(candidates, "candidates", 1, 256)
+        if max_steps is not None:
+            max_steps = _integer(max_steps, "max_steps", 1, 1_000_000)
         self.agents = agents
-        self.defaults = {"map_file": map_file, "size_m": size_m, "map_seed": map_seed}
+        self.defaults = {"map_file": map_file, "size_m": size_m, "map_seed": _seed(map_seed, "map_seed")}
         self.max_steps = max_steps
         self.random_start = random_start
         self.area_weight = area_weight
@@ -110,37 +160,43 @@ class _Task:
         self.candidates = candidates
         self.selector = selector
         self.score = score
-        if max_nodes is None:
-            width, height = self._first_map_size()
-            cells = _core().NODE_SPACING_CELLS
-            max_nodes = math.ceil(width / cells) * math.ceil(height / cells)
-        self.max_nodes = max_nodes
+        core = _core()
+        first = core.Map.load(map_file) if map_file is not None else core.Map.generate(size_m, 0)
+        self.height, self.width = first.height, first.width
+        cells = core.NODE_SPACING_CELLS
+        if max_nodes is None:  # every lattice point of the first map
+            max_nodes = math.ceil(self.width / cells) * math.ceil(self.height / cells)
+        self.max_nodes = n = _integer(max_nodes, "max_nodes", 1, 2**31 - 1)
         self.episode = None
-        n = max_nodes
+        self.cell_area = core.CELL_SIZE_M**2
+        # dx, dy within the first map's extent; utility at most MAX_VISIBLE_FRONTIERS / 39.
+        dx = self.width * core.CELL_SIZE_M / FEATURE_SCALE_M
+        dy = self.height * core.CELL_SIZE_M / FEATURE_SCALE_M
+        low = np.broadcast_to(np.array([-dx, -dy, 0.0, 0.0, -1.0], np.float32), (2, n, 5))
+        high = np.broadcast_to(
+            np.array([dx, dy, MAX_VISIBLE_FRONTIERS / UTILITY_SCALE, 1.0, 1.0], np.float32), (2, n, 5)
+        )
         self.observation_space = spaces.Dict(
             {
-                "features": spaces.Box(-np.inf, np.inf, (2, n, 5), np.float32),
+                "features": spaces.Box(low, high, (2, n, 5), np.float32),
                 "node_mask": spaces.MultiBinary((2, n)),
                 "neighbours": spaces.Box(-1, n - 1, (2, n, NUM_OFFSETS), np.int64),
                 "current": spaces.Box(0, n - 1, (2,), np.int64),
                 "action_mask": spaces.MultiBinary(NUM_OFFSETS),
             }
         )
+        self.state_space = spaces.Box(UNKNOWN, OCCUPIED, (self.height, self.width), np.uint8)
         if candidates is None:
             self.action_space = spaces.Discrete(NUM_OFFSETS)
         else:
             self.action_space = spaces.MultiDiscrete([NUM_OFFSETS] * (TRAJECTORY_STEPS * candidates))
 
-    def _first_map_size(self) -> tuple[int, int]:
-        core = _core()
-        if self.defaults["map_file"] is not None:
-            m = core.Map.load(self.defaults["map_file"])
-        else:
-            m = core.Map.generate(self.defaults["size_m"], 0)
-        return m.width, m.height
-
-    def reset(self, seed: int | None, options: dict[str, Any] | None) -> tuple[list[dict], dict]:
-        """A new episode (map, start) from the seed and options; the agents' observations and info."""
+    def reset(
+        self, seed: int | None, options: dict[str, Any] | None, rng: np.random.Generator
+    ) -> tuple[list[dict], dict]:
+        """A new episode (map, start) from the seed (else the next seed of ``rng``) and options;
+        the agents' observations and info. A failed reset leaves no episode."""
+        self.episode = None
         core = _core()
         unknown = sorted(set(options or {}) - set(self.defaults))
         if unknown:  # ignored, as environment APIs do, but said
@@ -148,29 +204,54 @@ class _Task:
                 f"ignoring unknown reset options {unknown}; known: {sorted(self.defaults)}", stacklevel=3
             )
         opts = {**self.defaults, **{k: v for k, v in (options or {}).items() if k in self.defaults}}
-        episode_seed = 0 if seed is None else int(seed)
+        episode_seed = int(rng.integers(0, 2**63)) if seed is None else seed
         if opts["map_file"] is not None:
             m = core.Map.load(opts["map_file"])
         else:
-            map_seed = episode_seed if opts["map_seed"] is None else int(opts["map_seed"])
-            m = core.Map.generate(float(opts["size_m"]), map_seed)
-        self.episode = core.Episode(
+            map_seed = _seed(opts["map_seed"], "map_seed")
+            m = core.Map.generate(float(opts["size_m"]), episode_seed if map_seed is None else map_seed)
+        self._check_fits(m)
+        episode = core.Episode(
             m,
             agents=self.agents,
             seed=episode_seed,
             max_steps=self.max_steps,
             random_start=self.random_start,
         )
-        self.cell_area = core.CELL_SIZE_M**2
-        self.before = self.episode.agent_cells
+        self.episode = episode
+        self.before = episode.agent_cells
         self.recorder = None
-        self.known = self.episode.known_free_cells
-        self.travel = np.asarray(self.episode.travel_m)
+        self.known = episode.known_free_cells
+        self.travel = np.asarray(episode.travel_m)
         obs = self.observe()
-        return obs, self.info(final=False)
+        return obs, {**self.info(final=False), "seed": episode_seed}
+
+    def _check_fits(self, m) -> None:
+        """A ValueError unless map ``m`` fits the spaces: no wider or taller than the first map,
+        and no more free lattice points (the most nodes its graph can have) than ``max_nodes``."""
+        if m.width > self.width or m.height > self.height:
+            raise ValueError(
+                f"the map is {m.width} x {m.height} cells but the spaces hold {self.width} x {self.height} "
+                "(the first map's size); build the environment with the largest map (map_file or size_m)"
+            )
+        cells = _core().NODE_SPACING_CELLS
+        x, y = m.start
+        nodes = int(np.count_nonzero(m.truth()[y % cells :: cells, x % cells :: cells] == FREE))
+        if nodes > self.max_nodes:
+            raise ValueError(
+                f"the map's graph can have {nodes} nodes but the observation space holds "
+                f"max_nodes={self.max_nodes}; build the environment with a larger max_nodes "
+                "(or the largest map as map_file or size_m)"
+            )
+
+    def live(self, what: str):
+        """The running episode (a RuntimeError naming ``what`` if there is none)."""
+        if self.episode is None:
+            raise RuntimeError(f"no episode: call reset() before {what} (a failed reset leaves none)")
+        return self.episode
 
     def observe(self) -> list[dict[str, np.ndarray]]:
-        ep = self.episode
+        ep = self.live("observe()")
         raw = ep.observe(pad_to=self.max_nodes)
         n = raw["features"].shape[2]
         if n > self.max_nodes:
@@ -191,26 +272,30 @@ class _Task:
             for i in range(self.agents)
         ]
 
-    def step(self, actions: list[Any]) -> tuple[list[dict], np.ndarray, bool, bool, dict]:
+    def step(self, actions: list[Any], names: list[str]) -> tuple[list[dict], np.ndarray, bool, bool, dict]:
         """Executes one action per agent; observations, rewards [A], terminated, truncated, info."""
-        ep = self.episode
-        if ep is None:
-            raise RuntimeError("call reset() before step()")
+        ep = self.live("step()")
         if ep.finished:
             raise RuntimeError("the episode has ended; call reset()")
-        self.before = ep.agent_cells
+        top = NUM_OFFSETS - 1
         if self.candidates is None:
             moves = np.empty((self.agents, 2), np.int64)
-            for i, k in enumerate(actions):
-                k = int(k)
-                if not 0 <= k < NUM_OFFSETS:
-                    raise ValueError(f"agent {i}: action {k} is outside 0..{NUM_OFFSETS - 1}")
-                moves[i] = OFFSETS[k]
+            for i, (name, k) in enumerate(zip(names, actions, strict=True)):
+                moves[i] = OFFSETS[_integer(k, f"{name}: the action", 0, top)]
+            self.before = ep.agent_cells
             ep.step_actions(moves)
         else:
-            traj = np.asarray(actions, dtype=np.int64).reshape(self.agents, self.candidates, TRAJECTORY_STEPS)
-            if traj.min() < 0 or traj.max() >= NUM_OFFSETS:
-                raise ValueError(f"trajectory actions must lie in 0..{NUM_OFFSETS - 1}")
+            size = self.candidates * TRAJECTORY_STEPS
+            traj = np.empty((self.agents, size), np.int64)
+            for i, (name, a) in enumerate(zip(names, actions, strict=True)):
+                a = np.asarray(a)
+                if not np.issubdtype(a.dtype, np.integer) or a.size != size:
+                    raise TypeError(f"{name}: an action must be {size} integers in 0..={top}, got {a!r}")
+                if a.min() < 0 or a.max() > top:
+                    raise ValueError(f"{name}: trajectory actions must lie in 0..{top}")
+                traj[i] = a.reshape(-1)
+            traj = traj.reshape(self.agents, self.candidates, TRAJECTORY_STEPS)
+            self.before = ep.agent_cells
             ep.step_candidates(OFFSETS[traj], selector=self.selector, score=self.score)
         known = ep.known_free_cells
         travel = np.asarray(ep.travel_m)
@@ -221,19 +306,35 @@ class _Task:
         truncated = not terminated and ep.steps >= ep.max_steps
         return self.observe(), rewards, terminated, truncated, self.info(final=terminated or truncated)
 
+    def action_masks(self) -> np.ndarray:
+        """Per agent, the actions that need no repair, bool: ``[A, 25]``; with ``candidates``
+        ``[A, 8K * 25]`` (each trajectory's first offset masked, its later ones all allowed, as a
+        maskable trainer flattens a ``MultiDiscrete``)."""
+        masks = self.live("action_masks()").action_masks().astype(bool)
+        if self.candidates is None:
+            return masks
+        steps = np.ones((self.agents, self.candidates, TRAJECTORY_STEPS, NUM_OFFSETS), bool)
+        steps[:, :, 0] = masks[:, None]
+        return steps.reshape(self.agents, -1)
+
+    def state(self) -> np.ndarray:
+        """The shared belief padded to the state space (see the module documentation)."""
+        belief = np.asarray(self.live("state()").belief())
+        state = np.full(self.state_space.shape, OCCUPIED, np.uint8)
+        state[: belief.shape[0], : belief.shape[1]] = belief
+        return state
+
     def planner_actions(self, name: str) -> list[int]:
         """Every agent's action under the classical planner ``name`` (its next hop as a
         ``Discrete(25)`` action; the planner keeps its state across calls)."""
-        if self.episode is None:
-            raise RuntimeError("call reset() before planner_actions()")
-        moves = self.episode.planner_moves(name)
+        moves = self.live("planner_actions()").planner_moves(name)
         return [int((dj + 2) * 5 + (di + 2)) for di, dj in moves]
 
     def info(self, final: bool) -> dict[str, Any]:
         ep = self.episode
         info: dict[str, Any] = {"step": ep.steps, "travel_m": list(ep.travel_m)}
         if final:
-            info["metrics"] = ep.metrics()
+            info["metrics"] = {k: v for k, v in ep.metrics().items() if k not in WALL_CLOCK_METRICS}
         return info
 
     def render(self) -> np.ndarray:
@@ -241,11 +342,10 @@ class _Task:
         picture, one pixel per cell)."""
         from .gif import GifRecorder
 
-        if self.episode is None:
-            raise RuntimeError("call reset() before render()")
+        episode = self.live("render()")
         if self.recorder is None:
             self.recorder = GifRecorder(scale=1)
-        self.recorder.add(self.episode, self.before)
+        self.recorder.add(episode, self.before)
         return np.asarray(self.recorder.frames.pop())
 
 
@@ -253,14 +353,14 @@ class ExplorationParallelEnv(ParallelEnv):
     """PettingZoo ``ParallelEnv``: ``agents`` robots explore one map with a shared belief.
 
     Options (keywords; an unknown one is a TypeError): ``agents`` (team size), ``map_file`` (a DARE-
-    format PNG) or a generated map of ``size_m`` metres (seed ``map_seed``, else the ``reset`` seed),
+    format PNG) or a generated map of ``size_m`` metres (seed ``map_seed``, else the episode's seed),
     ``max_nodes`` (observation padding; default: every lattice point of the first map), ``max_steps``,
     ``random_start`` (one agent at a random node instead of DARE's start), ``area_weight`` (reward per
     m² newly explored), ``travel_weight`` (cost per m travelled), ``candidates`` (None:
     ``Discrete(25)`` moves; K: K 8-step trajectories per agent resolved by the joint selection
     ``selector`` with ``score``), ``render_mode`` (None or ``"rgb_array"``). ``reset(options=...)``
     may override ``map_file``, ``size_m`` and ``map_seed``. See the module documentation for the
-    spaces.
+    spaces and seeding.
     """
 
     metadata = {"name": "pcdp_exploration_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
@@ -270,8 +370,19 @@ class ExplorationParallelEnv(ParallelEnv):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self._task = _Task(agents, **options)
-        self.possible_agents = [f"agent_{i}" for i in range(agents)]
+        self.possible_agents = [f"agent_{i}" for i in range(self._task.agents)]
         self.agents: list[str] = []
+        self.state_space = self._task.state_space
+        self._np_random: np.random.Generator | None = None
+        self.np_random_seed: int | None = None
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The generator of the seeds of seedless resets (seeded by ``reset(seed=...)``, else from
+        the operating system's entropy on first use)."""
+        if self._np_random is None:
+            self._np_random, self.np_random_seed = seeding.np_random()
+        return self._np_random
 
     def observation_space(self, agent: str) -> spaces.Dict:
         """The (shared, always the same) observation space of every agent."""
@@ -282,10 +393,15 @@ class ExplorationParallelEnv(ParallelEnv):
         return self._task.action_space
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Starts a new episode: ``seed`` seeds the start (and the generated map unless ``map_seed``),
-        ``options`` may set ``map_file``, ``size_m``, ``map_seed``; returns observations and infos per
-        agent."""
-        obs, info = self._task.reset(seed, options)
+        """Starts a new episode: ``seed`` (an integer in 0..=2^64-1) seeds ``np_random`` and the
+        episode; without it the episode's seed is drawn from ``np_random``. ``options`` may set
+        ``map_file``, ``size_m``, ``map_seed``. Returns observations and infos per agent."""
+        self.agents = []
+        self._task.episode = None
+        seed = _seed(seed)
+        if seed is not None:
+            self._np_random, self.np_random_seed = seeding.np_random(seed)
+        obs, info = self._task.reset(seed, options, self.np_random)
         self.agents = list(self.possible_agents)
         return dict(zip(self.agents, obs, strict=True)), {a: dict(info) for a in self.agents}
 
@@ -293,12 +409,18 @@ class ExplorationParallelEnv(ParallelEnv):
         """One decision for every live agent (``actions``: agent -> action); returns observations,
         rewards, terminations, truncations and infos per agent. At the end ``agents`` becomes empty."""
         if not self.agents:
+            self._task.live("step()")
             raise RuntimeError("the episode has ended; call reset()")
+        if not isinstance(actions, Mapping):
+            raise TypeError(f"actions must be a dict of agent -> action, got {type(actions).__name__}")
+        unknown = sorted(map(str, set(actions) - set(self.agents)))
+        if unknown:
+            raise ValueError(f"actions for unknown agents {unknown}; the agents are {self.agents}")
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"no action for {missing}")
-        obs, rewards, terminated, truncated, info = self._task.step([actions[a] for a in self.agents])
         agents = self.agents
+        obs, rewards, terminated, truncated, info = self._task.step([actions[a] for a in agents], agents)
         if terminated or truncated:
             self.agents = []
         return (
@@ -308,6 +430,17 @@ class ExplorationParallelEnv(ParallelEnv):
             {a: truncated for a in agents},
             {a: dict(info) for a in agents},
         )
+
+    def state(self) -> np.ndarray:
+        """The global state: the team's shared belief, uint8 ``[H, W]`` (0 unknown, 1 free, 2
+        occupied) in ``state_space``."""
+        return self._task.state()
+
+    def action_masks(self) -> dict[str, np.ndarray]:
+        """Per live agent, the actions that need no repair (bool; see :meth:`_Task.action_masks`)."""
+        if not self.agents:
+            return {}
+        return dict(zip(self.agents, self._task.action_masks(), strict=True))
 
     def planner_actions(self, name: str) -> dict[str, int]:
         """The actions the classical planner ``name`` (``nearest``, ``tare``, ...; see
@@ -322,6 +455,20 @@ class ExplorationParallelEnv(ParallelEnv):
     def close(self) -> None:
         """Drops the episode."""
         self._task.episode = None
+        self.agents = []
+
+
+def parallel_env(**options: Any) -> ExplorationParallelEnv:
+    """PettingZoo's parallel factory: an :class:`ExplorationParallelEnv` with ``options``."""
+    return ExplorationParallelEnv(**options)
+
+
+def env(**options: Any):
+    """PettingZoo's AEC factory: :func:`parallel_env` with ``options`` as an AEC environment
+    (``pettingzoo.utils.parallel_to_aec``; agents act in turn, the team moves once all have)."""
+    from pettingzoo.utils import parallel_to_aec
+
+    return parallel_to_aec(parallel_env(**options))
 
 
 class ExplorationEnv(gymnasium.Env):
@@ -342,16 +489,21 @@ class ExplorationEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Starts a new episode (see :meth:`ExplorationParallelEnv.reset`); returns the observation and
         info."""
+        self._task.episode = None
+        seed = _seed(seed)
         super().reset(seed=seed)
-        obs, info = self._task.reset(seed, options)
+        obs, info = self._task.reset(seed, options, self.np_random)
         return obs[0], info
 
     def step(self, action):
         """One move (or trajectories with ``candidates``); returns observation, reward, terminated,
         truncated, info."""
-        actions = [action] if self._task.candidates is None else [np.asarray(action)]
-        obs, rewards, terminated, truncated, info = self._task.step(actions)
+        obs, rewards, terminated, truncated, info = self._task.step([action], ["agent_0"])
         return obs[0], float(rewards[0]), terminated, truncated, info
+
+    def action_masks(self) -> np.ndarray:
+        """The actions that need no repair, bool ``[25]`` (``[8K * 25]`` with ``candidates``)."""
+        return self._task.action_masks()[0]
 
     def planner_actions(self, name: str) -> int:
         """The action the classical planner ``name`` would take now."""
@@ -361,6 +513,3 @@ class ExplorationEnv(gymnasium.Env):
         """The belief, frontiers and the agent's trail as RGB uint8 [H, W, 3] with
         ``render_mode="rgb_array"``, else None."""
         return self._task.render() if self.render_mode == "rgb_array" else None
-
-
-gymnasium.register(id="pcdp/Exploration-v0", entry_point="pcdp.env:ExplorationEnv")

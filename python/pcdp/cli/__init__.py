@@ -63,6 +63,7 @@ def int_range(low: int, high: int | None = None) -> Callable[[str], int]:
         return value
 
     parse.__name__ = "integer"
+    parse.__doc__ = f"An integer in {low}..={'' if high is None else high} (argparse ``type``)."
     return parse
 
 
