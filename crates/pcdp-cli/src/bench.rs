@@ -15,6 +15,33 @@ use crate::output::outln;
 
 #[derive(Subcommand)]
 pub enum BenchCommand {
+    /// A learned policy's decision time: K candidates for every agent of an episode (real
+    /// observations, the frame cache as in a live episode), median and p95 over decisions.
+    Decide {
+        #[command(flatten)]
+        source: MapArg,
+        /// Agents.
+        #[arg(long, default_value_t = 4, value_parser = in_range_usize::<1, 64>)]
+        agents: usize,
+        /// Candidates per agent.
+        #[arg(long, default_value_t = 8, value_parser = in_range_usize::<1, 64>)]
+        k: usize,
+        /// ddim:N or ddpm:N.
+        #[arg(long, default_value = "ddim:10")]
+        sampler: String,
+        /// Decisions timed.
+        #[arg(long, default_value_t = 30, value_parser = in_range_usize::<1, MAX_REPEATS>)]
+        decisions: usize,
+        /// Threads of the sampler.
+        #[arg(long, default_value_t = 1, value_parser = in_range_usize::<1, 256>)]
+        threads: usize,
+        /// Model: a models-index name or a .safetensors path.
+        #[arg(long, default_value = "pcdp")]
+        model: String,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Time sense + graph update + observation per step of one guidepost-following agent.
     Step {
         #[command(flatten)]
@@ -64,6 +91,39 @@ pub enum BenchCommand {
 /// Runs `pcdp bench COMMAND`.
 pub fn run(command: BenchCommand) -> Result<()> {
     match command {
+        BenchCommand::Decide {
+            source,
+            agents,
+            k,
+            sampler,
+            decisions,
+            threads,
+            model,
+            json,
+        } => {
+            let sampler: pcdp_policy::Sampler = sampler.parse()?;
+            let dir = pcdp_policy::learned::models_dir();
+            let net = pcdp_policy::Network::load(&pcdp_policy::learned::model_file(&model, &dir)?)?;
+            let ep = crate::bench_decide::episode(source.load()?, agents)?;
+            let r = crate::bench_decide::bench_decide(net, ep, k, sampler, decisions, threads)?;
+            if json {
+                outln!("{}", serde_json::to_string_pretty(&r)?)?;
+            } else {
+                outln!(
+                    "{} x {} candidates, {}, {} threads: median {:.2} ms, p95 {:.2} ms over {} \
+                     decisions ({:.2} GFLOP a decision, {:.1} GFLOP/s)",
+                    r.agents,
+                    r.k,
+                    r.sampler,
+                    r.threads,
+                    r.median_ms,
+                    r.p95_ms,
+                    r.decisions,
+                    r.gflop_per_decision,
+                    r.gflops
+                )?;
+            }
+        }
         BenchCommand::Physics {
             source,
             team,

@@ -18,9 +18,20 @@ pub struct EvalArgs {
     /// Side in metres of generated maps (with --generate).
     #[arg(long, default_value_t = 140.0)]
     size_m: f64,
-    /// Comma-separated planner names, e.g. nearest,nbvp,tare,ground_truth.
+    /// Comma-separated methods: planners (nearest, nbvp, tare, ...), learned presets
+    /// (dare-rerank, pcdp-rerank, ...; `pcdp methods` lists them) or specs
+    /// (MODEL/PROPOSER/SELECTION/SCORE).
     #[arg(long, value_delimiter = ',', required = true)]
     methods: Vec<String>,
+    #[command(flatten)]
+    learned: crate::method_args::LearnedArgs,
+    /// --maps: skip this many files in numeric order of their names (3900 on dare-train: the
+    /// validation maps 3901-4000).
+    #[arg(long, default_value_t = 0)]
+    first: usize,
+    /// --maps: use at most this many files.
+    #[arg(long, value_parser = in_range_usize::<1, MAX_MAPS>)]
+    count: Option<usize>,
     /// Agents per episode (0 is refused by the evaluation, with its message).
     #[arg(long, default_value_t = 4, value_parser = in_range_usize::<0, MAX_AGENTS>)]
     agents: usize,
@@ -67,6 +78,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         (None, None) => bail!("give maps: --maps DIR or --generate N"),
     };
     let started = std::time::Instant::now();
+    let learned = crate::method_args::resolve(&args.methods, &args.learned)?;
     let report = run_eval(&EvalConfig {
         maps,
         methods: args.methods,
@@ -80,12 +92,15 @@ pub fn run(args: EvalArgs) -> Result<()> {
         } else {
             eval_bar()
         },
-        first_map: 0,
-        map_count: None,
+        first_map: args.first,
+        map_count: args.count,
         external_methods: Vec::new(),
         physics: args.physics,
-        recovery: None,
+        recovery: args.learned.recovery,
         rerun: args.rerun,
+        learned,
+        sampler: args.learned.sampler,
+        sampling_seed: args.learned.sampling_seed,
     })?;
     out!("{}", markdown(&report.summary))?;
     eprintln!(

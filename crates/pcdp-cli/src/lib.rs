@@ -2,6 +2,7 @@
 //! `main`, and `python -m pcdp` through the extension).
 
 mod bench;
+mod bench_decide;
 pub mod bench_rerank;
 pub mod bench_step;
 pub mod bounds;
@@ -9,6 +10,7 @@ mod demos;
 mod episode_args;
 mod eval;
 mod map_arg;
+mod method_args;
 mod maps;
 pub mod output;
 mod progress;
@@ -48,6 +50,8 @@ enum Command {
     },
     /// Evaluate methods on the same maps: per-episode CSV (resumable), Markdown table.
     Eval(eval::EvalArgs),
+    /// Every method preset: its name, spec and what it is.
+    Methods,
     /// Demonstration datasets: generate (MCAP), `stats`, `windows`.
     Demos(demos::DemosArgs),
     /// The collision-aware selection study: planner-style candidates under physics, with and
@@ -88,6 +92,7 @@ where
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Eval(args) => eval::run(args),
+        Command::Methods => methods(),
         Command::Safety(args) => safety::run(args),
         Command::TwoRobots(args) => two_robots::run(args),
         Command::Demos(args) => demos::run(args),
@@ -95,4 +100,17 @@ fn run(cli: Cli) -> Result<()> {
         Command::Run(args) => run::run(args),
         Command::Bench { command } => bench::run(command),
     }
+}
+
+/// `pcdp methods`: the classical planners, then every learned preset with its spec.
+fn methods() -> Result<()> {
+    use crate::output::outln;
+    outln!("classical: {}", pcdp_sim::planners::PLANNER_NAMES.join(", "))?;
+    outln!("learned presets (name, spec MODEL/PROPOSER/SELECTION/SCORE[/OPTIONS], what it is):")?;
+    let width = pcdp_policy::PRESETS.iter().map(|p| p.0.len()).max().unwrap_or(0);
+    let spec_width = pcdp_policy::PRESETS.iter().map(|p| p.1.len()).max().unwrap_or(0);
+    for (name, spec, about) in pcdp_policy::PRESETS {
+        outln!("  {name:width$}  {spec:spec_width$}  {about}")?;
+    }
+    Ok(())
 }

@@ -21,6 +21,12 @@ pub struct RunArgs {
     team: TeamArg,
     #[command(flatten)]
     limit: EpisodeLimitArg,
+    /// A method instead of --planner: a planner, a learned preset (pcdp-rerank, dare-rerank,
+    /// ...; `pcdp methods` lists them) or a spec (MODEL/PROPOSER/SELECTION/SCORE).
+    #[arg(long, conflicts_with = "planner")]
+    method: Option<String>,
+    #[command(flatten)]
+    learned: crate::method_args::LearnedArgs,
     /// Execute every hop with mecanum robots under rapier physics.
     #[arg(long)]
     physics: bool,
@@ -38,17 +44,21 @@ pub fn run(args: RunArgs) -> Result<()> {
         source,
         team,
         limit: EpisodeLimitArg { seed, max_steps },
+        method,
+        learned,
         physics,
         log,
         json,
     } = args;
-    let mut p = team.planner(seed)?;
-    let TeamArg { planner, agents } = team;
+    let TeamArg { planner, agents } = team.clone();
+    let planner = method.unwrap_or(planner);
+    let resolved = crate::method_args::resolve(std::slice::from_ref(&planner), &learned)?;
     let config = EpisodeConfig {
         agents,
         seed,
         max_steps,
         physics: physics.then(PhysicsConfig::default),
+        recovery: learned.recovery,
         ..EpisodeConfig::default()
     };
     let mut ep = Episode::new(source.load()?, &config)?;
@@ -64,12 +74,32 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(log) = &log {
         log.record(&ep, time(&ep));
     }
+    let mut step: Box<dyn FnMut(&mut Episode) -> Result<()>> = match resolved.first() {
+        Some((_, method)) => {
+            let seed = seed.wrapping_add(learned.sampling_seed);
+            let mut driver =
+                pcdp_policy::LearnedDriver::new(method, agents, learned.sampler, seed)?;
+            Box::new(move |ep| Ok(driver.step(ep).map(|_| ())?))
+        }
+        None => {
+            let mut p = TeamArg {
+                planner: planner.clone(),
+                agents,
+            }
+            .planner(seed)?;
+            Box::new(move |ep| {
+                ep.step(p.as_mut());
+                Ok(())
+            })
+        }
+    };
     while !ep.finished() {
-        ep.step(p.as_mut());
+        step(&mut ep)?;
         if let Some(log) = &log {
             log.record(&ep, time(&ep));
         }
     }
+    drop(step);
     let m = ep.metrics();
     if let Some(log) = log {
         log.finish(&m)?;

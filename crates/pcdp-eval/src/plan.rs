@@ -53,6 +53,14 @@ pub struct EvalConfig {
     /// run, so they run again (a changed model or method); the CSV as it was is kept beside it
     /// as `results.rerun-N.csv`.
     pub rerun: Vec<String>,
+    /// Learned methods (each also in `methods`) by name, run in the episode loop of
+    /// [`pcdp_policy::learned`].
+    pub learned: Vec<(String, pcdp_policy::ResolvedMethod)>,
+    /// The reverse process of the learned methods.
+    pub sampler: pcdp_policy::Sampler,
+    /// Added to each episode's seed for the diffusion noise only (the same maps, starts and
+    /// classical rows, other candidates).
+    pub sampling_seed: u64,
 }
 
 impl EvalConfig {
@@ -79,7 +87,15 @@ impl EvalConfig {
             physics: false,
             recovery: None,
             rerun: Vec::new(),
+            learned: Vec::new(),
+            sampler: pcdp_policy::Sampler::DEFAULT,
+            sampling_seed: 0,
         }
+    }
+
+    /// The learned method `name`, if the run has one of that name.
+    pub fn learned(&self, name: &str) -> Option<&pcdp_policy::ResolvedMethod> {
+        self.learned.iter().find(|(n, _)| n == name).map(|(_, m)| m)
     }
 }
 
@@ -141,6 +157,23 @@ pub struct Manifest {
     /// The stall recovery's window (absent in folders run without it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recovery: Option<usize>,
+    /// What each learned method's rows were made with (absent in classical-only folders).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub learned: std::collections::BTreeMap<String, LearnedEntry>,
+}
+
+/// A learned method's identity in `eval.json`: its spec, its model's content hash, the sampler
+/// and the sampling seed. A resume whose entry differs is refused.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LearnedEntry {
+    /// The method spec (`pcdp methods`).
+    pub spec: String,
+    /// Hex SHA-256 of the model file.
+    pub model_sha256: String,
+    /// `ddim:N` or `ddpm:N`.
+    pub sampler: String,
+    /// The sampling seed.
+    pub sampling_seed: u64,
 }
 
 impl Manifest {
@@ -274,7 +307,7 @@ impl EvalPlan {
         }
         for (i, m) in config.methods.iter().enumerate() {
             let classical = PLANNER_NAMES.contains(&m.as_str()) && planner_by_name(m, 0).is_some();
-            if !classical && !config.external_methods.contains(m) {
+            if !classical && !config.external_methods.contains(m) && config.learned(m).is_none() {
                 return Err(EvalError::UnknownMethod {
                     name: m.clone(),
                     known: known(),
@@ -331,6 +364,17 @@ impl EvalPlan {
                 methods: config.methods.clone(),
                 physics: config.physics,
                 recovery: config.recovery,
+                learned: (config.learned.iter())
+                    .map(|(name, m)| {
+                        let entry = LearnedEntry {
+                            spec: m.spec.to_string(),
+                            model_sha256: m.model_sha256.clone(),
+                            sampler: config.sampler.to_string(),
+                            sampling_seed: config.sampling_seed,
+                        };
+                        (name.clone(), entry)
+                    })
+                    .collect(),
             },
             out: config.out.clone(),
         })

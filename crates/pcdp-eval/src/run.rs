@@ -55,7 +55,12 @@ pub fn run_eval(config: &EvalConfig) -> Result<EvalReport, EvalError> {
         bar.begin(pending.len() as u64);
         let result = pending.par_iter().try_for_each(|&(m, k)| {
             let map = maps[m].clone().expect("pending maps are loaded");
-            session.run_classical(map, m, k)?;
+            match config.learned(&session.plan.methods[k]) {
+                Some(method) => {
+                    session.run_learned(map, m, k, method, config.sampler, config.sampling_seed)?
+                }
+                None => session.run_classical(map, m, k)?,
+            };
             bar.advance(1);
             Ok(())
         });

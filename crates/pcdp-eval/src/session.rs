@@ -67,8 +67,11 @@ impl EvalSession {
             }
         };
         let mut earlier_methods = Vec::new();
+        let mut plan = plan;
         if !existing.rows.is_empty() {
-            earlier_methods = check_manifest(&manifest_path, &csv_path, &plan.manifest)?;
+            let saved = check_manifest(&manifest_path, &csv_path, &plan.manifest)?;
+            check_learned(&saved, &mut plan.manifest, &existing.rows, &config.rerun, &manifest_path)?;
+            earlier_methods = saved.methods;
             check_rows(&existing.rows, &plan, &csv_path)?;
         }
         if existing
@@ -154,6 +157,28 @@ impl EvalSession {
         }
         let metrics = self.episode(map, m)?.run(planner.as_mut());
         self.record(m, method, metrics)
+    }
+
+    /// Runs learned method `k` on map `m` (its noise stream: the episode seed plus the
+    /// sampling seed) and records it.
+    pub fn run_learned(
+        &self,
+        map: MapFile,
+        m: usize,
+        k: usize,
+        method: &pcdp_policy::ResolvedMethod,
+        sampler: pcdp_policy::Sampler,
+        sampling_seed: u64,
+    ) -> Result<EpisodeRow, EvalError> {
+        let name = &self.plan.methods[k];
+        let seed = self.plan.episode_seed(m).wrapping_add(sampling_seed);
+        let metrics = pcdp_policy::run_episode(self.episode(map, m)?, method, sampler, seed)
+            .map_err(|e| EvalError::BadRecord {
+                method: name.clone(),
+                map_index: m,
+                reason: e.to_string(),
+            })?;
+        self.record(m, name, metrics)
     }
 
     /// Records the finished episode of `method` on map `map_index` (appended and flushed).
@@ -284,7 +309,7 @@ impl EvalSession {
 
 /// Errors unless `eval.json` exists and describes the same evaluation as `current`; returns the
 /// methods it lists (the order of the folder's table so far).
-fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<Vec<String>, EvalError> {
+fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<Manifest, EvalError> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -309,8 +334,57 @@ fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<Vec<Str
             path: path.into(),
             what,
         }),
-        None => Ok(saved.methods),
+        None => Ok(saved),
     }
+}
+
+/// Checks that the folder's rows of every learned method of this run were made with the same
+/// spec, model, sampler and sampling seed (methods in `rerun` excepted, their rows are
+/// dropped); rows of a learned method with no entry (another harness, or no `eval.json`
+/// entry) are refused too. The saved entries of the folder's other methods are kept in
+/// `current`, so `eval.json` keeps describing every row.
+fn check_learned(
+    saved: &Manifest,
+    current: &mut Manifest,
+    rows: &[EpisodeRow],
+    rerun: &[String],
+    path: &Path,
+) -> Result<(), EvalError> {
+    for (name, entry) in &current.learned {
+        if rerun.contains(name) || !rows.iter().any(|r| &r.method == name) {
+            continue;
+        }
+        let what = match saved.learned.get(name) {
+            Some(old) if old == entry => continue,
+            Some(old) => format!(
+                "{name} was {} (model sha256 {}..., {}, sampling seed {}), now {} (model \
+                 sha256 {}..., {}, sampling seed {}); --rerun {name} or use another --out",
+                old.spec,
+                &old.model_sha256[..old.model_sha256.len().min(12)],
+                old.sampler,
+                old.sampling_seed,
+                entry.spec,
+                &entry.model_sha256[..entry.model_sha256.len().min(12)],
+                entry.sampler,
+                entry.sampling_seed
+            ),
+            None => format!(
+                "the folder has rows of {name} but no record of how they were made (another \
+                 harness or an older version); --rerun {name} or use another --out"
+            ),
+        };
+        return Err(EvalError::ConfigMismatch {
+            path: path.into(),
+            what,
+        });
+    }
+    for (name, entry) in &saved.learned {
+        current
+            .learned
+            .entry(name.clone())
+            .or_insert_with(|| entry.clone());
+    }
+    Ok(())
 }
 
 /// The rows of a folder's table: every method with results in `rows`, in the order of

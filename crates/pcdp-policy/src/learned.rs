@@ -77,6 +77,16 @@ pub struct ResolvedMethod {
     pub model_sha256: String,
 }
 
+impl std::fmt::Debug for ResolvedMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ResolvedMethod")
+            .field("spec", &self.spec.to_string())
+            .field("model", &self.network.path)
+            .field("model_sha256", &self.model_sha256)
+            .finish()
+    }
+}
+
 impl ResolvedMethod {
     /// Loads the model of `spec` (from `dir`'s index or its path) and checks that the spec
     /// fits it (planner ids need a planner-conditioned model; so does guidance).
@@ -110,17 +120,94 @@ impl ResolvedMethod {
     }
 
     /// The selection configuration of the spec.
-    pub fn selection(&self, seed: u64) -> SelectionConfig {
+    pub fn selection(&self) -> SelectionConfig {
         let mut config = SelectionConfig::with_score(self.spec.score);
         config.selector = match self.spec.selection {
             Selection::Independent => Selector::Independent,
             Selection::Joint => Selector::Exhaustive,
         };
-        let _ = seed;
         if let Some(w) = self.spec.travel {
             config.weights.travel = w;
         }
         config
+    }
+}
+
+/// A learned method driving one episode, decision by decision: its policy (with the frame
+/// cache), noise stream, frame history and kept classical planner.
+pub struct LearnedDriver<'a> {
+    method: &'a ResolvedMethod,
+    policy: Policy,
+    noise: SeededNoise,
+    history: FrameHistory,
+    extra: Option<Box<dyn Planner>>,
+    config: SelectionConfig,
+    ids: Vec<Vec<usize>>,
+}
+
+impl<'a> LearnedDriver<'a> {
+    /// A driver of `method` for an episode of `agents` agents, sampling with `sampler` from
+    /// the noise stream of `sampling_seed`.
+    pub fn new(
+        method: &'a ResolvedMethod,
+        agents: usize,
+        sampler: crate::Sampler,
+        sampling_seed: u64,
+    ) -> Result<Self, PolicyError> {
+        let extra = match &method.spec.extra {
+            Some(name) => Some(planner_by_name(name, sampling_seed).ok_or_else(|| {
+                PolicyError::Invalid(format!("unknown planner {name:?}"))
+            })?),
+            None => None,
+        };
+        let config = method.selection();
+        config
+            .weights
+            .validate()
+            .map_err(|e| PolicyError::Invalid(e.to_string()))?;
+        Ok(Self {
+            policy: Policy::new(method.network.clone(), sampler),
+            noise: SeededNoise::new(sampling_seed),
+            history: FrameHistory::new(),
+            extra,
+            config,
+            ids: method.ids(agents),
+            method,
+        })
+    }
+
+    /// One decision of `ep`: sample, add the classical plan, select and move. Returns every
+    /// agent's candidates and the chosen index per agent.
+    #[allow(clippy::type_complexity)]
+    pub fn step(&mut self, ep: &mut Episode) -> Result<(Vec<Vec<Vec<Offset>>>, Vec<usize>), PolicyError> {
+        let t = Instant::now();
+        let now = (0..ep.agents.len()).map(|a| ep.observe(a)).collect();
+        let [prev, now] = self.history.frames(ep.steps(), now);
+        let frames: Vec<[FrameInput; 2]> = prev
+            .iter()
+            .zip(now)
+            .map(|(p, n)| {
+                [
+                    FrameInput::from_frame(&Frame::from(p)),
+                    FrameInput::from_frame(&Frame::from(n)),
+                ]
+            })
+            .collect();
+        let actions =
+            self.policy
+                .sample_actions(&frames, &self.ids, self.method.spec.guidance, &mut self.noise)?;
+        let mut candidates = actions.all_offsets();
+        ep.add_plan_time(t.elapsed().as_secs_f64());
+        if let Some(planner) = self.extra.as_mut() {
+            let horizon = self.method.network.config.pred_horizon - crate::config::CURRENT_STEP;
+            for (list, plan) in candidates.iter_mut().zip(planner_plan(ep, planner, horizon)) {
+                list.push(plan);
+            }
+        }
+        let chosen = ep
+            .step_with_candidates(&candidates, &self.config)
+            .map_err(|e| PolicyError::Invalid(e.to_string()))?;
+        Ok((candidates, chosen))
     }
 }
 
@@ -132,46 +219,9 @@ pub fn run_episode(
     sampler: crate::Sampler,
     sampling_seed: u64,
 ) -> Result<EpisodeMetrics, PolicyError> {
-    let mut policy = Policy::new(method.network.clone(), sampler);
-    let mut noise = SeededNoise::new(sampling_seed);
-    let mut history = FrameHistory::new();
-    let mut extra = match &method.spec.extra {
-        Some(name) => Some(planner_by_name(name, sampling_seed).ok_or_else(|| {
-            PolicyError::Invalid(format!("unknown planner {name:?}"))
-        })?),
-        None => None,
-    };
-    let config = method.selection(sampling_seed);
-    config
-        .weights
-        .validate()
-        .map_err(|e| PolicyError::Invalid(e.to_string()))?;
-    let ids = method.ids(ep.agents.len());
-    let horizon = method.network.config.pred_horizon - crate::config::CURRENT_STEP;
+    let mut driver = LearnedDriver::new(method, ep.agents.len(), sampler, sampling_seed)?;
     while !ep.finished() {
-        let t = Instant::now();
-        let now = (0..ep.agents.len()).map(|a| ep.observe(a)).collect();
-        let [prev, now] = history.frames(ep.steps(), now);
-        let frames: Vec<[FrameInput; 2]> = prev
-            .iter()
-            .zip(now)
-            .map(|(p, n)| {
-                [
-                    FrameInput::from_frame(&Frame::from(p)),
-                    FrameInput::from_frame(&Frame::from(n)),
-                ]
-            })
-            .collect();
-        let actions = policy.sample_actions(&frames, &ids, method.spec.guidance, &mut noise)?;
-        let mut candidates = actions.all_offsets();
-        ep.add_plan_time(t.elapsed().as_secs_f64());
-        if let Some(planner) = extra.as_mut() {
-            for (list, plan) in candidates.iter_mut().zip(planner_plan(&mut ep, planner, horizon)) {
-                list.push(plan);
-            }
-        }
-        ep.step_with_candidates(&candidates, &config)
-            .map_err(|e| PolicyError::Invalid(e.to_string()))?;
+        driver.step(&mut ep)?;
     }
     Ok(ep.metrics())
 }

@@ -22,7 +22,7 @@ pub mod schedule;
 pub use config::ModelConfig;
 pub use encoder::FrameInput;
 pub use error::PolicyError;
-pub use learned::{ResolvedMethod, run_episode};
+pub use learned::{LearnedDriver, ResolvedMethod, run_episode};
 pub use method::{LearnedMethod, Method, PRESETS};
 pub use noise::{Noise, RecordedNoise, SeededNoise};
 pub use policy::{Actions, Network, Policy};

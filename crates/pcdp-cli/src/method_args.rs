@@ -1,0 +1,57 @@
+//! The learned-method options shared by `pcdp run`, `pcdp eval` and `pcdp bench decide`, and
+//! the resolution of method names (presets, planners, specs) into what runs.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use pcdp_policy::{Method, ResolvedMethod, Sampler};
+
+/// How learned methods sample, and where their models are.
+#[derive(Args, Clone, Debug)]
+pub struct LearnedArgs {
+    /// Reverse process of the learned methods: ddim:N or ddpm:N (N in 1..=100).
+    #[arg(long, default_value = "ddim:10", value_parser = parse_sampler)]
+    pub sampler: Sampler,
+    /// Added to each episode's seed for the diffusion noise only: the same maps, starts and
+    /// classical rows, other candidates.
+    #[arg(long, default_value_t = 0)]
+    pub sampling_seed: u64,
+    /// Stall recovery of the learned methods: after W decisions without progress every agent
+    /// follows its guidepost for W decisions (off by default, the paper's configuration).
+    #[arg(long, value_name = "W", value_parser = crate::bounds::in_range_usize::<1, 100_000>)]
+    pub recovery: Option<usize>,
+    /// Folder of the models index (index.json) that model names refer to (default:
+    /// $PCDP_MODELS, else ./models, else the repository's models/).
+    #[arg(long, value_name = "DIR")]
+    pub models: Option<PathBuf>,
+}
+
+fn parse_sampler(s: &str) -> Result<Sampler, String> {
+    s.parse().map_err(|e: pcdp_policy::PolicyError| e.to_string())
+}
+
+impl LearnedArgs {
+    /// The models folder.
+    pub fn models_dir(&self) -> PathBuf {
+        self.models.clone().unwrap_or_else(pcdp_policy::learned::models_dir)
+    }
+}
+
+/// Every method of `names` parsed once: the classical planners by name and the learned ones
+/// with their models loaded (each model file read once per method).
+pub fn resolve(names: &[String], args: &LearnedArgs) -> Result<Vec<(String, ResolvedMethod)>> {
+    let dir = args.models_dir();
+    let mut learned = Vec::new();
+    for name in names {
+        match Method::parse(name)? {
+            Method::Classical(_) => {}
+            Method::Learned(spec) => {
+                let method = ResolvedMethod::resolve(spec, &dir)
+                    .with_context(|| format!("method {name}"))?;
+                learned.push((name.clone(), method));
+            }
+        }
+    }
+    Ok(learned)
+}
