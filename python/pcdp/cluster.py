@@ -15,6 +15,12 @@ is a scheduler of its own: Ray places the tasks, retries those whose worker proc
 
 ``ADDRESS`` is what ``ray.init`` takes (``auto``, ``HOST:PORT``, ``ray://HOST:PORT``), or ``local``
 to start a one-machine cluster for this run.
+
+**Token authentication** (on by default for every cluster from Ray 2.61): every node and every
+driver (the machine running ``pcdp-demos`` or ``pcdp-eval``) needs the cluster's token, in
+``RAY_AUTH_TOKEN``, in the file ``RAY_AUTH_TOKEN_PATH`` names, or in ``~/.ray/auth_token``
+(``ray get-auth-token --generate`` makes one there). A driver without it, or with another, is
+refused with a :class:`ClusterError` that says so. The procedure: ``docs/guides/ray.md``.
 """
 
 from __future__ import annotations
@@ -22,6 +28,10 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
+
+#: The Ray versions this module is tested with (tests/python/test_cluster.py starts a head and a
+#: worker node with ``ray start`` under token authentication): ray>=2.61,<2.62.
+TESTED_RAY = ">=2.61,<2.62"
 
 
 class ClusterError(RuntimeError):
@@ -40,7 +50,9 @@ def connect(address: str):
         else:
             ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     except (ConnectionError, RuntimeError, ValueError) as e:
-        raise ClusterError(f"cannot reach the Ray cluster at {address!r}: {e}") from e
+        auth = getattr(ray.exceptions, "AuthenticationError", ())
+        hint = " (token authentication: see docs/guides/ray.md)" if isinstance(e, auth) else ""
+        raise ClusterError(f"cannot reach the Ray cluster at {address!r}{hint}: {e}") from e
     return ray
 
 
