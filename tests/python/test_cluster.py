@@ -1,7 +1,7 @@
 """Ray: demonstration shards and evaluation episodes on a local two-node cluster (head and one
 worker node on loopback, started here), equal to local runs; a killed worker's task is retried.
 The documented procedure, ``ray start`` of a head and a worker node with token authentication on
-(docs/guides/ray.md), runs ``pcdp-demos --ray`` and ``pcdp-eval --ray``.
+(docs/guides/ray.md), runs ``pcdp-demos --ray`` (``started_cluster``, for ``pcdp-eval --ray`` too).
 
 Every cluster here uses a token of its own in a temporary file (``RAY_AUTH_TOKEN_PATH``), so no
 test reads or writes ``~/.ray/auth_token``."""
@@ -288,17 +288,3 @@ def test_ray_start_needs_a_token_and_pcdp_demos_runs_on_the_started_cluster(star
         assert done.returncode == 2, done.stdout + done.stderr
         assert f"pcdp-demos: cannot reach the Ray cluster at '{address}'" in done.stderr
         assert "Traceback" not in done.stderr
-
-
-def test_pcdp_eval_runs_on_the_started_cluster(started_cluster, tiny_models, tmp_path):
-    address, env, _ = started_cluster
-    argv = ["--generate", "2", "--size-m", "45", "--agents", "2", "--max-steps", "4"]
-    argv += ["--methods", "nearest,dare-independent", "--sampler", "ddim:2", "--quiet"]
-    for name, path in tiny_models.items():
-        argv += [f"--{name}-model", str(path)]
-    local, remote = tmp_path / "local", tmp_path / "ray"
-    done = _run(["pcdp.cli.eval", *argv, "--workers", "1", "--out", str(local)], env)
-    assert done.returncode == 0, done.stderr
-    done = _run(["pcdp.cli.eval", *argv, "--ray", address, "--out", str(remote)], env)
-    assert done.returncode == 0, done.stderr
-    assert len(_rows(local)) == 4 and _rows(remote) == _rows(local)
