@@ -2,8 +2,9 @@
 
 The public names: the simulator's :class:`Map`, :class:`Episode` and the demonstration
 :class:`Dataset` (from the native extension ``pcdp._core``), their error classes, and the model
-and training configs. The diffusion model, training and sampling are pure PyTorch and import
-without the extension; the native names load on first use, so ``import pcdp`` works without it
+and training configs, and :class:`Policy`: a shipped model sampled by the Rust runtime, no torch
+(``TorchPolicy`` is training's torch sampler). The diffusion model and its training are pure
+PyTorch and import without the extension; the native names load on first use, so ``import pcdp`` works without it
 (and without torch). ``import pcdp`` registers the Gymnasium environment ``pcdp/Exploration-v0``
 (:mod:`pcdp.env`).
 
@@ -27,10 +28,10 @@ except PackageNotFoundError:  # a source tree on sys.path without an install
 #: Names served by the native extension (loaded on first access).
 _NATIVE = (
     *("Map", "Episode", "Dataset"),
-    *("MapError", "EpisodeError", "RerankError", "DatasetError", "EvalError"),
+    *("MapError", "EpisodeError", "RerankError", "DatasetError", "EvalError", "ModelError"),
 )
 #: Names served by pure-Python modules that import torch (loaded on first access).
-_LAZY = {"CheckpointError": "checkpoint", "Policy": "policy"}
+_LAZY = {"CheckpointError": "checkpoint", "Policy": "runtime", "TorchPolicy": "policy"}
 
 
 def _register_environments() -> None:
@@ -50,6 +51,8 @@ _register_environments()
 def __getattr__(name: str) -> Any:
     if name in _NATIVE:
         return getattr(import_module("._core", __name__), name)
+    if name == "TorchPolicy":  # the torch sampler of training (pcdp.policy.Policy)
+        return import_module(".policy", __name__).Policy
     if name in _LAZY:
         return getattr(import_module("." + _LAZY[name], __name__), name)
     raise AttributeError(f"module 'pcdp' has no attribute {name!r}")
@@ -61,6 +64,7 @@ __all__ = [
     "ConfigError",
     "ModelConfig",
     "Policy",
+    "TorchPolicy",
     "TrainConfig",
     "__version__",
     *_NATIVE,

@@ -49,8 +49,20 @@ pub fn run_eval(config: &EvalConfig) -> Result<EvalReport, EvalError> {
     }
     let session = EvalSession::open(config)?;
     let pending = session.pending();
+    run_pending(&session, config, &pending)?;
+    session.finish()
+}
+
+/// Runs the episodes `pending` (map index, method index) of `session` in parallel (on
+/// `config.threads` threads, else rayon's global pool) and records each as it finishes:
+/// classical planners and the learned methods of `config`.
+pub fn run_pending(
+    session: &EvalSession,
+    config: &EvalConfig,
+    pending: &[(usize, usize)],
+) -> Result<(), EvalError> {
     let work = || -> Result<(), EvalError> {
-        let maps = load_maps(&session, &pending)?;
+        let maps = load_maps(session, pending)?;
         let bar = &config.progress;
         bar.begin(pending.len() as u64);
         let result = pending.par_iter().try_for_each(|&(m, k)| {
@@ -71,10 +83,9 @@ pub fn run_eval(config: &EvalConfig) -> Result<EvalReport, EvalError> {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()?
-            .install(work)?,
-        None => work()?,
+            .install(work),
+        None => work(),
     }
-    session.finish()
 }
 
 /// Loads (in parallel) the maps of pending episodes and checks that each has enough start

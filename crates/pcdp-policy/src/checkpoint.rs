@@ -140,7 +140,7 @@ impl Checkpoint {
         } else {
             None
         };
-        Ok(Linear { weight, bias })
+        Ok(Linear::new(weight, bias))
     }
 
     /// The layer norm `prefix` of width `dim`.
@@ -156,10 +156,7 @@ impl Checkpoint {
     pub fn in_proj(&mut self, prefix: &str, d: usize) -> Result<[Linear; 3], PolicyError> {
         let weight = self.matrix(&format!("{prefix}.in_proj_weight"), &[3 * d, d], 3 * d, d)?;
         let bias = self.vector(&format!("{prefix}.in_proj_bias"), 3 * d)?;
-        let packed = Linear {
-            weight,
-            bias: Some(bias),
-        };
+        let packed = Linear::new(weight, Some(bias));
         Ok([
             packed.rows(0, d),
             packed.rows(d, 2 * d),

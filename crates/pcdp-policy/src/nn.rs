@@ -5,35 +5,44 @@
 use ndarray::linalg::general_mat_mul;
 use ndarray::{Array1, Array2, ArrayView2, Axis, Slice};
 
-/// `torch.nn.Linear`: `y = x Wᵀ + b`, `W` `[out, in]`.
+/// `torch.nn.Linear`: `y = x Wᵀ + b`, `W` `[out, in]` as torch stores it, kept transposed
+/// (`[in, out]`, contiguous) so the GEMM reads its rows in order.
 #[derive(Clone, Debug)]
 pub struct Linear {
-    /// `[out, in]`, as torch stores it.
-    pub weight: Array2<f32>,
+    weight_t: Array2<f32>,
     /// `[out]`, if the layer has a bias.
     pub bias: Option<Array1<f32>>,
 }
 
 impl Linear {
+    /// The layer of torch's `weight` `[out, in]` and `bias` `[out]`.
+    pub fn new(weight: Array2<f32>, bias: Option<Array1<f32>>) -> Self {
+        Self {
+            weight_t: weight.t().as_standard_layout().into_owned(),
+            bias,
+        }
+    }
+
     /// Output features.
     pub fn out_dim(&self) -> usize {
-        self.weight.nrows()
+        self.weight_t.ncols()
     }
 
     /// `x` `[rows, in]` -> `[rows, out]`.
     pub fn forward(&self, x: ArrayView2<'_, f32>) -> Array2<f32> {
-        let mut y = Array2::<f32>::zeros((x.nrows(), self.out_dim()));
-        general_mat_mul(1.0, &x, &self.weight.t(), 0.0, &mut y);
-        if let Some(b) = &self.bias {
-            y += b;
-        }
+        let mut y = match &self.bias {
+            Some(b) => b.broadcast((x.nrows(), b.len())).expect("bias width").to_owned(),
+            None => Array2::<f32>::zeros((x.nrows(), self.out_dim())),
+        };
+        let beta = if self.bias.is_some() { 1.0 } else { 0.0 };
+        general_mat_mul(1.0, &x, &self.weight_t, beta, &mut y);
         y
     }
 
-    /// Rows `range` of the output features only (a slice of a packed in-projection).
+    /// Output features `from..to` only (a slice of a packed in-projection).
     pub fn rows(&self, from: usize, to: usize) -> Linear {
         Linear {
-            weight: self.weight.slice_axis(Axis(0), Slice::from(from..to)).to_owned(),
+            weight_t: self.weight_t.slice_axis(Axis(1), Slice::from(from..to)).as_standard_layout().into_owned(),
             bias: (self.bias.as_ref()).map(|b| b.slice_axis(Axis(0), Slice::from(from..to)).to_owned()),
         }
     }
@@ -53,14 +62,19 @@ impl LayerNorm {
 
     /// `x` `[rows, dim]` normalised per row.
     pub fn forward(&self, x: ArrayView2<'_, f32>) -> Array2<f32> {
-        let mut y = x.to_owned();
-        let d = x.ncols() as f32;
-        for mut row in y.axis_iter_mut(Axis(0)) {
-            let mean = row.sum() / d;
-            let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / d;
+        let mut y = x.as_standard_layout().into_owned();
+        let dim = x.ncols();
+        let d = dim as f32;
+        let (w, b) = (self.weight.as_slice().expect("vector"), self.bias.as_slice().expect("vector"));
+        for row in y.as_slice_mut().expect("standard layout").chunks_exact_mut(dim) {
+            let mean = sum(row) / d;
+            for v in row.iter_mut() {
+                *v -= mean;
+            }
+            let var = dot(row, row) / d;
             let inv = 1.0 / (var + Self::EPS).sqrt();
-            for ((v, w), b) in row.iter_mut().zip(&self.weight).zip(&self.bias) {
-                *v = (*v - mean) * inv * w + b;
+            for ((v, w), b) in row.iter_mut().zip(w).zip(b) {
+                *v = *v * inv * w + b;
             }
         }
         y
@@ -69,14 +83,48 @@ impl LayerNorm {
 
 /// The exact (erf) GELU of `torch.nn.GELU()`, in place.
 pub fn gelu(x: &mut Array2<f32>) {
-    x.mapv_inplace(|v| 0.5 * v * (1.0 + libm::erff(v * std::f32::consts::FRAC_1_SQRT_2)));
+    for v in x.as_slice_mut().expect("standard layout") {
+        *v = 0.5 * *v * (1.0 + erf(*v * std::f32::consts::FRAC_1_SQRT_2));
+    }
+}
+
+/// `erf(x)` in float32 by Eigen's rational approximation (`generic_fast_erf_float`, within a
+/// few ULP of the correctly rounded value): branch-free, so the GELU loop vectorises.
+pub fn erf(x: f32) -> f32 {
+    const ALPHA: [f32; 7] = [
+        -2.726_142_3e-10,
+        2.770_681_4e-8,
+        -2.101_024e-6,
+        -5.692_506_4e-5,
+        -7.349_906_3e-4,
+        -2.954_600e-3,
+        -1.609_603_3e-2,
+    ];
+    const BETA: [f32; 5] = [
+        -1.456_607_2e-5,
+        -2.133_740_6e-4,
+        -1.682_827e-3,
+        -7.373_329e-3,
+        -1.426_474e-2,
+    ];
+    let x = x.clamp(-4.0, 4.0);
+    let x2 = x * x;
+    let p = ALPHA.iter().fold(0.0f32, |acc, &a| acc * x2 + a) * x;
+    let q = BETA.iter().fold(0.0f32, |acc, &b| acc * x2 + b);
+    // erf rounds to +-1 in float32 beyond 3.92 (1 - 1.2e-8); the ratio does not quite.
+    if x.abs() >= 3.92 { x.signum() } else { p / q }
 }
 
 /// `torch.nn.Mish`: `x tanh(softplus(x))` (softplus linear above 20, as torch's), in place.
 pub fn mish(x: &mut Array2<f32>) {
+    // tanh(ln(1 + e^v)) = (e^2v + 2 e^v) / (e^2v + 2 e^v + 2): one exponential.
     x.mapv_inplace(|v| {
-        let softplus = if v > 20.0 { v } else { v.exp().ln_1p() };
-        v * softplus.tanh()
+        if v > 20.0 {
+            return v;
+        }
+        let e = v.exp();
+        let n = e * (e + 2.0);
+        v * n / (n + 2.0)
     });
 }
 
@@ -98,9 +146,33 @@ pub fn flat(x: &Array2<f32>) -> &[f32] {
     x.as_slice().expect("standard layout")
 }
 
-/// The dot product of two equal-length slices.
+/// Lanes of the sums below: independent accumulators, so the loops vectorise and do not wait
+/// on one add after another.
+const LANES: usize = 8;
+
+/// The sum of `a`, in [`LANES`] accumulators.
+pub fn sum(a: &[f32]) -> f32 {
+    let mut acc = [0.0f32; LANES];
+    let mut chunks = a.chunks_exact(LANES);
+    for c in &mut chunks {
+        for (s, v) in acc.iter_mut().zip(c) {
+            *s += v;
+        }
+    }
+    acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
+}
+
+/// The dot product of two equal-length slices, in [`LANES`] accumulators.
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let mut acc = [0.0f32; LANES];
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for ((s, x), y) in acc.iter_mut().zip(x).zip(y) {
+            *s += x * y;
+        }
+    }
+    acc.iter().sum::<f32>() + tail
 }
 
 /// `y += alpha x`.
@@ -137,10 +209,10 @@ mod tests {
 
     #[test]
     fn linear_is_x_times_w_transposed_plus_bias() {
-        let l = Linear {
-            weight: array![[1.0, 2.0], [0.0, -1.0], [3.0, 0.5]],
-            bias: Some(array![0.5, 0.0, -1.0]),
-        };
+        let l = Linear::new(
+            array![[1.0, 2.0], [0.0, -1.0], [3.0, 0.5]],
+            Some(array![0.5, 0.0, -1.0]),
+        );
         let y = l.forward(array![[1.0, 1.0], [2.0, -2.0]].view());
         assert_eq!(y, array![[3.5, -1.0, 2.5], [-1.5, 2.0, 4.0]]);
     }
@@ -153,6 +225,15 @@ mod tests {
         };
         let y = n.forward(array![[1.0, 3.0]].view());
         assert!((y[[0, 0]] + 1.0).abs() < 1e-4 && (y[[0, 1]] - 2.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn erf_is_within_float_precision_of_libm() {
+        let worst = (-6000..=6000)
+            .map(|i| i as f32 / 1000.0)
+            .map(|x| (erf(x) - libm::erff(x)).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 5e-7, "{worst}");
     }
 
     #[test]

@@ -22,7 +22,7 @@ use crate::noise::Noise;
 use crate::schedule::{Sampler, Step, apply};
 
 /// Candidates per parallel work unit of a denoising step.
-pub const CHUNK: usize = 8;
+pub const CHUNK: usize = 16;
 
 /// The network of a checkpoint: graph encoder, planner embedding, pooling query, denoiser.
 pub struct Network {

@@ -9,13 +9,91 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::episode::PyEpisode;
-use crate::errors::{EvalError, eval_error};
+use crate::errors::{EvalError, eval_error, model_error};
+
+/// The learned methods of `methods` (those neither classical nor `external`), parsed and
+/// with their models loaded.
+fn resolve_learned(
+    methods: &[String],
+    external: &[String],
+    dir: &std::path::Path,
+) -> Result<Vec<(String, pcdp_policy::ResolvedMethod)>, pcdp_policy::PolicyError> {
+    let mut out = Vec::new();
+    for name in methods.iter().filter(|m| !external.contains(m)) {
+        if let pcdp_policy::Method::Learned(spec) = pcdp_policy::Method::parse(name)? {
+            out.push((name.clone(), pcdp_policy::ResolvedMethod::resolve(spec, dir)?));
+        }
+    }
+    Ok(out)
+}
+
+/// Runs one episode of `method` (a planner, a learned preset or a spec) from the `spec` of
+/// `Evaluation.spec` (in any process: a Ray task) and returns its metrics as JSON; learned
+/// methods sample with `sampler` from the noise of the episode seed plus `sampling_seed`.
+#[pyfunction]
+#[pyo3(signature = (spec, method, sampler = "ddim:10", sampling_seed = 0, models = None))]
+pub fn run_episode(
+    py: Python<'_>,
+    spec: &Bound<'_, PyDict>,
+    method: &str,
+    sampler: &str,
+    sampling_seed: u64,
+    models: Option<PathBuf>,
+) -> PyResult<String> {
+    let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+        spec.get_item(k)?
+            .ok_or_else(|| EvalError::new_err(format!("the episode spec has no {k:?}")))
+    };
+    let map_file: Option<PathBuf> = get("map_file")?.extract()?;
+    let size_m: Option<f64> = get("size_m")?.extract()?;
+    let map_seed: Option<u64> = get("map_seed")?.extract()?;
+    let config = pcdp_sim::EpisodeConfig {
+        agents: get("agents")?.extract()?,
+        seed: get("seed")?.extract()?,
+        max_steps: get("max_steps")?.extract()?,
+        physics: get("physics")?
+            .extract::<bool>()?
+            .then(pcdp_sim::physics::PhysicsConfig::default),
+        recovery: get("recovery")?.extract()?,
+        ..pcdp_sim::EpisodeConfig::default()
+    };
+    let sampler: pcdp_policy::Sampler = sampler.parse().map_err(model_error)?;
+    let parsed = pcdp_policy::Method::parse(method).map_err(model_error)?;
+    let dir = models.unwrap_or_else(pcdp_policy::learned::models_dir);
+    let metrics = py.detach(|| -> PyResult<EpisodeMetrics> {
+        let map = match (map_file, size_m, map_seed) {
+            (Some(f), _, _) => pcdp_map::MapFile::read(&f).map_err(crate::errors::map_error)?,
+            (None, Some(size), Some(seed)) => {
+                let params = pcdp_map::generator::GeneratorParams::for_size(size)
+                    .map_err(|e| crate::errors::MapError::new_err(e.to_string()))?;
+                pcdp_map::generator::generate(&params, seed)
+                    .map_err(|e| crate::errors::MapError::new_err(e.to_string()))?
+            }
+            _ => return Err(EvalError::new_err("the episode spec names no map")),
+        };
+        let ep = pcdp_sim::Episode::new(map, &config).map_err(crate::errors::episode_error)?;
+        match parsed {
+            pcdp_policy::Method::Classical(name) => {
+                let mut p = pcdp_sim::planners::planner_by_name(&name, config.seed)
+                    .ok_or_else(|| EvalError::new_err(format!("unknown planner {name:?}")))?;
+                Ok(ep.run(p.as_mut()))
+            }
+            pcdp_policy::Method::Learned(spec) => {
+                let m = pcdp_policy::ResolvedMethod::resolve(spec, &dir).map_err(model_error)?;
+                let seed = config.seed.wrapping_add(sampling_seed);
+                pcdp_policy::run_episode(ep, &m, sampler, seed).map_err(model_error)
+            }
+        }
+    })?;
+    serde_json::to_string(&metrics).map_err(|e| EvalError::new_err(e.to_string()))
+}
 
 /// An evaluation folder: the same maps, start nodes and seeds for every method, results
 /// appended per episode (resumable), and the table of `pcdp eval`.
 #[pyclass(name = "Evaluation", module = "pcdp._core")]
 pub struct PyEvaluation {
     session: Option<EvalSession>,
+    config: EvalConfig,
 }
 
 impl PyEvaluation {
@@ -34,11 +112,14 @@ impl PyEvaluation {
     /// `physics` every hop runs under rapier and the results gain the physics columns; the
     /// folder's rows of `rerun` are dropped first (kept as `results.rerun-N.csv`); with
     /// `recovery` the caller's episodes run with that stall recovery and the results gain the
-    /// `recovery_steps` column.
+    /// `recovery_steps` column. Methods that are learned presets or specs (`pcdp methods`)
+    /// run in Rust ([`Self::run_pending`]) with `sampler` and `sampling_seed`, their models
+    /// named in the models index of `models` (default: `$PCDP_MODELS`, else `./models`).
     #[new]
-    #[pyo3(signature = (out, methods, external, maps_dir = None, generate = None, size_m = 140.0,
-        first = 0, count = None, agents = 4, seed = 0, max_steps = None, physics = false,
-        rerun = Vec::new(), recovery = None))]
+    #[pyo3(signature = (out, methods, external = Vec::new(), maps_dir = None, generate = None,
+        size_m = 140.0, first = 0, count = None, agents = 4, seed = 0, max_steps = None,
+        physics = false, rerun = Vec::new(), recovery = None, sampler = "ddim:10",
+        sampling_seed = 0, models = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -56,7 +137,15 @@ impl PyEvaluation {
         physics: bool,
         rerun: Vec<String>,
         recovery: Option<usize>,
+        sampler: &str,
+        sampling_seed: u64,
+        models: Option<PathBuf>,
     ) -> PyResult<Self> {
+        let sampler = sampler.parse().map_err(model_error)?;
+        let dir = models.unwrap_or_else(pcdp_policy::learned::models_dir);
+        let learned = py
+            .detach(|| resolve_learned(&methods, &external, &dir))
+            .map_err(model_error)?;
         let maps = match (maps_dir, generate) {
             (Some(dir), None) => MapSource::Folder(dir),
             (None, Some(count)) => MapSource::Generated { count, size_m },
@@ -70,6 +159,9 @@ impl PyEvaluation {
             physics,
             recovery,
             rerun,
+            learned,
+            sampler,
+            sampling_seed,
             ..EvalConfig::new(maps, methods, agents, seed, out)
         };
         let session = py
@@ -77,6 +169,7 @@ impl PyEvaluation {
             .map_err(eval_error)?;
         Ok(Self {
             session: Some(session),
+            config,
         })
     }
 
@@ -157,6 +250,35 @@ impl PyEvaluation {
         })
         .map(|_| ())
         .map_err(eval_error)
+    }
+
+    /// Runs the pending episodes (of maps below `until_map`, if given) in Rust, classical and
+    /// learned, in parallel on `threads` threads (default: one per core), recording each as it
+    /// finishes; returns how many ran.
+    #[pyo3(signature = (threads = None, until_map = None))]
+    fn run_pending(
+        &mut self,
+        py: Python<'_>,
+        threads: Option<usize>,
+        until_map: Option<usize>,
+    ) -> PyResult<usize> {
+        if threads == Some(0) {
+            return Err(EvalError::new_err("threads must be at least 1"));
+        }
+        let s = self
+            .session
+            .as_ref()
+            .ok_or_else(|| EvalError::new_err("the evaluation has been finished"))?;
+        let mut config = self.config.clone();
+        config.threads = threads;
+        let pending: Vec<(usize, usize)> = s
+            .pending()
+            .into_iter()
+            .filter(|&(m, _)| until_map.is_none_or(|u| m < u))
+            .collect();
+        py.detach(|| pcdp_eval::run_pending(s, &config, &pending))
+            .map_err(eval_error)?;
+        Ok(pending.len())
     }
 
     /// Records `method`'s result on map `map_index`: the metrics of its finished episode as

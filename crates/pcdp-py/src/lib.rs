@@ -63,6 +63,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
     m.add_function(wrap_pyfunction!(map::map_files, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluation::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_episode_bytes, m)?)?;
     #[cfg(feature = "cli")]
     m.add_function(wrap_pyfunction!(cli, m)?)?;
