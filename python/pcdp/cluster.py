@@ -9,9 +9,10 @@ is a scheduler of its own: Ray places the tasks, retries those whose worker proc
   ``i`` with ``i mod N == K - 1`` and writes its own files (``shard{K}of{N}-*``) into the shared
   output folder. Tasks always resume, so a retried task keeps what its killed attempt finished
   and rewrites only its own cut file; the set equals a local run episode for episode.
-- **Evaluation** (``pcdp-eval --ray ADDRESS``): every pending (map, method) episode is one task;
-  a worker process keeps the models it has loaded for the next task. The driver alone writes the
-  CSV and the table, as in a local run.
+- **Evaluation** (``pcdp-eval --ray ADDRESS``): every pending (map, method) episode is one task,
+  a Rust episode (``pcdp._core.run_episode``: classical or learned, no torch); the run's sampler,
+  sampling seed and models folder travel with every task as one value. The driver alone writes
+  the CSV and the table, as in a local run.
 
 ``ADDRESS`` is what ``ray.init`` takes (``auto``, ``HOST:PORT``, ``ray://HOST:PORT``), or ``local``
 to start a one-machine cluster for this run.
@@ -25,7 +26,6 @@ refused with a :class:`ClusterError` that says so. The procedure: ``docs/guides/
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -105,39 +105,26 @@ def run_demo_shards(
 # ---- evaluation -------------------------------------------------------------------------------
 
 
-def classical_episode(task: tuple[int, str, dict[str, Any]]) -> tuple[int, str, str]:
-    """Task body: classical planner ``method`` on the episode ``spec`` (from
-    ``Evaluation.spec``); returns (map index, method, metrics JSON) for ``Evaluation.record``."""
-    from .evaluate import episode_from_spec
+def episode_task(task: tuple[int, str, dict[str, Any]], settings: dict[str, Any]) -> tuple[int, str, str]:
+    """Task body: method ``task[1]`` (a planner, a learned preset or a spec) on the episode
+    ``task[2]`` (``Evaluation.spec``) as a Rust episode (``pcdp._core.run_episode``); returns (map
+    index, method, metrics JSON) for ``Evaluation.record``. ``settings``: the sampler, sampling seed
+    and models folder of the run."""
+    from . import _core
 
     map_index, method, spec = task
-    episode = episode_from_spec(spec)
-    return map_index, method, json.dumps(episode.run_planner(method))
-
-
-def diffusion_episode(
-    task: tuple[int, str, dict[str, Any]], models: dict[str, str], sampler: tuple[str, int]
-) -> tuple[int, str, str]:
-    """Task body: one diffusion episode (:func:`pcdp.evaluate.run_task`), with the models this
-    worker process loaded for an earlier task kept."""
-    from . import evaluate
-
-    evaluate.init_worker(models, sampler, 1)
-    return evaluate.run_task(task)
+    metrics = _core.run_episode(spec, method, **settings)
+    return map_index, method, metrics
 
 
 def run_episodes(
     ray,
-    classical: Iterable[tuple[int, str, dict[str, Any]]],
-    diffusion: Iterable[tuple[int, str, dict[str, Any]]],
-    models: dict[str, str],
-    sampler: tuple[str, int],
+    tasks: Iterable[tuple[int, str, dict[str, Any]]],
+    settings: dict[str, Any],
     retries: int = 3,
 ) -> Iterator[tuple[int, str, str]]:
-    """Runs the evaluation episodes as Ray tasks; yields (map index, method, metrics JSON) as
-    they finish."""
-    run_classical = ray.remote(num_cpus=1, max_retries=retries)(classical_episode)
-    run_diffusion = ray.remote(num_cpus=1, max_retries=retries)(diffusion_episode)
-    refs = [run_classical.remote(t) for t in classical]
-    refs += [run_diffusion.remote(t, models, sampler) for t in diffusion]
+    """Runs the evaluation episodes as Ray tasks (one CPU each); yields (map index, method,
+    metrics JSON) as they finish. ``settings`` travel to every task as one value."""
+    run = ray.remote(num_cpus=1, max_retries=retries)(episode_task)
+    refs = [run.remote(t, settings) for t in tasks]
     yield from as_completed(ray, refs)

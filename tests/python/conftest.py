@@ -33,3 +33,15 @@ def tiny_models(tiny_config, tmp_path):
         save_checkpoint(path, PolicyNetwork(config))
         paths[name] = path
     return paths
+
+
+@pytest.fixture
+def tiny_models_dir(tiny_models):
+    """The folder of :func:`tiny_models` with its models index (``index.json``), as
+    ``--models DIR`` takes it."""
+    import json
+
+    folder = next(iter(tiny_models.values())).parent
+    index = [{"name": name, "file": path.name} for name, path in tiny_models.items()]
+    (folder / "index.json").write_text(json.dumps(index))
+    return folder

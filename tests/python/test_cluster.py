@@ -127,14 +127,12 @@ def _main_table(path: Path) -> str:
     return text.split("## Diagnostics")[0]
 
 
-def test_eval_over_ray_equals_the_local_table(cluster, tiny_models, tmp_path):
+def test_eval_over_ray_equals_the_local_table(cluster, tiny_models_dir, tmp_path):
     methods = "nearest,tare,dare-independent,pcdp-rerank"
     argv = ["--generate", "2", "--size-m", "45", "--agents", "2", "--max-steps", "4"]
-    argv += ["--methods", methods, "--sampler", "ddim:2", "--quiet"]
-    for name, path in tiny_models.items():
-        argv += [f"--{name}-model", str(path)]
+    argv += ["--methods", methods, "--sampler", "ddim:2", "--quiet", "--models", str(tiny_models_dir)]
     local, remote = tmp_path / "local", tmp_path / "ray"
-    _finish(_pcdp("pcdp.cli.eval", *argv, "--workers", "1", "--out", str(local)))
+    _finish(_pcdp("pcdp.cli.eval", *argv, "--threads", "1", "--out", str(local)))
     _finish(_pcdp("pcdp.cli.eval", *argv, "--ray", cluster.address, "--out", str(remote)))
     assert len(_rows(local)) == 8
     assert _rows(remote) == _rows(local)

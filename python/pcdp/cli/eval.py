@@ -66,7 +66,9 @@ def parse_args(argv: Sequence[str] | None = None):
         default=",".join(DEFAULT_METHODS),
         help="comma-separated table rows: planners, learned presets or specs (`pcdp methods`)",
     )
-    p.add_argument("--sampler", default="ddim:10", help="reverse process of the learned methods: ddim:N or ddpm:N")
+    p.add_argument(
+        "--sampler", default="ddim:10", help="reverse process of the learned methods: ddim:N or ddpm:N"
+    )
     p.add_argument(
         "--sampling-seed",
         type=int_range(0, MAX_SEED),
@@ -78,8 +80,7 @@ def parse_args(argv: Sequence[str] | None = None):
         "--models",
         default=None,
         metavar="DIR",
-        help="folder of the models index that model names refer to (default: $PCDP_MODELS, else "
-        "./models)",
+        help="folder of the models index that model names refer to (default: $PCDP_MODELS, else ./models)",
     )
     p.add_argument(
         "--until-map",
@@ -111,7 +112,9 @@ def parse_args(argv: Sequence[str] | None = None):
         default=None,
         help="run every episode as a task on this Ray cluster (auto, HOST:PORT, or local); see pcdp.cluster",
     )
-    p.add_argument("--retries", type=int_range(0, 100), default=3, help="--ray: retries of a task whose worker died")
+    p.add_argument(
+        "--retries", type=int_range(0, 100), default=3, help="--ray: retries of a task whose worker died"
+    )
     p.add_argument(
         "--rerun",
         default="",
