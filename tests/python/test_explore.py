@@ -179,7 +179,9 @@ def test_explore_recovery_is_off_unless_asked_and_counts_its_moves(tiny_config, 
     assert main(argv + ["--recovery", "1"]) == 0
     metrics = json.loads(capsys.readouterr().out)["pcdp-gain"]
     assert 0 <= metrics["recovery_steps"] <= metrics["steps"]
-    assert main(argv + ["--recovery", "0"]) == 2 and "at least 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:  # an argparse error
+        main(argv + ["--recovery", "0"])
+    assert e.value.code == 2 and "--recovery: must be in 1..=" in capsys.readouterr().err
 
 
 def test_explore_names_a_missing_checkpoint(tmp_path, capsys):
