@@ -4,9 +4,9 @@ The public names: the simulator's :class:`Map`, :class:`Episode` and the demonst
 :class:`Dataset` (from the native extension ``pcdp._core``), their error classes, and the model
 and training configs, and :class:`Policy`: a shipped model sampled by the Rust runtime, no torch
 (``TorchPolicy`` is training's torch sampler). The diffusion model and its training are pure
-PyTorch and import without the extension; the native names load on first use, so ``import pcdp`` works without it
-(and without torch). ``import pcdp`` registers the Gymnasium environment ``pcdp/Exploration-v0``
-(:mod:`pcdp.env`).
+PyTorch and import without the extension; the native names load on first use, so ``import pcdp``
+works without it (and without torch). ``import pcdp`` registers the Gymnasium environment
+``pcdp/Exploration-v0`` (:mod:`pcdp.env`).
 
     >>> import pcdp
     >>> pcdp.ModelConfig.preset("cpu").condition_on_planner
