@@ -52,7 +52,9 @@ def test_help_screens_show_every_default(monkeypatch):
             pass
     assert len(parsers) == 3
     for p in parsers:
-        assert p.formatter_class is argparse.ArgumentDefaultsHelpFormatter, p.prog
+        assert issubclass(p.formatter_class, argparse.ArgumentDefaultsHelpFormatter), p.prog
+        text = p.format_help()
+        assert "(default: None)" not in text and "('ddim', 10)" not in text, p.prog
         quiet = [
             a.option_strings
             for a in p._actions

@@ -160,7 +160,7 @@ def test_explore_cli_writes_metrics_beside_nearest_and_a_gif(tiny_config, tmp_pa
     save_checkpoint(ckpt, PolicyNetwork(tiny_config))
     gif = tmp_path / "run.gif"
     argv = ["--checkpoint", str(ckpt), "--generate", "1", "--size-m", "45", "--agents", "2"]
-    assert main(argv + ["--max-steps", "3", "--steps", "2", "--gif", str(gif)]) == 0
+    assert main(argv + ["--max-steps", "3", "--sampler", "ddim:2", "--gif", str(gif)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) >= {"pcdp-gain", "nearest", "gif"} and out["pcdp-gain"]["steps"] == 3
     with Image.open(gif) as im:
@@ -173,7 +173,7 @@ def test_explore_recovery_is_off_unless_asked_and_counts_its_moves(tiny_config, 
     ckpt = tmp_path / "m.safetensors"
     save_checkpoint(ckpt, PolicyNetwork(tiny_config))
     argv = ["--checkpoint", str(ckpt), "--generate", "1", "--size-m", "45", "--agents", "2"]
-    argv += ["--max-steps", "6", "--steps", "2", "--compare", ""]
+    argv += ["--max-steps", "6", "--sampler", "ddim:2", "--compare", ""]
     assert main(argv) == 0
     assert "recovery_steps" not in json.loads(capsys.readouterr().out)["pcdp-gain"]
     assert main(argv + ["--recovery", "1"]) == 0
@@ -218,7 +218,7 @@ def test_explore_writes_a_foxglove_log_with_every_step_and_the_same_bytes_again(
     def run(name):
         log = tmp_path / name
         argv = ["--method", "pcdp-rerank", "--checkpoint", str(tiny_models["pcdp"]), "--generate", "1"]
-        argv += ["--size-m", "40", "--agents", "2", "--max-steps", "3", "--steps", "2", "--compare", ""]
+        argv += ["--size-m", "40", "--agents", "2", "--max-steps", "3", "--sampler", "ddim:2", "--compare", ""]
         assert main([*argv, "--log", str(log)]) == 0
         return log.read_bytes()
 

@@ -135,8 +135,8 @@ impl ResolvedMethod {
 
 /// A learned method driving one episode, decision by decision: its policy (with the frame
 /// cache), noise stream, frame history and kept classical planner.
-pub struct LearnedDriver<'a> {
-    method: &'a ResolvedMethod,
+pub struct LearnedDriver {
+    method: ResolvedMethod,
     policy: Policy,
     noise: SeededNoise,
     history: FrameHistory,
@@ -145,11 +145,11 @@ pub struct LearnedDriver<'a> {
     ids: Vec<Vec<usize>>,
 }
 
-impl<'a> LearnedDriver<'a> {
+impl LearnedDriver {
     /// A driver of `method` for an episode of `agents` agents, sampling with `sampler` from
     /// the noise stream of `sampling_seed`.
     pub fn new(
-        method: &'a ResolvedMethod,
+        method: &ResolvedMethod,
         agents: usize,
         sampler: crate::Sampler,
         sampling_seed: u64,
@@ -172,7 +172,7 @@ impl<'a> LearnedDriver<'a> {
             extra,
             config,
             ids: method.ids(agents),
-            method,
+            method: method.clone(),
         })
     }
 

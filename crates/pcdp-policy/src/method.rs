@@ -155,11 +155,18 @@ impl FromStr for LearnedMethod {
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let bad = |why: String| PolicyError::Invalid(format!("method spec {s:?}: {why}"));
-        let parts: Vec<&str> = s.split('/').collect();
+        let all: Vec<&str> = s.split('/').collect();
+        // The model may be a path with slashes of its own: it ends before the proposer.
+        let proposer_at = all
+            .iter()
+            .position(|p| ["per-planner:", "null:", "samples:"].iter().any(|k| p.starts_with(k)))
+            .unwrap_or(1);
+        let model = all[..proposer_at.min(all.len())].join("/");
+        let parts: Vec<&str> = std::iter::once(model.as_str()).chain(all[proposer_at.min(all.len())..].iter().copied()).collect();
         if parts.len() < 4 {
             return Err(bad("expected MODEL/PROPOSER/SELECTION/SCORE[/extra:P][/guidance:W][/travel:W]".into()));
         }
-        let model = parts[0].to_string();
+        let model = model.clone();
         if model.is_empty() {
             return Err(bad("no model".into()));
         }
@@ -255,6 +262,14 @@ mod tests {
         assert_eq!(m.proposer, Proposer::PerPlanner(1));
         assert_eq!((m.selection, m.score), (Selection::Joint, Score::Paper));
         assert_eq!(Method::parse("nearest").unwrap(), Method::Classical("nearest".into()));
+    }
+
+    #[test]
+    fn a_model_path_with_slashes_is_one_model() {
+        let m: LearnedMethod = "runs/x/m.safetensors/null:4/independent/paper".parse().unwrap();
+        assert_eq!(m.model, "runs/x/m.safetensors");
+        assert_eq!(m.proposer, Proposer::Null(4));
+        assert_eq!(m.to_string().parse::<LearnedMethod>().unwrap(), m);
     }
 
     #[test]

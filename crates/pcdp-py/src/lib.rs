@@ -60,6 +60,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<evaluation::PyEvaluation>()?;
     m.add_class::<log::PyEpisodeLog>()?;
     m.add_class::<policy::PyPolicy>()?;
+    m.add_class::<policy::PyDriver>()?;
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
     m.add_function(wrap_pyfunction!(map::map_files, m)?)?;
@@ -68,6 +69,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     #[cfg(feature = "cli")]
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
+    m.add("METHOD_PRESETS", pcdp_policy::PRESETS.to_vec())?;
     m.add("CELL_SIZE_M", pcdp_map::CELL_SIZE_M)?;
     m.add(
         "NODE_SPACING_CELLS",

@@ -162,3 +162,80 @@ fn planner_ids(p: &PyReadonlyArray2<'_, i64>) -> PyResult<Vec<Vec<usize>>> {
         .map(|row| row.iter().map(|&v| v as usize).collect())
         .collect())
 }
+
+/// A learned method (a preset or a spec, `pcdp methods`) driving an episode decision by
+/// decision, in Rust: what `pcdp-explore` steps to draw every candidate.
+#[pyclass(name = "Driver", module = "pcdp._core")]
+pub struct PyDriver {
+    driver: pcdp_policy::LearnedDriver,
+    agents: usize,
+}
+
+#[pymethods]
+impl PyDriver {
+    /// The driver of `method` for episodes of `agents` agents, sampling with `sampler` from
+    /// the noise stream of `seed`; model names refer to the models index of `models`
+    /// (default: `$PCDP_MODELS`, else `./models`).
+    #[new]
+    #[pyo3(signature = (method, agents, sampler = "ddim:10", seed = 0, models = None))]
+    fn new(
+        py: Python<'_>,
+        method: &str,
+        agents: usize,
+        sampler: &str,
+        seed: u64,
+        models: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let sampler = sampler.parse().map_err(model_error)?;
+        let spec = match pcdp_policy::Method::parse(method).map_err(model_error)? {
+            pcdp_policy::Method::Learned(spec) => spec,
+            pcdp_policy::Method::Classical(name) => {
+                return Err(ModelError::new_err(format!(
+                    "{name} is a planner, not a learned method (Episode.step_planner runs it)"
+                )));
+            }
+        };
+        let dir = models.unwrap_or_else(pcdp_policy::learned::models_dir);
+        let resolved = py
+            .detach(|| pcdp_policy::ResolvedMethod::resolve(spec, &dir))
+            .map_err(model_error)?;
+        let driver = pcdp_policy::LearnedDriver::new(&resolved, agents, sampler, seed)
+            .map_err(model_error)?;
+        Ok(Self { driver, agents })
+    }
+
+    /// One decision of `episode`: sample, select, move. Returns every agent's candidates as
+    /// int64 `[A, K, T, 2]` offsets and the chosen index per agent.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        episode: &mut crate::episode::PyEpisode,
+    ) -> PyResult<(Bound<'py, PyArray4<i64>>, Vec<usize>)> {
+        if episode.ep.agents.len() != self.agents {
+            return Err(ModelError::new_err(format!(
+                "the driver is for {} agents, the episode has {}",
+                self.agents,
+                episode.ep.agents.len()
+            )));
+        }
+        if episode.ep.finished() {
+            return Err(crate::errors::EpisodeError::new_err(
+                "the episode has finished; no further steps",
+            ));
+        }
+        let driver = &mut self.driver;
+        let ep = &mut episode.ep;
+        let (candidates, chosen) = py.detach(|| driver.step(ep)).map_err(model_error)?;
+        let (a, k) = (candidates.len(), candidates[0].len());
+        let t = candidates[0][0].len();
+        let flat: Vec<i64> = candidates
+            .iter()
+            .flatten()
+            .flatten()
+            .flat_map(|&(di, dj)| [i64::from(di), i64::from(dj)])
+            .collect();
+        let array = Array4::from_shape_vec((a, k, t, 2), flat)
+            .map_err(|e| ModelError::new_err(e.to_string()))?;
+        Ok((array.into_pyarray(py), chosen))
+    }
+}

@@ -3,8 +3,9 @@
 Every step each agent's two observation frames go through the policy, which proposes K candidate
 trajectories per agent (PCDP: one per planner id; DARE: K unconditioned samples); the team then
 selects one per agent in coordination groups and every agent executes the first move of its
-choice. ``--method`` names a row of :data:`pcdp.methods.DIFFUSION_METHODS`; without
-``--checkpoint`` the model shipped in ``models/`` is used.
+choice. ``--method`` is a learned preset or spec (``pcdp methods`` lists them); the episode runs
+in Rust (``pcdp._core.Driver``, no torch), with the models index of ``models/`` unless
+``--checkpoint`` names a model file.
 
     pcdp-explore --generate 0 --agents 4 --gif pcdp_run.gif
 
@@ -15,20 +16,12 @@ start nodes, as JSON.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
-import torch
-
-from ..checkpoint import load_checkpoint
-from ..diffusion import NUM_TRAIN_TIMESTEPS
-from ..methods import DIFFUSION_METHODS, model_path, run_diffusion_episode
 from ..pipes import quiet_broken_pipe
-from ..policy import RECOMMENDED_DDIM_STEPS, Policy
-from . import AGENTS, SEED, STEPS, THREADS, command_parser, int_range, print_json_result
+from . import AGENTS, SEED, STEPS, command_parser, print_json_result
 
 #: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
 DEFAULT_METHOD = "pcdp-gain"
@@ -37,7 +30,11 @@ DEFAULT_METHOD = "pcdp-gain"
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-explore`` (``--help`` lists every option with its default)."""
     p = command_parser("pcdp-explore", __doc__, readable_defaults=True)
-    p.add_argument("--checkpoint", default=None, help="model file (default: the shipped model of --method)")
+    p.add_argument(
+        "--checkpoint",
+        default=None,
+        help="model file in place of the model of --method",
+    )
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")
     src.add_argument("--generate", type=SEED, default=0, help="seed of a generated map")
@@ -48,20 +45,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--max-steps", type=STEPS, default=None, help="decision limit (default: 128/256 by map size)"
     )
     p.add_argument(
-        "--method",
-        choices=sorted(DIFFUSION_METHODS),
-        default=DEFAULT_METHOD,
-        help="diffusion method (see pcdp.methods)",
+        "--method", default=DEFAULT_METHOD, help="learned preset or spec (`pcdp methods` lists them)"
     )
-    p.add_argument(
-        "--sampler", choices=["ddpm", "ddim"], default="ddim", help="sampler of the diffusion policy"
-    )
-    p.add_argument(
-        "--steps",
-        type=int_range(1, NUM_TRAIN_TIMESTEPS),
-        default=RECOMMENDED_DDIM_STEPS,
-        help="denoising steps",
-    )
+    p.add_argument("--sampler", default="ddim:10", help="reverse process: ddim:N or ddpm:N")
     p.add_argument(
         "--compare", default="nearest", help="classical planner run on the same episode ('' for none)"
     )
@@ -81,10 +67,6 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="stall recovery, as pcdp-eval --recovery: after W decisions in which no node with utility was "
         "used up every agent follows its guidepost for W decisions (default: off, the paper's configuration)",
     )
-    p.add_argument("--threads", type=THREADS, default=1, help="torch CPU threads")
-    p.add_argument(
-        "--compile", action="store_true", help="torch.compile the denoising step (faster decisions)"
-    )
     return p.parse_args(argv)
 
 
@@ -92,16 +74,13 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     """The episode of ``args``; returns ``{method: metrics, compare: metrics}``."""
     from .. import _core
     from ..gif import GifRecorder
+    from ..runtime import models_dir
 
-    torch.set_num_threads(args.threads)
-    checkpoint = (
-        Path(args.checkpoint) if args.checkpoint else model_path(DIFFUSION_METHODS[args.method].model)
-    )
-    network, _ = load_checkpoint(checkpoint)
-    method = DIFFUSION_METHODS[args.method]
-    if method.proposer == "planner" and not network.config.condition_on_planner:
-        raise ValueError(f"{checkpoint}: not planner-conditioned, {args.method} needs planner ids")
-    policy = Policy(network, method=args.sampler, steps=args.steps, compile=args.compile)
+    method = args.method
+    if args.checkpoint:  # the method's spec with this model file
+        spec = next((spec for name, spec, _ in _core.METHOD_PRESETS if name == method), method)
+        method = "/".join([args.checkpoint, *spec.split("/")[1:]])
+    driver = _core.Driver(method, args.agents, args.sampler, args.seed, str(models_dir()))
     m = _core.Map.load(args.map) if args.map else _core.Map.generate(args.size_m, args.generate)
     episode = _core.Episode(
         m,
@@ -124,8 +103,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             log.record(ep, candidates=candidates, chosen=list(chosen), cells_before=list(cells))
 
     t = time.perf_counter()
-    metrics = run_diffusion_episode(policy, method, episode, seed=args.seed, on_step=on_step)
-    result: dict[str, Any] = {args.method: metrics, "wall_s": time.perf_counter() - t}
+    while not episode.finished:
+        cells = episode.agent_cells
+        candidates, chosen = driver.step(episode)
+        on_step(episode, cells, candidates, chosen)
+    result: dict[str, Any] = {args.method: episode.metrics(), "wall_s": time.perf_counter() - t}
     if baseline is not None:
         result[args.compare] = baseline.run_planner(args.compare)
     if recorder is not None:
@@ -143,4 +125,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())
