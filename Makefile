@@ -19,7 +19,7 @@ $(VENV)/.installed: pyproject.toml Cargo.lock $(shell find crates python -name '
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q "maturin>=1.16,<2"
-	$(PY) -m pip install -q ".[test,ray]"
+	$(PY) -m pip install -q ".[train,test,ray]"
 	touch $@
 
 ## The whole test suite: Rust and Python.

@@ -12,6 +12,7 @@ import numpy.typing as npt
 __version__: str
 #: Every planner name, the eight demonstrator classes first (in class-id order).
 PLANNER_NAMES: list[str]
+METHOD_PRESETS: list[tuple[str, str, str]]
 CELL_SIZE_M: float
 NODE_SPACING_CELLS: int
 # The data contract (``pcdp.constants`` and ``pcdp.config.PLANNERS`` equal these; see
@@ -37,6 +38,7 @@ class EpisodeError(ValueError): ...
 class RerankError(ValueError): ...
 class DatasetError(ValueError): ...
 class EvalError(ValueError): ...
+class ModelError(ValueError): ...
 
 #: An observation batch: ``features`` float32 [A, 2, N, 5] (dx, dy in metres / 192, utility / 39,
 #: guidepost, occupancy), ``node_mask`` bool [A, 2, N], ``neighbours`` int64 [A, 2, N, 25]
@@ -173,7 +175,7 @@ class Evaluation:
         self,
         out: str | PathLike[str],
         methods: Sequence[str],
-        external: Sequence[str],
+        external: Sequence[str] = (),
         maps_dir: str | PathLike[str] | None = None,
         generate: int | None = None,
         size_m: float = 140.0,
@@ -185,6 +187,9 @@ class Evaluation:
         physics: bool = False,
         rerun: Sequence[str] = (),
         recovery: int | None = None,
+        sampler: str = "ddim:10",
+        sampling_seed: int = 0,
+        models: str | PathLike[str] | None = None,
     ) -> None: ...
     def pending(self) -> list[tuple[int, str]]: ...
     @property
@@ -193,8 +198,48 @@ class Evaluation:
     def spec(self, map_index: int) -> dict[str, Any]: ...
     def episode(self, map_index: int) -> Episode: ...
     def run_classical(self, map_index: int, method: str) -> None: ...
+    def run_pending(self, threads: int | None = None, until_map: int | None = None) -> int: ...
     def record(self, map_index: int, method: str, metrics_json: str) -> None: ...
     def finish(self) -> str: ...
+
+class Policy:
+    """A shipped model sampled by the Rust runtime (crates/pcdp-policy), no torch."""
+
+    def __init__(self, path: str | PathLike[str], sampler: str = "ddim:10") -> None: ...
+    @property
+    def config(self) -> dict[str, Any]: ...
+    @property
+    def sampler(self) -> str: ...
+    def reset(self) -> None: ...
+    def sample_actions(
+        self,
+        obs: dict[str, np.ndarray],
+        planner: np.ndarray,
+        guidance: float | None = None,
+        noise: np.ndarray | None = None,
+        seed: int = 0,
+    ) -> np.ndarray: ...
+
+class Driver:
+    """A learned method stepping an episode decision by decision, in Rust."""
+
+    def __init__(
+        self,
+        method: str,
+        agents: int,
+        sampler: str = "ddim:10",
+        seed: int = 0,
+        models: str | PathLike[str] | None = None,
+    ) -> None: ...
+    def step(self, episode: Episode) -> tuple[np.ndarray, list[int]]: ...
+
+def run_episode(
+    spec: dict[str, Any],
+    method: str,
+    sampler: str = "ddim:10",
+    sampling_seed: int = 0,
+    models: str | PathLike[str] | None = None,
+) -> str: ...
 
 def cli(argv: list[str]) -> int: ...
 def demo_files(path: str | PathLike[str]) -> list[str]: ...

@@ -38,7 +38,7 @@ def test_console_scripts_exit_quietly_into_a_closed_pipe(tmp_path, tiny_models):
         ["-m", "pcdp.cli.demos", "--generate", "1", "--size-m", "40", "--planners", "nearest"]
         + ["--episodes-per-planner", "1", "--out", str(demos)],
         ["-m", "pcdp.cli.explore", "--checkpoint", str(tiny_models["pcdp"]), "--generate", "1"]
-        + ["--size-m", "40", "--agents", "1", "--max-steps", "2", "--steps", "2"],
+        + ["--size-m", "40", "--agents", "1", "--max-steps", "2", "--sampler", "ddim:2"],
     ]
     for args in cases:
         done = _into_closed_pipe(args)
@@ -157,7 +157,7 @@ def test_evaluation_and_dataset_errors_are_mapped_by_variant(tmp_path):
         core.Evaluation(str(tmp_path / "d"), ["nearest"], [], maps_dir=str(tmp_path / "no_such_maps"))
     with pytest.raises(core.EvalError, match="no \\*.png map files"):
         core.Evaluation(str(tmp_path / "b"), ["nearest"], [], maps_dir=str(tmp_path))
-    with pytest.raises(core.EvalError, match="nope"):
+    with pytest.raises(core.ModelError, match="nope"):
         core.Evaluation(str(tmp_path / "c"), ["nope"], [], generate=1, size_m=40.0)
     with pytest.raises(FileNotFoundError, match="missing"):
         core.Dataset(tmp_path / "missing")
