@@ -30,11 +30,17 @@ impl Linear {
 
     /// `x` `[rows, in]` -> `[rows, out]`.
     pub fn forward(&self, x: ArrayView2<'_, f32>) -> Array2<f32> {
-        let mut y = match &self.bias {
-            Some(b) => b.broadcast((x.nrows(), b.len())).expect("bias width").to_owned(),
-            None => Array2::<f32>::zeros((x.nrows(), self.out_dim())),
+        let mut y = Array2::<f32>::zeros((x.nrows(), self.out_dim()));
+        let beta = match &self.bias {
+            Some(b) => {
+                let b = b.as_slice().expect("vector");
+                for row in y.as_slice_mut().expect("standard layout").chunks_exact_mut(b.len()) {
+                    row.copy_from_slice(b);
+                }
+                1.0
+            }
+            None => 0.0,
         };
-        let beta = if self.bias.is_some() { 1.0 } else { 0.0 };
         general_mat_mul(1.0, &x, &self.weight_t, beta, &mut y);
         y
     }
