@@ -218,7 +218,18 @@ def test_explore_writes_a_foxglove_log_with_every_step_and_the_same_bytes_again(
     def run(name):
         log = tmp_path / name
         argv = ["--method", "pcdp-rerank", "--checkpoint", str(tiny_models["pcdp"]), "--generate", "1"]
-        argv += ["--size-m", "40", "--agents", "2", "--max-steps", "3", "--sampler", "ddim:2", "--compare", ""]
+        argv += [
+            "--size-m",
+            "40",
+            "--agents",
+            "2",
+            "--max-steps",
+            "3",
+            "--sampler",
+            "ddim:2",
+            "--compare",
+            "",
+        ]
         assert main([*argv, "--log", str(log)]) == 0
         return log.read_bytes()
 

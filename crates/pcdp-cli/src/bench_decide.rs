@@ -59,7 +59,9 @@ pub fn bench_decide(
     let mut noise = SeededNoise::new(0);
     let mut history = FrameHistory::new();
     let mut nearest = planner_by_name("nearest", 0).expect("nearest exists");
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
     let mut times = Vec::new();
     for _ in 0..decisions {
         if ep.finished() {
@@ -70,7 +72,12 @@ pub fn bench_decide(
         let frames: Vec<[FrameInput; 2]> = prev
             .iter()
             .zip(now)
-            .map(|(p, n)| [FrameInput::from_frame(&Frame::from(p)), FrameInput::from_frame(&Frame::from(n))])
+            .map(|(p, n)| {
+                [
+                    FrameInput::from_frame(&Frame::from(p)),
+                    FrameInput::from_frame(&Frame::from(n)),
+                ]
+            })
             .collect();
         let t = Instant::now();
         pool.install(|| policy.sample_actions(&frames, &ids, None, &mut noise))?;

@@ -10,8 +10,8 @@ mod demos;
 mod episode_args;
 mod eval;
 mod map_arg;
-mod method_args;
 mod maps;
+mod method_args;
 pub mod output;
 mod progress;
 mod run;
@@ -105,10 +105,21 @@ fn run(cli: Cli) -> Result<()> {
 /// `pcdp methods`: the classical planners, then every learned preset with its spec.
 fn methods() -> Result<()> {
     use crate::output::outln;
-    outln!("classical: {}", pcdp_sim::planners::PLANNER_NAMES.join(", "))?;
+    outln!(
+        "classical: {}",
+        pcdp_sim::planners::PLANNER_NAMES.join(", ")
+    )?;
     outln!("learned presets (name, spec MODEL/PROPOSER/SELECTION/SCORE[/OPTIONS], what it is):")?;
-    let width = pcdp_policy::PRESETS.iter().map(|p| p.0.len()).max().unwrap_or(0);
-    let spec_width = pcdp_policy::PRESETS.iter().map(|p| p.1.len()).max().unwrap_or(0);
+    let width = pcdp_policy::PRESETS
+        .iter()
+        .map(|p| p.0.len())
+        .max()
+        .unwrap_or(0);
+    let spec_width = pcdp_policy::PRESETS
+        .iter()
+        .map(|p| p.1.len())
+        .max()
+        .unwrap_or(0);
     for (name, spec, about) in pcdp_policy::PRESETS {
         outln!("  {name:width$}  {spec:spec_width$}  {about}")?;
     }

@@ -28,13 +28,16 @@ pub struct LearnedArgs {
 }
 
 fn parse_sampler(s: &str) -> Result<Sampler, String> {
-    s.parse().map_err(|e: pcdp_policy::PolicyError| e.to_string())
+    s.parse()
+        .map_err(|e: pcdp_policy::PolicyError| e.to_string())
 }
 
 impl LearnedArgs {
     /// The models folder.
     pub fn models_dir(&self) -> PathBuf {
-        self.models.clone().unwrap_or_else(pcdp_policy::learned::models_dir)
+        self.models
+            .clone()
+            .unwrap_or_else(pcdp_policy::learned::models_dir)
     }
 }
 

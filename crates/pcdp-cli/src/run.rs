@@ -38,6 +38,9 @@ pub struct RunArgs {
     json: bool,
 }
 
+/// One decision of the episode: a classical planner's or a learned method's.
+type StepFn = dyn FnMut(&mut Episode) -> Result<()>;
+
 /// Runs `pcdp run`.
 pub fn run(args: RunArgs) -> Result<()> {
     let RunArgs {
@@ -74,7 +77,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(log) = &log {
         log.record(&ep, time(&ep));
     }
-    let mut step: Box<dyn FnMut(&mut Episode) -> Result<()>> = match resolved.first() {
+    let mut step: Box<StepFn> = match resolved.first() {
         Some((_, method)) => {
             let seed = seed.wrapping_add(learned.sampling_seed);
             let mut driver =

@@ -21,7 +21,9 @@ pub use self::csv::{Columns, EpisodeRow, read_results};
 pub use compare::{Comparison, PairCount, RankCount, compare};
 pub use error::EvalError;
 pub use plan::{EvalConfig, EvalPlan, Manifest, MapSource, episode_seed};
-pub use run::{EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD, run_eval, run_pending};
+pub use run::{
+    EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD, run_eval, run_pending,
+};
 pub use session::EvalSession;
 pub use stats::{MethodSummary, PRIVILEGED_METHODS, Stat, summarize};
 pub use table::{EvalSummary, TIMING_HEADING, markdown};

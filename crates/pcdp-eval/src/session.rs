@@ -70,7 +70,13 @@ impl EvalSession {
         let mut plan = plan;
         if !existing.rows.is_empty() {
             let saved = check_manifest(&manifest_path, &csv_path, &plan.manifest)?;
-            check_learned(&saved, &mut plan.manifest, &existing.rows, &config.rerun, &manifest_path)?;
+            check_learned(
+                &saved,
+                &mut plan.manifest,
+                &existing.rows,
+                &config.rerun,
+                &manifest_path,
+            )?;
             earlier_methods = saved.methods;
             check_rows(&existing.rows, &plan, &csv_path)?;
         }

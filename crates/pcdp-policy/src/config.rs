@@ -149,13 +149,14 @@ impl ModelConfig {
         if let Some((name, v)) = sizes.iter().find(|(_, v)| *v == 0 || *v > SIZE_LIMITS) {
             return Some(format!("{name} = {v} is outside 1..={SIZE_LIMITS}"));
         }
-        if self.encoder_dim % self.encoder_heads != 0 {
+        if !self.encoder_dim.is_multiple_of(self.encoder_heads) {
             return Some(format!(
                 "encoder_dim {} is not divisible by encoder_heads {}",
                 self.encoder_dim, self.encoder_heads
             ));
         }
-        if self.model_dim % self.denoiser_heads != 0 || self.model_dim % 2 != 0 {
+        if !self.model_dim.is_multiple_of(self.denoiser_heads) || !self.model_dim.is_multiple_of(2)
+        {
             return Some(format!(
                 "model_dim {} must be even and divisible by denoiser_heads {}",
                 self.model_dim, self.denoiser_heads

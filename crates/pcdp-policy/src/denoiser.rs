@@ -55,7 +55,11 @@ impl MemoryCache {
     pub fn rows(&self, from: usize, to: usize, memory_rows: usize) -> MemoryCache {
         let r = Slice::from(from * memory_rows..to * memory_rows);
         MemoryCache {
-            keys: self.keys.iter().map(|k| k.slice_axis(Axis(0), r).to_owned()).collect(),
+            keys: self
+                .keys
+                .iter()
+                .map(|k| k.slice_axis(Axis(0), r).to_owned())
+                .collect(),
             values: (self.values.iter())
                 .map(|v| v.slice_axis(Axis(0), r).to_owned())
                 .collect(),
@@ -129,8 +133,16 @@ impl Denoiser {
     /// The cross-attention keys and values of static memory rows, per layer.
     pub fn cache(&self, memory: ArrayView2<'_, f32>) -> MemoryCache {
         MemoryCache {
-            keys: self.layers.iter().map(|l| l.cross_k.forward(memory)).collect(),
-            values: self.layers.iter().map(|l| l.cross_v.forward(memory)).collect(),
+            keys: self
+                .layers
+                .iter()
+                .map(|l| l.cross_k.forward(memory))
+                .collect(),
+            values: self
+                .layers
+                .iter()
+                .map(|l| l.cross_v.forward(memory))
+                .collect(),
         }
     }
 
@@ -238,7 +250,9 @@ impl MemoryCache {
         let cat = |a: &[Array2<f32>], b: &[Array2<f32>]| -> Vec<Array2<f32>> {
             a.iter()
                 .zip(b)
-                .map(|(x, y)| ndarray::concatenate(Axis(0), &[x.view(), y.view()]).expect("same width"))
+                .map(|(x, y)| {
+                    ndarray::concatenate(Axis(0), &[x.view(), y.view()]).expect("same width")
+                })
                 .collect()
         };
         MemoryCache {

@@ -56,9 +56,20 @@ pub struct EncodedFrame {
     pub current: usize,
 }
 
+/// How a block mixes neighbours (the attention variant holds four layers, the mean two).
+#[allow(clippy::large_enum_variant)]
 enum NeighbourMix {
-    Mean { own: Linear, neighbour: Linear },
-    Attention { q: Linear, k: Linear, v: Linear, out: Linear, heads: usize },
+    Mean {
+        own: Linear,
+        neighbour: Linear,
+    },
+    Attention {
+        q: Linear,
+        k: Linear,
+        v: Linear,
+        out: Linear,
+        heads: usize,
+    },
 }
 
 struct Block {
@@ -164,7 +175,11 @@ impl GraphEncoder {
             for (c, &v) in feat.iter().enumerate() {
                 r[c] = v;
             }
-            fourier(&feat[..2], self.octaves, &mut r.as_slice_mut().expect("row")[5..]);
+            fourier(
+                &feat[..2],
+                self.octaves,
+                &mut r.as_slice_mut().expect("row")[5..],
+            );
         }
         let mut x = self.embed.forward(x0.view());
         for b in &self.blocks {
@@ -178,7 +193,9 @@ impl GraphEncoder {
             .iter()
             .zip(&starts)
             .map(|(f, &s)| EncodedFrame {
-                nodes: x.slice_axis(Axis(0), Slice::from(s..s + f.features.len())).to_owned(),
+                nodes: x
+                    .slice_axis(Axis(0), Slice::from(s..s + f.features.len()))
+                    .to_owned(),
                 current: f.current,
             })
             .collect()

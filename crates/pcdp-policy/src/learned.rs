@@ -46,8 +46,9 @@ pub fn model_file(model: &str, dir: &Path) -> Result<PathBuf, PolicyError> {
         return Ok(PathBuf::from(model));
     }
     let index = dir.join(MODELS_INDEX);
-    let text = std::fs::read_to_string(&index)
-        .map_err(|e| PolicyError::checkpoint(&index, format!("cannot read the models index ({e})")))?;
+    let text = std::fs::read_to_string(&index).map_err(|e| {
+        PolicyError::checkpoint(&index, format!("cannot read the models index ({e})"))
+    })?;
     #[derive(serde::Deserialize)]
     struct Entry {
         name: String,
@@ -56,12 +57,21 @@ pub fn model_file(model: &str, dir: &Path) -> Result<PathBuf, PolicyError> {
     let entries: Vec<Entry> = serde_json::from_str(&text)
         .map_err(|e| PolicyError::checkpoint(&index, format!("not a models index ({e})")))?;
     match entries.iter().find(|e| e.name == model) {
-        Some(e) if !e.file.contains("..") && !Path::new(&e.file).is_absolute() => Ok(dir.join(&e.file)),
-        Some(e) => Err(PolicyError::checkpoint(&index, format!("model file {:?} leaves the folder", e.file))),
+        Some(e) if !e.file.contains("..") && !Path::new(&e.file).is_absolute() => {
+            Ok(dir.join(&e.file))
+        }
+        Some(e) => Err(PolicyError::checkpoint(
+            &index,
+            format!("model file {:?} leaves the folder", e.file),
+        )),
         None => Err(PolicyError::Invalid(format!(
             "unknown model {model:?}; {} names {}",
             index.display(),
-            entries.iter().map(|e| e.name.as_str()).collect::<Vec<_>>().join(", ")
+            entries
+                .iter()
+                .map(|e| e.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ))),
     }
 }
@@ -96,7 +106,9 @@ impl ResolvedMethod {
             .map_err(|e| PolicyError::checkpoint(&path, format!("cannot read ({e})")))?;
         let network = Network::load(&path)?;
         let c = &network.config;
-        if matches!(spec.proposer, Proposer::PerPlanner(_) | Proposer::Null(_)) && !c.condition_on_planner {
+        if matches!(spec.proposer, Proposer::PerPlanner(_) | Proposer::Null(_))
+            && !c.condition_on_planner
+        {
             return Err(PolicyError::checkpoint(
                 &path,
                 format!("not planner-conditioned, but {spec} proposes by planner id"),
@@ -155,9 +167,10 @@ impl LearnedDriver {
         sampling_seed: u64,
     ) -> Result<Self, PolicyError> {
         let extra = match &method.spec.extra {
-            Some(name) => Some(planner_by_name(name, sampling_seed).ok_or_else(|| {
-                PolicyError::Invalid(format!("unknown planner {name:?}"))
-            })?),
+            Some(name) => Some(
+                planner_by_name(name, sampling_seed)
+                    .ok_or_else(|| PolicyError::Invalid(format!("unknown planner {name:?}")))?,
+            ),
             None => None,
         };
         let config = method.selection();
@@ -179,7 +192,10 @@ impl LearnedDriver {
     /// One decision of `ep`: sample, add the classical plan, select and move. Returns every
     /// agent's candidates and the chosen index per agent.
     #[allow(clippy::type_complexity)]
-    pub fn step(&mut self, ep: &mut Episode) -> Result<(Vec<Vec<Vec<Offset>>>, Vec<usize>), PolicyError> {
+    pub fn step(
+        &mut self,
+        ep: &mut Episode,
+    ) -> Result<(Vec<Vec<Vec<Offset>>>, Vec<usize>), PolicyError> {
         let t = Instant::now();
         let now = (0..ep.agents.len()).map(|a| ep.observe(a)).collect();
         let [prev, now] = self.history.frames(ep.steps(), now);
@@ -193,14 +209,20 @@ impl LearnedDriver {
                 ]
             })
             .collect();
-        let actions =
-            self.policy
-                .sample_actions(&frames, &self.ids, self.method.spec.guidance, &mut self.noise)?;
+        let actions = self.policy.sample_actions(
+            &frames,
+            &self.ids,
+            self.method.spec.guidance,
+            &mut self.noise,
+        )?;
         let mut candidates = actions.all_offsets();
         ep.add_plan_time(t.elapsed().as_secs_f64());
         if let Some(planner) = self.extra.as_mut() {
             let horizon = self.method.network.config.pred_horizon - crate::config::CURRENT_STEP;
-            for (list, plan) in candidates.iter_mut().zip(planner_plan(ep, planner, horizon)) {
+            for (list, plan) in candidates
+                .iter_mut()
+                .zip(planner_plan(ep, planner, horizon))
+            {
                 list.push(plan);
             }
         }
@@ -230,7 +252,11 @@ pub fn run_episode(
 /// decisions (staying once the episode would be finished): its first move on `ep` (the kept
 /// planner, whose state carries across decisions), the rest rolled out on a copy of the
 /// episode with a copy of the planner; the roll-out's time counts as `ep`'s planning time.
-pub fn planner_plan(ep: &mut Episode, planner: &mut Box<dyn Planner>, steps: usize) -> Vec<Vec<Offset>> {
+pub fn planner_plan(
+    ep: &mut Episode,
+    planner: &mut Box<dyn Planner>,
+    steps: usize,
+) -> Vec<Vec<Offset>> {
     let agents = ep.agents.len();
     let mut plan = vec![vec![(0, 0); steps]; agents];
     if ep.finished() || steps == 0 {
@@ -248,8 +274,8 @@ pub fn planner_plan(ep: &mut Episode, planner: &mut Box<dyn Planner>, steps: usi
             .collect()
     };
     let wanted = ep.plan(planner.as_mut());
-    for (a, o) in offsets(ep, &wanted).into_iter().enumerate() {
-        plan[a][0] = o;
+    for (agent, o) in plan.iter_mut().zip(offsets(ep, &wanted)) {
+        agent[0] = o;
     }
     let t = Instant::now();
     let mut sim = ep.clone();
@@ -260,8 +286,8 @@ pub fn planner_plan(ep: &mut Episode, planner: &mut Box<dyn Planner>, steps: usi
             break;
         }
         let wanted = sim.plan(copy.as_mut());
-        for (a, o) in offsets(&sim, &wanted).into_iter().enumerate() {
-            plan[a][k] = o;
+        for (agent, o) in plan.iter_mut().zip(offsets(&sim, &wanted)) {
+            agent[k] = o;
         }
         sim.execute(&wanted);
     }

@@ -73,32 +73,136 @@ pub enum Method {
 /// The preset names: the paper's rows keep the paper's names; ours say what they are.
 /// `(name, spec, description)`.
 pub const PRESETS: &[(&str, &str, &str)] = &[
-    ("dare-independent", "dare/samples:1/independent/paper", "DARE as published: one sample per agent and decision (paper)"),
-    ("dare-rerank", "dare/samples:8/joint/paper", "DARE, 8 samples per agent, the paper's joint reranking (paper)"),
-    ("dare8k-rerank", "dare8k/samples:8/joint/paper", "DARE trained on the 8000-episode data, joint reranking"),
-    ("pcdp-independent", "pcdp/per-planner:1/independent/paper", "PCDP, one candidate per planner id, every agent alone (paper)"),
-    ("pcdp-rerank", "pcdp/per-planner:1/joint/paper", "PCDP, one candidate per planner id, joint reranking (paper)"),
-    ("pcdp-null-rerank", "pcdp/null:8/joint/paper", "the PCDP network under the null id, 8 samples, joint reranking"),
-    ("pcdp-cfg05-rerank", "pcdp/per-planner:1/joint/paper/guidance:0.5", "pcdp-rerank with guidance 0.5 of the planner ids"),
-    ("pcdp-cfg2-rerank", "pcdp/per-planner:1/joint/paper/guidance:2", "pcdp-rerank with guidance 2 of the planner ids"),
-    ("pcdp-cfg3-rerank", "pcdp/per-planner:1/joint/paper/guidance:3", "pcdp-rerank with guidance 3"),
-    ("pcdp-cfg4-rerank", "pcdp/per-planner:1/joint/paper/guidance:4", "pcdp-rerank with guidance 4"),
-    ("pcdp-gain", "pcdp/per-planner:1/joint/frontier_gain", "PCDP candidates, joint selection by predicted frontier gain"),
-    ("pcdp-null-gain", "pcdp/null:8/joint/frontier_gain", "null-id samples, frontier-gain selection"),
-    ("dare-gain", "dare/samples:8/joint/frontier_gain", "DARE samples, frontier-gain selection"),
-    ("dare8k-gain", "dare8k/samples:8/joint/frontier_gain", "dare8k samples, frontier-gain selection"),
-    ("pcdp-tour", "pcdp/per-planner:1/independent/coverage_tour", "PCDP candidates, each agent takes the one leaving the shortest coverage route"),
-    ("dare-tour", "dare/samples:8/independent/coverage_tour", "DARE samples, coverage-route selection"),
-    ("pcdp-gain-tare", "pcdp/per-planner:1/joint/frontier_gain/extra:tare", "PCDP candidates and TARE's plan, frontier-gain selection"),
-    ("dare-gain-tare", "dare/samples:8/joint/frontier_gain/extra:tare", "DARE samples and TARE's plan, frontier-gain selection"),
-    ("pcdpteam-gain-tare", "pcdpteam/per-planner:1/joint/frontier_gain/extra:tare", "team-fine-tuned PCDP and TARE's plan, frontier gain"),
-    ("pcdpteam-tour-tare", "pcdpteam/per-planner:1/independent/coverage_tour/extra:tare", "team-fine-tuned PCDP and TARE's plan, coverage route"),
-    ("pcdpteam-teamtour-tare", "pcdpteam/per-planner:1/independent/team_tour/extra:tare", "team-fine-tuned PCDP and TARE's plan, agents choose in turn"),
-    ("dare-teamtour-tare", "dare/samples:8/independent/team_tour/extra:tare", "DARE samples and TARE's plan, agents choose in turn"),
-    ("pcdpteam2-teamtour-tare", "pcdpteam/per-planner:2/independent/team_tour/extra:tare", "pcdpteam-teamtour-tare with two candidates per planner id"),
-    ("pcdpteam3-teamtour-tare", "pcdpteam/per-planner:3/independent/team_tour/extra:tare", "pcdpteam-teamtour-tare with three candidates per planner id"),
-    ("daredagger-independent", "daredagger/samples:1/independent/paper", "DARE fine-tuned by DAgger, one sample per agent"),
-    ("daredagger-rerank", "daredagger/samples:8/joint/paper", "DARE fine-tuned by DAgger, joint reranking"),
+    (
+        "dare-independent",
+        "dare/samples:1/independent/paper",
+        "DARE as published: one sample per agent and decision (paper)",
+    ),
+    (
+        "dare-rerank",
+        "dare/samples:8/joint/paper",
+        "DARE, 8 samples per agent, the paper's joint reranking (paper)",
+    ),
+    (
+        "dare8k-rerank",
+        "dare8k/samples:8/joint/paper",
+        "DARE trained on the 8000-episode data, joint reranking",
+    ),
+    (
+        "pcdp-independent",
+        "pcdp/per-planner:1/independent/paper",
+        "PCDP, one candidate per planner id, every agent alone (paper)",
+    ),
+    (
+        "pcdp-rerank",
+        "pcdp/per-planner:1/joint/paper",
+        "PCDP, one candidate per planner id, joint reranking (paper)",
+    ),
+    (
+        "pcdp-null-rerank",
+        "pcdp/null:8/joint/paper",
+        "the PCDP network under the null id, 8 samples, joint reranking",
+    ),
+    (
+        "pcdp-cfg05-rerank",
+        "pcdp/per-planner:1/joint/paper/guidance:0.5",
+        "pcdp-rerank with guidance 0.5 of the planner ids",
+    ),
+    (
+        "pcdp-cfg2-rerank",
+        "pcdp/per-planner:1/joint/paper/guidance:2",
+        "pcdp-rerank with guidance 2 of the planner ids",
+    ),
+    (
+        "pcdp-cfg3-rerank",
+        "pcdp/per-planner:1/joint/paper/guidance:3",
+        "pcdp-rerank with guidance 3",
+    ),
+    (
+        "pcdp-cfg4-rerank",
+        "pcdp/per-planner:1/joint/paper/guidance:4",
+        "pcdp-rerank with guidance 4",
+    ),
+    (
+        "pcdp-gain",
+        "pcdp/per-planner:1/joint/frontier_gain",
+        "PCDP candidates, joint selection by predicted frontier gain",
+    ),
+    (
+        "pcdp-null-gain",
+        "pcdp/null:8/joint/frontier_gain",
+        "null-id samples, frontier-gain selection",
+    ),
+    (
+        "dare-gain",
+        "dare/samples:8/joint/frontier_gain",
+        "DARE samples, frontier-gain selection",
+    ),
+    (
+        "dare8k-gain",
+        "dare8k/samples:8/joint/frontier_gain",
+        "dare8k samples, frontier-gain selection",
+    ),
+    (
+        "pcdp-tour",
+        "pcdp/per-planner:1/independent/coverage_tour",
+        "PCDP candidates, each agent takes the one leaving the shortest coverage route",
+    ),
+    (
+        "dare-tour",
+        "dare/samples:8/independent/coverage_tour",
+        "DARE samples, coverage-route selection",
+    ),
+    (
+        "pcdp-gain-tare",
+        "pcdp/per-planner:1/joint/frontier_gain/extra:tare",
+        "PCDP candidates and TARE's plan, frontier-gain selection",
+    ),
+    (
+        "dare-gain-tare",
+        "dare/samples:8/joint/frontier_gain/extra:tare",
+        "DARE samples and TARE's plan, frontier-gain selection",
+    ),
+    (
+        "pcdpteam-gain-tare",
+        "pcdpteam/per-planner:1/joint/frontier_gain/extra:tare",
+        "team-fine-tuned PCDP and TARE's plan, frontier gain",
+    ),
+    (
+        "pcdpteam-tour-tare",
+        "pcdpteam/per-planner:1/independent/coverage_tour/extra:tare",
+        "team-fine-tuned PCDP and TARE's plan, coverage route",
+    ),
+    (
+        "pcdpteam-teamtour-tare",
+        "pcdpteam/per-planner:1/independent/team_tour/extra:tare",
+        "team-fine-tuned PCDP and TARE's plan, agents choose in turn",
+    ),
+    (
+        "dare-teamtour-tare",
+        "dare/samples:8/independent/team_tour/extra:tare",
+        "DARE samples and TARE's plan, agents choose in turn",
+    ),
+    (
+        "pcdpteam2-teamtour-tare",
+        "pcdpteam/per-planner:2/independent/team_tour/extra:tare",
+        "pcdpteam-teamtour-tare with two candidates per planner id",
+    ),
+    (
+        "pcdpteam3-teamtour-tare",
+        "pcdpteam/per-planner:3/independent/team_tour/extra:tare",
+        "pcdpteam-teamtour-tare with three candidates per planner id",
+    ),
+    (
+        "daredagger-independent",
+        "daredagger/samples:1/independent/paper",
+        "DARE fine-tuned by DAgger, one sample per agent",
+    ),
+    (
+        "daredagger-rerank",
+        "daredagger/samples:8/joint/paper",
+        "DARE fine-tuned by DAgger, joint reranking",
+    ),
 ];
 
 impl Method {
@@ -159,12 +263,20 @@ impl FromStr for LearnedMethod {
         // The model may be a path with slashes of its own: it ends before the proposer.
         let proposer_at = all
             .iter()
-            .position(|p| ["per-planner:", "null:", "samples:"].iter().any(|k| p.starts_with(k)))
+            .position(|p| {
+                ["per-planner:", "null:", "samples:"]
+                    .iter()
+                    .any(|k| p.starts_with(k))
+            })
             .unwrap_or(1);
         let model = all[..proposer_at.min(all.len())].join("/");
-        let parts: Vec<&str> = std::iter::once(model.as_str()).chain(all[proposer_at.min(all.len())..].iter().copied()).collect();
+        let parts: Vec<&str> = std::iter::once(model.as_str())
+            .chain(all[proposer_at.min(all.len())..].iter().copied())
+            .collect();
         if parts.len() < 4 {
-            return Err(bad("expected MODEL/PROPOSER/SELECTION/SCORE[/extra:P][/guidance:W][/travel:W]".into()));
+            return Err(bad(
+                "expected MODEL/PROPOSER/SELECTION/SCORE[/extra:P][/guidance:W][/travel:W]".into(),
+            ));
         }
         let model = model.clone();
         if model.is_empty() {
@@ -174,12 +286,21 @@ impl FromStr for LearnedMethod {
             Some(("per-planner", n)) => Proposer::PerPlanner(count(n, "per-planner")?),
             Some(("null", n)) => Proposer::Null(count(n, "null")?),
             Some(("samples", n)) => Proposer::Samples(count(n, "samples")?),
-            _ => return Err(bad(format!("proposer {:?} is not per-planner:N, null:K or samples:K", parts[1]))),
+            _ => {
+                return Err(bad(format!(
+                    "proposer {:?} is not per-planner:N, null:K or samples:K",
+                    parts[1]
+                )));
+            }
         };
         let selection = match parts[2] {
             "independent" => Selection::Independent,
             "joint" => Selection::Joint,
-            other => return Err(bad(format!("selection {other:?} is not independent or joint"))),
+            other => {
+                return Err(bad(format!(
+                    "selection {other:?} is not independent or joint"
+                )));
+            }
         };
         let score: Score = parts[3].parse().map_err(bad)?;
         let mut m = LearnedMethod {
@@ -204,7 +325,11 @@ impl FromStr for LearnedMethod {
                     Ok(w) if w.is_finite() && w >= 0.0 => m.travel = Some(w),
                     _ => return Err(bad(format!("travel {w:?} is not a number >= 0"))),
                 },
-                _ => return Err(bad(format!("option {opt:?} is not extra:PLANNER, guidance:W or travel:W"))),
+                _ => {
+                    return Err(bad(format!(
+                        "option {opt:?} is not extra:PLANNER, guidance:W or travel:W"
+                    )));
+                }
             }
         }
         if m.guidance.is_some() && !matches!(m.proposer, Proposer::PerPlanner(_)) {
@@ -225,7 +350,12 @@ impl fmt::Display for LearnedMethod {
             Selection::Independent => "independent",
             Selection::Joint => "joint",
         };
-        write!(f, "{}/{proposer}/{selection}/{}", self.model, self.score.name())?;
+        write!(
+            f,
+            "{}/{proposer}/{selection}/{}",
+            self.model,
+            self.score.name()
+        )?;
         if let Some(p) = &self.extra {
             write!(f, "/extra:{p}")?;
         }
@@ -261,12 +391,17 @@ mod tests {
         };
         assert_eq!(m.proposer, Proposer::PerPlanner(1));
         assert_eq!((m.selection, m.score), (Selection::Joint, Score::Paper));
-        assert_eq!(Method::parse("nearest").unwrap(), Method::Classical("nearest".into()));
+        assert_eq!(
+            Method::parse("nearest").unwrap(),
+            Method::Classical("nearest".into())
+        );
     }
 
     #[test]
     fn a_model_path_with_slashes_is_one_model() {
-        let m: LearnedMethod = "runs/x/m.safetensors/null:4/independent/paper".parse().unwrap();
+        let m: LearnedMethod = "runs/x/m.safetensors/null:4/independent/paper"
+            .parse()
+            .unwrap();
         assert_eq!(m.model, "runs/x/m.safetensors");
         assert_eq!(m.proposer, Proposer::Null(4));
         assert_eq!(m.to_string().parse::<LearnedMethod>().unwrap(), m);

@@ -34,7 +34,11 @@ impl Linear {
         let beta = match &self.bias {
             Some(b) => {
                 let b = b.as_slice().expect("vector");
-                for row in y.as_slice_mut().expect("standard layout").chunks_exact_mut(b.len()) {
+                for row in y
+                    .as_slice_mut()
+                    .expect("standard layout")
+                    .chunks_exact_mut(b.len())
+                {
                     row.copy_from_slice(b);
                 }
                 1.0
@@ -48,8 +52,13 @@ impl Linear {
     /// Output features `from..to` only (a slice of a packed in-projection).
     pub fn rows(&self, from: usize, to: usize) -> Linear {
         Linear {
-            weight_t: self.weight_t.slice_axis(Axis(1), Slice::from(from..to)).as_standard_layout().into_owned(),
-            bias: (self.bias.as_ref()).map(|b| b.slice_axis(Axis(0), Slice::from(from..to)).to_owned()),
+            weight_t: self
+                .weight_t
+                .slice_axis(Axis(1), Slice::from(from..to))
+                .as_standard_layout()
+                .into_owned(),
+            bias: (self.bias.as_ref())
+                .map(|b| b.slice_axis(Axis(0), Slice::from(from..to)).to_owned()),
         }
     }
 }
@@ -71,8 +80,15 @@ impl LayerNorm {
         let mut y = x.as_standard_layout().into_owned();
         let dim = x.ncols();
         let d = dim as f32;
-        let (w, b) = (self.weight.as_slice().expect("vector"), self.bias.as_slice().expect("vector"));
-        for row in y.as_slice_mut().expect("standard layout").chunks_exact_mut(dim) {
+        let (w, b) = (
+            self.weight.as_slice().expect("vector"),
+            self.bias.as_slice().expect("vector"),
+        );
+        for row in y
+            .as_slice_mut()
+            .expect("standard layout")
+            .chunks_exact_mut(dim)
+        {
             let mean = sum(row) / d;
             for v in row.iter_mut() {
                 *v -= mean;
@@ -103,7 +119,7 @@ pub fn erf(x: f32) -> f32 {
         -2.101_024e-6,
         -5.692_506_4e-5,
         -7.349_906_3e-4,
-        -2.954_600e-3,
+        -2.954_6e-3,
         -1.609_603_3e-2,
     ];
     const BETA: [f32; 5] = [
@@ -148,6 +164,7 @@ pub fn softmax(scores: &mut [f32]) {
 }
 
 /// The elements of a matrix in standard (row-major) layout.
+#[inline]
 pub fn flat(x: &Array2<f32>) -> &[f32] {
     x.as_slice().expect("standard layout")
 }
@@ -157,6 +174,7 @@ pub fn flat(x: &Array2<f32>) -> &[f32] {
 const LANES: usize = 8;
 
 /// The sum of `a`, in [`LANES`] accumulators.
+#[inline]
 pub fn sum(a: &[f32]) -> f32 {
     let mut acc = [0.0f32; LANES];
     let mut chunks = a.chunks_exact(LANES);
@@ -169,10 +187,16 @@ pub fn sum(a: &[f32]) -> f32 {
 }
 
 /// The dot product of two equal-length slices, in [`LANES`] accumulators.
+#[inline]
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut acc = [0.0f32; LANES];
     let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
-    let tail: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
     for (x, y) in ca.zip(cb) {
         for ((s, x), y) in acc.iter_mut().zip(x).zip(y) {
             *s += x * y;
@@ -182,6 +206,7 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
 }
 
 /// `y += alpha x`.
+#[inline]
 pub fn axpy(alpha: f32, x: &[f32], y: &mut [f32]) {
     for (yv, xv) in y.iter_mut().zip(x) {
         *yv += alpha * xv;

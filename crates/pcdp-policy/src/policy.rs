@@ -3,8 +3,9 @@
 //! Each agent's two frames are encoded (the previous frame is the last decision's current frame,
 //! reused from [`FrameCache`]); the node states are pooled once per candidate's planner id (with
 //! `planner_pooling`, else once), and every denoising step runs the cached denoiser over all
-//! `A x K` candidates in fixed chunks of [`CHUNK`] candidates, in parallel: the chunks are the
-//! same on any thread count, so the samples are too.
+//! `A x K` candidates in one chunk per thread, in parallel. Every row's arithmetic (GEMM rows,
+//! norms, attention) is independent of the rows beside it, so the samples are the same on any
+//! thread count (`tests/runtime.rs` checks 1, 2 and 3 threads).
 
 use std::path::Path;
 use std::sync::Arc;
@@ -21,8 +22,8 @@ use crate::nn::Linear;
 use crate::noise::Noise;
 use crate::schedule::{Sampler, Step, apply};
 
-/// Candidates per parallel work unit of a denoising step.
-pub const CHUNK: usize = 16;
+/// The fewest candidates of a parallel work unit of a denoising step.
+pub const CHUNK: usize = 8;
 
 /// The network of a checkpoint: graph encoder, planner embedding, pooling query, denoiser.
 pub struct Network {
@@ -73,7 +74,11 @@ impl Network {
     /// matrices times 2 per token.
     pub fn denoiser_flops_per_candidate(&self) -> f64 {
         let c = &self.config;
-        let (d, ff, t) = (c.model_dim as f64, c.denoiser_ff as f64, c.pred_horizon as f64);
+        let (d, ff, t) = (
+            c.model_dim as f64,
+            c.denoiser_ff as f64,
+            c.pred_horizon as f64,
+        );
         let per_token = 3.0 * d * d + d * d + d * d + d * d + 2.0 * d * ff;
         let attention = (t + 1.0) / 2.0 * 2.0 * d + (c.cond_tokens() as f64) * 2.0 * d;
         let io = 2.0 * d * c.action_dim as f64;
@@ -238,9 +243,12 @@ impl Policy {
         let mut x = vec![0.0f32; rows * t * dim];
         noise.fill(&mut x)?;
         let m = den.memory_rows;
+        // One chunk per thread (at least CHUNK candidates): a row's arithmetic does not depend
+        // on the rows beside it, so the samples do not depend on the chunks.
+        let chunk = rows.div_ceil(rayon::current_num_threads()).max(CHUNK);
         let chunks: Vec<(usize, usize)> = (0..rows)
-            .step_by(CHUNK)
-            .map(|c| (c, (c + CHUNK).min(rows)))
+            .step_by(chunk)
+            .map(|c| (c, (c + chunk).min(rows)))
             .collect();
         let chunk_caches: Vec<MemoryCache> = chunks
             .iter()
@@ -269,7 +277,11 @@ impl Policy {
                     let out = out.into_raw_vec_and_offset().0;
                     if guided {
                         let (cond, uncond) = out.split_at(out.len() / 2);
-                        uncond.iter().zip(cond).map(|(u, c)| u + w * (c - u)).collect()
+                        uncond
+                            .iter()
+                            .zip(cond)
+                            .map(|(u, c)| u + w * (c - u))
+                            .collect()
                     } else {
                         out
                     }
@@ -282,7 +294,14 @@ impl Policy {
             } else {
                 None
             };
-            apply(step, cfg.prediction, self.sampler.kind, &mut x, &out, noise_now);
+            apply(
+                step,
+                cfg.prediction,
+                self.sampler.kind,
+                &mut x,
+                &out,
+                noise_now,
+            );
         }
         Ok(Actions {
             agents: a,
@@ -323,7 +342,11 @@ impl Policy {
     }
 
     /// The denoiser's static memory of every (agent, candidate), `[A * K * rows, dim]`.
-    fn candidate_memory(&self, encoded: &[[Arc<EncodedFrame>; 2]], ids: &[Vec<usize>]) -> Array2<f32> {
+    fn candidate_memory(
+        &self,
+        encoded: &[[Arc<EncodedFrame>; 2]],
+        ids: &[Vec<usize>],
+    ) -> Array2<f32> {
         let net = &self.net;
         let d = net.config.model_dim;
         let m = net.denoiser.memory_rows;
@@ -339,12 +362,14 @@ impl Policy {
                 let z = net.encoder.pool(frame, bias.as_ref().map(|b| b.view()));
                 for c in 0..k {
                     let row = (a * k + c) * m + f;
-                    cond.row_mut(row).assign(&z.row(if bias.is_some() { c } else { 0 }));
+                    cond.row_mut(row)
+                        .assign(&z.row(if bias.is_some() { c } else { 0 }));
                 }
             }
             if let Some(e) = &emb {
                 for c in 0..k {
-                    cond.row_mut((a * k + c) * m + frames.len()).assign(&e.row(c));
+                    cond.row_mut((a * k + c) * m + frames.len())
+                        .assign(&e.row(c));
                 }
             }
         }
@@ -374,7 +399,12 @@ fn check_frame(f: &FrameInput, agent: usize) -> Result<(), PolicyError> {
     if f.features.iter().flatten().any(|v| !v.is_finite()) {
         return Err(bad("a non-finite feature".into()));
     }
-    if let Some(j) = f.neighbours.iter().flatten().find(|&&j| j < -1 || j >= n as i32) {
+    if let Some(j) = f
+        .neighbours
+        .iter()
+        .flatten()
+        .find(|&&j| j < -1 || j >= n as i32)
+    {
         return Err(bad(format!("neighbour index {j} of {n} nodes")));
     }
     Ok(())

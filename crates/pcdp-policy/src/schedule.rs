@@ -111,7 +111,11 @@ pub struct Step {
 
 /// `alphas_cumprod` of the squared-cosine schedule, float32.
 pub fn alphas_cumprod() -> Vec<f32> {
-    let alpha_bar = |t: f64| ((t + 0.008) / 1.008 * std::f64::consts::PI / 2.0).cos().powi(2);
+    let alpha_bar = |t: f64| {
+        ((t + 0.008) / 1.008 * std::f64::consts::PI / 2.0)
+            .cos()
+            .powi(2)
+    };
     let n = NUM_TRAIN_TIMESTEPS as f64;
     let mut acc = 1.0f32;
     (0..NUM_TRAIN_TIMESTEPS)
@@ -158,8 +162,8 @@ impl Sampler {
                         let beta_prev = 1.0 - alpha_prev;
                         let current_alpha = alpha_t / alpha_prev;
                         let current_beta = 1.0 - current_alpha;
-                        let sigma = (t > 0)
-                            .then(|| (beta_prev / beta_t * current_beta).max(1e-20).sqrt());
+                        let sigma =
+                            (t > 0).then(|| (beta_prev / beta_t * current_beta).max(1e-20).sqrt());
                         Step {
                             t,
                             sqrt_alpha: alpha_t.sqrt(),
@@ -182,7 +186,14 @@ impl Sampler {
 
 /// One reverse step applied to `x` in place, given the network's output `out` (the noise or
 /// the clean actions, as `prediction` says) and, for DDPM, the step's `noise`.
-pub fn apply(step: &Step, prediction: Prediction, kind: SamplerKind, x: &mut [f32], out: &[f32], noise: Option<&[f32]>) {
+pub fn apply(
+    step: &Step,
+    prediction: Prediction,
+    kind: SamplerKind,
+    x: &mut [f32],
+    out: &[f32],
+    noise: Option<&[f32]>,
+) {
     for (i, (xv, &o)) in x.iter_mut().zip(out).enumerate() {
         let orig = match prediction {
             Prediction::Epsilon => (*xv - step.sqrt_beta * o) / step.sqrt_alpha,
@@ -215,8 +226,19 @@ mod tests {
     #[test]
     fn samplers_parse_and_print_and_refuse_out_of_range_steps() {
         let s: Sampler = "ddpm:100".parse().unwrap();
-        assert_eq!((s.kind, s.steps, s.to_string()), (SamplerKind::Ddpm, 100, "ddpm:100".into()));
-        for bad in ["ddim:0", "ddim:101", "ddim:1000000", "ddim", "euler:10", "ddim:-1", "ddim:x"] {
+        assert_eq!(
+            (s.kind, s.steps, s.to_string()),
+            (SamplerKind::Ddpm, 100, "ddpm:100".into())
+        );
+        for bad in [
+            "ddim:0",
+            "ddim:101",
+            "ddim:1000000",
+            "ddim",
+            "euler:10",
+            "ddim:-1",
+            "ddim:x",
+        ] {
             assert!(bad.parse::<Sampler>().is_err(), "{bad}");
         }
     }

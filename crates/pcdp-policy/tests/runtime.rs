@@ -46,7 +46,10 @@ fn malformed_checkpoints_are_errors_naming_the_file() {
     let mut wrong_shape = header.clone();
     wrong_shape["denoiser.head.bias"]["shape"] = serde_json::json!([5, 2]);
     let e = load_error(&write(dir.path(), &wrong_shape, &data));
-    assert!(e.contains("model.safetensors") && e.contains("denoiser.head.bias"), "{e}");
+    assert!(
+        e.contains("model.safetensors") && e.contains("denoiser.head.bias"),
+        "{e}"
+    );
 
     let mut missing = header.clone();
     let entry = missing.remove("encoder.proj.weight").unwrap();
@@ -56,7 +59,10 @@ fn malformed_checkpoints_are_errors_naming_the_file() {
 
     let mut unknown = header.clone();
     let meta = unknown["__metadata__"].as_object_mut().unwrap();
-    let config = meta["model_config"].as_str().unwrap().replace("\"mean\"", "\"conv\"");
+    let config = meta["model_config"]
+        .as_str()
+        .unwrap()
+        .replace("\"mean\"", "\"conv\"");
     meta.insert("model_config".into(), config.into());
     let e = load_error(&write(dir.path(), &unknown, &data));
     assert!(e.contains("bad model config") && e.contains("conv"), "{e}");
@@ -73,7 +79,10 @@ fn malformed_checkpoints_are_errors_naming_the_file() {
     bytes[..8].copy_from_slice(&(u64::MAX / 2).to_le_bytes());
     std::fs::write(&path, &bytes).unwrap();
     let e = load_error(&path);
-    assert!(e.contains("model.safetensors") && e.contains("safetensors"), "{e}");
+    assert!(
+        e.contains("model.safetensors") && e.contains("safetensors"),
+        "{e}"
+    );
 
     let e = load_error(dir.path());
     assert!(e.contains("not a regular file"), "{e}");
@@ -117,7 +126,10 @@ fn episode() -> Episode {
 fn learned_episodes_are_the_same_on_any_thread_count() {
     let method = pcdp_rerank();
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let mut m = pool
             .install(|| run_episode(episode(), &method, Sampler::DEFAULT, 9))
             .unwrap();
@@ -137,7 +149,9 @@ fn learned_episodes_are_the_same_on_any_thread_count() {
 
 #[test]
 fn a_hybrid_with_a_classical_plan_and_ddpm_runs_to_its_end() {
-    let spec: LearnedMethod = "dare/samples:4/joint/frontier_gain/extra:tare".parse().unwrap();
+    let spec: LearnedMethod = "dare/samples:4/joint/frontier_gain/extra:tare"
+        .parse()
+        .unwrap();
     let method = ResolvedMethod::resolve(spec, &models()).unwrap();
     let m = run_episode(episode(), &method, "ddpm:20".parse().unwrap(), 1).unwrap();
     assert!(m.steps > 0 && m.steps <= 24);
@@ -147,6 +161,11 @@ fn a_hybrid_with_a_classical_plan_and_ddpm_runs_to_its_end() {
 #[test]
 fn a_model_without_planner_ids_refuses_per_planner_candidates() {
     let spec: LearnedMethod = "dare/per-planner:1/joint/paper".parse().unwrap();
-    let e = ResolvedMethod::resolve(spec, &models()).unwrap_err().to_string();
-    assert!(e.contains("dare-cpu.safetensors") && e.contains("not planner-conditioned"), "{e}");
+    let e = ResolvedMethod::resolve(spec, &models())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("dare-cpu.safetensors") && e.contains("not planner-conditioned"),
+        "{e}"
+    );
 }

@@ -21,7 +21,10 @@ fn resolve_learned(
     let mut out = Vec::new();
     for name in methods.iter().filter(|m| !external.contains(m)) {
         if let pcdp_policy::Method::Learned(spec) = pcdp_policy::Method::parse(name)? {
-            out.push((name.clone(), pcdp_policy::ResolvedMethod::resolve(spec, dir)?));
+            out.push((
+                name.clone(),
+                pcdp_policy::ResolvedMethod::resolve(spec, dir)?,
+            ));
         }
     }
     Ok(out)

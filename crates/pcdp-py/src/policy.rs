@@ -100,7 +100,11 @@ fn frames_of(obs: &Bound<'_, PyDict>) -> PyResult<Vec<[FrameInput; 2]>> {
     );
     let sh = f.shape();
     let (agents, t, n) = (sh[0], sh[1], sh[2]);
-    if t != 2 || m.shape() != [agents, t, n] || nb.shape()[..3] != [agents, t, n] || c.shape() != [agents, t] {
+    if t != 2
+        || m.shape() != [agents, t, n]
+        || nb.shape()[..3] != [agents, t, n]
+        || c.shape() != [agents, t]
+    {
         return Err(ModelError::new_err(format!(
             "observation shapes features {:?}, node_mask {:?}, neighbours {:?}, current {:?} do \
              not describe [A, 2, N, ...] frames",
@@ -132,7 +136,9 @@ fn frame(
     }
     let slots = nb.shape()[3];
     if slots != pcdp_policy::encoder::NEIGHBOURHOOD {
-        return Err(ModelError::new_err(format!("{slots} neighbour slots, expected 25")));
+        return Err(ModelError::new_err(format!(
+            "{slots} neighbour slots, expected 25"
+        )));
     }
     let mut frame = FrameInput {
         features: (0..real)
@@ -145,7 +151,11 @@ fn frame(
         let mut row = [-1i32; 25];
         for (k, slot) in row.iter_mut().enumerate() {
             let j = nb[[a, t, i, k]];
-            *slot = if (0..real as i64).contains(&j) { j as i32 } else { -1 };
+            *slot = if (0..real as i64).contains(&j) {
+                j as i32
+            } else {
+                -1
+            };
         }
         frame.neighbours.push(row);
     }
@@ -156,7 +166,9 @@ fn frame(
 fn planner_ids(p: &PyReadonlyArray2<'_, i64>) -> PyResult<Vec<Vec<usize>>> {
     let a = p.as_array();
     if let Some(v) = a.iter().find(|v| **v < 0) {
-        return Err(model_error(PolicyError::Input(format!("planner id {v} is negative"))));
+        return Err(model_error(PolicyError::Input(format!(
+            "planner id {v} is negative"
+        ))));
     }
     Ok(a.outer_iter()
         .map(|row| row.iter().map(|&v| v as usize).collect())
