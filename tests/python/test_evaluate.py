@@ -57,6 +57,8 @@ def test_every_method_on_one_map_writes_a_table_and_resume_skips_finished_episod
     learned = json.loads((out / "eval.json").read_text())["learned"]
     assert learned["pcdp-rerank"]["spec"] == "pcdp/per-planner:1/joint/paper"
     assert len(learned["pcdp-rerank"]["model_sha256"]) == 64
+    sha = learned["pcdp-rerank"]["model_sha256"][:12]
+    assert f"| pcdp-rerank | `pcdp/per-planner:1/joint/paper` | {sha} | ddim:2 | 0 |" in table
     before = (out / "results.csv").read_bytes()
     capsys.readouterr()
     # Everything is finished: a rerun runs nothing and leaves the results as they were.

@@ -106,6 +106,25 @@ pub fn markdown(s: &EvalSummary) -> String {
     if s.methods.iter().any(|m| m.privileged) {
         let _ = writeln!(t, "\n† privileged: plans with the ground-truth map.");
     }
+    let learned: Vec<_> = (s.methods.iter())
+        .filter_map(|m| Some((&m.method, c.learned.get(&m.method)?)))
+        .collect();
+    if !learned.is_empty() {
+        let _ = writeln!(t, "\nLearned rows (`pcdp methods`):\n");
+        let _ = writeln!(
+            t,
+            "| Method | Spec | Model sha256 | Sampler | Sampling seed |"
+        );
+        let _ = writeln!(t, "|---|---|---|---|---|");
+        for (name, e) in learned {
+            let hash = &e.model_sha256[..e.model_sha256.len().min(12)];
+            let _ = writeln!(
+                t,
+                "| {name} | `{}` | {hash} | {} | {} |",
+                e.spec, e.sampler, e.sampling_seed
+            );
+        }
+    }
     let _ = writeln!(t, "\n## Diagnostics\n");
     let _ = writeln!(
         t,

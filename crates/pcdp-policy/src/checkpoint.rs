@@ -35,9 +35,13 @@ impl Checkpoint {
     /// Reads and checks `path` (a regular file, at most [`MAX_FILE_BYTES`], safetensors with
     /// this format, a config this runtime can run, this build's contract, float32 tensors).
     pub fn read(path: &Path) -> Result<Self, PolicyError> {
-        let bytes = read_file(path)?;
+        Self::parse(path, &read_file(path)?)
+    }
+
+    /// The checkpoint in `bytes` (read from `path`, which names it in errors).
+    pub fn parse(path: &Path, bytes: &[u8]) -> Result<Self, PolicyError> {
         let bad = |problem: String| PolicyError::checkpoint(path, problem);
-        let (_, meta) = SafeTensors::read_metadata(&bytes)
+        let (_, meta) = SafeTensors::read_metadata(bytes)
             .map_err(|e| bad(format!("not a readable safetensors checkpoint ({e})")))?;
         let metadata = meta.metadata().clone().unwrap_or_default();
         let format = metadata.get("pcdp_format").map(String::as_str);
@@ -67,7 +71,7 @@ impl Checkpoint {
             Some(e) => serde_json::from_str(e).map_err(|e| bad(format!("bad extra ({e})")))?,
             None => serde_json::Value::Null,
         };
-        let st = SafeTensors::deserialize(&bytes)
+        let st = SafeTensors::deserialize(bytes)
             .map_err(|e| bad(format!("not a readable safetensors checkpoint ({e})")))?;
         let mut tensors = BTreeMap::new();
         for (name, view) in st.tensors() {
@@ -186,7 +190,7 @@ impl Checkpoint {
 
 /// The file's bytes; a path that is no regular file (a folder, a FIFO, a device) or is larger
 /// than [`MAX_FILE_BYTES`] is refused before anything is read.
-fn read_file(path: &Path) -> Result<Vec<u8>, PolicyError> {
+pub fn read_file(path: &Path) -> Result<Vec<u8>, PolicyError> {
     let bad = |problem: String| PolicyError::checkpoint(path, problem);
     let meta = std::fs::metadata(path).map_err(|e| bad(format!("cannot read ({e})")))?;
     if !meta.is_file() {

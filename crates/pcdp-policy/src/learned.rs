@@ -102,9 +102,11 @@ impl ResolvedMethod {
     /// fits it (planner ids need a planner-conditioned model; so does guidance).
     pub fn resolve(spec: LearnedMethod, dir: &Path) -> Result<Self, PolicyError> {
         let path = model_file(&spec.model, dir)?;
-        let bytes = std::fs::read(&path)
-            .map_err(|e| PolicyError::checkpoint(&path, format!("cannot read ({e})")))?;
-        let network = Network::load(&path)?;
+        // One read: the hash is of the very bytes the network is built from, so a file
+        // replaced while a run starts cannot give rows of one model under the hash of another.
+        let bytes = crate::checkpoint::read_file(&path)?;
+        let network =
+            Network::from_checkpoint(crate::checkpoint::Checkpoint::parse(&path, &bytes)?)?;
         let c = &network.config;
         if matches!(spec.proposer, Proposer::PerPlanner(_) | Proposer::Null(_))
             && !c.condition_on_planner

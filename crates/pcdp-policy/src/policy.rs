@@ -40,7 +40,13 @@ pub struct Network {
 impl Network {
     /// Reads the checkpoint at `path` (see [`Checkpoint::read`]); every tensor must be used.
     pub fn load(path: &Path) -> Result<Self, PolicyError> {
-        let mut ck = Checkpoint::read(path)?;
+        Self::from_checkpoint(Checkpoint::read(path)?)
+    }
+
+    /// The network of a parsed checkpoint.
+    pub fn from_checkpoint(mut ck: Checkpoint) -> Result<Self, PolicyError> {
+        let path = ck.path.clone();
+        let path = path.as_path();
         let config = ck.config.clone();
         let encoder = GraphEncoder::load(&mut ck, &config)?;
         let planner = if config.condition_on_planner {
