@@ -69,6 +69,7 @@ nav:
       - Robots under physics: guides/physics.md
       - Foxglove logs: guides/foxglove.md
       - Scaling out with Ray: guides/ray.md
+  - Reference: reference.md
   - Results: results.md
   - Experiments: experiments.md
   - Shipped models: models.md
