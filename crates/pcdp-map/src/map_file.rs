@@ -26,6 +26,10 @@ pub const START_RANK: usize = 10;
 pub const MIN_SIDE_PX: u32 = 20;
 /// Largest accepted image side in pixels.
 pub const MAX_SIDE_PX: u32 = 8192;
+/// The largest map file read: an uncompressed PNG of the largest map, twice over.
+pub const MAX_FILE_BYTES: u64 = 2 * (MAX_SIDE_PX as u64 + 1) * MAX_SIDE_PX as u64;
+/// The eight bytes every PNG file starts with.
+const PNG_SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
 
 /// A ground-truth map: the pooled occupancy grid, its start block and start cell.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -67,10 +71,35 @@ impl MapFile {
 
     /// Reads a map file; every failure names the file.
     pub fn read(path: &Path) -> Result<Self, MapError> {
-        let bytes = std::fs::read(path).map_err(|error| MapError::Io {
+        use std::io::Read;
+        let io = |error: std::io::Error| MapError::Io {
             path: path.into(),
             error,
-        })?;
+        };
+        let not_png = |reason: String| MapError::NotPng {
+            path: path.into(),
+            reason,
+        };
+        // The kind, size and signature first: a FIFO would block, and a huge (sparse) file
+        // would be read whole before the decoder looked at its first bytes.
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(not_png("not a regular file".into()));
+        }
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(not_png(format!(
+                "{} bytes; a map file is at most {MAX_FILE_BYTES}",
+                meta.len()
+            )));
+        }
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        let mut bytes = vec![0u8; 8];
+        file.read_exact(&mut bytes)
+            .map_err(|_| not_png("shorter than a PNG signature".into()))?;
+        if bytes != PNG_SIGNATURE {
+            return Err(not_png("no PNG signature".into()));
+        }
+        file.take(MAX_FILE_BYTES).read_to_end(&mut bytes).map_err(io)?;
         Self::decode(&bytes, path)
     }
 
@@ -224,6 +253,36 @@ mod tests {
             .flat_map(|y| (5..9).map(move |x| (y * 30 + x) as u32))
             .collect();
         MapFile::new(g, block).unwrap()
+    }
+
+    #[test]
+    fn huge_sparse_foreign_and_special_files_are_refused_before_they_are_read() {
+        let dir = std::env::temp_dir().join(format!("pcdp-map-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let err = |p: &Path| MapFile::read(p).unwrap_err().to_string();
+        // 100 GB on disk, nothing allocated: refused by its size, at once.
+        let huge = dir.join("huge.png");
+        std::fs::File::create(&huge).unwrap().set_len(100 << 30).unwrap();
+        let e = err(&huge);
+        assert!(e.contains("huge.png") && e.contains("at most"), "{e}");
+        // Within the size limit but not a PNG: refused by its first 8 bytes.
+        let foreign = dir.join("foreign.png");
+        std::fs::File::create(&foreign).unwrap().set_len(50 << 20).unwrap();
+        let e = err(&foreign);
+        assert!(e.contains("foreign.png") && e.contains("no PNG signature"), "{e}");
+        let short = dir.join("short.png");
+        std::fs::write(&short, b"\x89PN").unwrap();
+        assert!(err(&short).contains("shorter than a PNG signature"));
+        assert!(err(&dir).contains("not a regular file"));
+        #[cfg(unix)]
+        {
+            let fifo = dir.join("fifo.png");
+            let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+            if made.is_ok_and(|s| s.success()) {
+                assert!(err(&fifo).contains("not a regular file"));
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
