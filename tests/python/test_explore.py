@@ -252,3 +252,16 @@ def test_a_log_refuses_candidates_it_cannot_draw(tmp_path):
     log.finish(episode)
     with pytest.raises(ValueError, match="finished"):
         log.record(episode)
+
+
+def test_outputs_naming_an_input_are_refused_and_the_input_kept(tmp_path, capsys):
+    from pcdp.cli.explore import main
+
+    m = tmp_path / "map.png"
+    core.Map.generate(40.0, 1).save(str(m))
+    before = m.read_bytes()
+    for flag in ("--gif", "--log"):
+        argv = ["--map", str(m), "--agents", "1", "--max-steps", "2", "--compare", "", flag, str(m)]
+        assert main(argv) == 2
+        assert "is an input of this run" in capsys.readouterr().err
+        assert m.read_bytes() == before

@@ -22,6 +22,11 @@ pub struct MapArg {
 }
 
 impl MapArg {
+    /// The map file, if the map is one.
+    pub fn file(&self) -> Option<&std::path::Path> {
+        self.map.as_deref()
+    }
+
     /// What the source names: the file's path or `generated:SIZE_m:seed=SEED`.
     pub fn describe(&self) -> String {
         match (&self.map, self.generate) {

@@ -65,6 +65,9 @@ pub fn run(args: RunArgs) -> Result<()> {
         ..EpisodeConfig::default()
     };
     let mut ep = Episode::new(source.load()?, &config)?;
+    if let (Some(out), Some(map)) = (&log, source.file()) {
+        pcdp_log::refuse_inputs(out, &[map])?;
+    }
     let log = match &log {
         Some(path) => Some(EpisodeLog::create(
             path,

@@ -277,3 +277,49 @@ fn two_datasets_in_one_folder_with_colliding_indices_are_refused() {
     let out = pcdp(&["demos", "stats", dir.path().to_str().unwrap()]);
     assert_clean_failure(&out, &["runa-part0000.mcap", "runc-part0000.mcap"]);
 }
+
+#[test]
+fn a_replay_log_never_replaces_its_dataset_and_map_names_stay_in_their_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    std::fs::create_dir(&data).unwrap();
+    let file = write(&data, "demo", &[episode(0, 3, 1)]);
+    let before = std::fs::read(&file).unwrap();
+    let d = data.to_str().unwrap();
+    let out = pcdp(&[
+        "demos",
+        "log",
+        d,
+        "--episode",
+        "0",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert_clean_failure(&out, &["is an input of this run"]);
+    assert_eq!(
+        std::fs::read(&file).unwrap(),
+        before,
+        "the dataset file is kept"
+    );
+
+    // A header naming a map outside --maps (a path, not a file name) is refused.
+    let hostile = dir.path().join("hostile");
+    std::fs::create_dir(&hostile).unwrap();
+    let mut e = episode(0, 3, 1);
+    e.header.map = MapRef::File("../secret.png".into());
+    write(&hostile, "demo", &[e]);
+    let maps = dir.path().join("maps");
+    std::fs::create_dir(&maps).unwrap();
+    let out = pcdp(&[
+        "demos",
+        "log",
+        hostile.to_str().unwrap(),
+        "--episode",
+        "0",
+        "--maps",
+        maps.to_str().unwrap(),
+        "--out",
+        dir.path().join("run.mcap").to_str().unwrap(),
+    ]);
+    assert_clean_failure(&out, &["../secret.png", "not a file name inside --maps"]);
+}

@@ -135,3 +135,51 @@ fn a_step_logged_with_candidates_draws_each_one_and_the_chosen_thick() {
     assert_eq!(thick, vec![2, 3], "agent 0 chose 2, agent 1 chose 0");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_log_naming_its_map_is_refused_and_the_map_is_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("map.png");
+    let ok = Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args([
+            "maps", "generate", "--size-m", "40", "--count", "1", "--seed", "3", "--out",
+        ])
+        .arg(dir.path())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    std::fs::rename(dir.path().join("3.png"), &map).unwrap();
+    let before = std::fs::read(&map).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args(["run", "--max-steps", "3", "--map"])
+        .arg(&map)
+        .arg("--log")
+        .arg(&map)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("is an input of this run"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&map).unwrap(), before);
+    // A finished log leaves no temporary file beside it.
+    let log = dir.path().join("run.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args(["run", "--max-steps", "3", "--map"])
+        .arg(&map)
+        .arg("--log")
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.ends_with(".partial")), "{names:?}");
+}

@@ -70,6 +70,9 @@ pub struct StepCandidates<'a> {
 /// An open episode log.
 pub struct EpisodeLog {
     path: PathBuf,
+    /// The file being written, beside `path`; renamed to it by [`EpisodeLog::finish`], removed
+    /// if the log is dropped unfinished (an interrupted run leaves `path` as it was).
+    partial: tempfile::TempPath,
     _context: Arc<Context>,
     writer: McapWriterHandle<BufWriter<File>>,
     belief: Channel<Grid>,
@@ -104,15 +107,29 @@ fn pose(x: f64, y: f64) -> Pose {
 }
 
 impl EpisodeLog {
-    /// Creates `path` (replacing it) for an episode of `agents` robots; `footprint_m` is the
-    /// robots' drawn size (length, width).
+    /// Starts the log `path` for an episode of `agents` robots; `footprint_m` is the robots'
+    /// drawn size (length, width). The log is written to a temporary file beside `path`
+    /// (created exclusively) and replaces `path` only when [`EpisodeLog::finish`] completes it.
     pub fn create(path: &Path, agents: usize, footprint_m: [f64; 2]) -> Result<Self, LogError> {
         let err = |message: String| LogError {
             path: path.to_path_buf(),
             message,
         };
         let context = Context::new();
-        let file = File::create(path).map_err(|e| err(e.to_string()))?;
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let partial = tempfile::Builder::new()
+            .prefix(".pcdp-log-")
+            .suffix(".partial")
+            .tempfile_in(dir)
+            .map_err(|e| err(e.to_string()))?;
+        let file = partial
+            .as_file()
+            .try_clone()
+            .map_err(|e| err(e.to_string()))?;
+        let partial = partial.into_temp_path();
         let writer = McapWriter::with_options(McapWriteOptions::default())
             .context(&context)
             .create(BufWriter::new(file))
@@ -128,6 +145,7 @@ impl EpisodeLog {
             .collect();
         Ok(Self {
             path: path.to_path_buf(),
+            partial,
             _context: context,
             writer,
             belief,
@@ -281,8 +299,39 @@ impl EpisodeLog {
             .write_metadata("metrics", BTreeMap::from([("json".to_string(), json)]))
             .map_err(|e| err(e.to_string()))?;
         self.writer.close().map_err(|e| err(e.to_string()))?;
+        self.partial
+            .persist(&self.path)
+            .map_err(|e| err(e.error.to_string()))?;
         Ok(())
     }
+}
+
+/// An error if `out` is one of the files `inputs` names (a file, or a folder of them): a log
+/// must never replace the map or the dataset it is made from.
+pub fn refuse_inputs(out: &Path, inputs: &[&Path]) -> Result<(), LogError> {
+    let Ok(target) = std::fs::canonicalize(out) else {
+        return Ok(()); // nothing there yet
+    };
+    let same = |p: &Path| std::fs::canonicalize(p).is_ok_and(|c| c == target);
+    for input in inputs {
+        let hit = if input.is_dir() {
+            std::fs::read_dir(input)
+                .map(|entries| entries.flatten().any(|e| same(&e.path())))
+                .unwrap_or(false)
+        } else {
+            same(input)
+        };
+        if hit {
+            return Err(LogError {
+                path: out.to_path_buf(),
+                message: format!(
+                    "is an input of this run ({}); write the log elsewhere",
+                    input.display()
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// One line strip per candidate from its agent's cell: thin and light, the chosen one thick.

@@ -7,5 +7,5 @@
 pub mod episode_log;
 pub mod replay;
 
-pub use episode_log::{EpisodeLog, LogError, StepCandidates};
+pub use episode_log::{EpisodeLog, LogError, StepCandidates, refuse_inputs};
 pub use replay::replay_to_log;

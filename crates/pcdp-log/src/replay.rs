@@ -34,6 +34,9 @@ pub fn replay_to_log(
     maps: Option<&Path>,
     out: &Path,
 ) -> Result<Replay, DemoError> {
+    let mut inputs = vec![dir];
+    inputs.extend(maps);
+    crate::refuse_inputs(out, &inputs).map_err(|e| DemoError::Config(e.to_string()))?;
     let data = Dataset::load(dir, Detail::Actions, &Filter::default())?;
     let record = data
         .episodes
@@ -54,6 +57,16 @@ pub fn replay_to_log(
                     "episode {index} ran on map file {name}: give --maps DIR"
                 ))
             })?;
+            // A name from the file's header: one plain file name, confined to --maps.
+            let plain = matches!(
+                Path::new(name).components().collect::<Vec<_>>()[..],
+                [std::path::Component::Normal(_)]
+            );
+            if !plain {
+                return Err(DemoError::Config(format!(
+                    "episode {index} names map {name:?}, which is not a file name inside --maps"
+                )));
+            }
             let path = folder.join(name);
             MapFile::read(&path).map_err(|e| DemoError::Map {
                 path: path.clone(),

@@ -99,7 +99,9 @@ impl MapFile {
         if bytes != PNG_SIGNATURE {
             return Err(not_png("no PNG signature".into()));
         }
-        file.take(MAX_FILE_BYTES).read_to_end(&mut bytes).map_err(io)?;
+        file.take(MAX_FILE_BYTES)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
         Self::decode(&bytes, path)
     }
 
@@ -262,14 +264,23 @@ mod tests {
         let err = |p: &Path| MapFile::read(p).unwrap_err().to_string();
         // 100 GB on disk, nothing allocated: refused by its size, at once.
         let huge = dir.join("huge.png");
-        std::fs::File::create(&huge).unwrap().set_len(100 << 30).unwrap();
+        std::fs::File::create(&huge)
+            .unwrap()
+            .set_len(100 << 30)
+            .unwrap();
         let e = err(&huge);
         assert!(e.contains("huge.png") && e.contains("at most"), "{e}");
         // Within the size limit but not a PNG: refused by its first 8 bytes.
         let foreign = dir.join("foreign.png");
-        std::fs::File::create(&foreign).unwrap().set_len(50 << 20).unwrap();
+        std::fs::File::create(&foreign)
+            .unwrap()
+            .set_len(50 << 20)
+            .unwrap();
         let e = err(&foreign);
-        assert!(e.contains("foreign.png") && e.contains("no PNG signature"), "{e}");
+        assert!(
+            e.contains("foreign.png") && e.contains("no PNG signature"),
+            "{e}"
+        );
         let short = dir.join("short.png");
         std::fs::write(&short, b"\x89PN").unwrap();
         assert!(err(&short).contains("shorter than a PNG signature"));

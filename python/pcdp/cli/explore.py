@@ -16,6 +16,7 @@ start nodes, as JSON.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -76,6 +77,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from ..gif import GifRecorder
     from ..runtime import models_dir
 
+    for out in (args.gif, args.log):
+        for given in (args.map, args.checkpoint):
+            if out and given and os.path.exists(out) and os.path.samefile(out, given):
+                raise ValueError(f"{out}: is an input of this run ({given}); write it elsewhere")
     method = args.method
     if args.checkpoint:  # the method's spec with this model file
         spec = next((spec for name, spec, _ in _core.METHOD_PRESETS if name == method), method)
