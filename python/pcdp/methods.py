@@ -135,21 +135,6 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
 #: Classical methods of the paper's table (any name of ``pcdp._core.PLANNER_NAMES`` works).
 CLASSICAL_METHODS = ("nearest", "nbvp", "tare", "ground_truth")
 
-#: The paper's Table 1 rows, then ours.
-DEFAULT_METHODS = (
-    "nearest",
-    "nbvp",
-    "tare",
-    "ground_truth",
-    "dare-independent",
-    "dare-rerank",
-    "dare8k-rerank",
-    "pcdp-independent",
-    "pcdp-rerank",
-    "pcdp-null-rerank",
-    "pcdp-gain",
-    "dare-gain",
-)
 
 
 def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torch.Generator) -> torch.Tensor:

@@ -4,8 +4,8 @@
 use std::time::Instant;
 
 use anyhow::{Result, bail};
-use pcdp_policy::{FrameInput, Network, Policy, Sampler, SeededNoise};
-use pcdp_sim::frames::{Frame, FrameHistory};
+use pcdp_policy::{Network, Policy, Sampler, SeededNoise};
+use pcdp_sim::frames::FrameHistory;
 use pcdp_sim::planners::planner_by_name;
 use pcdp_sim::{Episode, EpisodeConfig};
 use serde::Serialize;
@@ -67,18 +67,7 @@ pub fn bench_decide(
         if ep.finished() {
             break;
         }
-        let now = (0..agents).map(|a| ep.observe(a)).collect();
-        let [prev, now] = history.frames(ep.steps(), now);
-        let frames: Vec<[FrameInput; 2]> = prev
-            .iter()
-            .zip(now)
-            .map(|(p, n)| {
-                [
-                    FrameInput::from_frame(&Frame::from(p)),
-                    FrameInput::from_frame(&Frame::from(n)),
-                ]
-            })
-            .collect();
+        let frames = pcdp_policy::learned::live_frames(&ep, &mut history);
         let t = Instant::now();
         pool.install(|| policy.sample_actions(&frames, &ids, None, &mut noise))?;
         times.push(t.elapsed().as_secs_f64() * 1e3);

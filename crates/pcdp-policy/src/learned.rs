@@ -199,18 +199,7 @@ impl LearnedDriver {
         ep: &mut Episode,
     ) -> Result<(Vec<Vec<Vec<Offset>>>, Vec<usize>), PolicyError> {
         let t = Instant::now();
-        let now = (0..ep.agents.len()).map(|a| ep.observe(a)).collect();
-        let [prev, now] = self.history.frames(ep.steps(), now);
-        let frames: Vec<[FrameInput; 2]> = prev
-            .iter()
-            .zip(now)
-            .map(|(p, n)| {
-                [
-                    FrameInput::from_frame(&Frame::from(p)),
-                    FrameInput::from_frame(&Frame::from(n)),
-                ]
-            })
-            .collect();
+        let frames = live_frames(ep, &mut self.history);
         let actions = self.policy.sample_actions(
             &frames,
             &self.ids,
@@ -233,6 +222,22 @@ impl LearnedDriver {
             .map_err(|e| PolicyError::Invalid(e.to_string()))?;
         Ok((candidates, chosen))
     }
+}
+
+/// Every agent's frames `[previous, current]` at the episode's current step, the previous one
+/// kept by `history` from the last call (the rule of `pcdp_sim::frames::FrameHistory`).
+pub fn live_frames(ep: &Episode, history: &mut FrameHistory) -> Vec<[FrameInput; 2]> {
+    let now = (0..ep.agents.len()).map(|a| ep.observe(a)).collect();
+    let [prev, now] = history.frames(ep.steps(), now);
+    prev.iter()
+        .zip(now)
+        .map(|(p, n)| {
+            [
+                FrameInput::from_frame(&Frame::from(p)),
+                FrameInput::from_frame(&Frame::from(n)),
+            ]
+        })
+        .collect()
 }
 
 /// Runs `ep` to its end with `method`, sampling with `sampler` from the noise stream of

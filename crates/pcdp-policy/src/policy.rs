@@ -260,7 +260,7 @@ impl Policy {
             .iter()
             .map(|&(c0, c1)| match &null_cache {
                 None => cache.rows(c0, c1, m),
-                Some(nc) => stack(&cache.rows(c0, c1, m), &nc.rows(c0, c1, m)),
+                Some(nc) => cache.rows(c0, c1, m).stacked(&nc.rows(c0, c1, m)),
             })
             .collect();
         let w = guidance.unwrap_or(1.0);
@@ -381,11 +381,6 @@ impl Policy {
         }
         net.denoiser.static_memory(cond)
     }
-}
-
-/// The caches of two candidate sets, the first's rows then the second's.
-fn stack(a: &MemoryCache, b: &MemoryCache) -> MemoryCache {
-    a.stacked(b)
 }
 
 /// An error if frame `f` of agent `agent` is malformed (no nodes, a current node or neighbour
