@@ -136,7 +136,6 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
 CLASSICAL_METHODS = ("nearest", "nbvp", "tare", "ground_truth")
 
 
-
 def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torch.Generator) -> torch.Tensor:
     """Candidate offsets ``[A, K, T_p - 1, 2]`` for one decision of every agent (from the current
     action on, see :meth:`pcdp.policy.Policy.sample`)."""
