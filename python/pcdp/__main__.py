@@ -1,6 +1,7 @@
 """``python -m pcdp`` (and the wheel's ``pcdp`` console script): the Rust ``pcdp`` command line
 (``maps``, ``run``, ``demos``, ``eval``, ``bench``), run inside the extension, so a ``pip
-install`` of the wheel has the whole tool without a Rust toolchain."""
+install`` of the wheel has the whole tool without a Rust toolchain. Model names refer to the
+models :func:`pcdp.runtime.models_dir` finds (the wheel's own unless ``$PCDP_MODELS`` is set)."""
 
 from __future__ import annotations
 
@@ -10,8 +11,12 @@ from collections.abc import Sequence
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs ``pcdp`` with ``argv`` (default: the process arguments); returns its exit status."""
-    from . import _core
+    import os
 
+    from . import _core
+    from .runtime import models_dir
+
+    os.environ.setdefault("PCDP_MODELS", str(models_dir()))
     sys.stdout.flush()
     return _core.cli(list(sys.argv[1:] if argv is None else argv))
 

@@ -23,13 +23,23 @@ import numpy as np
 MODELS_INDEX = "index.json"
 
 
-def models_dir() -> Path:
-    """The folder of the shipped models: ``$PCDP_MODELS`` if set, else the repository's
-    ``models/`` (an editable install), else ``./models``."""
+def model_dirs() -> list[Path]:
+    """Where models are looked for, in order: ``$PCDP_MODELS`` if set, the package's own
+    (the wheel carries the shipped models), the repository's ``models/`` (an editable install),
+    ``./models``."""
+    here = Path(__file__).resolve().parent
+    places = [here / "models", here.parents[1] / "models", Path.cwd() / "models"]
     if folder := os.environ.get("PCDP_MODELS"):
-        return Path(folder)
-    repo = Path(__file__).resolve().parents[2] / "models"
-    return repo if (repo / MODELS_INDEX).is_file() else Path.cwd() / "models"
+        places.insert(0, Path(folder))
+    return places
+
+
+def models_dir() -> Path:
+    """The first folder of :func:`model_dirs` with a models index (else ``./models``)."""
+    for place in model_dirs():
+        if (place / MODELS_INDEX).is_file():
+            return place
+    return Path.cwd() / "models"
 
 
 def model_file(model: str | os.PathLike) -> Path:
@@ -38,6 +48,9 @@ def model_file(model: str | os.PathLike) -> Path:
     if str(model).endswith(".safetensors"):
         return Path(model)
     index = models_dir() / MODELS_INDEX
+    if not index.is_file():
+        looked = ", ".join(str(p) for p in model_dirs())
+        raise FileNotFoundError(f"no models index ({MODELS_INDEX}) in any of: {looked}")
     entries = json.loads(index.read_text())
     for entry in entries:
         if entry["name"] == model:

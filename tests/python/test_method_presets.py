@@ -45,3 +45,16 @@ def test_every_preset_runs_with_the_shipped_models():
         ep = core.Episode(core.Map.generate(40.0, 0), agents=2, seed=0)
         candidates, chosen = core.Driver(name, 2, "ddim:2", 0, str(models)).step(ep)
         assert candidates.shape[:2][0] == 2 and len(chosen) == 2 and ep.steps == 1, name
+
+
+def test_models_are_found_in_the_package_and_a_missing_index_names_every_place(tmp_path, monkeypatch):
+    from pcdp import runtime
+
+    assert (runtime.models_dir() / "index.json").is_file()
+    assert runtime.model_file("pcdp").name == "pcdp-cpu.safetensors"
+    monkeypatch.setenv("PCDP_MODELS", str(tmp_path))
+    assert runtime.model_dirs()[0] == tmp_path
+    monkeypatch.setattr(runtime, "model_dirs", lambda: [tmp_path / "a", tmp_path / "b"])
+    monkeypatch.setattr(runtime.Path, "cwd", lambda: tmp_path)
+    with pytest.raises(FileNotFoundError, match="a, .*b"):
+        runtime.model_file("pcdp")
