@@ -265,3 +265,13 @@ def test_outputs_naming_an_input_are_refused_and_the_input_kept(tmp_path, capsys
         assert main(argv) == 2
         assert "is an input of this run" in capsys.readouterr().err
         assert m.read_bytes() == before
+
+
+def test_a_bad_compare_planner_is_refused_before_the_episode(tmp_path, capsys):
+    from pcdp.cli.explore import main
+
+    argv = ["--generate", "1", "--size-m", "40", "--agents", "1", "--max-steps", "2", "--compare", "bogus"]
+    argv += ["--gif", str(tmp_path / "run.gif")]
+    assert main(argv) == 2
+    assert "--compare 'bogus'" in capsys.readouterr().err
+    assert not (tmp_path / "run.gif").exists()  # nothing ran

@@ -86,16 +86,23 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         spec = next((spec for name, spec, _ in _core.METHOD_PRESETS if name == method), method)
         method = "/".join([args.checkpoint, *spec.split("/")[1:]])
     driver = _core.Driver(method, args.agents, args.sampler, args.seed, str(models_dir()))
+    if args.compare and args.compare not in _core.PLANNER_NAMES:
+        raise ValueError(
+            f"--compare {args.compare!r}: not a planner; known: {', '.join(_core.PLANNER_NAMES)}"
+        )
     m = _core.Map.load(args.map) if args.map else _core.Map.generate(args.size_m, args.generate)
-    episode = _core.Episode(
-        m,
-        agents=args.agents,
-        seed=args.seed,
-        max_steps=args.max_steps,
-        physics=args.physics,
-        recovery=args.recovery,
-    )
-    baseline = episode.copy() if args.compare else None
+
+    def new_episode():
+        return _core.Episode(
+            m,
+            agents=args.agents,
+            seed=args.seed,
+            max_steps=args.max_steps,
+            physics=args.physics,
+            recovery=args.recovery,
+        )
+
+    episode = new_episode()
     recorder = GifRecorder() if args.gif else None
     log = _core.EpisodeLog(args.log, args.agents) if args.log else None
     if log is not None:
@@ -113,8 +120,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         candidates, chosen = driver.step(episode)
         on_step(episode, cells, candidates, chosen)
     result: dict[str, Any] = {args.method: episode.metrics(), "wall_s": time.perf_counter() - t}
-    if baseline is not None:
-        result[args.compare] = baseline.run_planner(args.compare)
+    if args.compare:  # the same episode, built now: its wall_s measures this row alone
+        result[args.compare] = new_episode().run_planner(args.compare)
     if recorder is not None:
         result["gif"] = str(recorder.save(args.gif))
     if log is not None:
