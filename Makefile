@@ -4,10 +4,14 @@ PY := $(VENV)/bin/python
 
 .PHONY: run test build venv lint
 
-## Build everything (Rust binary, Python package with torch) and run the main job: one 4-agent
-## PCDP episode with the shipped model on generated 140 m map 0, beside nearest, as pcdp_run.gif.
+## Build everything (Rust binary, Python package) and run the main job: the experiment in
+## miniature (5 generated 140 m maps, 4 agents, classical and learned rows, a short table), then one
+## PCDP episode drawn as pcdp_run.gif.
 run: build venv
-	PCDP_MODELS=$(CURDIR)/models $(VENV)/bin/pcdp-explore --generate 0 --size-m 140 --agents 4 --gif pcdp_run.gif
+	$(VENV)/bin/pcdp-eval --generate 5 --size-m 140 --agents 4 --seed 0 --quiet --brief \
+		--methods nearest,tare,dare-rerank,pcdp-rerank,pcdpteam2-teamtour-tare --out pcdp_run
+	$(VENV)/bin/pcdp-explore --generate 0 --size-m 140 --agents 4 --gif pcdp_run.gif > pcdp_run/explore.json
+	@echo "one pcdp-gain episode on map 0 drawn to pcdp_run.gif; the folder pcdp_run/ holds the table and results"
 
 build:
 	cargo build --release --bin pcdp

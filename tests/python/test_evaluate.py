@@ -217,3 +217,16 @@ def test_the_recovery_moves_a_team_whose_candidates_all_stay():
         rescued.step_candidates(stay)
     assert plain.metrics()["d_max"] == 0.0 and "recovery_steps" not in plain.metrics()
     assert rescued.metrics()["d_max"] > 0.0 and rescued.metrics()["recovery_steps"] > 0
+
+
+def test_brief_prints_a_short_table_and_a_line_that_reads_it(tiny_models_dir, tmp_path, capsys):
+    from pcdp.cli.eval import main
+
+    out = tmp_path / "brief"
+    assert main(_argv(tiny_models_dir, out, ["nearest", "tare", "dare-rerank"]) + ["--brief"]) == 0
+    text = capsys.readouterr().out
+    lines = text.splitlines()
+    assert lines[2].split() == ["method", "success", "D_max", "D_sum", "imbalance", "ms/decision"]
+    assert [line.split()[0] for line in lines[3:6]] == ["nearest", "tare", "dare-rerank"]
+    assert "finishes fastest here" in lines[-1] and "## Diagnostics" not in text
+    assert (out / "table.md").is_file()  # written either way

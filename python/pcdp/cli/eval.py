@@ -16,8 +16,10 @@ as JSON. With ``--ray`` every episode is a Ray task (a Rust episode on a cluster
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from ..pipes import quiet_broken_pipe
 from . import MAX_SEED, add_maps_or_generate, check_seed_range, command_parser, int_range
@@ -124,6 +126,12 @@ def parse_args(argv: Sequence[str] | None = None):
     )
     p.add_argument("--out", required=True, help="output folder (resumable)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument(
+        "--brief",
+        action="store_true",
+        help="print a short table (success, D_max, D_sum, imbalance, decision time) and one line that "
+        "reads it, instead of table.md (which is written either way)",
+    )
     args = p.parse_args(argv)
     if args.generate is not None:
         check_seed_range(p, args.seed, args.generate, "generated maps")
@@ -186,8 +194,38 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ClusterError as e:
             print(f"pcdp-eval: {e} (finished episodes are kept; rerun to resume)", file=sys.stderr)
             return 1
-    print(ev.finish())
+    table = ev.finish()
+    print(brief(json.loads((Path(args.out) / "summary.json").read_text())) if args.brief else table)
     return 0
+
+
+def brief(summary: dict) -> str:
+    """A short table of an evaluation's ``summary.json`` and one line that reads it: which row
+    has the lowest mean D_max (the makespan, the paper's primary metric), and the learned rows
+    against the classical ones."""
+    rows = summary["methods"]
+    lines = [
+        f"{summary['maps']} maps, {summary['config']['agents']} agents (mean over maps; D_max is the "
+        "makespan in metres, lower is better)",
+        "",
+        f"{'method':<26} {'success':>8} {'D_max':>8} {'D_sum':>8} {'imbalance':>10} {'ms/decision':>12}",
+    ]
+    for r in rows:
+        d_max, d_sum, imbalance = (r[k]["mean"] for k in ("d_max", "d_sum", "d_imbalance"))
+        lines.append(
+            f"{r['method']:<26} {100 * r['success_rate']:>7.0f}% {d_max:>8.1f} {d_sum:>8.1f} "
+            f"{imbalance:>10.1f} {r['plan_ms_per_step']['mean']:>12.1f}"
+        )
+    ranked = sorted((r for r in rows if r["d_max"]["n"]), key=lambda r: r["d_max"]["mean"])
+    if ranked:
+        best, worst = ranked[0], ranked[-1]
+        lines += [
+            "",
+            f"{best['method']} finishes fastest here ({best['d_max']['mean']:.1f} m), {worst['method']} "
+            f"slowest ({worst['d_max']['mean']:.1f} m); a few maps say little, the paper's table has 100 "
+            "(pcdp-eval --generate 100).",
+        ]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
