@@ -64,7 +64,11 @@ pub fn run(args: RunArgs) -> Result<()> {
         recovery: learned.recovery,
         ..EpisodeConfig::default()
     };
-    let mut ep = Episode::new(source.load()?, &config)?;
+    let map = source.load()?;
+    if let Some(problem) = pcdp_sim::planners::map_problem(&planner, &map) {
+        anyhow::bail!("{}: {problem}", source.describe());
+    }
+    let mut ep = Episode::new(map, &config)?;
     if let (Some(out), Some(map)) = (&log, source.file()) {
         pcdp_log::refuse_inputs(out, &[map])?;
     }

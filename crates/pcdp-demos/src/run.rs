@@ -369,6 +369,12 @@ pub fn run_episode(
 ) -> Result<EncodedEpisode, DemoError> {
     let (map, map_ref) = config.maps.load(spec.map)?;
     let name = class_name(spec.planner);
+    if let Some(problem) = pcdp_sim::planners::map_problem(name, &map) {
+        return Err(DemoError::Map {
+            path: format!("{map_ref:?}").into(),
+            problem,
+        });
+    }
     let mut planner = planner_by_name(name, spec.seed)
         .ok_or_else(|| DemoError::Config(format!("planner class {name} is not available")))?;
     let mut ep = Episode::new(map, &episode_config(config, spec.seed)).map_err(|error| {

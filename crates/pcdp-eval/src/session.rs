@@ -161,6 +161,13 @@ impl EvalSession {
         if !PLANNER_NAMES.contains(&method.as_str()) {
             return Err(EvalError::ExternalMethod(method.clone()));
         }
+        if let Some(reason) = pcdp_sim::planners::map_problem(method, &map) {
+            return Err(EvalError::BadRecord {
+                method: method.clone(),
+                map_index: m,
+                reason,
+            });
+        }
         let metrics = self.episode(map, m)?.run(planner.as_mut());
         self.record(m, method, metrics)
     }

@@ -198,6 +198,11 @@ impl LearnedDriver {
         &mut self,
         ep: &mut Episode,
     ) -> Result<(Vec<Vec<Vec<Offset>>>, Vec<usize>), PolicyError> {
+        if let Some(problem) = (self.method.spec.extra.as_deref())
+            .and_then(|p| pcdp_sim::planners::map_problem(p, &ep.world.map))
+        {
+            return Err(PolicyError::Invalid(problem));
+        }
         let t = Instant::now();
         let frames = live_frames(ep, &mut self.history);
         let actions = self.policy.sample_actions(

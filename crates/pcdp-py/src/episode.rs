@@ -121,6 +121,7 @@ impl PyEpisode {
     /// Executes one step with the classical planner `name` (kept across calls).
     fn step_planner(&mut self, py: Python<'_>, name: &str) -> PyResult<()> {
         self.ensure_running()?;
+        check_map(&self.ep, name)?;
         let planner = kept_planner(&mut self.planners, name, self.seed)?;
         let ep = &mut self.ep;
         py.detach(|| ep.step(planner.as_mut()));
@@ -129,6 +130,7 @@ impl PyEpisode {
 
     /// Runs the episode to its end with the classical planner `name`; returns the metrics.
     fn run_planner<'py>(&mut self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+        check_map(&self.ep, name)?;
         let planner = kept_planner(&mut self.planners, name, self.seed)?;
         let ep = &mut self.ep;
         py.detach(|| {
@@ -154,6 +156,7 @@ impl PyEpisode {
         solo: bool,
         seed: Option<u64>,
     ) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        check_map(&self.ep, name)?;
         let ep = &mut self.ep;
         let seed = seed.unwrap_or(self.seed);
         let wanted = if solo {
@@ -380,6 +383,14 @@ fn new_planner(name: &str, seed: u64) -> PyResult<Box<dyn Planner>> {
             pcdp_sim::planners::PLANNER_NAMES.join(", ")
         ))
     })
+}
+
+/// An error if planner `name` refuses the episode's map (`pcdp_sim::planners::map_problem`).
+fn check_map(ep: &Episode, name: &str) -> PyResult<()> {
+    match pcdp_sim::planners::map_problem(name, &ep.world.map) {
+        Some(problem) => Err(EpisodeError::new_err(problem)),
+        None => Ok(()),
+    }
 }
 
 /// The kept planner `name` of `seed` (made on first use).

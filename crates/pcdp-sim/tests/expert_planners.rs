@@ -270,3 +270,27 @@ fn tare_and_ground_truth_complete_140_m_maps_with_four_agents() {
         );
     }
 }
+
+#[test]
+fn the_privileged_planner_refuses_a_map_whose_table_would_not_fit_and_takes_the_papers() {
+    use pcdp_map::{Cell, CellXY, OccupancyGrid};
+    use pcdp_sim::planners::{GROUND_TRUTH_MAX_LATTICE, map_problem};
+    let side = 1000; // 400 m: about 10,000 lattice points
+    let mut g = OccupancyGrid::filled(side, side, Cell::Occupied);
+    for y in 1..side - 1 {
+        for x in 1..side - 1 {
+            g.set(CellXY::new(x as i32, y as i32), Cell::Free);
+        }
+    }
+    let block: Vec<u32> = (10..14)
+        .flat_map(|y| (10..14).map(move |x| (y * side + x) as u32))
+        .collect();
+    let big = MapFile::new(g, block).unwrap();
+    let problem = map_problem("ground_truth", &big).expect("refused");
+    assert!(
+        problem.contains(&GROUND_TRUTH_MAX_LATTICE.to_string()),
+        "{problem}"
+    );
+    assert_eq!(map_problem("nearest", &big), None);
+    assert_eq!(map_problem("ground_truth", &map(140.0, 0)), None);
+}

@@ -64,6 +64,27 @@ pub const PLANNER_NAMES: &[&str] = &{
     names
 };
 
+/// Lattice points of a map above which the privileged planner refuses it: its set-up holds
+/// all-pairs shortest paths over the map's lattice (12 bytes per pair), which this keeps under
+/// 1 GiB (9,000 points: a 380 m x 380 m map; the paper's 140 m maps have 1,225).
+pub const GROUND_TRUTH_MAX_LATTICE: usize = 9_000;
+
+/// Why planner `name` cannot run on `map` at a bounded cost, if it cannot (today only the
+/// privileged planner, whose set-up grows with the square of the map's lattice).
+pub fn map_problem(name: &str, map: &pcdp_map::MapFile) -> Option<String> {
+    if name != "ground_truth" {
+        return None;
+    }
+    let (w, h) = (map.truth.width(), map.truth.height());
+    let points = pcdp_graph::Lattice::new(w, h, map.start).len();
+    (points > GROUND_TRUTH_MAX_LATTICE).then(|| {
+        format!(
+            "a {w} x {h} cell map has {points} lattice points; the ground_truth planner's \
+             all-pairs table is limited to {GROUND_TRUTH_MAX_LATTICE} (1 GiB)"
+        )
+    })
+}
+
 /// The planner called `name`, seeded; `None` for an unknown name.
 pub fn planner_by_name(name: &str, seed: u64) -> Option<Box<dyn Planner>> {
     match name {
