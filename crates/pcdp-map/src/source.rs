@@ -20,17 +20,33 @@ pub enum MapSource {
 }
 
 /// The map files of `dir`: plain files whose extension is `png` in any case (`a.png`,
-/// `B.PNG`), sorted by file name as strings.
+/// `B.PNG`), sorted by file name as strings. An entry named like a map that is no readable
+/// plain file (a folder, a dangling link) or whose name is not UTF-8 is an error naming it:
+/// skipped silently, it would change which maps `--first`/`--count` select, and two names not
+/// in UTF-8 could read alike in the results.
 pub fn png_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let bad = |path: &Path, why: &str| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("{}: {why}; rename or remove it", path.display()),
+        )
+    };
     let mut paths = Vec::new();
     for entry in std::fs::read_dir(dir)? {
         let path = entry?.path();
         let is_png = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("png"));
-        if is_png && path.is_file() {
-            paths.push(path);
+        if !is_png {
+            continue;
         }
+        if path.file_name().and_then(|n| n.to_str()).is_none() {
+            return Err(bad(&path, "a map file name that is not UTF-8"));
+        }
+        if !path.is_file() {
+            return Err(bad(&path, "named like a map but not a readable plain file"));
+        }
+        paths.push(path);
     }
     paths.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
     Ok(paths)
@@ -88,10 +104,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn png_files_ignore_case_and_skip_folders_and_other_files() {
+    fn png_files_ignore_case_and_other_files_and_refuse_entries_named_like_maps() {
         let dir = std::env::temp_dir().join(format!("pcdp-map-source-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(dir.join("sub.png")).unwrap();
+        std::fs::create_dir_all(&dir).unwrap();
         for name in ["10.png", "2.PNG", "1.png", "notes.txt", "x.pngx"] {
             std::fs::write(dir.join(name), b"").unwrap();
         }
@@ -101,6 +117,33 @@ mod tests {
             .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
             .collect();
         assert_eq!(names, ["1.png", "10.png", "2.PNG"]);
+        std::fs::create_dir_all(dir.join("sub.png")).unwrap();
+        let e = png_files(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("sub.png") && e.contains("not a readable plain file"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(dir.join("sub.png")).unwrap();
+        #[cfg(unix)]
+        {
+            use std::os::unix::ffi::OsStrExt;
+            std::os::unix::fs::symlink(dir.join("gone"), dir.join("dangling.png")).unwrap();
+            assert!(
+                png_files(&dir)
+                    .unwrap_err()
+                    .to_string()
+                    .contains("dangling.png")
+            );
+            std::fs::remove_file(dir.join("dangling.png")).unwrap();
+            let raw = std::ffi::OsStr::from_bytes(b"\xff\xfe.png");
+            std::fs::write(dir.join(raw), b"").unwrap();
+            assert!(
+                png_files(&dir)
+                    .unwrap_err()
+                    .to_string()
+                    .contains("not UTF-8")
+            );
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
