@@ -13,7 +13,7 @@ mod map_arg;
 mod maps;
 mod method_args;
 pub mod output;
-mod progress;
+pub mod progress;
 mod run;
 mod safety;
 mod two_robots;

@@ -257,13 +257,15 @@ impl PyEvaluation {
 
     /// Runs the pending episodes (of maps below `until_map`, if given) in Rust, classical and
     /// learned, in parallel on `threads` threads (default: one per core), recording each as it
-    /// finishes; returns how many ran.
-    #[pyo3(signature = (threads = None, until_map = None))]
+    /// finishes; returns how many ran. With `progress`, a progress bar on stderr (the `pcdp
+    /// eval` one; in builds with the `cli` feature, as the wheel is).
+    #[pyo3(signature = (threads = None, until_map = None, progress = false))]
     fn run_pending(
         &mut self,
         py: Python<'_>,
         threads: Option<usize>,
         until_map: Option<usize>,
+        progress: bool,
     ) -> PyResult<usize> {
         if threads == Some(0) {
             return Err(EvalError::new_err("threads must be at least 1"));
@@ -274,6 +276,12 @@ impl PyEvaluation {
             .ok_or_else(|| EvalError::new_err("the evaluation has been finished"))?;
         let mut config = self.config.clone();
         config.threads = threads;
+        #[cfg(feature = "cli")]
+        if progress {
+            config.progress = pcdp_cli::progress::eval_bar();
+        }
+        #[cfg(not(feature = "cli"))]
+        let _ = progress;
         let pending: Vec<(usize, usize)> = s
             .pending()
             .into_iter()

@@ -175,7 +175,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if args.ray is None:
         try:
-            ran = ev.run_pending(threads=args.threads, until_map=args.until_map)
+            ran = ev.run_pending(threads=args.threads, until_map=args.until_map, progress=not args.quiet)
         except (_core.EvalError, _core.ModelError, OSError) as e:
             print(f"pcdp-eval: {e} (finished episodes are kept; rerun to resume)", file=sys.stderr)
             return 1
