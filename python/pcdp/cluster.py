@@ -109,11 +109,14 @@ def episode_task(task: tuple[int, str, dict[str, Any]], settings: dict[str, Any]
     """Task body: method ``task[1]`` (a planner, a learned preset or a spec) on the episode
     ``task[2]`` (``Evaluation.spec``) as a Rust episode (``pcdp._core.run_episode``); returns (map
     index, method, metrics JSON) for ``Evaluation.record``. ``settings``: the sampler, sampling seed
-    and models folder of the run."""
+    and models folder of the run, and each learned method's model hash, which the node's model
+    must have."""
     from . import _core
 
     map_index, method, spec = task
-    metrics = _core.run_episode(spec, method, **settings)
+    digest = settings.get("model_sha256", {}).get(method)
+    run = {k: v for k, v in settings.items() if k != "model_sha256"}
+    metrics = _core.run_episode(spec, method, **run, model_sha256=digest)
     return map_index, method, metrics
 
 

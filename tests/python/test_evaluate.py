@@ -230,3 +230,16 @@ def test_brief_prints_a_short_table_and_a_line_that_reads_it(tiny_models_dir, tm
     assert [line.split()[0] for line in lines[3:6]] == ["nearest", "tare", "dare-rerank"]
     assert "finishes fastest here" in lines[-1] and "## Diagnostics" not in text
     assert (out / "table.md").is_file()  # written either way
+
+
+def test_a_task_elsewhere_refuses_a_model_of_another_hash(tiny_models_dir, tmp_path):
+    ev = core.Evaluation(
+        str(tmp_path / "h"), ["nearest", "pcdp-rerank"], generate=1, size_m=45.0, agents=2,
+        max_steps=3, models=str(tiny_models_dir),
+    )  # fmt: skip
+    spec, digest = ev.learned["pcdp-rerank"]
+    assert spec == "pcdp/per-planner:1/joint/paper" and len(digest) == 64
+    ok = core.run_episode(ev.spec(0), "pcdp-rerank", models=str(tiny_models_dir), model_sha256=digest)
+    assert json.loads(ok)["steps"] == 3
+    with pytest.raises(core.ModelError, match="the run's model is 0000"):
+        core.run_episode(ev.spec(0), "pcdp-rerank", models=str(tiny_models_dir), model_sha256="0000")

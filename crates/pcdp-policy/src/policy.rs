@@ -76,8 +76,9 @@ impl Network {
         })
     }
 
-    /// Parameters sampling reads per candidate pass, for FLOP estimates: the denoiser's
-    /// matrices times 2 per token.
+    /// Floating-point operations of one denoising pass for one candidate: the denoiser's
+    /// matrix products and attention, 2 per multiply-add (the static memory's keys and values,
+    /// projected once per decision, are not counted).
     pub fn denoiser_flops_per_candidate(&self) -> f64 {
         let c = &self.config;
         let (d, ff, t) = (

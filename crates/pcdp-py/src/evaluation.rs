@@ -33,8 +33,11 @@ fn resolve_learned(
 /// Runs one episode of `method` (a planner, a learned preset or a spec) from the `spec` of
 /// `Evaluation.spec` (in any process: a Ray task) and returns its metrics as JSON; learned
 /// methods sample with `sampler` from the noise of the episode seed plus `sampling_seed`.
+/// With `model_sha256`, a learned method's model must have that hash here (a node whose model
+/// file differs from the driver's is an error, not rows of another model).
 #[pyfunction]
-#[pyo3(signature = (spec, method, sampler = "ddim:10", sampling_seed = 0, models = None))]
+#[pyo3(signature = (spec, method, sampler = "ddim:10", sampling_seed = 0, models = None,
+    model_sha256 = None))]
 pub fn run_episode(
     py: Python<'_>,
     spec: &Bound<'_, PyDict>,
@@ -42,6 +45,7 @@ pub fn run_episode(
     sampler: &str,
     sampling_seed: u64,
     models: Option<PathBuf>,
+    model_sha256: Option<String>,
 ) -> PyResult<String> {
     let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
         spec.get_item(k)?
@@ -83,6 +87,13 @@ pub fn run_episode(
             }
             pcdp_policy::Method::Learned(spec) => {
                 let m = pcdp_policy::ResolvedMethod::resolve(spec, &dir).map_err(model_error)?;
+                if let Some(want) = model_sha256.as_ref().filter(|w| **w != m.model_sha256) {
+                    return Err(crate::errors::ModelError::new_err(format!(
+                        "{}: sha256 {} here, the run's model is {want}",
+                        m.network.path.display(),
+                        m.model_sha256
+                    )));
+                }
                 let seed = config.seed.wrapping_add(sampling_seed);
                 pcdp_policy::run_episode(ep, &m, sampler, seed).map_err(model_error)
             }
@@ -183,6 +194,15 @@ impl PyEvaluation {
             .into_iter()
             .map(|(m, k)| (m, s.plan.methods[k].clone()))
             .collect())
+    }
+
+    /// The learned methods of this run: name -> (spec, model SHA-256), what `eval.json`
+    /// records and a task elsewhere must find (`run_episode(model_sha256=...)`).
+    #[getter]
+    fn learned(&self) -> std::collections::BTreeMap<String, (String, String)> {
+        (self.config.learned.iter())
+            .map(|(name, m)| (name.clone(), (m.spec.to_string(), m.model_sha256.clone())))
+            .collect()
     }
 
     /// Number of maps.

@@ -188,7 +188,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         tasks = [(m, k, ev.spec(m)) for m, k in pending]
         try:
             ray = connect(args.ray)
-            settings = {"sampler": args.sampler, "sampling_seed": args.sampling_seed, "models": models}
+            settings = {
+                "sampler": args.sampler,
+                "sampling_seed": args.sampling_seed,
+                "models": models,
+                "model_sha256": {name: digest for name, (_, digest) in ev.learned.items()},
+            }
             for map_index, method, metrics in run_episodes(ray, tasks, settings, args.retries):
                 ev.record(map_index, method, metrics)
         except ClusterError as e:
