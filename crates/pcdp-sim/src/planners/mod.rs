@@ -66,7 +66,7 @@ pub const PLANNER_NAMES: &[&str] = &{
 
 /// Lattice points of a map above which the privileged planner refuses it: its set-up holds
 /// all-pairs shortest paths over the map's lattice (12 bytes per pair), which this keeps under
-/// 1 GiB (9,000 points: a 380 m x 380 m map; the paper's 140 m maps have 1,225).
+/// 1 GiB (9,000 points: a 380 m x 380 m map; the paper's 140 m maps have about 1,300).
 pub const GROUND_TRUTH_MAX_LATTICE: usize = 9_000;
 
 /// Why planner `name` cannot run on `map` at a bounded cost, if it cannot (today only the
