@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use pcdp_policy::{Method, ResolvedMethod, Sampler};
+use pcdp_policy::{ResolvedMethod, Sampler};
 
 /// How learned methods sample, and where their models are.
 #[derive(Args, Clone, Debug)]
@@ -41,20 +41,11 @@ impl LearnedArgs {
     }
 }
 
-/// Every method of `names` parsed once: the classical planners by name and the learned ones
-/// with their models loaded (each model file read once per method).
+/// Every method of `names` parsed once: the learned ones with their models loaded
+/// ([`pcdp_policy::learned::resolve_methods`]); planners are left to the caller.
 pub fn resolve(names: &[String], args: &LearnedArgs) -> Result<Vec<(String, ResolvedMethod)>> {
-    let dir = args.models_dir();
-    let mut learned = Vec::new();
-    for name in names {
-        match Method::parse(name)? {
-            Method::Classical(_) => {}
-            Method::Learned(spec) => {
-                let method = ResolvedMethod::resolve(spec, &dir)
-                    .with_context(|| format!("method {name}"))?;
-                learned.push((name.clone(), method));
-            }
-        }
-    }
-    Ok(learned)
+    Ok(pcdp_policy::learned::resolve_methods(
+        names,
+        &args.models_dir(),
+    )?)
 }

@@ -76,6 +76,27 @@ pub fn model_file(model: &str, dir: &Path) -> Result<PathBuf, PolicyError> {
     }
 }
 
+/// Loaded networks and their hashes by file.
+type ModelCache = std::collections::HashMap<PathBuf, (Arc<Network>, String)>;
+
+/// The learned methods among `names` (presets, planners or specs), parsed once and with their
+/// models loaded, each model file once however many methods use it; planners are skipped.
+pub fn resolve_methods(
+    names: &[String],
+    dir: &Path,
+) -> Result<Vec<(String, ResolvedMethod)>, PolicyError> {
+    let mut cache = ModelCache::new();
+    let mut out = Vec::new();
+    for name in names {
+        if let crate::Method::Learned(spec) = crate::Method::parse(name)? {
+            let method = ResolvedMethod::resolve_with(spec, dir, &mut cache)
+                .map_err(|e| PolicyError::Invalid(format!("method {name}: {e}")))?;
+            out.push((name.clone(), method));
+        }
+    }
+    Ok(out)
+}
+
 /// A learned method ready to run: its spec, network and the network file's SHA-256.
 #[derive(Clone)]
 pub struct ResolvedMethod {
@@ -101,12 +122,29 @@ impl ResolvedMethod {
     /// Loads the model of `spec` (from `dir`'s index or its path) and checks that the spec
     /// fits it (planner ids need a planner-conditioned model; so does guidance).
     pub fn resolve(spec: LearnedMethod, dir: &Path) -> Result<Self, PolicyError> {
+        Self::resolve_with(spec, dir, &mut ModelCache::new())
+    }
+
+    /// [`Self::resolve`] with the models already loaded in `cache` (each file read once).
+    fn resolve_with(
+        spec: LearnedMethod,
+        dir: &Path,
+        cache: &mut ModelCache,
+    ) -> Result<Self, PolicyError> {
         let path = model_file(&spec.model, dir)?;
-        // One read: the hash is of the very bytes the network is built from, so a file
-        // replaced while a run starts cannot give rows of one model under the hash of another.
-        let bytes = crate::checkpoint::read_file(&path)?;
-        let network =
-            Network::from_checkpoint(crate::checkpoint::Checkpoint::parse(&path, &bytes)?)?;
+        let (network, model_sha256) = match cache.get(&path) {
+            Some(loaded) => loaded.clone(),
+            None => {
+                // One read: the hash is of the very bytes the network is built from, so a file
+                // replaced while a run starts cannot give rows of one model under the hash of
+                // another.
+                let bytes = crate::checkpoint::read_file(&path)?;
+                let ck = crate::checkpoint::Checkpoint::parse(&path, &bytes)?;
+                let loaded = (Arc::new(Network::from_checkpoint(ck)?), sha256_hex(&bytes));
+                cache.insert(path.clone(), loaded.clone());
+                loaded
+            }
+        };
         let c = &network.config;
         if matches!(spec.proposer, Proposer::PerPlanner(_) | Proposer::Null(_))
             && !c.condition_on_planner
@@ -118,8 +156,8 @@ impl ResolvedMethod {
         }
         Ok(Self {
             spec,
-            network: Arc::new(network),
-            model_sha256: sha256_hex(&bytes),
+            network,
+            model_sha256,
         })
     }
 

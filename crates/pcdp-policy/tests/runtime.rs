@@ -169,3 +169,29 @@ fn a_model_without_planner_ids_refuses_per_planner_candidates() {
         "{e}"
     );
 }
+
+#[test]
+fn methods_on_one_model_share_one_load_and_planners_are_skipped() {
+    let names: Vec<String> = ["nearest", "pcdp-rerank", "pcdp-gain", "dare-rerank"]
+        .map(String::from)
+        .into();
+    let resolved = pcdp_policy::learned::resolve_methods(&names, &models()).unwrap();
+    let got: Vec<&str> = resolved.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(got, ["pcdp-rerank", "pcdp-gain", "dare-rerank"]);
+    assert!(std::sync::Arc::ptr_eq(
+        &resolved[0].1.network,
+        &resolved[1].1.network
+    ));
+    assert!(!std::sync::Arc::ptr_eq(
+        &resolved[0].1.network,
+        &resolved[2].1.network
+    ));
+    assert_eq!(resolved[0].1.model_sha256, resolved[1].1.model_sha256);
+    let e = pcdp_policy::learned::resolve_methods(&["dare/null:4/joint/paper".into()], &models())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("method dare/null:4/joint/paper: ") && e.contains("not planner-conditioned"),
+        "{e}"
+    );
+}

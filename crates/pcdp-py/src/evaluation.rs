@@ -11,25 +11,6 @@ use pyo3::types::PyDict;
 use crate::episode::PyEpisode;
 use crate::errors::{EvalError, eval_error, model_error};
 
-/// The learned methods of `methods` (those neither classical nor `external`), parsed and
-/// with their models loaded.
-fn resolve_learned(
-    methods: &[String],
-    external: &[String],
-    dir: &std::path::Path,
-) -> Result<Vec<(String, pcdp_policy::ResolvedMethod)>, pcdp_policy::PolicyError> {
-    let mut out = Vec::new();
-    for name in methods.iter().filter(|m| !external.contains(m)) {
-        if let pcdp_policy::Method::Learned(spec) = pcdp_policy::Method::parse(name)? {
-            out.push((
-                name.clone(),
-                pcdp_policy::ResolvedMethod::resolve(spec, dir)?,
-            ));
-        }
-    }
-    Ok(out)
-}
-
 /// Runs one episode of `method` (a planner, a learned preset or a spec) from the `spec` of
 /// `Evaluation.spec` (in any process: a Ray task) and returns its metrics as JSON; learned
 /// methods sample with `sampler` from the noise of the episode seed plus `sampling_seed`.
@@ -158,7 +139,13 @@ impl PyEvaluation {
         let sampler = sampler.parse().map_err(model_error)?;
         let dir = models.unwrap_or_else(pcdp_policy::learned::models_dir);
         let learned = py
-            .detach(|| resolve_learned(&methods, &external, &dir))
+            .detach(|| {
+                let own: Vec<String> = (methods.iter())
+                    .filter(|m| !external.contains(m))
+                    .cloned()
+                    .collect();
+                pcdp_policy::learned::resolve_methods(&own, &dir)
+            })
             .map_err(model_error)?;
         let maps = match (maps_dir, generate) {
             (Some(dir), None) => MapSource::Folder(dir),
