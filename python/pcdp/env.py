@@ -344,7 +344,7 @@ class _Task:
 
         episode = self.live("render()")
         if self.recorder is None:
-            self.recorder = GifRecorder(scale=1)
+            self.recorder = GifRecorder(scale=1, legend=False)
         self.recorder.add(episode, self.before)
         return np.asarray(self.recorder.frames.pop())
 

@@ -7,7 +7,7 @@ import pytest
 from PIL import Image
 
 from pcdp.checkpoint import save_checkpoint
-from pcdp.gif import GifRecorder
+from pcdp.gif import PANEL_PX, GifRecorder, panel_height
 from pcdp.methods import DIFFUSION_METHODS, DiffusionMethod, run_diffusion_episode
 from pcdp.model import PolicyNetwork
 from pcdp.policy import Policy
@@ -149,7 +149,8 @@ def test_gif_has_one_frame_per_step(tiny_config, tmp_path):
     path = rec.save(tmp_path / "run.gif")
     with Image.open(path) as im:
         assert im.format == "GIF" and im.n_frames == episode.steps
-        assert im.size == (2 * episode.belief().shape[1], 2 * episode.belief().shape[0])
+        h, w = episode.belief().shape
+        assert im.size == (2 * w + PANEL_PX, max(2 * h, panel_height(2)))  # the map and its panel
     assert not list(tmp_path.glob("*.partial"))
 
 
