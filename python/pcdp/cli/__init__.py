@@ -7,32 +7,70 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import textwrap
 from collections.abc import Callable
 from typing import Any
 
 
-class ReadableDefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """``--help`` with each default shown once: ``(default: X)`` is added only where it tells
-    something, not for a required option, a flag (default False), an option without a default
-    (None) or one whose help text already speaks of its default."""
+class ReadableDefaultsFormatter(argparse.RawDescriptionHelpFormatter):
+    """``--help`` with each default shown once and readably: ``(default: X)`` is added only where
+    it tells something, not for a required option, a flag (default False), an option without a
+    default (None or ``""``) or one whose help text already speaks of its default; a list or tuple
+    default reads ``a, b``, not as a Python repr. The description and the
+    examples at the end keep their line breaks."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
-        if action.required or action.default is None or action.default is False or "default" in text:
+        default = action.default
+        if (
+            action.required
+            or default is None
+            or default is False
+            or default == ""
+            or default is argparse.SUPPRESS
+            or not action.option_strings
+            or "default" in text
+        ):
             return text
-        return super()._get_help_string(action)
+        if isinstance(default, (list, tuple)):
+            default = ", ".join(str(v) for v in default)
+        elif isinstance(default, str) and "," in default and " " not in default:
+            default = ", ".join(default.split(","))  # a name list, wrapped between names
+        return f"{text} (default: {str(default).replace('%', '%%')})"
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        """Help text wrapped between words, never inside a hyphenated name (``dare-rerank``)."""
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
 
 
-def command_parser(prog: str, doc: str | None, readable_defaults: bool = False) -> argparse.ArgumentParser:
+def examples(prog: str, doc: str | None) -> list[str]:
+    """The example command lines of a module docstring ``doc``: its indented lines that start with
+    ``prog``, each with the continuation lines after a trailing backslash."""
+    lines, out, going_on = (doc or "").splitlines(), [], False
+    for line in lines:
+        text = line.strip()
+        if line.startswith("    ") and (text.startswith(prog + " ") or going_on):
+            out.append(line[4:].rstrip())
+            going_on = text.endswith("\\")
+        else:
+            going_on = False
+    return out
+
+
+def command_parser(prog: str, doc: str | None, readable_defaults: bool = True) -> argparse.ArgumentParser:
     """The parser of console script ``prog``: the first paragraph of its module docstring ``doc``
-    as the description, every option's default in ``--help`` (with ``readable_defaults``, each
-    default once, see :class:`ReadableDefaultsFormatter`)."""
+    as the description and the docstring's examples (:func:`examples`, at least one) at the end
+    of ``--help``, each default once (:class:`ReadableDefaultsFormatter`; ``readable_defaults``
+    False: argparse's own ``(default: X)`` after every option)."""
+    found = examples(prog, doc)
+    if not found:
+        raise ValueError(f"{prog}: the module docstring has no example command line")
+    formatter = ReadableDefaultsFormatter if readable_defaults else argparse.ArgumentDefaultsHelpFormatter
     return argparse.ArgumentParser(
         prog=prog,
         description=(doc or "").split("\n\n")[0],
-        formatter_class=(
-            ReadableDefaultsFormatter if readable_defaults else argparse.ArgumentDefaultsHelpFormatter
-        ),
+        epilog="examples:\n" + "\n".join("  " + line for line in found),
+        formatter_class=formatter,
     )
 
 

@@ -22,6 +22,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from ..config import PLANNERS
 from ..pipes import quiet_broken_pipe
 from . import (
     AGENTS,
@@ -53,7 +54,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="--maps: only the first N files in numeric order of names",
     )
     p.add_argument("--size-m", type=float, default=100.0, help="side in metres of generated maps")
-    p.add_argument("--planners", default="all", help="all, or comma-separated class names")
+    p.add_argument(
+        "--planners",
+        default="all",
+        help=f"all (the {len(PLANNERS)} demonstrator classes) or comma-separated names of: "
+        + ", ".join(PLANNERS),
+    )
     p.add_argument(
         "--episodes-per-planner",
         type=int_range(1, MAX_EPISODES_PER_PLANNER),

@@ -6,6 +6,9 @@ writes ``CKPT`` and ``CKPT.state`` (:mod:`pcdp.train`). Run again with the same 
 larger ``--steps`` continues the schedule) to resume; ``--fresh`` starts over.
 ``--planners ground_truth`` trains the DARE baseline: ground-truth windows only, no planner
 conditioning. Under ``torchrun`` each process is one rank of a data-parallel run.
+
+    pcdp-train --demos demos/ --preset cpu --planners all --out pcdp.safetensors
+    pcdp-train --demos demos/ --preset cpu --planners ground_truth --out dare.safetensors
 """
 
 from __future__ import annotations
