@@ -12,7 +12,7 @@ from collections.abc import Callable
 from typing import Any
 
 
-class ReadableDefaultsFormatter(argparse.RawDescriptionHelpFormatter):
+class ReadableDefaultsFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
     """``--help`` with each default shown once and readably: ``(default: X)`` is added only where
     it tells something, not for a required option, a flag (default False), an option without a
     default (None or ``""``) or one whose help text already speaks of its default; a list or tuple
