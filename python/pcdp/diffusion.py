@@ -24,7 +24,10 @@ import math
 from collections.abc import Callable
 
 import torch
-from diffusers import DDIMScheduler, DDPMScheduler
+
+# From their modules: mypy reads diffusers' package root as its torch-less placeholders.
+from diffusers.schedulers.scheduling_ddim import DDIMScheduler
+from diffusers.schedulers.scheduling_ddpm import DDPMScheduler
 from torch.nn import functional as F
 
 from .config import PREDICTIONS
@@ -48,6 +51,7 @@ def make_scheduler(
     if prediction not in PREDICTIONS:
         raise ValueError(f"prediction must be one of {list(PREDICTIONS)}, got {prediction!r}")
     common = dict(_COMMON, prediction_type=prediction)
+    scheduler: DDPMScheduler | DDIMScheduler
     if method == "ddpm":
         scheduler = DDPMScheduler(**common, variance_type="fixed_small")
     elif method == "ddim":
@@ -69,10 +73,11 @@ def diffusion_loss(
     b = actions.shape[0]
     noise = torch.randn(actions.shape, generator=generator, device=actions.device)
     timesteps = torch.randint(
-        0, scheduler.config.num_train_timesteps, (b,), generator=generator, device=actions.device
+        0, scheduler.config["num_train_timesteps"], (b,), generator=generator, device=actions.device
     )
-    noisy = scheduler.add_noise(actions, noise, timesteps)
-    target = noise if scheduler.config.prediction_type == "epsilon" else actions
+    # diffusers annotates the timesteps as the legacy torch.IntTensor; an int64 tensor is what it indexes.
+    noisy = scheduler.add_noise(actions, noise, timesteps)  # type: ignore[arg-type]
+    target = noise if scheduler.config["prediction_type"] == "epsilon" else actions
     return F.mse_loss(predict_noise(noisy, timesteps), target)
 
 
@@ -88,13 +93,15 @@ class ReverseProcess:
 
     def __init__(self, scheduler: DDPMScheduler | DDIMScheduler) -> None:
         cfg = scheduler.config
-        if cfg.thresholding or not cfg.clip_sample or cfg.prediction_type not in PREDICTIONS:
+        if cfg["thresholding"] or not cfg["clip_sample"] or cfg["prediction_type"] not in PREDICTIONS:
             raise ValueError("ReverseProcess supports clipped samples with epsilon or sample prediction")
         self.ddim = isinstance(scheduler, DDIMScheduler)
-        if not self.ddim and cfg.variance_type != "fixed_small":
-            raise ValueError(f"ReverseProcess supports DDPM's fixed_small variance, not {cfg.variance_type}")
-        self.epsilon = cfg.prediction_type == "epsilon"
-        self.clip = cfg.clip_sample_range
+        if not self.ddim and cfg["variance_type"] != "fixed_small":
+            raise ValueError(
+                f"ReverseProcess supports DDPM's fixed_small variance, not {cfg['variance_type']}"
+            )
+        self.epsilon = cfg["prediction_type"] == "epsilon"
+        self.clip = cfg["clip_sample_range"]
         self.steps = [self._coefficients(scheduler, t) for t in scheduler.timesteps]
 
     def _coefficients(self, s, t: torch.Tensor) -> tuple:

@@ -73,7 +73,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import numpy as np
@@ -82,6 +82,10 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from .constants import FEATURE_SCALE_M, NUM_OFFSETS, UTILITY_SCALE
+
+if TYPE_CHECKING:
+    from ._core import Episode
+    from .gif import GifRecorder
 
 #: Offsets (di, dj) of the 25 actions, in action order.
 OFFSETS = np.array([(k % 5 - 2, k // 5 - 2) for k in range(NUM_OFFSETS)], dtype=np.int64)
@@ -167,7 +171,8 @@ class _Task:
         if max_nodes is None:  # every lattice point of the first map
             max_nodes = math.ceil(self.width / cells) * math.ceil(self.height / cells)
         self.max_nodes = n = _integer(max_nodes, "max_nodes", 1, 2**31 - 1)
-        self.episode = None
+        self.episode: Episode | None = None
+        self.recorder: GifRecorder | None = None
         self.cell_area = core.CELL_SIZE_M**2
         # dx, dy within the first map's extent; utility at most MAX_VISIBLE_FRONTIERS / 39.
         dx = self.width * core.CELL_SIZE_M / FEATURE_SCALE_M
@@ -186,6 +191,7 @@ class _Task:
             }
         )
         self.state_space = spaces.Box(UNKNOWN, OCCUPIED, (self.height, self.width), np.uint8)
+        self.action_space: spaces.Discrete | spaces.MultiDiscrete
         if candidates is None:
             self.action_space = spaces.Discrete(NUM_OFFSETS)
         else:
@@ -244,7 +250,7 @@ class _Task:
                 "(or the largest map as map_file or size_m)"
             )
 
-    def live(self, what: str):
+    def live(self, what: str) -> Episode:
         """The running episode (a RuntimeError naming ``what`` if there is none)."""
         if self.episode is None:
             raise RuntimeError(f"no episode: call reset() before {what} (a failed reset leaves none)")
@@ -286,15 +292,15 @@ class _Task:
             ep.step_actions(moves)
         else:
             size = self.candidates * TRAJECTORY_STEPS
-            traj = np.empty((self.agents, size), np.int64)
+            flat = np.empty((self.agents, size), np.int64)
             for i, (name, a) in enumerate(zip(names, actions, strict=True)):
                 a = np.asarray(a)
                 if not np.issubdtype(a.dtype, np.integer) or a.size != size:
                     raise TypeError(f"{name}: an action must be {size} integers in 0..={top}, got {a!r}")
                 if a.min() < 0 or a.max() > top:
                     raise ValueError(f"{name}: trajectory actions must lie in 0..{top}")
-                traj[i] = a.reshape(-1)
-            traj = traj.reshape(self.agents, self.candidates, TRAJECTORY_STEPS)
+                flat[i] = a.reshape(-1)
+            traj = flat.reshape(self.agents, self.candidates, TRAJECTORY_STEPS)
             self.before = ep.agent_cells
             ep.step_candidates(OFFSETS[traj], selector=self.selector, score=self.score)
         known = ep.known_free_cells
@@ -331,7 +337,7 @@ class _Task:
         return [int((dj + 2) * 5 + (di + 2)) for di, dj in moves]
 
     def info(self, final: bool) -> dict[str, Any]:
-        ep = self.episode
+        ep = self.live("info()")
         info: dict[str, Any] = {"step": ep.steps, "travel_m": list(ep.travel_m)}
         if final:
             info["metrics"] = {k: v for k, v in ep.metrics().items() if k not in WALL_CLOCK_METRICS}

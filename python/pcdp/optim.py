@@ -34,8 +34,8 @@ class EMA:
         d = self.decay(step)
         for e, p in zip(self.network.parameters(), network.parameters(), strict=True):
             e.lerp_(p.detach(), 1.0 - d)
-        for e, b in zip(self.network.buffers(), network.buffers(), strict=True):
-            e.copy_(b)
+        for eb, b in zip(self.network.buffers(), network.buffers(), strict=True):
+            eb.copy_(b)
 
 
 def cosine_with_warmup(

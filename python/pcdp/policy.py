@@ -24,6 +24,9 @@ Example::
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import torch
 
 from .actions import decode_actions
@@ -105,7 +108,10 @@ class Policy:
         self.frames = FrameCache()
         step = network.denoiser.forward_cached
         guards = torch.compiler.skip_guard_on_inbuilt_nn_modules_unsafe
-        options = {"cpp_wrapper": True, "guard_filter_fn": guards}
+        options: dict[str, str | int | bool | Callable[..., Any]] = {
+            "cpp_wrapper": True,
+            "guard_filter_fn": guards,
+        }
         self.denoise_step = torch.compile(step, dynamic=False, options=options) if compile else step
 
     def encode_nodes(self, obs) -> EncodedNodes:
@@ -115,7 +121,7 @@ class Policy:
         if obs.features.shape[1] != 2:
             return net.encode_nodes(obs)
         frames = [
-            tuple(v[:, t] for v in (obs.features, obs.node_mask, obs.neighbours, obs.current)) for t in (0, 1)
+            (obs.features[:, t], obs.node_mask[:, t], obs.neighbours[:, t], obs.current[:, t]) for t in (0, 1)
         ]
         prev = self.frames.lookup(*frames[0])
         if prev is None:
@@ -161,7 +167,8 @@ class Policy:
             raise ValueError("guidance needs a planner-conditioned model")
         nodes = self.encode_nodes(obs)
         memory = self.candidate_memory(nodes, planner)
-        guided = guidance is not None and guidance != 1.0
+        w = 1.0 if guidance is None else guidance
+        guided = w != 1.0
         if guided:
             null = torch.full_like(planner, self.config.null_planner_id)
             memory = torch.cat([memory, self.candidate_memory(nodes, null)])
@@ -172,7 +179,7 @@ class Policy:
             if not guided:
                 return self.denoise_step(x, t, cache)
             conditioned, unconditioned = self.denoise_step(torch.cat([x, x]), t, cache).chunk(2)
-            return unconditioned + guidance * (conditioned - unconditioned)
+            return unconditioned + w * (conditioned - unconditioned)
 
         x = self.process.sample(eps, shape, generator=generator, device=self.device, noise=noise)
         return x.view(a, k, self.config.pred_horizon, self.config.action_dim)
@@ -183,7 +190,7 @@ class Policy:
         ``planner_pooling``, else once)."""
         a, k = planner.shape
         ids = planner.reshape(-1)
-        if self.network.pool_query is None:
+        if self.network.pool_query is None or self.network.planner is None:  # pooling needs conditioning
             z = self.network.pool(nodes, None).repeat_interleave(k, dim=0)
         else:
             bias = self.network.pool_query(self.network.planner(ids)).view(a, k, -1)

@@ -129,13 +129,13 @@ class TrainState:
             )
             raise ValueError(f"{path}: cannot resume, model config differs ({diffs}); use --fresh")
         keys = sorted({*self.run, *run} - {k for k in LATER_RUN_KEYS if k not in self.run})
-        diffs = {k: (self.run.get(k), run.get(k)) for k in keys if self.run.get(k) != run.get(k)}
-        if diffs:
+        run_diffs = {k: (self.run.get(k), run.get(k)) for k in keys if self.run.get(k) != run.get(k)}
+        if run_diffs:
             text = ", ".join(
                 f"{k}: the demonstration files' names or sizes changed since this state"
                 if k == "files_fingerprint"
                 else f"{k}: {a!r} vs {b!r}"
-                for k, (a, b) in diffs.items()
+                for k, (a, b) in run_diffs.items()
             )
             raise ValueError(f"{path}: cannot resume, the run differs ({text}); use --fresh")
 

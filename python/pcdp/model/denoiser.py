@@ -28,6 +28,8 @@ from torch.nn import functional as F
 
 
 class SinusoidalTimeEmbedding(nn.Module):
+    freqs: torch.Tensor  # a buffer (register_buffer), not saved
+
     def __init__(self, dim: int) -> None:
         super().__init__()
         half = dim // 2
@@ -70,6 +72,8 @@ def _softmax_keys(scores: torch.Tensor) -> torch.Tensor:
 
 class Denoiser(nn.Module):
     """``(noisy actions [B, T, A], timesteps [B], static memory [B, S-1, D]) -> noise [B, T, A]``."""
+
+    causal_mask: torch.Tensor  # a buffer (register_buffer), not saved
 
     def __init__(
         self,

@@ -16,13 +16,15 @@ Example::
 
 from __future__ import annotations
 
+from typing import cast
+
 import torch
 from torch import nn
 
 from ..config import ModelConfig
 from .conditioning import PlannerEmbedding
 from .denoiser import Denoiser
-from .encoder import EncodedNodes, GraphEncoder
+from .encoder import EncodedNodes, EncoderLayer, GraphEncoder
 
 
 class PolicyNetwork(nn.Module):
@@ -71,7 +73,9 @@ class PolicyNetwork(nn.Module):
         faster training steps on CPU, ~20 s of compilation once, needs a C++ compiler). Weights and
         results are unchanged; call it on the network being trained, after any ``deepcopy``."""
         for layer in self.encoder.layers:
-            layer.attn.forward = torch.compile(layer.attn.forward, dynamic=True)
+            attn = cast(EncoderLayer, layer).attn
+            # The instance's forward replaced on purpose (the module and its weights stay as they are).
+            attn.forward = torch.compile(attn.forward, dynamic=True)  # type: ignore[method-assign]
 
     def encode_nodes(self, obs) -> EncodedNodes:
         """Observation frames (a :class:`pcdp.data.Batch`) -> node states, before pooling."""
@@ -80,7 +84,7 @@ class PolicyNetwork(nn.Module):
     def pool(self, nodes: EncodedNodes, planner: torch.Tensor | None) -> torch.Tensor:
         """Node states and planner ids -> latents Z [B, T_o, model_dim] (ids matter with
         ``planner_pooling`` only; None is the null id)."""
-        if self.pool_query is None:
+        if self.pool_query is None or self.planner is None:  # planner_pooling needs conditioning
             return self.encoder.pool(nodes)
         return self.encoder.pool(nodes, self.pool_query(self.planner(self._ids(planner, len(nodes.current)))))
 
@@ -107,6 +111,7 @@ class PolicyNetwork(nn.Module):
 
     def _ids(self, planner: torch.Tensor | None, rows: int) -> torch.Tensor:
         if planner is None:
+            assert self.planner is not None, "ids are asked for only with planner conditioning"
             device = self.denoiser.pos_emb.device
             return torch.full((rows,), self.planner.null_id, dtype=torch.long, device=device)
         return planner
