@@ -219,17 +219,24 @@ def test_the_recovery_moves_a_team_whose_candidates_all_stay():
     assert rescued.metrics()["d_max"] > 0.0 and rescued.metrics()["recovery_steps"] > 0
 
 
-def test_brief_prints_a_short_table_and_a_line_that_reads_it(tiny_models_dir, tmp_path, capsys):
+def test_it_prints_a_short_table_and_a_line_that_reads_it_or_with_json_the_summary(
+    tiny_models_dir, tmp_path, capsys
+):
     from pcdp.cli.eval import main
 
     out = tmp_path / "brief"
-    assert main(_argv(tiny_models_dir, out, ["nearest", "tare", "dare-rerank"]) + ["--brief"]) == 0
+    assert main(_argv(tiny_models_dir, out, ["nearest", "tare", "dare-rerank"])) == 0
     text = capsys.readouterr().out
     lines = text.splitlines()
     assert lines[2].split() == ["method", "success", "D_max", "D_sum", "imbalance", "ms/decision"]
     assert [line.split()[0] for line in lines[3:6]] == ["nearest", "tare", "dare-rerank"]
-    assert "finishes fastest here" in lines[-1] and "## Diagnostics" not in text
-    assert (out / "table.md").is_file()  # written either way
+    assert "finishes fastest here" in lines[-2] and "## Diagnostics" not in text
+    assert str(out / "table.md") in lines[-1] and (out / "table.md").is_file()  # written either way
+    # --json: the machine output, summary.json as written (the finished run prints at once).
+    assert main(_argv(tiny_models_dir, out, ["nearest", "tare", "dare-rerank"]) + ["--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == json.loads((out / "summary.json").read_text())
+    assert [r["method"] for r in printed["methods"]] == ["nearest", "tare", "dare-rerank"]
 
 
 def test_a_task_elsewhere_refuses_a_model_of_another_hash(tiny_models_dir, tmp_path):

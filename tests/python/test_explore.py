@@ -161,11 +161,17 @@ def test_explore_cli_writes_metrics_beside_nearest_and_a_gif(tiny_config, tmp_pa
     save_checkpoint(ckpt, PolicyNetwork(tiny_config))
     gif = tmp_path / "run.gif"
     argv = ["--checkpoint", str(ckpt), "--generate", "1", "--size-m", "45", "--agents", "2"]
-    assert main(argv + ["--max-steps", "3", "--sampler", "ddim:2", "--gif", str(gif)]) == 0
+    assert main(argv + ["--max-steps", "3", "--sampler", "ddim:2", "--gif", str(gif), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) >= {"pcdp-gain", "nearest", "gif"} and out["pcdp-gain"]["steps"] == 3
     with Image.open(gif) as im:
         assert im.n_frames == 3
+    # Without --json: a short table of both rows and one line that compares them.
+    assert main(argv + ["--max-steps", "3", "--sampler", "ddim:2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1].split() == ["method", "success", "steps", "D_max", "D_sum", "explored"]
+    assert [line.split()[:3] for line in lines[2:4]] == [["pcdp-gain", "no", "3"], ["nearest", "no", "3"]]
+    assert "pcdp-gain's makespan (D_max) is" in lines[4] and "nearest's" in lines[4] and len(lines) == 5
 
 
 def test_explore_recovery_is_off_unless_asked_and_counts_its_moves(tiny_config, tmp_path, capsys):
@@ -174,7 +180,7 @@ def test_explore_recovery_is_off_unless_asked_and_counts_its_moves(tiny_config, 
     ckpt = tmp_path / "m.safetensors"
     save_checkpoint(ckpt, PolicyNetwork(tiny_config))
     argv = ["--checkpoint", str(ckpt), "--generate", "1", "--size-m", "45", "--agents", "2"]
-    argv += ["--max-steps", "6", "--sampler", "ddim:2", "--compare", ""]
+    argv += ["--max-steps", "6", "--sampler", "ddim:2", "--compare", "", "--json"]
     assert main(argv) == 0
     assert "recovery_steps" not in json.loads(capsys.readouterr().out)["pcdp-gain"]
     assert main(argv + ["--recovery", "1"]) == 0

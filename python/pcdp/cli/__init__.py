@@ -128,13 +128,18 @@ def add_maps_or_generate(p: argparse.ArgumentParser, maps_help: str, generate_he
     src.add_argument("--generate", type=int_range(1, MAX_MAPS), metavar="N", help=generate_help)
 
 
-def print_json_result(prog: str, run: Callable[[argparse.Namespace], Any], args: argparse.Namespace) -> int:
-    """``run(args)`` printed as JSON (exit status 0), or a bad input or file as one line
-    ``prog: message`` on stderr (exit status 2)."""
+def print_json_result(
+    prog: str,
+    run: Callable[[argparse.Namespace], Any],
+    args: argparse.Namespace,
+    show: Callable[[Any], str] | None = None,
+) -> int:
+    """``run(args)`` printed as JSON, or as ``show(result)`` where given (exit status 0), or a bad
+    input or file as one line ``prog: message`` on stderr (exit status 2)."""
     try:
         result = run(args)
     except (OSError, ValueError) as e:
         print(f"{prog}: {e}", file=sys.stderr)
         return 2
-    print(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2) if show is None else show(result))
     return 0

@@ -7,7 +7,9 @@ methods (presets such as ``pcdp-rerank`` and ``dare-rerank``, or specs
 core, no torch involved. Each finished episode is appended to ``results.csv`` (an interrupted run
 resumes where it stopped); ``table.md`` has the paper's columns, per-agent travel, stand-still and
 return rates, decision time, episode-level wins and best/worst counts; ``summary.json`` the same
-as JSON. With ``--ray`` every episode is a Ray task (a Rust episode on a cluster node).
+as JSON. It prints a short table (success, D_max, D_sum, imbalance, decision time) and one line
+that reads it; ``--json`` prints ``summary.json`` instead. With ``--ray`` every episode is a Ray
+task (a Rust episode on a cluster node).
 
     pcdp-eval --generate 100 --size-m 140 --agents 4 --seed 0 --out runs/table1
     pcdp-eval --maps ../shared/maps/dare-train --first 3900 --count 100 --out runs/val
@@ -127,10 +129,9 @@ def parse_args(argv: Sequence[str] | None = None):
     p.add_argument("--out", required=True, help="output folder (resumable)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument(
-        "--brief",
+        "--json",
         action="store_true",
-        help="print a short table (success, D_max, D_sum, imbalance, decision time) and one line that "
-        "reads it, instead of table.md (which is written either way)",
+        help="print summary.json (every statistic, for programs) in place of the short table",
     )
     args = p.parse_args(argv)
     if args.generate is not None:
@@ -199,15 +200,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ClusterError as e:
             print(f"pcdp-eval: {e} (finished episodes are kept; rerun to resume)", file=sys.stderr)
             return 1
-    table = ev.finish()
-    print(brief(json.loads((Path(args.out) / "summary.json").read_text())) if args.brief else table)
+    ev.finish()
+    summary = (Path(args.out) / "summary.json").read_text()
+    print(summary.rstrip("\n") if args.json else brief(json.loads(summary), args.out))
     return 0
 
 
-def brief(summary: dict) -> str:
-    """A short table of an evaluation's ``summary.json`` and one line that reads it: which row
-    has the lowest mean D_max (the makespan, the paper's primary metric), and the learned rows
-    against the classical ones."""
+def brief(summary: dict, out: str | None = None) -> str:
+    """A short table of an evaluation's ``summary.json`` and one line that reads it (which row
+    has the lowest mean D_max, the makespan, the paper's primary metric, and which the highest),
+    then where output folder ``out`` keeps the rest."""
     rows = summary["methods"]
     lines = [
         f"{summary['maps']} maps, {summary['config']['agents']} agents (mean over maps; D_max is the "
@@ -230,6 +232,8 @@ def brief(summary: dict) -> str:
             f"slowest ({worst['d_max']['mean']:.1f} m); a few maps say little, the paper's table has 100 "
             "(pcdp-eval --generate 100).",
         ]
+    if out is not None:
+        lines.append(f"Every column: {Path(out) / 'table.md'}; per episode: results.csv; as JSON: --json.")
     return "\n".join(lines)
 
 

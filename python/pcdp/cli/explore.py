@@ -8,9 +8,10 @@ in Rust (``pcdp._core.Driver``, no torch), with the models index of ``models/`` 
 ``--checkpoint`` names a model file.
 
     pcdp-explore --generate 0 --agents 4 --gif pcdp_run.gif
+    pcdp-explore --method pcdp-rerank --generate 3 --compare tare --log run.mcap --json
 
-prints the metrics of the episode and of ``--compare`` (default ``nearest``) on the same map and
-start nodes, as JSON.
+prints a short table of the episode and of ``--compare`` (default ``nearest``) on the same map and
+start nodes, and one line that compares them; ``--json`` prints every metric of both as JSON.
 """
 
 from __future__ import annotations
@@ -60,6 +61,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="write the run as an MCAP log Foxglove opens (docs/foxglove_layout.json), candidates included",
     )
     p.add_argument("--physics", action="store_true", help="drive every hop with mecanum robots under rapier")
+    p.add_argument("--json", action="store_true", help="print every metric as JSON in place of the table")
     p.add_argument(
         "--recovery",
         type=STEPS,
@@ -130,11 +132,37 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def table(result: dict[str, Any], args: argparse.Namespace) -> str:
+    """The human output of ``pcdp-explore``: what ran, one row per method (success, decisions,
+    D_max, D_sum, explored) and one line comparing the method with ``--compare``."""
+    where = f"map {args.map}" if args.map else f"generated map {args.generate} ({args.size_m:g} m)"
+    lines = [
+        f"{args.agents} agents on {where}, seed {args.seed}",
+        f"{'method':<26} {'success':>8} {'steps':>6} {'D_max':>8} {'D_sum':>8} {'explored':>9}",
+    ]
+    rows = [name for name in (args.method, args.compare) if name]
+    for name in rows:
+        m = result[name]
+        lines.append(
+            f"{name:<26} {'yes' if m['success'] else 'no':>8} {m['steps']:>6} {m['d_max']:>8.1f} "
+            f"{m['d_sum']:>8.1f} {100 * m['explored_rate']:>8.0f}%"
+        )
+    if len(rows) == 2:
+        ours, theirs = result[rows[0]]["d_max"], result[rows[1]]["d_max"]
+        gap = f"{abs(theirs - ours):.1f} m {'shorter' if ours < theirs else 'longer'} than"
+        lines.append(f"{rows[0]}'s makespan (D_max) is {gap if ours != theirs else 'as long as'} {rows[1]}'s")
+    for key, what in (("gif", "the run drawn to"), ("log", "the Foxglove log in")):
+        if key in result:
+            lines.append(f"{what} {result[key]}")
+    return "\n".join(lines)
+
+
 @quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
-    """``pcdp-explore``: one episode with a method beside a classical planner; prints both metrics as JSON."""
-    return print_json_result("pcdp-explore", run, parse_args(argv))
-
+    """``pcdp-explore``: one episode with a method beside a classical planner; prints both as a
+    short table (``--json``: every metric as JSON)."""
+    args = parse_args(argv)
+    return print_json_result("pcdp-explore", run, args, None if args.json else lambda r: table(r, args))
 
 if __name__ == "__main__":
     raise SystemExit(main())
