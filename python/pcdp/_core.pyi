@@ -4,14 +4,34 @@ reranking and evaluation). Units: cells are 0.4 m (``CELL_SIZE_M``), lattice nod
 
 from collections.abc import Sequence
 from os import PathLike
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+
+# Names as types, so a checker catches a misspelt one before a run. Stub-only (import them under
+# ``typing.TYPE_CHECKING``); their members equal the lists below (tests/python/test_api_docs.py).
+#: A classical planner (``PLANNER_NAMES``).
+PlannerName = Literal[
+    "nearest",
+    "info_gain",
+    "directional_+x",
+    "directional_-x",
+    "directional_+y",
+    "directional_-y",
+    "tare",
+    "ground_truth",
+    "nbvp",
+]
+#: A joint selection of candidates (``SELECTOR_NAMES``).
+SelectorName = Literal["independent", "exhaustive", "branch_and_bound", "anytime"]
+#: A candidate score (``SCORE_NAMES``).
+ScoreName = Literal["paper", "frontier_gain", "coverage_tour", "team_tour"]
+
 #: Every planner name, the eight demonstrator classes first (in class-id order).
-PLANNER_NAMES: list[str]
+PLANNER_NAMES: list[PlannerName]
 METHOD_PRESETS: list[tuple[str, str, str]]
 CELL_SIZE_M: float
 NODE_SPACING_CELLS: int
@@ -19,8 +39,8 @@ NODE_SPACING_CELLS: int
 # tests/python/test_contract.py).
 #: Planner classes in id order (the null id is their count).
 DEMONSTRATOR_CLASSES: list[str]
-SELECTOR_NAMES: list[str]
-SCORE_NAMES: list[str]
+SELECTOR_NAMES: list[SelectorName]
+SCORE_NAMES: list[ScoreName]
 #: Observation scales: ``dx, dy`` in metres / POSITION_SCALE_M, utility / UTILITY_SCALE.
 POSITION_SCALE_M: float
 UTILITY_SCALE: float
@@ -82,23 +102,23 @@ class Episode:
         recovery: int | None = None,
     ) -> None: ...
     def observe(self, pad_to: int | None = None) -> Observation: ...
-    def step_planner(self, name: str) -> None: ...
-    def run_planner(self, name: str) -> Metrics: ...
+    def step_planner(self, name: PlannerName) -> None: ...
+    def run_planner(self, name: PlannerName) -> Metrics: ...
     def planner_moves(
-        self, name: str, solo: bool = False, seed: int | None = None
+        self, name: PlannerName, solo: bool = False, seed: int | None = None
     ) -> npt.NDArray[np.int64]: ...
     def action_masks(self) -> npt.NDArray[np.bool_]: ...
     def step_actions(self, actions: npt.NDArray[np.int64]) -> None: ...
     def step_candidates(
         self,
         candidates: npt.NDArray[np.int64],
-        selector: str = "branch_and_bound",
+        selector: SelectorName = "branch_and_bound",
         radius_m: float = 25.0,
-        score: str = "paper",
+        score: ScoreName = "paper",
         travel_weight: float | None = None,
     ) -> list[int]: ...
     def add_plan_time(self, seconds: float) -> None: ...
-    def copy(self, planners: Sequence[str] | None = None, sensing: bool = True) -> Episode: ...
+    def copy(self, planners: Sequence[PlannerName] | None = None, sensing: bool = True) -> Episode: ...
     def belief(self) -> npt.NDArray[np.uint8]: ...
     def frontier_cells(self) -> list[tuple[int, int]]: ...
     def metrics(self) -> Metrics: ...

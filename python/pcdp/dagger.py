@@ -26,11 +26,14 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .config import planner_list
 from .methods import DiffusionMethod, run_diffusion_episode
 from .policy import Policy
+
+if TYPE_CHECKING:
+    from ._core import Episode
 
 #: Take-over ``k`` of the learned episode with seed ``s`` has index ``INDEX_BASE * (s + 1) + k``.
 INDEX_BASE = 1_000_000
@@ -70,15 +73,17 @@ class LearnedEpisode:
     generated: tuple[int, float] | None
     seed: int
 
-    def build(self, agents: int, max_steps: int | None):
+    def build(self, agents: int, max_steps: int | None) -> Episode:
         """The ``pcdp._core.Episode`` at its start."""
         from . import _core
 
         if self.map_file is not None:
             m = _core.Map.load(self.map_file)
-        else:
+        elif self.generated is not None:
             seed, size_m = self.generated
             m = _core.Map.generate(size_m, seed)
+        else:
+            raise ValueError(f"learned episode {self.index} names neither a map file nor a generated map")
         return _core.Episode(m, agents=agents, seed=self.seed, max_steps=max_steps)
 
 

@@ -84,7 +84,7 @@ from pettingzoo import ParallelEnv
 from .constants import FEATURE_SCALE_M, NUM_OFFSETS, UTILITY_SCALE
 
 if TYPE_CHECKING:
-    from ._core import Episode
+    from ._core import Episode, PlannerName, ScoreName, SelectorName
     from .gif import GifRecorder
 
 #: Offsets (di, dj) of the 25 actions, in action order.
@@ -145,8 +145,8 @@ class _Task:
         area_weight: float = 0.01,
         travel_weight: float = 0.1,
         candidates: int | None = None,
-        selector: str = "branch_and_bound",
-        score: str = "paper",
+        selector: SelectorName = "branch_and_bound",
+        score: ScoreName = "paper",
     ) -> None:
         agents = _integer(agents, "agents", 1, MAX_AGENTS)
         if size_m <= 0 or not math.isfinite(size_m):
@@ -330,7 +330,7 @@ class _Task:
         state[: belief.shape[0], : belief.shape[1]] = belief
         return state
 
-    def planner_actions(self, name: str) -> list[int]:
+    def planner_actions(self, name: PlannerName) -> list[int]:
         """Every agent's action under the classical planner ``name`` (its next hop as a
         ``Discrete(25)`` action; the planner keeps its state across calls)."""
         moves = self.live("planner_actions()").planner_moves(name)
@@ -448,7 +448,7 @@ class ExplorationParallelEnv(ParallelEnv):
             return {}
         return dict(zip(self.agents, self._task.action_masks(), strict=True))
 
-    def planner_actions(self, name: str) -> dict[str, int]:
+    def planner_actions(self, name: PlannerName) -> dict[str, int]:
         """The actions the classical planner ``name`` (``nearest``, ``tare``, ...; see
         ``pcdp._core.PLANNER_NAMES``) would take now, per agent: a baseline or a teacher."""
         return dict(zip(self.agents, self._task.planner_actions(name), strict=True))
@@ -511,7 +511,7 @@ class ExplorationEnv(gymnasium.Env):
         """The actions that need no repair, bool ``[25]`` (``[8K * 25]`` with ``candidates``)."""
         return self._task.action_masks()[0]
 
-    def planner_actions(self, name: str) -> int:
+    def planner_actions(self, name: PlannerName) -> int:
         """The action the classical planner ``name`` would take now."""
         return self._task.planner_actions(name)[0]
 

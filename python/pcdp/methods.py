@@ -30,13 +30,16 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from .data import Batch
 from .policy import Policy
+
+if TYPE_CHECKING:
+    from ._core import Episode, PlannerName, ScoreName, SelectorName
 
 #: The models a diffusion method can use, with their shipped files (in ``models/``).
 MODELS = {
@@ -66,8 +69,8 @@ class DiffusionMethod:
 
     model: str
     proposer: str
-    selector: str
-    score: str
+    selector: SelectorName
+    score: ScoreName
     #: Candidates per agent; with proposer ``planner`` a multiple of the model's planner ids
     #: (that many per id).
     k: int = 8
@@ -76,7 +79,7 @@ class DiffusionMethod:
     travel: float | None = None
     #: A classical planner whose plan (rolled out on a copy of the episode) is offered to each
     #: agent beside the K candidates.
-    extra: str | None = None
+    extra: PlannerName | None = None
     #: Classifier-free guidance scale of the planner ids (proposer ``planner`` only; None: plain
     #: conditioning, :meth:`pcdp.policy.Policy.sample_actions`).
     guidance: float | None = None
@@ -157,8 +160,8 @@ def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torc
 
 
 def planner_plan(
-    episode: Any,
-    planner: str,
+    episode: Episode,
+    planner: PlannerName,
     steps: int,
     solo: bool = False,
     seed: int | None = None,
@@ -201,7 +204,7 @@ StepHook = Callable[[Any, list[tuple[int, int]], np.ndarray, list[int]], None]
 def run_diffusion_episode(
     policy: Policy,
     method: DiffusionMethod,
-    episode: Any,
+    episode: Episode,
     seed: int = 0,
     on_step: StepHook | None = None,
 ) -> dict[str, Any]:

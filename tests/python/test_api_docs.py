@@ -125,3 +125,26 @@ def test_type_stubs_match_the_extension():
     runtime = {n for n in vars(_core) if not n.startswith("_")}
     assert runtime <= stub_names, runtime - stub_names
     assert {n for n in stub_names if n not in ("Observation", "Metrics")} <= runtime | {"__version__"}
+
+
+@pytest.mark.parametrize(
+    ("alias", "names"),
+    [("PlannerName", "PLANNER_NAMES"), ("SelectorName", "SELECTOR_NAMES"), ("ScoreName", "SCORE_NAMES")],
+)
+def test_stub_name_literals_match_the_extension(alias, names):
+    """The stubs' ``Literal`` of planner, selector and score names (a misspelt name is a type
+    error) holds exactly the extension's list, in its order, and types that list."""
+    import ast
+
+    tree = _stub_tree()
+    aliases = {
+        n.targets[0].id: n.value
+        for n in tree.body
+        if isinstance(n, ast.Assign) and isinstance(n.targets[0], ast.Name)
+    }
+    value = aliases[alias]
+    assert isinstance(value, ast.Subscript) and ast.unparse(value.value) == "Literal", alias
+    elements = value.slice.elts if isinstance(value.slice, ast.Tuple) else [value.slice]
+    assert [ast.literal_eval(e) for e in elements] == getattr(_core, names)
+    annotations = {n.target.id: ast.unparse(n.annotation) for n in tree.body if isinstance(n, ast.AnnAssign)}
+    assert annotations[names] == f"list[{alias}]"

@@ -74,7 +74,7 @@ def draw_panel(
     x0, y0 = max(0, x1 - window_cells), max(0, y1 - window_cells)
     crop = BELIEF_GREY[belief[y0:y1, x0:x1]]
     img = Image.fromarray(crop, mode="L").convert("RGB")
-    img = img.resize((img.width * scale, img.height * scale), Image.NEAREST)
+    img = img.resize((img.width * scale, img.height * scale), Image.Resampling.NEAREST)
     draw = ImageDraw.Draw(img)
 
     def xy(c: tuple[int, int]) -> tuple[float, float]:
@@ -130,7 +130,7 @@ def diversity_figure(args: argparse.Namespace) -> dict[str, Any]:
     if ep.finished:
         raise ValueError(f"the episode finished within --warmup {args.warmup} steps; use fewer")
     obs = Batch.from_numpy(ep.observe()).observation()
-    start = tuple(ep.agent_cells[0])
+    start = ep.agent_cells[0]
     sets = {}
     for name, net, conditioned in (("pcdp", pcdp, True), ("dare", dare, False)):
         policy = Policy(net, method=args.sampler[0], steps=args.sampler[1])
