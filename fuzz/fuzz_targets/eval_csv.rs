@@ -1,6 +1,7 @@
 //! The results CSV that `pcdp eval` / `pcdp-eval` resume from (`pcdp_eval::read_results`). The
-//! first byte picks the agent count (1-4) and whether the physics and recovery columns are
-//! expected.
+//! first byte picks the agent count (1-4), whether the physics and recovery columns are
+//! expected, and whether the identity columns (`spec`, `model_sha256`) are asked for (a file
+//! with or without them reads either way).
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -30,6 +31,7 @@ fuzz_target!(|data: &[u8]| {
         agents,
         physics: mode & 4 != 0,
         recovery: mode & 8 != 0,
+        identity: mode & 16 == 0,
     };
     let path = scratch().join("results.csv");
     std::fs::write(&path, body).expect("write the input");

@@ -1,13 +1,19 @@
 //! The per-episode results CSV: one row per finished episode, appended as episodes finish.
 //!
-//! Columns: `map, map_index, method, agents, seed, success, explored_rate, steps, d_max, d_sum,
-//! d_imbalance, travel_m_0 .. travel_m_{agents-1}, d_max_at_90, overlap_ratio, wall_s,
-//! plan_ms_per_step, stand_still_steps, return_steps`, and under physics (`--physics`) also
-//! `makespan_s, driven_m_0 .. driven_m_{agents-1}, collisions, wall_contacts, near_misses,
-//! blocked_hops`, and with stall recovery (`--recovery`) last `recovery_steps`. Floats are written in Rust's shortest round-trip form, so a row read back
-//! and written again is byte-identical; `d_max_at_90` is empty when 90% was never reached.
-//! `wall_s` and `plan_ms_per_step` are timings and vary between runs; every other column is a
-//! function of the arguments alone.
+//! Columns: `map, map_index, method, spec, model_sha256, agents, seed, success, explored_rate,
+//! steps, d_max, d_sum, d_imbalance, travel_m_0 .. travel_m_{agents-1}, d_max_at_90,
+//! overlap_ratio, wall_s, plan_ms_per_step, stand_still_steps, return_steps`, and under physics
+//! (`--physics`) also `makespan_s, driven_m_0 .. driven_m_{agents-1}, collisions, wall_contacts,
+//! near_misses, blocked_hops`, and with stall recovery (`--recovery`) last `recovery_steps`.
+//! Floats are written in Rust's shortest round-trip form, so a row read back and written again
+//! is byte-identical; `d_max_at_90` is empty when 90% was never reached. `wall_s` and
+//! `plan_ms_per_step` are timings and vary between runs; every other column is a function of
+//! the arguments alone.
+//!
+//! `spec` and `model_sha256` name what made the row ([`MethodIdentity`]): a learned method's
+//! spec and the hex SHA-256 of its model file, both empty for a classical planner (and for an
+//! externally run method whose caller gave none). Files written before these two columns
+//! existed (`Columns::identity` false) are read, resumed and rewritten in their own format.
 
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -18,8 +24,8 @@ use csv::StringRecord;
 use crate::error::EvalError;
 use pcdp_sim::metrics::{EpisodeMetrics, PhysicsMetrics};
 
-/// Which columns a results CSV has: the agents' travel columns, the physics columns and the
-/// stall recovery's.
+/// Which columns a results CSV has: the agents' travel columns, the physics columns, the
+/// stall recovery's and the rows' identity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Columns {
     /// Agents per episode (one `travel_m_*` column each).
@@ -28,15 +34,68 @@ pub struct Columns {
     pub physics: bool,
     /// Stall recovery on (`recovery_steps`).
     pub recovery: bool,
+    /// The `spec` and `model_sha256` columns (every file written now; absent in older ones).
+    pub identity: bool,
 }
 
 impl Columns {
-    /// Plain columns for `agents` agents.
+    /// Plain columns for `agents` agents (with the identity columns).
     pub fn plain(agents: usize) -> Self {
         Self {
             agents,
             physics: false,
             recovery: false,
+            identity: true,
+        }
+    }
+}
+
+/// What made a row: a learned method's spec and its model's hex SHA-256; both empty for a
+/// classical planner, and unknown (empty) in files older than these columns.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub struct MethodIdentity {
+    /// The method spec (`pcdp methods`), or empty.
+    pub spec: String,
+    /// Hex SHA-256 of the model file, or empty.
+    pub model_sha256: String,
+}
+
+impl MethodIdentity {
+    /// Whether both fields are empty (a classical planner, or no identity given).
+    pub fn is_empty(&self) -> bool {
+        self.spec.is_empty() && self.model_sha256.is_empty()
+    }
+
+    /// Errors unless the hash is empty or 64 lowercase hex digits, and the spec is empty
+    /// exactly when the hash is.
+    pub fn check(&self) -> Result<(), String> {
+        let hex = |s: &str| {
+            s.len() == 64
+                && s.bytes()
+                    .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+        };
+        if !self.model_sha256.is_empty() && !hex(&self.model_sha256) {
+            return Err(format!(
+                "model_sha256 {:?} is not 64 lowercase hex digits",
+                self.model_sha256
+            ));
+        }
+        if self.spec.is_empty() != self.model_sha256.is_empty() {
+            return Err(format!(
+                "spec {:?} and model_sha256 {:?}: give both or neither",
+                self.spec, self.model_sha256
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl std::fmt::Display for MethodIdentity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.is_empty() {
+            f.write_str("no spec and no model hash")
+        } else {
+            write!(f, "spec {}, model sha256 {}", self.spec, self.model_sha256)
         }
     }
 }
@@ -50,6 +109,8 @@ pub struct EpisodeRow {
     pub map_index: usize,
     /// Method (planner) name.
     pub method: String,
+    /// The method's spec and model hash (see [`MethodIdentity`]).
+    pub identity: MethodIdentity,
     /// Agents.
     pub agents: usize,
     /// Episode seed.
@@ -73,6 +134,12 @@ impl EpisodeRow {
             self.map.clone(),
             self.map_index.to_string(),
             self.method.clone(),
+        ];
+        if columns.identity {
+            f.push(self.identity.spec.clone());
+            f.push(self.identity.model_sha256.clone());
+        }
+        f.extend([
             self.agents.to_string(),
             self.seed.to_string(),
             m.success.to_string(),
@@ -81,7 +148,7 @@ impl EpisodeRow {
             m.d_max.to_string(),
             m.d_sum.to_string(),
             m.d_imbalance.to_string(),
-        ];
+        ]);
         f.extend(m.travel_m.iter().map(f64::to_string));
         f.push(m.d_max_at_90.map_or(String::new(), |d| d.to_string()));
         f.push(m.overlap_ratio.to_string());
@@ -108,70 +175,121 @@ impl EpisodeRow {
             agents,
             physics,
             recovery,
+            identity,
         } = columns;
-        let fields = 17 + agents + if physics { 5 + agents } else { 0 } + usize::from(recovery);
+        let fields = 17
+            + agents
+            + if physics { 5 + agents } else { 0 }
+            + usize::from(recovery)
+            + if identity { 2 } else { 0 };
         if r.len() != fields {
             return Err(format!("{} fields, expected {fields}", r.len()));
         }
-        fn num<T: std::str::FromStr>(r: &StringRecord, i: usize) -> Result<T, String> {
-            r[i].parse()
-                .map_err(|_| format!("field {} is not a number: {:?}", i + 1, &r[i]))
-        }
-        let travel_m = (0..agents)
-            .map(|a| num(r, 11 + a))
-            .collect::<Result<Vec<f64>, _>>()?;
-        let t = 11 + agents;
-        let success = match &r[5] {
+        let mut f = Fields { r, next: 0 };
+        let map = f.text();
+        let map_index = f.num()?;
+        let method = f.text();
+        let identity = if identity {
+            let id = MethodIdentity {
+                spec: f.text(),
+                model_sha256: f.text(),
+            };
+            id.check()?;
+            id
+        } else {
+            MethodIdentity::default()
+        };
+        let agents_field = f.num()?;
+        let seed = f.num()?;
+        let success = match f.text().as_str() {
             "true" => true,
             "false" => false,
             s => return Err(format!("success is not true/false: {s:?}")),
         };
+        let explored_rate = f.num()?;
+        let steps = f.num()?;
+        let d_max = f.num()?;
+        let d_sum = f.num()?;
+        let d_imbalance = f.num()?;
+        let travel_m = (0..agents)
+            .map(|_| f.num())
+            .collect::<Result<Vec<f64>, _>>()?;
+        let d_max_at_90 = f.optional_num()?;
+        let overlap_ratio = f.num()?;
+        let wall_s = f.num()?;
+        let plan_ms_per_step = f.num()?;
+        let stand_still_steps = f.num()?;
+        let return_steps = f.num()?;
+        let physics = if physics {
+            Some(PhysicsMetrics {
+                makespan_s: f.num()?,
+                driven_m: (0..agents)
+                    .map(|_| f.num())
+                    .collect::<Result<Vec<f64>, _>>()?,
+                collisions: f.num()?,
+                wall_contacts: f.num()?,
+                near_misses: f.num()?,
+                blocked_hops: f.num()?,
+            })
+        } else {
+            None
+        };
+        let recovery_steps = if recovery { Some(f.num()?) } else { None };
         Ok(Self {
-            map: r[0].to_string(),
-            map_index: num(r, 1)?,
-            method: r[2].to_string(),
-            agents: num(r, 3)?,
-            seed: num(r, 4)?,
+            map,
+            map_index,
+            method,
+            identity,
+            agents: agents_field,
+            seed,
             metrics: EpisodeMetrics {
                 success,
-                explored_rate: num(r, 6)?,
-                steps: num(r, 7)?,
+                explored_rate,
+                steps,
                 travel_m,
-                d_max: num(r, 8)?,
-                d_sum: num(r, 9)?,
-                d_imbalance: num(r, 10)?,
-                d_max_at_90: if r[t].is_empty() {
-                    None
-                } else {
-                    Some(num(r, t)?)
-                },
-                overlap_ratio: num(r, t + 1)?,
-                wall_s: num(r, t + 2)?,
-                plan_ms_per_step: num(r, t + 3)?,
-                stand_still_steps: num(r, t + 4)?,
-                return_steps: num(r, t + 5)?,
-                recovery_steps: if recovery {
-                    Some(num(r, fields - 1)?)
-                } else {
-                    None
-                },
-                physics: if physics {
-                    let p = t + 6;
-                    Some(PhysicsMetrics {
-                        makespan_s: num(r, p)?,
-                        driven_m: (0..agents)
-                            .map(|a| num(r, p + 1 + a))
-                            .collect::<Result<Vec<f64>, _>>()?,
-                        collisions: num(r, p + 1 + agents)?,
-                        wall_contacts: num(r, p + 2 + agents)?,
-                        near_misses: num(r, p + 3 + agents)?,
-                        blocked_hops: num(r, p + 4 + agents)?,
-                    })
-                } else {
-                    None
-                },
+                d_max,
+                d_sum,
+                d_imbalance,
+                d_max_at_90,
+                overlap_ratio,
+                wall_s,
+                plan_ms_per_step,
+                stand_still_steps,
+                return_steps,
+                recovery_steps,
+                physics,
             },
         })
+    }
+}
+
+/// The fields of a record, read in order.
+struct Fields<'a> {
+    r: &'a StringRecord,
+    next: usize,
+}
+
+impl Fields<'_> {
+    fn text(&mut self) -> String {
+        self.next += 1;
+        self.r[self.next - 1].to_string()
+    }
+
+    fn num<T: std::str::FromStr>(&mut self) -> Result<T, String> {
+        let i = self.next;
+        self.next += 1;
+        self.r[i]
+            .parse()
+            .map_err(|_| format!("field {} is not a number: {:?}", i + 1, &self.r[i]))
+    }
+
+    fn optional_num<T: std::str::FromStr>(&mut self) -> Result<Option<T>, String> {
+        if self.r[self.next].is_empty() {
+            self.next += 1;
+            Ok(None)
+        } else {
+            self.num().map(Some)
+        }
     }
 }
 
@@ -181,22 +299,25 @@ pub fn header(columns: Columns) -> Vec<String> {
         agents,
         physics,
         recovery,
+        identity,
     } = columns;
-    let mut h: Vec<String> = [
-        "map",
-        "map_index",
-        "method",
-        "agents",
-        "seed",
-        "success",
-        "explored_rate",
-        "steps",
-        "d_max",
-        "d_sum",
-        "d_imbalance",
-    ]
-    .map(String::from)
-    .to_vec();
+    let mut h: Vec<String> = ["map", "map_index", "method"].map(String::from).to_vec();
+    if identity {
+        h.extend(["spec", "model_sha256"].map(String::from));
+    }
+    h.extend(
+        [
+            "agents",
+            "seed",
+            "success",
+            "explored_rate",
+            "steps",
+            "d_max",
+            "d_sum",
+            "d_imbalance",
+        ]
+        .map(String::from),
+    );
     h.extend((0..agents).map(|a| format!("travel_m_{a}")));
     h.extend(
         [
@@ -227,10 +348,14 @@ pub struct ResultsFile {
     pub rows: Vec<EpisodeRow>,
     /// Bytes up to the end of the last complete line (a torn last line lies beyond).
     pub valid_len: u64,
+    /// The columns the file has (`None`: no header yet, so a writer picks its own).
+    pub columns: Option<Columns>,
 }
 
 /// Reads the results CSV at `path` (no file: no rows). A last line without its newline, left by
-/// an interrupted write, is ignored; any other bad line is an error.
+/// an interrupted write, is ignored; any other bad line is an error. The file's header must be
+/// that of `columns` with or without the identity columns (files older than them): the
+/// returned [`ResultsFile::columns`] says which.
 pub fn read_results(path: &Path, columns: Columns) -> Result<ResultsFile, EvalError> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
@@ -244,6 +369,7 @@ pub fn read_results(path: &Path, columns: Columns) -> Result<ResultsFile, EvalEr
     };
     let valid_len = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
     let mut rows = Vec::new();
+    let mut found_columns = None;
     if valid_len > 0 {
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)
@@ -253,8 +379,13 @@ pub fn read_results(path: &Path, columns: Columns) -> Result<ResultsFile, EvalEr
             source,
         };
         let found = reader.headers().map_err(csv_err)?.clone();
-        let expected = header(columns);
-        if found.iter().ne(expected.iter().map(String::as_str)) {
+        let matches = |c: Columns| found.iter().eq(header(c).iter().map(String::as_str));
+        let other = Columns {
+            identity: !columns.identity,
+            ..columns
+        };
+        let file_columns = [columns, other].into_iter().find(|&c| matches(c));
+        let Some(file_columns) = file_columns else {
             if bytes[..valid_len].iter().filter(|&&b| b == b'\n').count() == 1 {
                 // A header of other arguments and no rows: nothing to keep.
                 return Ok(ResultsFile::default());
@@ -265,24 +396,27 @@ pub fn read_results(path: &Path, columns: Columns) -> Result<ResultsFile, EvalEr
                 reason: format!(
                     "header is {:?}, expected {:?}",
                     found.iter().collect::<Vec<_>>().join(","),
-                    expected.join(",")
+                    header(columns).join(",")
                 ),
             });
-        }
+        };
+        found_columns = Some(file_columns);
         for record in reader.records() {
             let record = record.map_err(csv_err)?;
             let line = record.position().map_or(0, |p| p.line());
-            let row = EpisodeRow::parse(&record, columns).map_err(|reason| EvalError::BadRow {
-                path: path.into(),
-                line,
-                reason,
-            })?;
+            let row =
+                EpisodeRow::parse(&record, file_columns).map_err(|reason| EvalError::BadRow {
+                    path: path.into(),
+                    line,
+                    reason,
+                })?;
             rows.push(row);
         }
     }
     Ok(ResultsFile {
         rows,
         valid_len: valid_len as u64,
+        columns: found_columns,
     })
 }
 
@@ -379,6 +513,7 @@ mod tests {
             map: format!("{i}.png"),
             map_index: i,
             method: "nearest".into(),
+            identity: MethodIdentity::default(),
             agents: 2,
             seed: 7,
             metrics: EpisodeMetrics {
@@ -479,5 +614,77 @@ mod tests {
             Err(EvalError::BadRow { line: 1, .. })
         ));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    fn learned_row(i: usize) -> EpisodeRow {
+        EpisodeRow {
+            method: "pcdp-rerank".into(),
+            identity: MethodIdentity {
+                spec: "pcdp/per-planner:1/joint/paper".into(),
+                model_sha256: "ab".repeat(32),
+            },
+            ..row(i)
+        }
+    }
+
+    #[test]
+    fn identity_columns_follow_the_method_and_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.csv");
+        let rows = [row(0), learned_row(1)];
+        let bytes = to_csv(&rows, Columns::plain(2)).unwrap();
+        let text = String::from_utf8(bytes.clone()).unwrap();
+        assert!(text.starts_with("map,map_index,method,spec,model_sha256,agents,seed,"));
+        assert!(text.contains("nearest,,,2,7,true,"));
+        assert!(text.contains(&format!(
+            "pcdp-rerank,pcdp/per-planner:1/joint/paper,{},2,7,",
+            "ab".repeat(32)
+        )));
+        std::fs::write(&path, &bytes).unwrap();
+        let r = read_results(&path, Columns::plain(2)).unwrap();
+        assert_eq!(r.rows, rows);
+        assert_eq!(r.columns, Some(Columns::plain(2)));
+    }
+
+    #[test]
+    fn a_file_older_than_the_identity_columns_reads_and_rewrites_in_its_own_format() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.csv");
+        let old = Columns {
+            identity: false,
+            ..Columns::plain(2)
+        };
+        let bytes = to_csv(&[row(0), row(1)], old).unwrap();
+        assert!(String::from_utf8_lossy(&bytes).starts_with("map,map_index,method,agents,seed,"));
+        std::fs::write(&path, &bytes).unwrap();
+        // Read as this version reads (asking for the identity columns).
+        let r = read_results(&path, Columns::plain(2)).unwrap();
+        assert_eq!(r.rows, vec![row(0), row(1)]);
+        assert_eq!(r.columns, Some(old));
+        assert_eq!(to_csv(&r.rows, old).unwrap(), bytes);
+        // Appending continues in the file's format.
+        let mut a = Appender::open(&path, r.valid_len, old).unwrap();
+        a.append(&row(2)).unwrap();
+        drop(a);
+        let r = read_results(&path, Columns::plain(2)).unwrap();
+        assert_eq!(r.rows, vec![row(0), row(1), row(2)]);
+        assert_eq!(r.columns, Some(old));
+    }
+
+    #[test]
+    fn a_bad_identity_is_an_error_naming_the_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.csv");
+        let mut bad = learned_row(1);
+        bad.identity.model_sha256 = "not-a-hash".into();
+        std::fs::write(&path, to_csv(&[row(0), bad], Columns::plain(2)).unwrap()).unwrap();
+        let e = read_results(&path, Columns::plain(2)).unwrap_err();
+        assert!(matches!(e, EvalError::BadRow { line: 3, .. }), "{e}");
+        assert!(e.to_string().contains("not-a-hash"), "{e}");
+        let mut half = learned_row(1);
+        half.identity.spec.clear();
+        std::fs::write(&path, to_csv(&[half], Columns::plain(2)).unwrap()).unwrap();
+        let e = read_results(&path, Columns::plain(2)).unwrap_err();
+        assert!(e.to_string().contains("give both or neither"), "{e}");
     }
 }

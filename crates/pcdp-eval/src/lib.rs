@@ -17,7 +17,7 @@ pub mod session;
 pub mod stats;
 pub mod table;
 
-pub use self::csv::{Columns, EpisodeRow, read_results};
+pub use self::csv::{Columns, EpisodeRow, MethodIdentity, read_results};
 pub use compare::{Comparison, PairCount, RankCount, compare};
 pub use error::EvalError;
 pub use plan::{EvalConfig, EvalPlan, Manifest, MapSource, episode_seed};

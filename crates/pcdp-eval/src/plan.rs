@@ -380,12 +380,13 @@ impl EvalPlan {
         })
     }
 
-    /// The columns of the results CSV.
+    /// The columns of the results CSV this version writes (older files keep theirs).
     pub fn columns(&self) -> crate::Columns {
         crate::Columns {
             agents: self.agents,
             physics: self.physics,
             recovery: self.recovery.is_some(),
+            identity: true,
         }
     }
 

@@ -5,14 +5,16 @@
 //! statistics and tables. Classical planners run here; methods the caller runs (the diffusion
 //! policies) are recorded from their finished episodes with [`EvalSession::record`].
 
-use std::collections::HashSet;
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::Path;
 use std::sync::{Mutex, PoisonError};
 
 use pcdp_map::MapFile;
 
 use crate::compare::compare;
-use crate::csv::{Appender, EpisodeRow, ResultsFile, read_results, to_csv, write_atomic};
+use crate::csv::{
+    Appender, Columns, EpisodeRow, MethodIdentity, ResultsFile, read_results, to_csv, write_atomic,
+};
 use crate::error::EvalError;
 use crate::plan::{EvalConfig, EvalPlan, Manifest};
 use crate::run::{EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD};
@@ -35,6 +37,14 @@ pub struct EvalSession {
     appender: Mutex<Option<Appender>>,
     /// Bytes of the results CSV up to its last complete line.
     valid_len: u64,
+    /// The columns of the folder's results CSV: this version's, or those of an older file
+    /// (without the identity columns), which keeps its format.
+    columns: Columns,
+    /// The identity of each learned method of this run (see [`MethodIdentity`]).
+    learned: BTreeMap<String, MethodIdentity>,
+    /// The identity of each method's rows in the folder: from the CSV (with its line) or
+    /// recorded by this session (no line). Empty for a file without the identity columns.
+    identities: Mutex<HashMap<String, (MethodIdentity, Option<u64>)>>,
     reused: usize,
     ran: Mutex<usize>,
     /// The output folder's lock, held while the session lives (one writer per folder).
@@ -66,6 +76,15 @@ impl EvalSession {
                     .unwrap_or(e));
             }
         };
+        let learned: BTreeMap<String, MethodIdentity> = (config.learned.iter())
+            .map(|(name, m)| {
+                let id = MethodIdentity {
+                    spec: m.spec.to_string(),
+                    model_sha256: m.model_sha256.clone(),
+                };
+                (name.clone(), id)
+            })
+            .collect();
         let mut earlier_methods = Vec::new();
         let mut plan = plan;
         if !existing.rows.is_empty() {
@@ -80,12 +99,31 @@ impl EvalSession {
             earlier_methods = saved.methods;
             check_rows(&existing.rows, &plan, &csv_path)?;
         }
+        let columns = existing.columns.unwrap_or_else(|| plan.columns());
+        let identities = if columns.identity {
+            let expected = |m: &str| -> Option<MethodIdentity> {
+                if config.rerun.iter().any(|r| r == m) || !plan.methods.iter().any(|p| p == m) {
+                    None
+                } else if let Some(id) = learned.get(m) {
+                    Some(id.clone())
+                } else if config.external_methods.iter().any(|e| e == m) {
+                    None
+                } else {
+                    Some(MethodIdentity::default())
+                }
+            };
+            check_identities(&existing.rows, expected, &csv_path)?
+        } else {
+            HashMap::new()
+        };
+        let mut identities = identities;
         if existing
             .rows
             .iter()
             .any(|r| config.rerun.contains(&r.method))
         {
-            existing = drop_rows(out, &existing, &config.rerun, &plan)?;
+            existing = drop_rows(out, &existing, &config.rerun, columns)?;
+            identities.retain(|m, _| !config.rerun.contains(m));
         }
         let done: HashSet<(usize, String)> = existing
             .rows
@@ -103,6 +141,9 @@ impl EvalSession {
             earlier_methods,
             appender: Mutex::new(None),
             valid_len: existing.valid_len,
+            columns,
+            learned,
+            identities: Mutex::new(identities),
             reused,
             ran: Mutex::new(0),
         })
@@ -194,12 +235,28 @@ impl EvalSession {
         self.record(m, name, metrics)
     }
 
-    /// Records the finished episode of `method` on map `map_index` (appended and flushed).
+    /// Records the finished episode of `method` on map `map_index` (appended and flushed); a
+    /// learned method's row gets the run's spec and model hash, a classical planner's none, an
+    /// external method's none (see [`Self::record_as`]).
     pub fn record(
         &self,
         map_index: usize,
         method: &str,
         metrics: pcdp_sim::EpisodeMetrics,
+    ) -> Result<EpisodeRow, EvalError> {
+        self.record_as(map_index, method, metrics, None)
+    }
+
+    /// [`Self::record`] with the identity the caller knows: for an external method its spec
+    /// and model hash (`None`: none); for a learned or classical method it must be the run's.
+    /// Every row of a method in the folder has one identity: an episode whose identity differs
+    /// from the folder's earlier rows of its method is refused.
+    pub fn record_as(
+        &self,
+        map_index: usize,
+        method: &str,
+        metrics: pcdp_sim::EpisodeMetrics,
+        identity: Option<MethodIdentity>,
     ) -> Result<EpisodeRow, EvalError> {
         let bad = |reason: String| EvalError::BadRecord {
             method: method.into(),
@@ -235,6 +292,45 @@ impl EvalSession {
                 self.plan.agents
             )));
         }
+        if let Some(id) = &identity {
+            id.check().map_err(&bad)?;
+        }
+        let classical = PLANNER_NAMES.contains(&method) && planner_by_name(method, 0).is_some();
+        let external = !(classical || self.learned.contains_key(method));
+        let run_identity = self.learned.get(method).cloned().unwrap_or_default();
+        let identity = match identity {
+            Some(given) if !external && given != run_identity => {
+                return Err(bad(format!(
+                    "the episode was made with {given}; this run's {method} is {run_identity}"
+                )));
+            }
+            Some(given) => given,
+            None if external => MethodIdentity::default(),
+            None => run_identity,
+        };
+        if self.columns.identity {
+            let mut ids = self
+                .identities
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
+            match ids.get(method) {
+                Some((folder, line)) if *folder != identity => {
+                    let csv = self.plan.out.join(RESULTS_CSV);
+                    let at = line.map_or_else(
+                        || "an earlier episode of this run".to_string(),
+                        |l| format!("{}, line {l},", csv.display()),
+                    );
+                    return Err(bad(format!(
+                        "{at} has {method} made with {folder}; this episode was made with \
+                         {identity}"
+                    )));
+                }
+                Some(_) => {}
+                None => {
+                    ids.insert(method.to_string(), (identity.clone(), None));
+                }
+            }
+        }
         let key = (map_index, method.to_string());
         if !self
             .done
@@ -248,6 +344,7 @@ impl EvalSession {
             map: planned.name.clone(),
             map_index,
             method: method.into(),
+            identity,
             agents: self.plan.agents,
             seed: self.plan.episode_seed(map_index),
             metrics,
@@ -259,7 +356,7 @@ impl EvalSession {
             *appender = Some(Appender::open(
                 &out.join(RESULTS_CSV),
                 self.valid_len,
-                self.plan.columns(),
+                self.columns,
             )?);
         }
         appender.as_mut().expect("opened above").append(&row)?;
@@ -274,7 +371,9 @@ impl EvalSession {
         drop(self.appender);
         let mut plan = self.plan;
         let csv_path = out.join(RESULTS_CSV);
-        let mut all = read_results(&csv_path, plan.columns())?.rows;
+        let file = read_results(&csv_path, plan.columns())?;
+        let columns = file.columns.unwrap_or(self.columns);
+        let mut all = file.rows;
         check_rows(&all, &plan, &csv_path)?;
         let mut seen = HashSet::new();
         all.retain(|r| seen.insert((r.map_index, r.method.clone())));
@@ -282,7 +381,7 @@ impl EvalSession {
         plan.methods = table_methods(&plan.methods, &self.earlier_methods, &all);
         plan.manifest.methods = plan.methods.clone();
         write_json(&out.join(MANIFEST_JSON), &plan.manifest)?;
-        let csv_bytes = to_csv(&all, plan.columns()).map_err(|source| EvalError::Csv {
+        let csv_bytes = to_csv(&all, columns).map_err(|source| EvalError::Csv {
             path: csv_path.clone(),
             source,
         })?;
@@ -430,7 +529,7 @@ fn drop_rows(
     out: &Path,
     existing: &ResultsFile,
     methods: &[String],
-    plan: &EvalPlan,
+    columns: Columns,
 ) -> Result<ResultsFile, EvalError> {
     let csv_path = out.join(RESULTS_CSV);
     let backup = (1..)
@@ -447,7 +546,7 @@ fn drop_rows(
         .filter(|r| !methods.contains(&r.method))
         .cloned()
         .collect();
-    let bytes = to_csv(&rows, plan.columns()).map_err(|source| EvalError::Csv {
+    let bytes = to_csv(&rows, columns).map_err(|source| EvalError::Csv {
         path: csv_path.clone(),
         source,
     })?;
@@ -455,7 +554,49 @@ fn drop_rows(
     Ok(ResultsFile {
         rows,
         valid_len: bytes.len() as u64,
+        columns: Some(columns),
     })
+}
+
+/// The identity of each method's rows in `rows` (with the line of its first row), checking
+/// that every row of a method has the same identity and, where `expected` gives this run's
+/// identity of a method, that its rows have it.
+fn check_identities(
+    rows: &[EpisodeRow],
+    expected: impl Fn(&str) -> Option<MethodIdentity>,
+    csv: &Path,
+) -> Result<HashMap<String, (MethodIdentity, Option<u64>)>, EvalError> {
+    let mut ids: HashMap<String, (MethodIdentity, Option<u64>)> = HashMap::new();
+    for (i, r) in rows.iter().enumerate() {
+        let line = i as u64 + 2;
+        let refuse = |reason: String| EvalError::BadRow {
+            path: csv.into(),
+            line,
+            reason,
+        };
+        let m = &r.method;
+        if let Some((first, first_line)) = ids.get(m) {
+            if *first != r.identity {
+                return Err(refuse(format!(
+                    "{m} on map {} was made with {}, but line {} has {m} made with {first}; \
+                     the folder mixes two versions of {m}: --rerun {m} or use another --out",
+                    r.map,
+                    r.identity,
+                    first_line.unwrap_or(0)
+                )));
+            }
+            continue;
+        }
+        if let Some(want) = expected(m).filter(|w| *w != r.identity) {
+            return Err(refuse(format!(
+                "{m} on map {} was made with {}; this run's {m} is {want}: --rerun {m} or \
+                 use another --out",
+                r.map, r.identity
+            )));
+        }
+        ids.insert(m.clone(), (r.identity.clone(), Some(line)));
+    }
+    Ok(ids)
 }
 
 /// Errors on a row whose map, agents or seed disagree with the plan.
