@@ -27,7 +27,7 @@ except PackageNotFoundError:  # a source tree on sys.path without an install
 
 #: Names served by the native extension (loaded on first access).
 _NATIVE = (
-    *("Map", "Episode", "Dataset"),
+    *("Map", "Episode", "Dataset", "TeamView"),
     *("MapError", "EpisodeError", "RerankError", "DatasetError", "EvalError", "ModelError"),
 )
 #: Names served by pure-Python modules that import torch (loaded on first access).

@@ -28,38 +28,12 @@ pub fn run_episode(
     models: Option<PathBuf>,
     model_sha256: Option<String>,
 ) -> PyResult<String> {
-    let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
-        spec.get_item(k)?
-            .ok_or_else(|| EvalError::new_err(format!("the episode spec has no {k:?}")))
-    };
-    let map_file: Option<PathBuf> = get("map_file")?.extract()?;
-    let size_m: Option<f64> = get("size_m")?.extract()?;
-    let map_seed: Option<u64> = get("map_seed")?.extract()?;
-    let config = pcdp_sim::EpisodeConfig {
-        agents: get("agents")?.extract()?,
-        seed: get("seed")?.extract()?,
-        max_steps: get("max_steps")?.extract()?,
-        physics: get("physics")?
-            .extract::<bool>()?
-            .then(pcdp_sim::physics::PhysicsConfig::default),
-        recovery: get("recovery")?.extract()?,
-        ..pcdp_sim::EpisodeConfig::default()
-    };
     let sampler: pcdp_policy::Sampler = sampler.parse().map_err(model_error)?;
     let parsed = pcdp_policy::Method::parse(method).map_err(model_error)?;
     let dir = models.unwrap_or_else(pcdp_policy::learned::models_dir);
+    let (map, config) = episode_spec(spec)?;
     let metrics = py.detach(|| -> PyResult<EpisodeMetrics> {
-        let map = match (map_file, size_m, map_seed) {
-            (Some(f), _, _) => pcdp_map::MapFile::read(&f).map_err(crate::errors::map_error)?,
-            (None, Some(size), Some(seed)) => {
-                let params = pcdp_map::generator::GeneratorParams::for_size(size)
-                    .map_err(|e| crate::errors::MapError::new_err(e.to_string()))?;
-                pcdp_map::generator::generate(&params, seed)
-                    .map_err(|e| crate::errors::MapError::new_err(e.to_string()))?
-            }
-            _ => return Err(EvalError::new_err("the episode spec names no map")),
-        };
-        let ep = pcdp_sim::Episode::new(map, &config).map_err(crate::errors::episode_error)?;
+        let ep = new_episode(map, &config)?;
         match parsed {
             pcdp_policy::Method::Classical(name) => {
                 let mut p = pcdp_sim::planners::planner_by_name(&name, config.seed)
@@ -80,6 +54,71 @@ pub fn run_episode(
             }
         }
     })?;
+    serde_json::to_string(&metrics).map_err(|e| EvalError::new_err(e.to_string()))
+}
+
+/// The map source and episode settings of an `Evaluation.spec` dict.
+fn episode_spec(spec: &Bound<'_, PyDict>) -> PyResult<(SpecMap, pcdp_sim::EpisodeConfig)> {
+    let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+        spec.get_item(k)?
+            .ok_or_else(|| EvalError::new_err(format!("the episode spec has no {k:?}")))
+    };
+    let map_file: Option<PathBuf> = get("map_file")?.extract()?;
+    let size_m: Option<f64> = get("size_m")?.extract()?;
+    let map_seed: Option<u64> = get("map_seed")?.extract()?;
+    let map = match (map_file, size_m, map_seed) {
+        (Some(f), _, _) => SpecMap::File(f),
+        (None, Some(size), Some(seed)) => SpecMap::Generated(size, seed),
+        _ => return Err(EvalError::new_err("the episode spec names no map")),
+    };
+    let config = pcdp_sim::EpisodeConfig {
+        agents: get("agents")?.extract()?,
+        seed: get("seed")?.extract()?,
+        max_steps: get("max_steps")?.extract()?,
+        physics: get("physics")?
+            .extract::<bool>()?
+            .then(pcdp_sim::physics::PhysicsConfig::default),
+        recovery: get("recovery")?.extract()?,
+        ..pcdp_sim::EpisodeConfig::default()
+    };
+    Ok((map, config))
+}
+
+/// The map of an episode spec: a file, or generated (side in metres, seed).
+enum SpecMap {
+    File(PathBuf),
+    Generated(f64, u64),
+}
+
+/// The episode of a spec (reads or generates its map).
+fn new_episode(map: SpecMap, config: &pcdp_sim::EpisodeConfig) -> PyResult<pcdp_sim::Episode> {
+    let map = match map {
+        SpecMap::File(f) => pcdp_map::MapFile::read(&f).map_err(crate::errors::map_error)?,
+        SpecMap::Generated(size, seed) => {
+            let params = pcdp_map::generator::GeneratorParams::for_size(size)
+                .map_err(|e| crate::errors::MapError::new_err(e.to_string()))?;
+            pcdp_map::generator::generate(&params, seed)
+                .map_err(|e| crate::errors::MapError::new_err(e.to_string()))?
+        }
+    };
+    pcdp_sim::Episode::new(map, config).map_err(crate::errors::episode_error)
+}
+
+/// Runs one episode of the Python planner `planner` (an object with `plan(view) -> paths`,
+/// see `pcdp.user`) from the `spec` of `Evaluation.spec`, in the Rust episode loop of the
+/// built-in planners, and returns its metrics as JSON. `label` names the method and episode
+/// in errors: a `plan` call that raises or returns a bad path ends the episode with an
+/// `EpisodeError` naming it, the step and the agent.
+#[pyfunction]
+pub fn run_user_episode(
+    spec: &Bound<'_, PyDict>,
+    planner: Py<PyAny>,
+    label: String,
+) -> PyResult<String> {
+    let (map, config) = episode_spec(spec)?;
+    let mut ep = new_episode(map, &config)?;
+    let mut planner = crate::user_planner::PyPlanner::new(planner, label);
+    let metrics = crate::user_planner::run_to_end(&mut ep, &mut planner)?;
     serde_json::to_string(&metrics).map_err(|e| EvalError::new_err(e.to_string()))
 }
 
@@ -263,7 +302,7 @@ impl PyEvaluation {
     }
 
     /// Runs the pending episodes (of maps below `until_map`, if given) in Rust, classical and
-    /// learned, in parallel on `threads` threads (default: one per core), recording each as it
+    /// learned (not the `external` methods, which the caller runs), in parallel on `threads` threads (default: one per core), recording each as it
     /// finishes; returns how many ran. With `progress`, a progress bar on stderr (the `pcdp
     /// eval` one; in builds with the `cli` feature, as the wheel is).
     #[pyo3(signature = (threads = None, until_map = None, progress = false))]
@@ -293,6 +332,7 @@ impl PyEvaluation {
             .pending()
             .into_iter()
             .filter(|&(m, _)| until_map.is_none_or(|u| m < u))
+            .filter(|&(_, k)| !config.external_methods.contains(&s.plan.methods[k]))
             .collect();
         py.detach(|| pcdp_eval::run_pending(s, &config, &pending))
             .map_err(eval_error)?;
@@ -300,15 +340,32 @@ impl PyEvaluation {
     }
 
     /// Records `method`'s result on map `map_index`: the metrics of its finished episode as
-    /// JSON (`json.dumps(episode.metrics())`, which may come from another process).
-    fn record(&self, map_index: usize, method: &str, metrics_json: &str) -> PyResult<()> {
+    /// JSON (`json.dumps(episode.metrics())`, which may come from another process). Its row in
+    /// `results.csv` names its spec and model hash: a learned method's are the run's
+    /// (`learned`), a planner has none, and an external method has the `spec` and
+    /// `model_sha256` given here (none if not given); every row of a method in the folder must
+    /// have the same.
+    #[pyo3(signature = (map_index, method, metrics_json, spec = None, model_sha256 = None))]
+    fn record(
+        &self,
+        map_index: usize,
+        method: &str,
+        metrics_json: &str,
+        spec: Option<String>,
+        model_sha256: Option<String>,
+    ) -> PyResult<()> {
         let metrics: EpisodeMetrics = serde_json::from_str(metrics_json).map_err(|e| {
             EvalError::new_err(format!(
                 "{method} on map index {map_index}: bad metrics JSON ({e})"
             ))
         })?;
+        let identity =
+            (spec.is_some() || model_sha256.is_some()).then(|| pcdp_eval::MethodIdentity {
+                spec: spec.unwrap_or_default(),
+                model_sha256: model_sha256.unwrap_or_default(),
+            });
         self.session()?
-            .record(map_index, method, metrics)
+            .record_as(map_index, method, metrics, identity)
             .map(|_| ())
             .map_err(eval_error)
     }

@@ -10,6 +10,7 @@ mod evaluation;
 mod log;
 mod map;
 mod policy;
+mod user_planner;
 
 use pyo3::prelude::*;
 
@@ -61,10 +62,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<log::PyEpisodeLog>()?;
     m.add_class::<policy::PyPolicy>()?;
     m.add_class::<policy::PyDriver>()?;
+    m.add_class::<user_planner::PyTeamView>()?;
     m.add_function(wrap_pyfunction!(dataset::generate_demos, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_files, m)?)?;
     m.add_function(wrap_pyfunction!(map::map_files, m)?)?;
     m.add_function(wrap_pyfunction!(evaluation::run_episode, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluation::run_user_episode, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_episode_bytes, m)?)?;
     #[cfg(feature = "cli")]
     m.add_function(wrap_pyfunction!(cli, m)?)?;

@@ -19,6 +19,7 @@ task (a Rust episode on a cluster node).
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -111,6 +112,14 @@ def parse_args(argv: Sequence[str] | None = None):
         "--threads", type=int_range(1, 256), default=None, help="episodes in parallel (default: one per core)"
     )
     p.add_argument(
+        "--method-timeout",
+        type=float,
+        default=600.0,
+        metavar="S",
+        help="py: methods: seconds one episode may take before its worker is stopped and the episode "
+        "reported (the other rows go on)",
+    )
+    p.add_argument(
         "--ray",
         metavar="ADDRESS",
         default=None,
@@ -144,6 +153,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-eval``: runs the pending episodes of the table and prints it; returns the exit status."""
     from .. import _core
     from ..runtime import models_dir
+    from ..user import is_user_ref, make
+    from ..user import run_rows as run_user_rows
 
     args = parse_args(argv)
     models = args.models or str(models_dir())
@@ -152,10 +163,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not_run := [m for m in rerun if m not in methods]:
         print(f"pcdp-eval: --rerun {not_run}: not in --methods", file=sys.stderr)
         return 2
+    user_methods = [m for m in methods if is_user_ref(m)]
     try:
+        for m in user_methods:
+            make(m)
         ev = _core.Evaluation(
             args.out,
             methods,
+            external=user_methods,
             maps_dir=args.maps,
             generate=args.generate,
             size_m=args.size_m,
@@ -174,6 +189,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (_core.EvalError, _core.ModelError, OSError, ValueError) as e:
         print(f"pcdp-eval: {e}", file=sys.stderr)
         return 2
+    pending = [(m, k) for m, k in ev.pending() if args.until_map is None or m < args.until_map]
+    own = [(m, k) for m, k in pending if not is_user_ref(k)]
     if args.ray is None:
         try:
             ran = ev.run_pending(threads=args.threads, until_map=args.until_map, progress=not args.quiet)
@@ -185,8 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         from ..cluster import ClusterError, connect, run_episodes
 
-        pending = [(m, k) for m, k in ev.pending() if args.until_map is None or m < args.until_map]
-        tasks = [(m, k, ev.spec(m)) for m, k in pending]
+        tasks = [(m, k, ev.spec(m)) for m, k in own]
         try:
             ray = connect(args.ray)
             settings = {
@@ -200,9 +216,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ClusterError as e:
             print(f"pcdp-eval: {e} (finished episodes are kept; rerun to resume)", file=sys.stderr)
             return 1
+    failures = run_user_rows(
+        ev,
+        [(m, k) for m, k in pending if is_user_ref(k)],
+        args.threads or os.cpu_count() or 1,
+        args.method_timeout,
+        not args.quiet,
+    )
     ev.finish()
     summary = (Path(args.out) / "summary.json").read_text()
     print(summary.rstrip("\n") if args.json else brief(json.loads(summary), args.out))
+    if failures:
+        print(
+            f"pcdp-eval: {len(failures)} episodes of py: methods failed (above); their rows are missing from "
+            "the table; fix the method and rerun to run them",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

@@ -1,0 +1,275 @@
+//! Planners written in Python, run by the Rust episode loop: any object with a method
+//! `plan(view) -> paths` (one path of node indices per agent, each starting at the agent's
+//! node) is a [`Planner`] here, so a user's planner is a row of `pcdp-eval` (`py:` methods)
+//! and a demonstrator of `pcdp-demos` on exactly the code path of the built-in planners.
+//! The protocol is documented in `pcdp.user`.
+
+use std::sync::{Arc, Mutex};
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pcdp_graph::LatticeId;
+use pcdp_graph::lattice::{NEIGHBOURHOOD, SELF_BIT};
+use pcdp_sim::physics::robots::node_centres_m;
+use pcdp_sim::planners::{Planner, TeamView};
+use pyo3::prelude::*;
+
+use crate::errors::EpisodeError;
+
+/// What a Python planner sees at one decision: the shared lattice graph as arrays over its
+/// `N` nodes (in lattice order, so a node's index orders like its lattice id), every agent's
+/// node and the shared belief. Distances are metres.
+#[pyclass(name = "TeamView", module = "pcdp._core", frozen)]
+pub struct PyTeamView {
+    /// Decision step index.
+    #[pyo3(get)]
+    step: usize,
+    /// Every agent's node, as an index into the node arrays: int64 [A].
+    #[pyo3(get)]
+    agents: Py<PyArray1<i64>>,
+    /// Lattice id of each node: int64 [N].
+    #[pyo3(get)]
+    lattice_ids: Py<PyArray1<i64>>,
+    /// Lattice column and row of each node: int64 [N, 2].
+    #[pyo3(get)]
+    ij: Py<PyArray2<i64>>,
+    /// Centre of each node in metres (x, y): float64 [N, 2].
+    #[pyo3(get)]
+    xy_m: Py<PyArray2<f64>>,
+    /// Frontier utility of each node (observable frontier points; 0: nothing to see): int64 [N].
+    #[pyo3(get)]
+    utility: Py<PyArray1<i64>>,
+    /// Whether an agent has stood on each node: bool [N].
+    #[pyo3(get)]
+    visited: Py<PyArray1<bool>>,
+    /// The node at each of the 25 neighbourhood offsets (`OFFSET_OF_BIT`) that is an edge of
+    /// it, else -1 (the node itself, offset 12, is -1 too): int64 [N, 25].
+    #[pyo3(get)]
+    neighbours: Py<PyArray2<i64>>,
+    /// Length in metres of each of those edges (infinity where there is none): float64 [N, 25].
+    #[pyo3(get)]
+    hop_m: Py<PyArray2<f64>>,
+    /// The shared belief, one byte per 0.4 m cell (`Episode.belief()`'s values): uint8 [H, W].
+    #[pyo3(get)]
+    belief: Py<PyArray2<u8>>,
+}
+
+#[pymethods]
+impl PyTeamView {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "TeamView(step={}, agents={}, nodes={})",
+            self.step,
+            self.agents.bind(py).len().unwrap_or(0),
+            self.lattice_ids.bind(py).len().unwrap_or(0)
+        )
+    }
+}
+
+impl PyTeamView {
+    /// The arrays of `view`.
+    pub fn new(py: Python<'_>, view: &TeamView) -> PyResult<Self> {
+        let graph = &view.world.graph;
+        let lattice = graph.lattice();
+        let nodes = graph.nodes();
+        let n = nodes.len();
+        let index = |id: LatticeId| graph.index_of(id).map_or(-1, i64::from);
+        let agents: Array1<i64> = view.agents.iter().map(|&a| index(a)).collect();
+        let mut ij = Array2::<i64>::zeros((n, 2));
+        let mut xy = Array2::<f64>::zeros((n, 2));
+        let mut nb = Array2::<i64>::from_elem((n, NEIGHBOURHOOD), -1);
+        let mut hop = Array2::<f64>::from_elem((n, NEIGHBOURHOOD), f64::INFINITY);
+        for (k, (&id, centre)) in nodes.iter().zip(node_centres_m(lattice, nodes)).enumerate() {
+            let (i, j) = lattice.ij(id);
+            ij[[k, 0]] = i64::from(i);
+            ij[[k, 1]] = i64::from(j);
+            xy[[k, 0]] = centre[0];
+            xy[[k, 1]] = centre[1];
+            let mask = graph.edge_mask(id);
+            for bit in (0..NEIGHBOURHOOD as u32).filter(|&b| b != SELF_BIT && mask & (1 << b) != 0)
+            {
+                if let Some(other) = lattice.neighbour(id, bit) {
+                    nb[[k, bit as usize]] = index(other);
+                    hop[[k, bit as usize]] = lattice.hop_m(id, other);
+                }
+            }
+        }
+        let b = &view.world.belief;
+        let cells: Vec<u8> = b.cells().iter().map(|&c| c as u8).collect();
+        let belief = Array2::from_shape_vec((b.height(), b.width()), cells).expect("belief shape");
+        let ids: Array1<i64> = nodes.iter().map(|&id| i64::from(id)).collect();
+        let utility: Array1<i64> = nodes
+            .iter()
+            .map(|&id| i64::from(graph.utility(id)))
+            .collect();
+        let visited: Array1<bool> = nodes.iter().map(|&id| graph.visited(id)).collect();
+        Ok(Self {
+            step: view.step,
+            agents: agents.into_pyarray(py).unbind(),
+            lattice_ids: ids.into_pyarray(py).unbind(),
+            ij: ij.into_pyarray(py).unbind(),
+            xy_m: xy.into_pyarray(py).unbind(),
+            utility: utility.into_pyarray(py).unbind(),
+            visited: visited.into_pyarray(py).unbind(),
+            neighbours: nb.into_pyarray(py).unbind(),
+            hop_m: hop.into_pyarray(py).unbind(),
+            belief: belief.into_pyarray(py).unbind(),
+        })
+    }
+}
+
+/// A Python object with `plan(view)` as a [`Planner`]. A call that raises or returns a bad
+/// path is kept as [`Self::failure`] (naming `label`, the step and the agent) and every agent
+/// stays from then on; the caller ends the episode and reports it.
+pub struct PyPlanner {
+    obj: Py<PyAny>,
+    label: String,
+    failure: Arc<Mutex<Option<PyErr>>>,
+}
+
+impl PyPlanner {
+    /// `obj` planning under the name `label` (used in error messages).
+    pub fn new(obj: Py<PyAny>, label: String) -> Self {
+        Self {
+            obj,
+            label,
+            failure: Arc::default(),
+        }
+    }
+
+    /// The first failure of a `plan` call, if one failed (taken: asked once).
+    pub fn take_failure(&self) -> Option<PyErr> {
+        self.failure.lock().expect("failure lock").take()
+    }
+
+    fn failed(&self) -> bool {
+        self.failure.lock().expect("failure lock").is_some()
+    }
+
+    fn call(&self, py: Python<'_>, view: &TeamView) -> PyResult<Vec<Vec<LatticeId>>> {
+        let arrays = Py::new(py, PyTeamView::new(py, view)?)?;
+        let out = self.obj.call_method1(py, "plan", (arrays,))?;
+        let paths: Vec<Vec<i64>> = out.extract(py).map_err(|e| {
+            self.error(
+                view,
+                format!("plan() must return one list of node indices per agent ({e})"),
+            )
+        })?;
+        self.lattice_paths(view, &paths)
+    }
+
+    /// `paths` (node indices) as lattice paths, checked: one per agent, starting at its node,
+    /// every hop an edge of the graph.
+    fn lattice_paths(&self, view: &TeamView, paths: &[Vec<i64>]) -> PyResult<Vec<Vec<LatticeId>>> {
+        let graph = &view.world.graph;
+        let nodes = graph.nodes();
+        if paths.len() != view.agents.len() {
+            return Err(self.error(
+                view,
+                format!(
+                    "plan() returned {} paths for {} agents",
+                    paths.len(),
+                    view.agents.len()
+                ),
+            ));
+        }
+        let mut out = Vec::with_capacity(paths.len());
+        for (a, (path, &at)) in paths.iter().zip(view.agents).enumerate() {
+            let ids: Vec<LatticeId> = path
+                .iter()
+                .map(|&k| usize::try_from(k).ok().and_then(|k| nodes.get(k).copied()))
+                .collect::<Option<_>>()
+                .ok_or_else(|| {
+                    self.error(
+                        view,
+                        format!(
+                            "agent {a}: path {path:?} names a node outside 0..{}",
+                            nodes.len()
+                        ),
+                    )
+                })?;
+            if ids.first() != Some(&at) {
+                return Err(self.error(
+                    view,
+                    format!(
+                        "agent {a}: path {path:?} does not start at the agent's node {}",
+                        graph.index_of(at).map_or(-1, i64::from)
+                    ),
+                ));
+            }
+            if let Some(w) = ids
+                .windows(2)
+                .position(|w| !graph.neighbours(w[0]).any(|n| n == w[1]))
+            {
+                return Err(self.error(
+                    view,
+                    format!("agent {a}: hop {w} of path {path:?} is not an edge of the graph"),
+                ));
+            }
+            out.push(ids);
+        }
+        Ok(out)
+    }
+
+    fn error(&self, view: &TeamView, what: String) -> PyErr {
+        EpisodeError::new_err(format!("{}, step {}: {what}", self.label, view.step))
+    }
+}
+
+impl Clone for PyPlanner {
+    fn clone(&self) -> Self {
+        Python::attach(|py| Self {
+            obj: self.obj.clone_ref(py),
+            label: self.label.clone(),
+            failure: Arc::default(),
+        })
+    }
+}
+
+impl Planner for PyPlanner {
+    fn name(&self) -> &'static str {
+        "python"
+    }
+
+    fn plan(&mut self, view: &TeamView) -> Vec<Vec<LatticeId>> {
+        let stay = || view.agents.iter().map(|&a| vec![a]).collect();
+        if self.failed() {
+            return stay();
+        }
+        Python::attach(|py| match self.call(py, view) {
+            Ok(paths) => paths,
+            Err(e) => {
+                let e = if e.is_instance_of::<EpisodeError>(py) {
+                    e
+                } else {
+                    let wrapped = EpisodeError::new_err(format!(
+                        "{}, step {}: plan() raised {}",
+                        self.label,
+                        view.step,
+                        e.value(py)
+                            .repr()
+                            .map_or_else(|_| "an exception".into(), |r| r.to_string())
+                    ));
+                    wrapped.set_cause(py, Some(e));
+                    wrapped
+                };
+                *self.failure.lock().expect("failure lock") = Some(e);
+                stay()
+            }
+        })
+    }
+}
+
+/// Runs `episode` to its end with `planner`, stopping at the first failed `plan` call.
+pub fn run_to_end(
+    episode: &mut pcdp_sim::Episode,
+    planner: &mut PyPlanner,
+) -> PyResult<pcdp_sim::EpisodeMetrics> {
+    while !episode.finished() {
+        episode.step(planner);
+        if let Some(e) = planner.take_failure() {
+            return Err(e);
+        }
+    }
+    Ok(episode.metrics())
+}

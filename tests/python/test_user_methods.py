@@ -1,0 +1,128 @@
+"""Bring your own method (pcdp.user): a Python planner is a row of pcdp-eval on the same maps,
+starts and seeds; nearest written in Python equals the built-in one episode by episode; a method
+that raises, hangs or returns a bad path is reported and the other rows are kept."""
+
+import csv
+import textwrap
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("pcdp._core")
+
+ROOT = Path(__file__).resolve().parents[2]
+NEAREST_PY = f"py:{ROOT / 'examples/methods/nearest_py.py'}:Method"
+UTILITY_PER_METRE = f"py:{ROOT / 'examples/planners/utility_per_metre.py'}:Planner"
+
+
+def _eval(out, methods, *extra):
+    from pcdp.cli.eval import main
+
+    argv = ["--generate", "3", "--size-m", "60", "--agents", "3", "--seed", "4", "--out", str(out)]
+    return main([*argv, "--methods", ",".join(methods), "--threads", "2", "--quiet", *extra])
+
+
+def _rows(out) -> dict[tuple[str, str], dict]:
+    with open(out / "results.csv") as f:
+        return {(r["map"], r["method"]): r for r in csv.DictReader(f)}
+
+
+def test_nearest_in_python_equals_the_built_in_nearest_episode_by_episode(tmp_path):
+    out = tmp_path / "eval"
+    assert _eval(out, ["nearest", NEAREST_PY, UTILITY_PER_METRE]) == 0
+    rows = _rows(out)
+    maps = sorted({m for m, _ in rows})
+    assert len(maps) == 3 and len(rows) == 9
+    for m in maps:
+        rust, py = rows[(m, "nearest")], rows[(m, NEAREST_PY)]
+        for column in ("d_max", "d_sum", "steps", "explored_rate", "seed"):
+            assert rust[column] == py[column], (m, column)
+    # Another rule on the same episodes: the same seeds, other travel.
+    own = [rows[(m, UTILITY_PER_METRE)] for m in maps]
+    assert [r["seed"] for r in own] == [rows[(m, "nearest")]["seed"] for m in maps]
+    assert [r["d_max"] for r in own] != [rows[(m, "nearest")]["d_max"] for m in maps]
+    assert f"| {NEAREST_PY}" in (out / "table.md").read_text()
+
+
+def _method_file(tmp_path, body: str) -> str:
+    path = tmp_path / "broken.py"
+    path.write_text(
+        textwrap.dedent(
+            """
+            import time
+
+            class Method:
+                def plan(self, view):
+            """
+        )
+        + textwrap.indent(textwrap.dedent(body), " " * 8)
+    )
+    return f"py:{path}:Method"
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ("raise RuntimeError('boom')\n", "plan() raised RuntimeError('boom')"),
+        ("return [[-5]] * len(view.agents)\n", "agent 0: path [-5] names a node outside"),
+        ("return [[int(a)] for a in view.agents][:1]\n", "returned 1 paths for 3 agents"),
+        (
+            "a = int(view.agents[0])\n"
+            "far = next(k for k in range(len(view.utility)) if k != a and k not in view.neighbours[a])\n"
+            "return [[a, far]] + [[int(b)] for b in view.agents[1:]]\n",
+            "agent 0: hop 0 of path",
+        ),
+        ("return 'north'\n", "plan() must return one list of node indices per agent"),
+        ("time.sleep(60)\n", "no result after the time limit of 3 s"),
+    ],
+    ids=["raises", "outside", "too-few", "not-an-edge", "not-paths", "hangs"],
+)
+def test_a_failing_method_is_reported_with_map_and_step_and_other_rows_are_kept(
+    tmp_path, capsys, body, message
+):
+    broken = _method_file(tmp_path, body)
+    out = tmp_path / "eval"
+    assert _eval(out, ["nearest", broken], "--method-timeout", "3") == 1
+    err = capsys.readouterr().err
+    assert message in err, err
+    assert f"{broken} on gen60m_" in err
+    if "sleep" not in body:
+        assert ", step 0:" in err
+    assert "3 episodes of py: methods failed" in err
+    rows = _rows(out)
+    assert sorted(k for _, k in rows) == ["nearest"] * 3
+    assert "| nearest" in (out / "table.md").read_text()
+
+
+def test_a_fixed_method_resumes_only_its_missing_episodes(tmp_path, capsys):
+    out = tmp_path / "eval"
+    broken = _method_file(tmp_path, "raise RuntimeError('boom')\n")
+    assert _eval(out, ["nearest", broken]) == 1
+    before = _rows(out)
+    path = Path(broken.split(":")[1])
+    path.write_text(Path(NEAREST_PY.split(":")[1]).read_text())
+    assert _eval(out, ["nearest", broken]) == 0
+    rows = _rows(out)
+    assert len(rows) == 6
+    for key, row in before.items():
+        assert rows[key] == row  # the finished rows are kept, not run again
+    for m in {m for m, _ in rows}:
+        assert rows[(m, broken)]["d_max"] == rows[(m, "nearest")]["d_max"]
+
+
+@pytest.mark.parametrize(
+    ("ref", "message"),
+    [
+        ("py:no/such/file.py:Method", "is not a file"),
+        ("py:examples/methods/nearest_py.py", "name the attribute"),
+        (f"py:{ROOT / 'examples/methods/nearest_py.py'}:Missing", "has no attribute 'Missing'"),
+        ("py:pcdp_no_such_module:Method", "importing pcdp_no_such_module raised"),
+        ("py:math:pi", "is not a class or function"),
+        ("py:builtins:object", "has no plan(view) method"),
+    ],
+)
+def test_a_bad_reference_is_refused_before_any_episode(tmp_path, capsys, ref, message):
+    out = tmp_path / "eval"
+    assert _eval(out, ["nearest", ref]) == 2
+    assert message in capsys.readouterr().err
+    assert not (out / "results.csv").exists()
