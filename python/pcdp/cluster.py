@@ -88,7 +88,7 @@ def run_demo_shards(
     shards: int,
     retries: int = 3,
     cpus_per_task: int = 1,
-    on_done: Callable[[dict[str, Any]], None] | None = None,
+    on_done: Callable[[dict[str, Any]], object] | None = None,  # its result is ignored
 ) -> list[dict[str, Any]]:
     """Runs the ``shards`` shards of a demonstration run as Ray tasks; returns their reports in
     shard order. A task whose worker dies is retried up to ``retries`` times."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 import torch
@@ -80,15 +81,17 @@ class Batch:
 
     def to(self, device: torch.device | str) -> Batch:
         """The batch with every tensor on ``device``."""
-        return Batch(
-            **{f.name: None if (v := getattr(self, f.name)) is None else v.to(device) for f in fields(self)}
-        )
+        moved: dict[str, Any] = {
+            f.name: None if (v := getattr(self, f.name)) is None else v.to(device) for f in fields(self)
+        }
+        return Batch(**moved)
 
     def select(self, index: torch.Tensor | slice) -> Batch:
         """Rows ``index`` of the batch, with padding trimmed to the largest graph among them."""
-        return Batch(
-            **{f.name: None if (v := getattr(self, f.name)) is None else v[index] for f in fields(self)}
-        ).trimmed()
+        rows: dict[str, Any] = {
+            f.name: None if (v := getattr(self, f.name)) is None else v[index] for f in fields(self)
+        }
+        return Batch(**rows).trimmed()
 
     def trimmed(self) -> Batch:
         """Drop trailing padding nodes that no row of the batch uses."""
