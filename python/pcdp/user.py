@@ -54,7 +54,9 @@ class UserError(ValueError):
 class Planner(Protocol):
     """A planner for a team: one lattice path per agent at each decision (see the module)."""
 
-    def plan(self, view: _core.TeamView) -> Sequence[Sequence[int]]: ...
+    def plan(self, view: _core.TeamView) -> Sequence[Sequence[int]]:
+        """One path per agent: node indices of ``view``, starting at ``view.agents[a]``."""
+        ...
 
 
 def is_user_ref(name: str) -> bool:
