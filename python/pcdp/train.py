@@ -50,18 +50,26 @@ def training_loss(
 ) -> torch.Tensor:
     """The diffusion loss, plus ``action_head_weight`` times the action head's cross-entropy when
     the network has one."""
+    offsets, ids = _labels(batch)
     planner = None
     if network.config.condition_on_planner:
-        planner = planner_dropout(batch.planner, dropout_rate, network.config.null_planner_id, generator)
+        planner = planner_dropout(ids, dropout_rate, network.config.null_planner_id, generator)
     z = network.encode(batch, planner)
     memory = network.memory(z, planner)
-    actions = encode_actions(batch.actions)
+    actions = encode_actions(offsets)
     loss = diffusion_loss(lambda x, t: network.predict_noise(x, t, memory), actions, scheduler, generator)
     if network.action_head is not None and action_head_weight > 0:
         logits = network.action_logits(z, planner)
-        target = batch.actions + MAX_OFFSET  # [B, T_p, 2] class of each component
+        target = offsets + MAX_OFFSET  # [B, T_p, 2] class of each component
         loss = loss + action_head_weight * F.cross_entropy(logits.flatten(0, 2), target.flatten())
     return loss
+
+
+def _labels(batch: Batch) -> tuple[torch.Tensor, torch.Tensor]:
+    """A training batch's actions and planner ids (a ValueError for an observation batch)."""
+    if batch.actions is None or batch.planner is None:
+        raise ValueError("a training batch needs actions and planner ids; this one has none")
+    return batch.actions, batch.planner
 
 
 @torch.no_grad()
@@ -89,9 +97,10 @@ def validate(
         batch = source.batch(idx).to(device)
         losses.append(float(training_loss(network, batch, scheduler, gen, 0.0, action_head_weight)))
         if i == 0:
-            ids = batch.planner if network.config.condition_on_planner else torch.zeros_like(batch.planner)
+            offsets, planner = _labels(batch)
+            ids = planner if network.config.condition_on_planner else torch.zeros_like(planner)
             sampled = decode_actions(policy.sample_actions(batch.observation(), ids[:, None], gen))[:, 0]
-            correct += int((sampled[:, CURRENT_STEP] == batch.actions[:, CURRENT_STEP]).all(-1).sum())
+            correct += int((sampled[:, CURRENT_STEP] == offsets[:, CURRENT_STEP]).all(-1).sum())
             total += len(batch)
     return {"val_loss": float(np.mean(losses)), "val_current_action_acc": correct / max(1, total)}
 
@@ -180,8 +189,8 @@ def train(
         noise = torch.Generator(device).manual_seed(train_cfg.seed + ranks.rank)
     scheduler = make_scheduler("ddpm", prediction=model_cfg.prediction)
     step = 0
-    if state_path(out).exists() and not fresh:
-        state = read_state(out)
+    state = None if fresh else read_state(out)  # None without a saved state
+    if state is not None:
         state.check_resumable(model_cfg, run, state_path(out))
         network.load_state_dict(state.model)
         ema.network.load_state_dict(state.ema)
@@ -251,8 +260,8 @@ def train(
             t_last, n_last = now, 0
         bar.set_postfix(loss=f"{metrics['loss']:.4f}", sps=f"{metrics.get('samples_per_s', 0.0):.0f}")
         last = step == train_cfg.steps
-        validating = val_source is not None and len(val_source) and (step % train_cfg.val_every == 0 or last)
-        if validating and ranks.main:
+        validating = step % train_cfg.val_every == 0 or last
+        if val_source is not None and len(val_source) and validating and ranks.main:
             metrics.update(
                 validate(
                     ema.network,

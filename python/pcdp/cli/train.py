@@ -212,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
             ranks.share(files), load, args.chunk_files, args.chunk_batches, args.seed + ranks.rank, position
         )
         val = load(files[: args.val_files], held_out=True) if ranks.main else None
-        if ranks.main:
+        if val is not None:  # the main rank
             print(
                 f"pcdp-train: {len(files)} files streamed {source.files_per_chunk} at a time "
                 f"({len(source)} windows in the first chunk), {len(val)} validation windows; "
