@@ -127,23 +127,23 @@ class GifRecorder:
         grey = BELIEF_GREY[np.asarray(episode.belief())]
         img = Image.fromarray(grey, mode="L").convert("RGB")
         if self.scale > 1:
-            img = img.resize((img.width * self.scale, img.height * self.scale), Image.NEAREST)
+            img = img.resize((img.width * self.scale, img.height * self.scale), Image.Resampling.NEAREST)
         draw = ImageDraw.Draw(img)
         s = self.scale
         for i, j in episode.frontier_cells():  # each frontier cell filled
             draw.rectangle((i * s, j * s, i * s + s - 1, j * s + s - 1), fill=FRONTIER)
         now = list(episode.agent_cells)
         if not self.trails:
-            self.trails = [[tuple(c)] for c in cells_before]
-        for a, c in enumerate(now):
-            if tuple(c) != self.trails[a][-1]:
-                self.trails[a].append(tuple(c))
+            self.trails = [[(i, j)] for i, j in cells_before]
+        for a, (i, j) in enumerate(now):
+            if (i, j) != self.trails[a][-1]:
+                self.trails[a].append((i, j))
         r = max(2.0, 1.5 * self.scale)
         for a, before in enumerate(cells_before):
             colour = COLOURS[a % len(COLOURS)]
             if candidates is not None:
                 for k, offsets in enumerate(candidates[a]):
-                    path = [self._xy(c) for c in trajectory_cells(tuple(before), offsets)]
+                    path = [self._xy(c) for c in trajectory_cells(before, offsets)]
                     best = chosen is not None and k == chosen[a]
                     draw.line(path, fill=colour if best else _light(colour), width=3 if best else 1)
             trail = [self._xy(c) for c in self.trails[a]]
