@@ -47,6 +47,7 @@ lint: venv test-venv
 	cargo clippy --workspace --all-targets -- -D warnings
 	$(PY) -m ruff check python tests benches examples fuzz
 	$(PY) -m ruff format --check python tests benches examples fuzz
+	$(PY) -m mypy -p pcdp
 
 ## The docs site (mkdocs.yml, docs/): installs mkdocs-material and mkdocstrings into .docs-venv
 ## on first use, then builds site/ with `mkdocs build --strict` (offline: the Python API pages
