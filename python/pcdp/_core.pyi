@@ -203,7 +203,7 @@ class DemoFile:
 class EpisodeLog:
     """An MCAP episode log that Foxglove opens (``docs/foxglove_layout.json``)."""
 
-    def __init__(self, path: str | PathLike[str], agents: int) -> None: ...
+    def __init__(self, path: str | PathLike[str], agents: int, start_unix_s: int | None = None) -> None: ...
     def record(
         self,
         episode: Episode,

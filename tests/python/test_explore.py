@@ -237,12 +237,12 @@ def test_explore_writes_a_foxglove_log_with_every_step_and_the_same_bytes_again(
             "--compare",
             "",
         ]
-        assert main([*argv, "--log", str(log)]) == 0
+        assert main([*argv, "--log", str(log), "--log-start", "1800000000"]) == 0
         return log.read_bytes()
 
     first = run("a.mcap")
     assert first.startswith(b"\x89MCAP0\r\n") and first.endswith(b"\x89MCAP0\r\n")
-    assert run("b.mcap") == first  # same seed, same log
+    assert run("b.mcap") == first  # same seed and start, same log
 
 
 def test_a_log_refuses_candidates_it_cannot_draw(tmp_path):

@@ -31,6 +31,7 @@ use pcdp_demos::schema::parse_planners;
 use pcdp_demos::stats::DatasetStats;
 use pcdp_demos::windows::build_windows;
 use pcdp_demos::writer::PARTIAL_SUFFIX;
+use pcdp_log::LogStart;
 use pcdp_map::MapSource;
 
 /// `pcdp demos`: generate a dataset, or inspect one.
@@ -86,6 +87,10 @@ enum DemosCommand {
         /// The log to write.
         #[arg(long, value_name = "RUN.mcap")]
         out: PathBuf,
+        /// Count the log's message times from this Unix time (whole seconds) instead of the
+        /// wall clock now: replays of one episode then write the same bytes.
+        #[arg(long, value_name = "UNIX_S")]
+        log_start: Option<u32>,
     },
 }
 
@@ -214,8 +219,10 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
             episode,
             maps,
             out,
+            log_start,
         }) => {
-            let r = pcdp_log::replay_to_log(&dir, episode, maps.as_deref(), &out)?;
+            let start = log_start.map_or_else(LogStart::now, LogStart::from_unix_s);
+            let r = pcdp_log::replay_to_log(&dir, episode, maps.as_deref(), &out, start)?;
             outln!(
                 "episode {episode} ({}, {} steps) replayed into {}",
                 r.planner,

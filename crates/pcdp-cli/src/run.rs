@@ -4,8 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use pcdp_log::EpisodeLog;
+use pcdp_log::{EpisodeLog, LogStart, StepCandidates, episode_time_s};
 use pcdp_sim::physics::PhysicsConfig;
+use pcdp_sim::selection::Offset;
 use pcdp_sim::{Episode, EpisodeConfig};
 
 use crate::episode_args::{EpisodeLimitArg, TeamArg};
@@ -33,13 +34,20 @@ pub struct RunArgs {
     /// Write the run as an MCAP log that Foxglove opens (docs/foxglove_layout.json).
     #[arg(long, value_name = "RUN.mcap")]
     log: Option<PathBuf>,
+    /// Count the log's message times from this Unix time (whole seconds) instead of the wall
+    /// clock at the start of the run: two runs of one seed then write the same bytes.
+    #[arg(long, value_name = "UNIX_S", requires = "log")]
+    log_start: Option<u32>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
 }
 
-/// One decision of the episode: a classical planner's or a learned method's.
-type StepFn = dyn FnMut(&mut Episode) -> Result<()>;
+/// A learned decision's candidates (per agent, lattice offsets) and chosen index per agent.
+type Proposals = (Vec<Vec<Vec<Offset>>>, Vec<usize>);
+
+/// One decision of the episode: a classical planner's (no proposals) or a learned method's.
+type StepFn = dyn FnMut(&mut Episode) -> Result<Option<Proposals>>;
 
 /// Runs `pcdp run`.
 pub fn run(args: RunArgs) -> Result<()> {
@@ -51,8 +59,10 @@ pub fn run(args: RunArgs) -> Result<()> {
         learned,
         physics,
         log,
+        log_start,
         json,
     } = args;
+    let start = log_start.map_or_else(LogStart::now, LogStart::from_unix_s);
     let TeamArg { planner, agents } = team.clone();
     let planner = method.unwrap_or(planner);
     let resolved = crate::method_args::resolve(std::slice::from_ref(&planner), &learned)?;
@@ -77,19 +87,19 @@ pub fn run(args: RunArgs) -> Result<()> {
             path,
             agents,
             PhysicsConfig::default().footprint_m,
+            start,
         )?),
         None => None,
     };
-    let time = |ep: &Episode| ep.robots().map_or(ep.steps() as f64, |r| r.time_s());
     if let Some(log) = &log {
-        log.record(&ep, time(&ep));
+        log.record(&ep, episode_time_s(&ep));
     }
     let mut step: Box<StepFn> = match resolved.first() {
         Some((_, method)) => {
             let seed = seed.wrapping_add(learned.sampling_seed);
             let mut driver =
                 pcdp_policy::LearnedDriver::new(method, agents, learned.sampler, seed)?;
-            Box::new(move |ep| Ok(driver.step(ep).map(|_| ())?))
+            Box::new(move |ep| Ok(Some(driver.step(ep)?)))
         }
         None => {
             let mut p = TeamArg {
@@ -99,14 +109,26 @@ pub fn run(args: RunArgs) -> Result<()> {
             .planner(seed)?;
             Box::new(move |ep| {
                 ep.step(p.as_mut());
-                Ok(())
+                Ok(None)
             })
         }
     };
     while !ep.finished() {
-        step(&mut ep)?;
+        let lattice = ep.world.graph.lattice();
+        let from_cells: Vec<(i32, i32)> = match &log {
+            Some(_) => (ep.agents.iter())
+                .map(|&a| (lattice.cell(a).x, lattice.cell(a).y))
+                .collect(),
+            None => Vec::new(),
+        };
+        let proposals = step(&mut ep)?;
         if let Some(log) = &log {
-            log.record(&ep, time(&ep));
+            let candidates = proposals.as_ref().map(|(offsets, chosen)| StepCandidates {
+                from_cells: &from_cells,
+                offsets,
+                chosen,
+            });
+            log.record_step(&ep, episode_time_s(&ep), candidates);
         }
     }
     drop(step);

@@ -1,6 +1,6 @@
 //! `pcdp run --log` writes an MCAP file Foxglove opens: every topic with its foxglove schema,
 //! one message per step (plus the start), the metrics as metadata, the same bytes for the same
-//! seed.
+//! seed and `--log-start`, and a learned method's candidates.
 
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -17,6 +17,8 @@ fn run_with_log(dir: &std::path::Path, name: &str, physics: bool) -> (Vec<u8>, s
         "--agents",
         "2",
         "--json",
+        "--log-start",
+        "1800000000",
         "--log",
     ])
     .arg(&path);
@@ -62,7 +64,15 @@ fn logs_have_every_topic_with_its_schema_one_message_per_step() {
         expect("/scene", "foxglove.SceneUpdate");
         expect("/robot_0/pose", "foxglove.PoseInFrame");
         expect("/robot_1/pose", "foxglove.PoseInFrame");
-        assert_eq!(counts.len(), 4);
+        expect("/tf", "foxglove.FrameTransforms");
+        expect("/metrics", "pcdp.TeamMetrics");
+        assert_eq!(counts.len(), 6);
+        let first = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap();
+        assert_eq!(first.log_time, 1_800_000_000_000_000_000, "--log-start");
         let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
         assert!(summary.metadata_indexes.iter().any(|m| m.name == "metrics"));
         let (again, _) = run_with_log(&dir, "b.mcap", physics);
@@ -78,7 +88,7 @@ fn logs_have_every_topic_with_its_schema_one_message_per_step() {
 fn a_step_logged_with_candidates_draws_each_one_and_the_chosen_thick() {
     use foxglove::Decode;
     use foxglove::schemas::SceneUpdate;
-    use pcdp_log::{EpisodeLog, StepCandidates};
+    use pcdp_log::{EpisodeLog, LogStart, StepCandidates};
     use pcdp_map::generator::{GeneratorParams, generate};
     use pcdp_sim::{Episode, EpisodeConfig};
 
@@ -91,7 +101,7 @@ fn a_step_logged_with_candidates_draws_each_one_and_the_chosen_thick() {
         ..EpisodeConfig::default()
     };
     let ep = Episode::new(map, &config).unwrap();
-    let log = EpisodeLog::create(&path, 2, [0.5, 0.4]).unwrap();
+    let log = EpisodeLog::create(&path, 2, [0.5, 0.4], LogStart::now()).unwrap();
     let offsets = vec![vec![vec![(1, 0); 8], vec![(0, 1); 8], vec![(-1, 0); 8]]; 2];
     let cells: Vec<(i32, i32)> = ep
         .agents
@@ -182,4 +192,54 @@ fn a_log_naming_its_map_is_refused_and_the_map_is_kept() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert!(names.iter().all(|n| !n.ends_with(".partial")), "{names:?}");
+}
+
+#[test]
+fn a_learned_run_logs_every_candidate_of_its_steps() {
+    use foxglove::Decode;
+    use foxglove::schemas::SceneUpdate;
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("learned.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args([
+            "run",
+            "--generate",
+            "2",
+            "--size-m",
+            "40",
+            "--agents",
+            "2",
+            "--method",
+            "pcdp-gain",
+            "--max-steps",
+            "2",
+            "--log",
+        ])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    let drawn: Vec<usize> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/scene")
+        .map(|m| {
+            let scene = SceneUpdate::decode(&m.data[..]).unwrap();
+            let e = scene
+                .entities
+                .iter()
+                .find(|e| e.id == "candidates")
+                .unwrap();
+            e.lines.len()
+        })
+        .collect();
+    assert_eq!(drawn.len(), 3, "the start and two steps");
+    assert_eq!(drawn[0], 0, "no candidates before the first decision");
+    assert!(drawn[1..].iter().all(|&n| n >= 2), "{drawn:?}");
 }

@@ -1,19 +1,26 @@
 //! Episode logs that Foxglove opens: MCAP files with the foxglove crate's schemas.
 //!
-//! One message per decision step on each topic, stamped with the step's time (the simulated
-//! makespan under physics, else one second per step from 0):
+//! One message per decision step on each topic, stamped with the run's wall-clock start plus
+//! the step's simulated time (the makespan under physics, else one second per step from 0; see
+//! [`crate::clock`], the start is the `clock` metadata record):
 //!
-//! - `/belief` (`foxglove.Grid`): the shared belief, one uint8 per 0.4 m cell (0 unknown,
-//!   1 free, 2 occupied), frame `map`;
+//! - `/belief` (`foxglove.Grid`): the shared belief, one uint8 per 0.4 m cell in field
+//!   `occupancy`, in percent: 0 free, 50 unknown, 100 occupied (so a white-to-black gradient
+//!   draws free light, unknown mid grey, walls dark), frame `map`;
 //! - `/scene` (`foxglove.SceneUpdate`): robots (their footprints, one colour each), frontier
 //!   points, the graph's edges and, for policies that propose them, every robot's candidate
 //!   trajectories of the step (thin) and the chosen one (thick), in the robot's colour;
+//! - `/tf` (`foxglove.FrameTransforms`): `world` -> `map` (the identity) and `map` ->
+//!   `agent_<i>` (each robot's position), so a 3D panel can follow a robot;
 //! - `/robot_<i>/pose` (`foxglove.PoseInFrame`): each robot's pose (its lattice node, or under
-//!   physics its body).
+//!   physics its body);
+//! - `/metrics` (JSON, [`TeamMetrics`]): explored fraction, each agent's travel so far and the
+//!   team's totals, for a Plot panel.
 //!
 //! The episode's final metrics are the file's `metrics` metadata record (`json`: the
-//! `EpisodeMetrics` as JSON, without the wall-clock timings). Logs are deterministic: the same
-//! episode gives the same bytes.
+//! `EpisodeMetrics` as JSON, without the wall-clock timings). Logs are deterministic apart from
+//! the start: the same episode gives the same messages, and with the same [`LogStart`] the same
+//! bytes.
 //! `docs/foxglove_layout.json` is a Foxglove layout showing these topics.
 
 use std::collections::BTreeMap;
@@ -23,17 +30,20 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use foxglove::schemas::{
-    Color, CubePrimitive, Grid, LinePrimitive, PackedElementField, Point3, Pose, PoseInFrame,
-    Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector2, Vector3,
-    line_primitive, packed_element_field,
+    Color, CubePrimitive, FrameTransform, FrameTransforms, Grid, LinePrimitive, PackedElementField,
+    Point3, Pose, PoseInFrame, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp,
+    Vector2, Vector3, line_primitive, packed_element_field,
 };
 use foxglove::{Channel, ChannelBuilder, Context, McapWriteOptions, McapWriter, McapWriterHandle};
-use pcdp_map::CELL_SIZE_M;
+use pcdp_map::{CELL_SIZE_M, Cell};
 
 use pcdp_graph::lattice::NODE_SPACING_CELLS;
 use pcdp_sim::Episode;
 use pcdp_sim::metrics::EpisodeMetrics;
 use pcdp_sim::selection::Offset;
+
+use crate::clock::{LogStart, timestamp};
+use crate::team_metrics::TeamMetrics;
 
 /// Robot colours (RGB), repeated for larger teams.
 const COLOURS: [[f64; 3]; 6] = [
@@ -78,7 +88,38 @@ pub struct EpisodeLog {
     belief: Channel<Grid>,
     scene: Channel<SceneUpdate>,
     poses: Vec<Channel<PoseInFrame>>,
+    tf: Channel<FrameTransforms>,
+    metrics: Channel<TeamMetrics>,
     footprint_m: [f64; 2],
+    start: LogStart,
+}
+
+/// The `/belief` value of a cell: its occupancy in percent (unknown is even odds).
+fn occupancy_percent(c: Cell) -> u8 {
+    match c {
+        Cell::Free => 0,
+        Cell::Unknown => 50,
+        Cell::Occupied => 100,
+    }
+}
+
+fn identity() -> Quaternion {
+    Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    }
+}
+
+fn transform(stamp: Timestamp, parent: &str, child: String, x: f64, y: f64) -> FrameTransform {
+    FrameTransform {
+        timestamp: Some(stamp),
+        parent_frame_id: parent.into(),
+        child_frame_id: child,
+        translation: Some(Vector3 { x, y, z: 0.0 }),
+        rotation: Some(identity()),
+    }
 }
 
 fn point(x: f64, y: f64) -> Point3 {
@@ -97,20 +138,22 @@ fn colour(rgb: [f64; 3], a: f64) -> Color {
 fn pose(x: f64, y: f64) -> Pose {
     Pose {
         position: Some(Vector3 { x, y, z: 0.0 }),
-        orientation: Some(Quaternion {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            w: 1.0,
-        }),
+        orientation: Some(identity()),
     }
 }
 
 impl EpisodeLog {
     /// Starts the log `path` for an episode of `agents` robots; `footprint_m` is the robots'
-    /// drawn size (length, width). The log is written to a temporary file beside `path`
-    /// (created exclusively) and replaces `path` only when [`EpisodeLog::finish`] completes it.
-    pub fn create(path: &Path, agents: usize, footprint_m: [f64; 2]) -> Result<Self, LogError> {
+    /// drawn size (length, width); message times count from `start` (the wall clock at the
+    /// start of the run: [`LogStart::now`]). The log is written to a temporary file beside
+    /// `path` (created exclusively) and replaces `path` only when [`EpisodeLog::finish`]
+    /// completes it.
+    pub fn create(
+        path: &Path,
+        agents: usize,
+        footprint_m: [f64; 2],
+        start: LogStart,
+    ) -> Result<Self, LogError> {
         let err = |message: String| LogError {
             path: path.to_path_buf(),
             message,
@@ -134,6 +177,9 @@ impl EpisodeLog {
             .context(&context)
             .create(BufWriter::new(file))
             .map_err(|e| err(e.to_string()))?;
+        writer
+            .write_metadata("clock", start.metadata())
+            .map_err(|e| err(e.to_string()))?;
         let belief = ChannelBuilder::new("/belief").context(&context).build();
         let scene = ChannelBuilder::new("/scene").context(&context).build();
         let poses = (0..agents)
@@ -143,6 +189,8 @@ impl EpisodeLog {
                     .build()
             })
             .collect();
+        let tf = ChannelBuilder::new("/tf").context(&context).build();
+        let metrics = ChannelBuilder::new("/metrics").context(&context).build();
         Ok(Self {
             path: path.to_path_buf(),
             partial,
@@ -151,24 +199,29 @@ impl EpisodeLog {
             belief,
             scene,
             poses,
+            tf,
+            metrics,
             footprint_m,
+            start,
         })
     }
 
-    /// Logs the episode's state after a step, at `time_s`.
+    /// Logs the episode's state after a step, `time_s` of simulated time after the start
+    /// (its [`crate::episode_time_s`]).
     pub fn record(&self, ep: &Episode, time_s: f64) {
         self.record_step(ep, time_s, None);
     }
 
     /// Logs the episode's state after a step, at `time_s`, with the step's candidates.
     pub fn record_step(&self, ep: &Episode, time_s: f64, candidates: Option<StepCandidates<'_>>) {
-        let nanos = (time_s * 1e9).round() as u64;
-        let stamp = Timestamp::new(
-            (nanos / 1_000_000_000) as u32,
-            (nanos % 1_000_000_000) as u32,
-        );
+        let nanos = self.start.at(time_s);
+        let stamp = timestamp(nanos);
         let belief = &ep.world.belief;
-        let data: Vec<u8> = belief.cells().iter().map(|&c| c as u8).collect();
+        let data: Vec<u8> = belief
+            .cells()
+            .iter()
+            .map(|&c| occupancy_percent(c))
+            .collect();
         self.belief.log_with_time(
             &Grid {
                 timestamp: Some(stamp),
@@ -182,7 +235,7 @@ impl EpisodeLog {
                 row_stride: belief.width() as u32,
                 cell_stride: 1,
                 fields: vec![PackedElementField {
-                    name: "belief".into(),
+                    name: "occupancy".into(),
                     offset: 0,
                     r#type: packed_element_field::NumericType::Uint8 as i32,
                 }],
@@ -280,6 +333,16 @@ impl EpisodeLog {
                 nanos,
             );
         }
+        let mut transforms = vec![transform(stamp, "world", "map".into(), 0.0, 0.0)];
+        transforms.extend(
+            positions
+                .iter()
+                .enumerate()
+                .map(|(i, p)| transform(stamp, "map", format!("agent_{i}"), p[0], p[1])),
+        );
+        self.tf
+            .log_with_time(&FrameTransforms { transforms }, nanos);
+        self.metrics.log_with_time(&TeamMetrics::of(ep), nanos);
     }
 
     /// Writes the final metrics as the `metrics` metadata record and closes the file.

@@ -6,6 +6,7 @@
 
 use std::path::Path;
 
+use crate::clock::{LogStart, episode_time_s};
 use crate::episode_log::EpisodeLog;
 use pcdp_demos::DemoError;
 use pcdp_demos::reader::{Dataset, Detail, Filter};
@@ -27,12 +28,14 @@ pub struct Replay {
 }
 
 /// Replays episode `index` of the demonstrations in `dir` into the log `out`; `maps` is the
-/// folder of the episode's map file (generated maps need none).
+/// folder of the episode's map file (generated maps need none); message times count from
+/// `start`.
 pub fn replay_to_log(
     dir: &Path,
     index: u64,
     maps: Option<&Path>,
     out: &Path,
+    start: LogStart,
 ) -> Result<Replay, DemoError> {
     let mut inputs = vec![dir];
     inputs.extend(maps);
@@ -117,9 +120,9 @@ pub fn replay_to_log(
     let name = class_name(h.planner);
     let mut planner = planner_by_name(name, h.seed)
         .ok_or_else(|| DemoError::Config(format!("planner class {name} is not available")))?;
-    let log = EpisodeLog::create(out, agents, PhysicsConfig::default().footprint_m)
+    let log = EpisodeLog::create(out, agents, PhysicsConfig::default().footprint_m, start)
         .map_err(|e| DemoError::Config(e.to_string()))?;
-    log.record(&ep, 0.0);
+    log.record(&ep, episode_time_s(&ep));
     while !ep.finished() {
         let t = ep.steps();
         let from = ep.step(planner.as_mut());
@@ -132,7 +135,7 @@ pub fn replay_to_log(
                 )));
             }
         }
-        log.record(&ep, ep.steps() as f64);
+        log.record(&ep, episode_time_s(&ep));
     }
     if ep.steps() != h.steps as usize {
         return Err(differs(format!("{} steps vs {}", ep.steps(), h.steps)));

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use pcdp_demos::schema::class_id;
 use pcdp_demos::{Dataset, Detail, EpisodeRecord, Filter, GenerateConfig, MapSet, generate};
-use pcdp_log::replay_to_log;
+use pcdp_log::{LogStart, replay_to_log};
 
 /// A fresh, empty folder for one test.
 fn scratch(name: &str) -> PathBuf {
@@ -40,7 +40,7 @@ fn an_episode_replays_into_a_foxglove_log_step_for_step() {
     let e = &episodes[1];
     let logs = scratch("replay-logs");
     let out = logs.join("run.mcap");
-    let r = replay_to_log(&dir, e.header.index, None, &out).unwrap();
+    let r = replay_to_log(&dir, e.header.index, None, &out, LogStart::now()).unwrap();
     assert_eq!(r.steps, e.header.steps as usize);
     assert_eq!(r.planner, "tare");
     let bytes = std::fs::read(&out).unwrap();
@@ -50,7 +50,7 @@ fn an_episode_replays_into_a_foxglove_log_step_for_step() {
         .filter(|m| m.channel.topic == "/scene")
         .count();
     assert_eq!(scenes, r.steps + 1);
-    let err = replay_to_log(&dir, 99, None, &logs.join("x.mcap"))
+    let err = replay_to_log(&dir, 99, None, &logs.join("x.mcap"), LogStart::now())
         .unwrap_err()
         .to_string();
     assert!(err.contains("no complete episode 99"), "{err}");

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use numpy::PyReadonlyArray4;
-use pcdp_log::{EpisodeLog, StepCandidates};
+use pcdp_log::{EpisodeLog, LogStart, StepCandidates, episode_time_s};
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::selection::Offset;
 use pyo3::exceptions::PyValueError;
@@ -25,16 +25,19 @@ pub struct PyEpisodeLog {
 
 #[pymethods]
 impl PyEpisodeLog {
-    /// Creates `path` (replacing it) for an episode of `agents` robots.
+    /// Creates `path` (replacing it) for an episode of `agents` robots; message times count
+    /// from `start_unix_s` (whole seconds since the Unix epoch) if given, else from now.
     #[new]
-    fn new(path: PathBuf, agents: usize) -> PyResult<Self> {
-        let log = EpisodeLog::create(&path, agents, PhysicsConfig::default().footprint_m)
+    #[pyo3(signature = (path, agents, start_unix_s = None))]
+    fn new(path: PathBuf, agents: usize, start_unix_s: Option<u32>) -> PyResult<Self> {
+        let start = start_unix_s.map_or_else(LogStart::now, LogStart::from_unix_s);
+        let log = EpisodeLog::create(&path, agents, PhysicsConfig::default().footprint_m, start)
             .map_err(log_err)?;
         Ok(Self { log: Some(log) })
     }
 
-    /// Records `episode`'s state now (its simulated time under physics, else its step count
-    /// in seconds); with `candidates` int64 [A, K, T, 2] (lattice offsets in -2..=2), `chosen`
+    /// Records `episode`'s state now (at the start plus its simulated time under physics, else
+    /// its step count in seconds); with `candidates` int64 [A, K, T, 2] (lattice offsets in -2..=2), `chosen`
     /// (one index per agent) and `cells_before` (every agent's cell before the step) also
     /// the step's candidate trajectories.
     #[pyo3(signature = (episode, candidates = None, chosen = None, cells_before = None))]
@@ -50,7 +53,7 @@ impl PyEpisodeLog {
             .as_ref()
             .ok_or_else(|| PyValueError::new_err("the log has been finished"))?;
         let ep = &episode.ep;
-        let time = ep.robots().map_or(ep.steps() as f64, |r| r.time_s());
+        let time = episode_time_s(ep);
         let offsets: Option<Vec<Vec<Vec<Offset>>>> = match (&candidates, &chosen, &cells_before) {
             (None, None, None) => None,
             (Some(c), Some(chosen), Some(cells)) => {

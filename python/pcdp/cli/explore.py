@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..pipes import quiet_broken_pipe
-from . import AGENTS, SEED, STEPS, command_parser, print_json_result
+from . import AGENTS, SEED, STEPS, command_parser, int_range, print_json_result
 
 #: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
 DEFAULT_METHOD = "pcdp-gain"
@@ -59,6 +59,14 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         default=None,
         metavar="RUN.mcap",
         help="write the run as an MCAP log Foxglove opens (docs/foxglove_layout.json), candidates included",
+    )
+    p.add_argument(
+        "--log-start",
+        type=int_range(0, 2**32 - 1),
+        default=None,
+        metavar="UNIX_S",
+        help="count the log's times from this Unix time (whole seconds) instead of the wall clock at the "
+        "start of the run: two runs of one seed then write the same bytes",
     )
     p.add_argument("--physics", action="store_true", help="drive every hop with mecanum robots under rapier")
     p.add_argument("--json", action="store_true", help="print every metric as JSON in place of the table")
@@ -106,7 +114,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     episode = new_episode()
     recorder = GifRecorder() if args.gif else None
-    log = _core.EpisodeLog(args.log, args.agents) if args.log else None
+    log = _core.EpisodeLog(args.log, args.agents, args.log_start) if args.log else None
     if log is not None:
         log.record(episode)
 
