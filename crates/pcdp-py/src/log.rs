@@ -37,9 +37,9 @@ impl PyEpisodeLog {
     }
 
     /// Records `episode`'s state now (at the start plus its simulated time under physics, else
-    /// its step count in seconds); with `candidates` int64 [A, K, T, 2] (lattice offsets in -2..=2), `chosen`
-    /// (one index per agent) and `cells_before` (every agent's cell before the step) also
-    /// the step's candidate trajectories.
+    /// its step count in seconds); with `candidates` int64 [A, K, T, 2] (lattice offsets in
+    /// -2..=2), `chosen` (one index per agent) and `cells_before` (every agent's cell before
+    /// the step) also the step's candidate trajectories.
     #[pyo3(signature = (episode, candidates = None, chosen = None, cells_before = None))]
     fn record(
         &self,
