@@ -121,5 +121,10 @@ if __name__ == "__main__":
         seed = os.path.join(here, "..", "corpus", "checkpoint", "checkpoint")
         with open(seed, "rb") as f:
             SEED_CHECKPOINT = f.read()[1:]
+        # Torch imports parts of itself (torch._dynamo, triton) on first building a network,
+        # which takes seconds: do that before the clock of -timeout runs, so it is no finding.
+        for name in sorted(os.listdir(os.path.dirname(seed))):
+            with open(os.path.join(os.path.dirname(seed), name), "rb") as f:
+                load_bytes(f.read())
         atheris.Setup(sys.argv, load_bytes)
         atheris.Fuzz()

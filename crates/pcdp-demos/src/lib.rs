@@ -92,6 +92,19 @@ pub enum DemoError {
         /// The file.
         path: PathBuf,
     },
+    /// A demonstration file could not be written (a full disk, a file size limit); `kept` says
+    /// what is left of it.
+    #[error("{path}: {what}: {error}{kept}")]
+    WriteFailed {
+        /// The file being written.
+        path: PathBuf,
+        /// What failed.
+        what: String,
+        /// The operating system's reason.
+        error: std::io::Error,
+        /// What is left of the file (a clause starting with "; ", or empty).
+        kept: String,
+    },
     /// The MCAP library failed on the file.
     #[error("{path}: MCAP error: {error}")]
     Mcap {
@@ -188,13 +201,6 @@ pub enum DemoError {
 impl DemoError {
     pub(crate) fn io(path: impl Into<PathBuf>, error: std::io::Error) -> Self {
         Self::Io {
-            path: path.into(),
-            error,
-        }
-    }
-
-    pub(crate) fn mcap(path: impl Into<PathBuf>, error: mcap::McapError) -> Self {
-        Self::Mcap {
             path: path.into(),
             error,
         }

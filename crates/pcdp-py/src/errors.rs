@@ -70,12 +70,14 @@ pub fn map_error(e: pcdp_map::MapError) -> PyErr {
     }
 }
 
-/// A demonstration-dataset error: I/O failures as Python's I/O classes, everything else
+/// A demonstration-dataset error: I/O failures (a write that failed, a full disk, too) as
+/// Python's I/O classes, everything else
 /// (damaged, foreign or colliding files, bad settings) `DatasetError`; the message names the
 /// file or folder.
 pub fn demo_error(e: pcdp_demos::DemoError) -> PyErr {
     match &e {
-        pcdp_demos::DemoError::Io { error, .. } => io_error(error, e.to_string()),
+        pcdp_demos::DemoError::Io { error, .. }
+        | pcdp_demos::DemoError::WriteFailed { error, .. } => io_error(error, e.to_string()),
         _ => DatasetError::new_err(e.to_string()),
     }
 }
