@@ -248,7 +248,14 @@ class Evaluation:
     def run_pending(
         self, threads: int | None = None, until_map: int | None = None, progress: bool = False
     ) -> int: ...
-    def record(self, map_index: int, method: str, metrics_json: str) -> None: ...
+    def record(
+        self,
+        map_index: int,
+        method: str,
+        metrics_json: str,
+        spec: str | None = None,
+        model_sha256: str | None = None,
+    ) -> None: ...
     def finish(self) -> str: ...
 
 class Policy:
