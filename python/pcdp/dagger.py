@@ -33,6 +33,8 @@ from .methods import DiffusionMethod, run_diffusion_episode
 from .policy import Policy
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from ._core import Episode
 
 #: Take-over ``k`` of the learned episode with seed ``s`` has index ``INDEX_BASE * (s + 1) + k``.
@@ -112,7 +114,9 @@ def run_learned_episode(
     taken: list[dict[str, Any]] = []
     last = [-take_overs.every]
 
-    def on_step(episode, cells, candidates, chosen) -> None:
+    def on_step(
+        episode: Episode, cells: list[tuple[int, int]], candidates: np.ndarray, chosen: list[int]
+    ) -> None:
         t = episode.steps
         if (
             episode.finished

@@ -8,7 +8,10 @@ from __future__ import annotations
 import argparse
 import hashlib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ._core import Episode
 
 #: ``--sampler`` values: DDIM with few steps (fast) or the paper's DDPM-100.
 SAMPLERS = {"ddim": "ddim", "ddpm": "ddpm"}
@@ -22,7 +25,7 @@ def parse_sampler(text: str) -> tuple[str, int]:
     return name, int(steps)
 
 
-def episode_from_spec(spec: dict[str, Any]):
+def episode_from_spec(spec: dict[str, Any]) -> Episode:
     """The episode that ``Evaluation.spec`` describes, rebuilt (in any process)."""
     from . import _core
 

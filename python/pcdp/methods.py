@@ -198,7 +198,7 @@ def planner_plan(
 
 #: Called after every decision with (the episode after the move, every agent's cell before it,
 #: the candidates ``[A, K, T_p - 1, 2]``, the chosen index per agent).
-StepHook = Callable[[Any, list[tuple[int, int]], np.ndarray, list[int]], None]
+StepHook = Callable[["Episode", list[tuple[int, int]], np.ndarray, list[int]], None]
 
 
 def run_diffusion_episode(

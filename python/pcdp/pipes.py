@@ -7,6 +7,7 @@ import functools
 import os
 import sys
 from collections.abc import Callable
+from typing import Any
 
 #: Exit status after stdout was closed: what a shell reports for a tool the closed pipe stopped.
 EXIT_BROKEN_PIPE = 141
@@ -18,7 +19,7 @@ def quiet_broken_pipe(main: Callable[..., int]) -> Callable[..., int]:
     interpreter's final flush stays quiet too)."""
 
     @functools.wraps(main)
-    def run(*args, **kwargs) -> int:
+    def run(*args: Any, **kwargs: Any) -> int:
         try:
             status = main(*args, **kwargs)
             sys.stdout.flush()

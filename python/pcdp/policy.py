@@ -25,7 +25,7 @@ Example::
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
@@ -34,6 +34,9 @@ from .constants import CURRENT_STEP
 from .diffusion import NUM_TRAIN_TIMESTEPS, ReverseProcess, make_scheduler
 from .model import PolicyNetwork
 from .model.encoder import EncodedNodes
+
+if TYPE_CHECKING:
+    from .data import Batch
 
 #: DDIM step count recommended for fast decisions (quality close to DDPM-100 at a tenth of the cost).
 RECOMMENDED_DDIM_STEPS = 10
@@ -53,7 +56,9 @@ class FrameCache:
         self.frame: tuple[torch.Tensor, ...] | None = None
         self.encoded: EncodedNodes | None = None
 
-    def lookup(self, features, node_mask, neighbours, current) -> EncodedNodes | None:
+    def lookup(
+        self, features: torch.Tensor, node_mask: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor
+    ) -> EncodedNodes | None:
         """The cached node states padded to this frame's node count, or None (a miss)."""
         if self.frame is None or self.encoded is None:
             return None
@@ -77,7 +82,14 @@ class FrameCache:
             e.current,
         )
 
-    def store(self, features, node_mask, neighbours, current, encoded: EncodedNodes) -> None:
+    def store(
+        self,
+        features: torch.Tensor,
+        node_mask: torch.Tensor,
+        neighbours: torch.Tensor,
+        current: torch.Tensor,
+        encoded: EncodedNodes,
+    ) -> None:
         """Remembers one frame per agent (tensors ``[B, N, ...]``) and its node states."""
         self.frame = (features, node_mask, neighbours, current)
         self.encoded = encoded
@@ -114,7 +126,7 @@ class Policy:
         }
         self.denoise_step = torch.compile(step, dynamic=False, options=options) if compile else step
 
-    def encode_nodes(self, obs) -> EncodedNodes:
+    def encode_nodes(self, obs: Batch) -> EncodedNodes:
         """Node states of both frames of every agent; the previous frames come from
         :class:`FrameCache` when the last decision encoded them."""
         net = self.network
@@ -146,7 +158,7 @@ class Policy:
     @torch.inference_mode()
     def sample_actions(
         self,
-        obs,
+        obs: Batch,
         planner: torch.Tensor,
         generator: torch.Generator | None = None,
         guidance: float | None = None,
@@ -199,7 +211,7 @@ class Policy:
 
     def sample(
         self,
-        obs,
+        obs: Batch,
         planner: torch.Tensor,
         generator: torch.Generator | None = None,
         guidance: float | None = None,
@@ -214,7 +226,7 @@ class Policy:
 
     def planner_candidates(
         self,
-        obs,
+        obs: Batch,
         generator: torch.Generator | None = None,
         per_planner: int = 1,
         guidance: float | None = None,
@@ -228,7 +240,7 @@ class Policy:
         return self.sample(obs, ids.expand(len(obs), -1), generator, guidance)
 
     def unconditioned_candidates(
-        self, obs, k: int = 8, generator: torch.Generator | None = None
+        self, obs: Batch, k: int = 8, generator: torch.Generator | None = None
     ) -> torch.Tensor:
         """DARE: ``k`` samples under the null condition, ``[A, k, T_p - 1, 2]`` (see :meth:`sample`)."""
         ids = torch.full((len(obs), k), self.config.null_planner_id, dtype=torch.long, device=self.device)

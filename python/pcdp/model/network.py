@@ -16,7 +16,7 @@ Example::
 
 from __future__ import annotations
 
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import torch
 from torch import nn
@@ -25,6 +25,9 @@ from ..config import ModelConfig
 from .conditioning import PlannerEmbedding
 from .denoiser import Denoiser
 from .encoder import EncodedNodes, EncoderLayer, GraphEncoder
+
+if TYPE_CHECKING:
+    from ..data import Batch
 
 
 class PolicyNetwork(nn.Module):
@@ -77,7 +80,7 @@ class PolicyNetwork(nn.Module):
             # The instance's forward replaced on purpose (the module and its weights stay as they are).
             attn.forward = torch.compile(attn.forward, dynamic=True)  # type: ignore[method-assign]
 
-    def encode_nodes(self, obs) -> EncodedNodes:
+    def encode_nodes(self, obs: Batch) -> EncodedNodes:
         """Observation frames (a :class:`pcdp.data.Batch`) -> node states, before pooling."""
         return self.encoder.encode_nodes(obs.features, obs.node_mask, obs.neighbours, obs.current)
 
@@ -88,7 +91,7 @@ class PolicyNetwork(nn.Module):
             return self.encoder.pool(nodes)
         return self.encoder.pool(nodes, self.pool_query(self.planner(self._ids(planner, len(nodes.current)))))
 
-    def encode(self, obs, planner: torch.Tensor | None = None) -> torch.Tensor:
+    def encode(self, obs: Batch, planner: torch.Tensor | None = None) -> torch.Tensor:
         """Observation frames -> latents Z [B, T_o, model_dim] under planner ids ``planner`` [B]."""
         return self.pool(self.encode_nodes(obs), planner)
 
@@ -124,7 +127,7 @@ class PolicyNetwork(nn.Module):
         return self.denoiser(sample, timesteps, memory)
 
     def forward(
-        self, obs, sample: torch.Tensor, timesteps: torch.Tensor, planner: torch.Tensor | None
+        self, obs: Batch, sample: torch.Tensor, timesteps: torch.Tensor, planner: torch.Tensor | None
     ) -> torch.Tensor:
         """The prediction for noisy actions ``sample`` at ``timesteps`` given observations and planner ids
         (the training path)."""
