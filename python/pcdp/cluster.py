@@ -76,9 +76,13 @@ def as_completed(ray, refs: list) -> Iterator[Any]:
 def demo_shard(settings: dict[str, Any], shard: int, shards: int) -> dict[str, Any]:
     """Task body: generates (or resumes) shard ``shard`` of ``shards`` with ``settings`` (the
     keyword arguments of ``pcdp._core.generate_demos``); returns its report and the shard."""
-    from . import _core
+    from functools import partial
 
-    report = _core.generate_demos(**settings, shard=(shard, shards), resume=True)
+    from . import _core
+    from .user import demonstrator
+
+    user = [(name, partial(demonstrator, ref)) for name, ref in settings.get("user_planners", [])]
+    report = _core.generate_demos(**{**settings, "user_planners": user}, shard=(shard, shards), resume=True)
     return {**report, "shard": shard, "files": [str(f) for f in report["files"]]}
 
 

@@ -170,6 +170,31 @@ def path_to(prev: list[int], source: int, target: int) -> list[int]:
     return path[::-1]
 
 
+def demonstrator(ref: str, seed: int) -> Planner:
+    """A planner of ``ref`` for a demonstration episode seeded ``seed`` (``reset`` with
+    ``{"seed": seed}`` if it has one): the factory ``pcdp-demos`` gives the Rust generator."""
+    planner = make(ref)
+    reset = getattr(planner, "reset", None)
+    if callable(reset):
+        reset({"seed": seed})
+    return planner
+
+
+def split_planners(planners: str) -> tuple[str, list[tuple[str, str]]]:
+    """A ``--planners`` value of built-in class names and ``py:`` references as the built-in
+    generator takes it: the class names (each reference by its :func:`label`) and the
+    ``(name, reference)`` of each user class, in order."""
+    names: list[str] = []
+    user: list[tuple[str, str]] = []
+    for item in (p.strip() for p in planners.split(",")):
+        if is_user_ref(item):
+            user.append((label(item), item))
+            names.append(user[-1][0])
+        else:
+            names.append(item)
+    return ",".join(names), user
+
+
 @dataclass(frozen=True)
 class Failure:
     """A user method's episode that ended without a result."""

@@ -163,7 +163,7 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
                 &Filter::default(),
                 on_damage(skip_damaged),
             )?;
-            let mut stats = DatasetStats::from_episodes(&data.episodes);
+            let mut stats = DatasetStats::from_episodes(&data.episodes, &data.classes);
             stats.bytes = Some(files_bytes(&files));
             let secs = t.elapsed().as_secs_f64();
             if json {

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 
 use crate::DemoError;
+use crate::classes::{file_vocabulary, merge_vocabularies};
 use crate::reader::{Detail, EpisodeRecord, FileReport, Filter, OnDamage, read_file_with};
 
 /// The demonstration files of a folder (`*.mcap` and `*.mcap.partial`), sorted by name.
@@ -29,6 +30,9 @@ pub struct Dataset {
     pub episodes: Vec<EpisodeRecord>,
     /// What each file held.
     pub files: Vec<FileReport>,
+    /// The planner classes in id order: the built-in classes, then the user classes that the
+    /// files' metadata name (see [`crate::classes`]).
+    pub classes: Vec<String>,
 }
 
 impl Dataset {
@@ -65,7 +69,14 @@ impl Dataset {
             .collect::<Result<_, DemoError>>()?;
         check_collisions(parts.iter().map(|(r, _)| r))?;
         let mut seen = HashSet::new();
-        let mut out = Self::default();
+        let mut out = Self {
+            classes: merge_vocabularies(
+                (parts.iter())
+                    .map(|(r, _)| Ok((r.path.as_path(), file_vocabulary(&r.path, &r.metadata)?)))
+                    .collect::<Result<Vec<_>, DemoError>>()?,
+            )?,
+            ..Self::default()
+        };
         for (report, episodes) in parts {
             out.files.push(report);
             for e in episodes {

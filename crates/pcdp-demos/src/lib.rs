@@ -55,6 +55,7 @@
 //! moves (stay); a step with a plan takes `a_{t+1} …` from its plan. Failed episodes (step limit
 //! reached) are kept in the files and skipped by default.
 
+pub mod classes;
 mod dataset;
 pub mod mcap_scan;
 pub mod plan;
@@ -192,6 +193,14 @@ pub enum DemoError {
     OutputNotEmpty {
         /// The folder.
         path: PathBuf,
+    },
+    /// A planner failed an episode (a user's planner raised or returned a bad path).
+    #[error("episode {index}: {message}")]
+    Planner {
+        /// The episode index.
+        index: u64,
+        /// What the planner reported.
+        message: String,
     },
     /// The writer thread stopped (after an earlier error).
     #[error("the writer thread stopped early")]

@@ -17,7 +17,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
 use crate::DemoError;
-use crate::schema::{MapRef, class_name};
+use crate::schema::MapRef;
 
 /// The maps episodes are drawn from.
 #[derive(Clone, Debug, PartialEq)]
@@ -266,11 +266,6 @@ impl EpisodePlan {
             map: self.perm[(i % self.perm.len() as u64) as usize] as usize,
             seed: episode_seed(self.seed, i),
         }
-    }
-
-    /// Planner names, for messages.
-    pub fn planner_names(&self) -> Vec<&'static str> {
-        self.planners.iter().map(|&c| class_name(c)).collect()
     }
 }
 

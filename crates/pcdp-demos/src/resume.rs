@@ -31,7 +31,13 @@ pub(crate) fn run_metadata(
 ) -> BTreeMap<String, String> {
     let mut metadata = BTreeMap::new();
     metadata.insert("seed".into(), config.seed.to_string());
-    metadata.insert("planners".into(), plan.planner_names().join(","));
+    let names: Vec<&str> = plan
+        .planners
+        .iter()
+        .map(|&c| config.classes.name(c))
+        .collect();
+    metadata.insert("planners".into(), names.join(","));
+    metadata.insert("planner_classes".into(), config.classes.names().join(","));
     metadata.insert(
         "episodes_per_planner".into(),
         config.episodes_per_planner.to_string(),

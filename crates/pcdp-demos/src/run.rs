@@ -17,18 +17,19 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::DemoError;
+use crate::classes::Classes;
 use crate::plan::{EpisodePlan, EpisodeSpec, MapSet, Shard};
 use crate::reader::{Detail, Filter, demo_files, read_file};
 use crate::resume::{
     check_against_plan, check_settings, remove_leftovers, repair_partial, run_metadata,
 };
-use crate::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord, class_name};
+use crate::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord};
 use crate::stats::DatasetStats;
 use crate::writer::{DEFAULT_ROTATE_BYTES, DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
 use pcdp_graph::{Lattice, LatticeId};
 use pcdp_sim::Progress;
 use pcdp_sim::out_lock::OutputLock;
-use pcdp_sim::planners::{Planner, planner_by_name};
+use pcdp_sim::planners::Planner;
 use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 
 /// Default decision limit of demonstration episodes: 256, twice the evaluation limit of 100 m
@@ -78,8 +79,10 @@ pub const PLAN_MOVES: usize = crate::windows::PRED_HORIZON - crate::windows::OBS
 pub struct GenerateConfig {
     /// The maps.
     pub maps: MapSet,
-    /// Planner class ids, in order (see [`crate::schema::PLANNER_CLASSES`]).
+    /// Planner class ids, in order (ids of [`Self::classes`]).
     pub planners: Vec<u8>,
+    /// The class vocabulary: the built-in classes and the user's planners.
+    pub classes: Classes,
     /// Episodes per planner.
     pub episodes_per_planner: u64,
     /// Run seed.
@@ -117,6 +120,7 @@ impl GenerateConfig {
         Self {
             maps,
             planners,
+            classes: Classes::default(),
             episodes_per_planner,
             seed,
             out: out.into(),
@@ -222,13 +226,9 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
             "need at least one planner, one agent and one map".into(),
         ));
     }
-    for &c in &config.planners {
-        if planner_by_name(class_name(c), 0).is_none() {
-            return Err(DemoError::Config(format!(
-                "planner class {} is not available in this build",
-                class_name(c)
-            )));
-        }
+    let known = config.classes.names().len();
+    if let Some(&c) = config.planners.iter().find(|&&c| usize::from(c) >= known) {
+        return Err(DemoError::Config(format!("no planner class has id {c}")));
     }
     config.check_sizes()?;
     let plan = config.plan();
@@ -341,7 +341,10 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
     let files = written_files?;
     work?;
 
-    let mut new_stats = DatasetStats::from_headers(&written);
+    let classes: Vec<String> = (config.classes.names().into_iter())
+        .map(String::from)
+        .collect();
+    let mut new_stats = DatasetStats::from_headers(&written, &classes);
     new_stats.bytes = Some(
         files
             .iter()
@@ -356,7 +359,7 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
         already_done,
         repaired,
         files,
-        stats: DatasetStats::from_headers(&headers),
+        stats: DatasetStats::from_headers(&headers, &classes),
         new_stats,
         wall_s: started.elapsed().as_secs_f64(),
     })
@@ -368,15 +371,19 @@ pub fn run_episode(
     config: &GenerateConfig,
 ) -> Result<EncodedEpisode, DemoError> {
     let (map, map_ref) = config.maps.load(spec.map)?;
-    let name = class_name(spec.planner);
+    let name = config.classes.name(spec.planner);
     if let Some(problem) = pcdp_sim::planners::map_problem(name, &map) {
         return Err(DemoError::Map {
             path: format!("{map_ref:?}").into(),
             problem,
         });
     }
-    let mut planner = planner_by_name(name, spec.seed)
-        .ok_or_else(|| DemoError::Config(format!("planner class {name} is not available")))?;
+    let mut planner = (config.classes.planner(spec.planner, spec.seed)).map_err(|message| {
+        DemoError::Planner {
+            index: spec.index,
+            message,
+        }
+    })?;
     let mut ep = Episode::new(map, &episode_config(config, spec.seed)).map_err(|error| {
         DemoError::Episode {
             index: spec.index,
@@ -389,7 +396,14 @@ pub fn run_episode(
         map: map_ref,
         planner: spec.planner,
     };
-    Ok(record_episode(&mut ep, planner.as_mut(), id, config.labels))
+    let encoded = record_episode(&mut ep, planner.as_mut(), id, config.labels);
+    match planner.take_error() {
+        Some(message) => Err(DemoError::Planner {
+            index: spec.index,
+            message,
+        }),
+        None => Ok(encoded),
+    }
 }
 
 /// What names a recorded episode in its header.

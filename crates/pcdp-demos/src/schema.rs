@@ -62,29 +62,10 @@ pub fn class_name(id: u8) -> &'static str {
     PLANNER_CLASSES.get(id as usize).copied().unwrap_or("?")
 }
 
-/// Parses `all` or a comma-separated list of class names into class ids.
+/// Parses `all` or a comma-separated list of the built-in class names into class ids (with
+/// a user's classes: [`crate::classes::Classes::parse`]).
 pub fn parse_planners(s: &str) -> Result<Vec<u8>, crate::DemoError> {
-    if s.trim() == "all" {
-        return Ok((0..PLANNER_CLASSES.len() as u8).collect());
-    }
-    let ids: Vec<u8> = s
-        .split(',')
-        .map(|n| {
-            class_id(n.trim()).ok_or_else(|| {
-                crate::DemoError::Config(format!(
-                    "unknown planner class {n:?}; classes: {}",
-                    PLANNER_CLASSES.join(", ")
-                ))
-            })
-        })
-        .collect::<Result<_, _>>()?;
-    if let Some(k) = (1..ids.len()).find(|&k| ids[..k].contains(&ids[k])) {
-        return Err(crate::DemoError::Config(format!(
-            "planner class {} is named twice in {s:?}",
-            class_name(ids[k])
-        )));
-    }
-    Ok(ids)
+    crate::classes::Classes::default().parse(s)
 }
 
 /// Where an episode's map came from.

@@ -5,7 +5,7 @@ use std::fmt;
 use serde::Serialize;
 
 use crate::reader::EpisodeRecord;
-use crate::schema::{EpisodeHeader, PLANNER_CLASSES, class_id, class_name};
+use crate::schema::EpisodeHeader;
 
 /// Figures of one planner class.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -50,11 +50,17 @@ pub struct DatasetStats {
 }
 
 impl DatasetStats {
-    /// Summarises episode headers.
-    pub fn from_headers<'a>(headers: impl IntoIterator<Item = &'a EpisodeHeader>) -> Self {
-        let mut rows: Vec<PlannerStats> = (0..PLANNER_CLASSES.len() + 1)
-            .map(|c| PlannerStats {
-                planner: class_name(c as u8).into(),
+    /// Summarises episode headers; `classes` names the class ids (the dataset's vocabulary,
+    /// see [`crate::classes`]; ids past it count as `?`).
+    pub fn from_headers<'a>(
+        headers: impl IntoIterator<Item = &'a EpisodeHeader>,
+        classes: &[String],
+    ) -> Self {
+        let unknown = classes.len();
+        let mut rows: Vec<PlannerStats> = (classes.iter().map(String::as_str))
+            .chain(["?"])
+            .map(|name| PlannerStats {
+                planner: name.into(),
                 ..PlannerStats::default()
             })
             .collect();
@@ -63,7 +69,7 @@ impl DatasetStats {
             ..PlannerStats::default()
         };
         for h in headers {
-            let row = &mut rows[(h.planner as usize).min(PLANNER_CLASSES.len())];
+            let row = &mut rows[(h.planner as usize).min(unknown)];
             for r in [&mut *row, &mut total] {
                 r.episodes += 1;
                 r.successes += u64::from(h.success);
@@ -86,16 +92,19 @@ impl DatasetStats {
     }
 
     /// Summarises episodes, with the mean action of each planner from their steps.
-    pub fn from_episodes(episodes: &[EpisodeRecord]) -> Self {
-        let mut stats = Self::from_headers(episodes.iter().map(|e| &e.header));
+    pub fn from_episodes(episodes: &[EpisodeRecord], classes: &[String]) -> Self {
+        let mut stats = Self::from_headers(episodes.iter().map(|e| &e.header), classes);
         for row in &mut stats.planners {
-            let id = class_id(&row.planner);
+            let id = classes
+                .iter()
+                .position(|c| *c == row.planner)
+                .map(|i| i as u8);
             let mut sum = [0i64; 2];
             for s in episodes
                 .iter()
                 .filter(|e| {
                     Some(e.header.planner) == id
-                        || (id.is_none() && e.header.planner as usize >= PLANNER_CLASSES.len())
+                        || (id.is_none() && e.header.planner as usize >= classes.len())
                 })
                 .flat_map(|e| &e.steps)
             {

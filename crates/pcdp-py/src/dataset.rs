@@ -9,7 +9,7 @@ use pcdp_demos::reader::{
     Dataset, Detail, Filter, Holdout, OnDamage, demo_files as list_demo_files, read_file,
 };
 use pcdp_demos::run::{DEMO_MAX_STEPS, GenerateConfig, generate as run_demos};
-use pcdp_demos::schema::{class_id, parse_planners};
+use pcdp_demos::schema::class_id;
 use pcdp_demos::windows::{PRED_HORIZON, Window, build_windows};
 use pcdp_map::MapSource;
 use pyo3::prelude::*;
@@ -23,13 +23,17 @@ use pcdp_sim::frames::{Frame, PaddedBatch};
 /// first `map_count` in string order) or on `generate` generated maps of `size_m` metres.
 /// `shard = (K, N)` runs only episodes `i` with `i mod N == K - 1` (files `shard{K}of{N}-*`, so
 /// the shards of one run can write into one folder at the same time); `resume` continues what
-/// the folder holds of this shard. The GIL is released while it runs. Returns the run's report:
+/// the folder holds of this shard. `user_planners` are `(name, factory)` pairs of the user's
+/// planner classes (ids from 8 on, named in `planners` like the built-in ones; `factory(seed)`
+/// returns a `pcdp.user` planner); one that fails an episode stops the run with an error naming
+/// it, the episode and the step. The GIL is released while it runs. Returns the run's report:
 /// `generated`, `already_done` (episodes of the shard found done), `repaired` (cut files
 /// rewritten), `files` (written now), `wall_s`.
 #[pyfunction]
 #[pyo3(signature = (out, maps_dir = None, map_count = None, generate = 20, size_m = 100.0,
     planners = "all", episodes_per_planner = 10, seed = 0, resume = false, shard = (1, 1),
-    agents = 1, threads = None, max_steps = DEMO_MAX_STEPS, rotate_mb = 64))]
+    agents = 1, threads = None, max_steps = DEMO_MAX_STEPS, rotate_mb = 64,
+    user_planners = Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_demos<'py>(
     py: Python<'py>,
@@ -47,7 +51,9 @@ pub fn generate_demos<'py>(
     threads: Option<usize>,
     max_steps: usize,
     rotate_mb: u64,
+    user_planners: Vec<(String, Py<PyAny>)>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let classes = crate::user_planner::user_classes(user_planners).map_err(demo_error)?;
     let source = match maps_dir {
         Some(dir) => MapSource::Folder(dir),
         None => MapSource::Generated {
@@ -58,7 +64,7 @@ pub fn generate_demos<'py>(
     let maps = MapSet::from_source(&source, map_count, seed).map_err(demo_error)?;
     let mut config = GenerateConfig::new(
         maps,
-        parse_planners(planners).map_err(demo_error)?,
+        classes.parse(planners).map_err(demo_error)?,
         episodes_per_planner,
         seed,
         &out,
@@ -69,6 +75,7 @@ pub fn generate_demos<'py>(
     config.threads = threads;
     config.max_steps = Some(max_steps);
     config.rotate_bytes = rotate_mb.clamp(1, 1 << 20) << 20;
+    config.classes = classes;
     let r = py.detach(|| run_demos(&config)).map_err(demo_error)?;
     let d = PyDict::new(py);
     d.set_item("generated", r.generated)?;
@@ -77,6 +84,22 @@ pub fn generate_demos<'py>(
     d.set_item("files", r.files)?;
     d.set_item("wall_s", r.wall_s)?;
     Ok(d)
+}
+
+/// The planner classes (in id order) that the demonstration files `files` name: the built-in
+/// classes, then the user classes of `pcdp-demos --planners py:...`; read from each file's
+/// metadata without reading its episodes. Files that give one id to different classes are an
+/// error naming both.
+#[pyfunction]
+pub fn demo_planner_classes(py: Python<'_>, files: Vec<PathBuf>) -> PyResult<Vec<String>> {
+    use pcdp_demos::classes::{merge_vocabularies, read_file_vocabulary};
+    py.detach(|| {
+        let found = (files.iter())
+            .map(|f| Ok((f.as_path(), read_file_vocabulary(f)?)))
+            .collect::<Result<Vec<_>, pcdp_demos::DemoError>>()?;
+        merge_vocabularies(found)
+    })
+    .map_err(demo_error)
 }
 
 /// Every complete episode in the demonstration files of folder `path`, as `(index, bytes)`
@@ -191,6 +214,13 @@ impl PyDataset {
     #[getter]
     fn skipped_bytes(&self) -> u64 {
         self.data.files.iter().map(|f| f.skipped_bytes).sum()
+    }
+
+    /// The planner classes in id order (`planner_index` values): the built-in classes, then
+    /// the user's classes that the files name (`pcdp-demos --planners py:...`).
+    #[getter]
+    fn planner_classes(&self) -> Vec<String> {
+        self.data.classes.clone()
     }
 
     /// Number of episodes.

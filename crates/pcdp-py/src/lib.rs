@@ -69,6 +69,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(evaluation::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(evaluation::run_user_episode, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::demo_episode_bytes, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::demo_planner_classes, m)?)?;
     #[cfg(feature = "cli")]
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;

@@ -231,6 +231,10 @@ impl Planner for PyPlanner {
         "python"
     }
 
+    fn take_error(&mut self) -> Option<String> {
+        self.take_failure().map(|e| e.to_string())
+    }
+
     fn plan(&mut self, view: &TeamView) -> Vec<Vec<LatticeId>> {
         let stay = || view.agents.iter().map(|&a| vec![a]).collect();
         if self.failed() {
@@ -258,6 +262,29 @@ impl Planner for PyPlanner {
             }
         })
     }
+}
+
+/// The user classes of a demonstration run: `factories` maps each class name to a Python
+/// callable that takes the episode seed and returns a planner object.
+pub fn user_classes(
+    factories: Vec<(String, Py<PyAny>)>,
+) -> Result<pcdp_demos::classes::Classes, pcdp_demos::DemoError> {
+    let user = factories
+        .into_iter()
+        .map(|(name, factory)| {
+            let label = format!("planner {name}");
+            let make: pcdp_demos::classes::PlannerFactory = std::sync::Arc::new(move |seed| {
+                Python::attach(|py| {
+                    let obj = factory
+                        .call1(py, (seed,))
+                        .map_err(|e| format!("{label}: making it raised {e}"))?;
+                    Ok(Box::new(PyPlanner::new(obj, label.clone())) as Box<dyn Planner>)
+                })
+            });
+            pcdp_demos::classes::UserClass { name, make }
+        })
+        .collect();
+    pcdp_demos::classes::Classes::with_user(user)
 }
 
 /// Runs `episode` to its end with `planner`, stopping at the first failed `plan` call.

@@ -58,7 +58,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--planners",
         default="all",
         help=f"all (the {len(PLANNERS)} demonstrator classes) or comma-separated names of: "
-        + ", ".join(PLANNERS),
+        + ", ".join(PLANNERS)
+        + "; and planners of one's own as py:MODULE:ATTR or py:FILE.py:ATTR (pcdp.user; class ids "
+        f"from {len(PLANNERS)} on, named in the files' metadata)",
     )
     p.add_argument(
         "--episodes-per-planner",
@@ -97,13 +99,17 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def settings(args: argparse.Namespace) -> dict[str, Any]:
     """The keyword arguments of ``pcdp._core.generate_demos`` shared by every shard."""
+    from ..user import split_planners
+
+    planners, user_planners = split_planners(args.planners)
     return {
         "out": str(args.out),
         "maps_dir": None if args.maps is None else str(args.maps),
         "map_count": args.map_count,
         "generate": args.generate or 0,
         "size_m": args.size_m,
-        "planners": args.planners,
+        "planners": planners,
+        "user_planners": user_planners,
         "episodes_per_planner": args.episodes_per_planner,
         "seed": args.seed,
         "agents": args.agents,
@@ -131,7 +137,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    kwargs = settings(args)
+    try:
+        kwargs = settings(args)
+    except ValueError as e:  # a user planner that cannot be loaded (pcdp.user.UserError)
+        print(f"pcdp-demos: {e}", file=sys.stderr)
+        return 2
     started = time.perf_counter()
     bar = tqdm(total=args.shards, unit="shard", dynamic_ncols=True, disable=args.shards == 1)
     try:

@@ -17,6 +17,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -152,6 +153,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if len(files) < ranks.world:
         raise ValueError(f"{args.demos}: {len(files)} demonstration files for {ranks.world} ranks")
+    if model_cfg.condition_on_planner:
+        # The planner vocabulary is the data's: the built-in classes, then any of the user's
+        # (pcdp-demos --planners py:...), each its own planner id.
+        model_cfg = replace(model_cfg, planners=tuple(_core.demo_planner_classes(files)))
     run = {
         "demos": str(Path(args.demos).resolve()),
         "files": len(files),

@@ -36,6 +36,11 @@ pub trait Planner: Send + Sync + DynClone {
     fn name(&self) -> &'static str;
     /// One path per agent, each starting at that agent's node (a single node means stay).
     fn plan(&mut self, view: &TeamView) -> Vec<Vec<LatticeId>>;
+    /// Why a `plan` call failed, if one did (taken: reported once). The built-in planners
+    /// never fail; a planner in another language (a Python one) may, and then stays.
+    fn take_error(&mut self) -> Option<String> {
+        None
+    }
 }
 
 dyn_clone::clone_trait_object!(Planner);
