@@ -46,9 +46,8 @@ def test_resume_runs_nothing_again_and_another_user_class_set_is_refused(user_de
     assert "0 episodes" in capsys.readouterr().out
     # Files that give id 8 to another class do not mix with these.
     other = tmp_path / "other.py"
-    other.write_text(
-        (ROOT / "examples/planners/utility_per_metre.py").read_text().replace('"utility_per_metre"', '"other"')
-    )
+    source = (ROOT / "examples/planners/utility_per_metre.py").read_text()
+    other.write_text(source.replace('"utility_per_metre"', '"other"'))
     mixed = tmp_path / "mixed"
     assert _demos(mixed, f"nearest,py:{other}:Planner") == 0
     files = core.demo_files(user_demos) + core.demo_files(mixed)
