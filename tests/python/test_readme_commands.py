@@ -1,8 +1,10 @@
 """The README's command lines run: every command of its ``sh`` blocks (and the recipe of ``make
 run``, the first of them) with small arguments (one 45 m map, three decisions, one episode per
 planner, two training steps, outputs in a temporary folder), each exiting 0; ``make run``'s
-output fits one terminal screen. ``make test`` is this suite, so it is not run again."""
+output fits one terminal screen and it runs without torch (its venv has none). ``make test`` is
+this suite, so it is not run again."""
 
+import os
 import re
 import shlex
 import subprocess
@@ -84,8 +86,8 @@ def small(command: str, tmp: Path, renamed: dict[str, str]) -> list[str]:
     return out
 
 
-def run(argv: list[str], cwd: Path) -> str:
-    done = subprocess.run(argv, cwd=cwd, capture_output=True, text=True, timeout=600)
+def run(argv: list[str], cwd: Path, env: dict[str, str] | None = None) -> str:
+    done = subprocess.run(argv, cwd=cwd, capture_output=True, text=True, timeout=600, env=env)
     assert done.returncode == 0, f"{shlex.join(argv)} failed:\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
     return done.stdout
 
@@ -99,6 +101,10 @@ def test_every_readme_command_runs_with_small_arguments(tmp_path):
     assert len(commands) >= 6, commands
     renamed: dict[str, str] = {}
     ran = []
+    # make run's venv has no torch: a torch that cannot be imported shadows the installed one.
+    (tmp_path / "no-torch" / "torch").mkdir(parents=True)
+    (tmp_path / "no-torch" / "torch" / "__init__.py").write_text("raise ImportError('make run has no torch')")
+    no_torch = {**os.environ, "PYTHONPATH": str(tmp_path / "no-torch")}
     for command in commands:
         if command == "make test":
             continue  # this suite
@@ -106,7 +112,7 @@ def test_every_readme_command_runs_with_small_arguments(tmp_path):
             lines = 0
             for step in make_recipe("run"):
                 if step.startswith(("pcdp", "pcdp-")):
-                    lines += 1 + len(run(small(step, tmp_path, renamed), tmp_path).splitlines())
+                    lines += 1 + len(run(small(step, tmp_path, renamed), tmp_path, no_torch).splitlines())
             assert lines <= 40, f"make run prints {lines} lines, more than one screen"
             ran.append(command)
             continue
