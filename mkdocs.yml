@@ -28,6 +28,10 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.highlight
   - pymdownx.inlinehilite
+  # The tutorial shows example files as they are (one source): --8<-- "examples/...".
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
 
 plugins:
   - search
@@ -60,6 +64,7 @@ validation:
 
 nav:
   - Home: index.md
+  - Tutorial: tutorial.md
   - Guides:
       - Run an episode: guides/run-an-episode.md
       - Evaluate methods: guides/evaluate.md

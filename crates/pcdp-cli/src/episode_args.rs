@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pcdp_sim::planners::{PLANNER_NAMES, Planner, planner_by_name};
+use pcdp_sim::planners::{Planner, planner_by_name, planner_names};
 
 use crate::bounds::{MAX_AGENTS, MAX_STEPS, in_range_usize};
 
@@ -25,7 +25,7 @@ impl TeamArg {
             format!(
                 "unknown planner {:?}; known: {}",
                 self.planner,
-                PLANNER_NAMES.join(", ")
+                planner_names().join(", ")
             )
         })
     }

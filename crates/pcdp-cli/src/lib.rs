@@ -209,7 +209,7 @@ fn methods() -> Result<()> {
     use crate::output::outln;
     outln!(
         "classical: {}",
-        pcdp_sim::planners::PLANNER_NAMES.join(", ")
+        pcdp_sim::planners::planner_names().join(", ")
     )?;
     outln!("learned presets (name, spec MODEL/PROPOSER/SELECTION/SCORE[/OPTIONS], what it is):")?;
     let width = pcdp_policy::PRESETS

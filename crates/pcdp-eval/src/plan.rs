@@ -9,7 +9,7 @@ use pcdp_rerank::rng::{GOLDEN_GAMMA, splitmix64};
 use serde::{Deserialize, Serialize};
 
 use crate::error::EvalError;
-use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
+use pcdp_sim::planners::{is_planner, planner_by_name, planner_names};
 
 /// Where the evaluation maps come from: map index `i` is the `i`-th file of a folder, or the
 /// map generated from seed `S + i`, where `S` is the evaluation's seed.
@@ -20,7 +20,8 @@ pub use pcdp_map::MapSource;
 pub struct EvalConfig {
     /// The maps.
     pub maps: MapSource,
-    /// Planner names, each registered in [`PLANNER_NAMES`]; the table keeps this order.
+    /// Planner names, each built-in or registered ([`pcdp_sim::planners::planner_names`]);
+    /// the table keeps this order.
     pub methods: Vec<String>,
     /// Agents per episode.
     pub agents: usize,
@@ -301,12 +302,12 @@ pub struct EvalPlan {
 impl EvalPlan {
     /// Validates `config` and lists its maps (reading folder maps' bytes).
     pub fn resolve(config: &EvalConfig) -> Result<Self, EvalError> {
-        let known = || PLANNER_NAMES.join(", ");
+        let known = || planner_names().join(", ");
         if config.methods.is_empty() {
             return Err(EvalError::NoMethods { known: known() });
         }
         for (i, m) in config.methods.iter().enumerate() {
-            let classical = PLANNER_NAMES.contains(&m.as_str()) && planner_by_name(m, 0).is_some();
+            let classical = is_planner(m) && planner_by_name(m, 0).is_some();
             if !classical && !config.external_methods.contains(m) && config.learned(m).is_none() {
                 return Err(EvalError::UnknownMethod {
                     name: m.clone(),

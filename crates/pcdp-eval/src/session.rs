@@ -23,7 +23,7 @@ use crate::table::{EvalSummary, markdown};
 use pcdp_sim::episode::{Episode, EpisodeConfig, EpisodeError};
 use pcdp_sim::out_lock::{LOCK_FILE, OutputLock};
 use pcdp_sim::physics::PhysicsConfig;
-use pcdp_sim::planners::{PLANNER_NAMES, planner_by_name};
+use pcdp_sim::planners::{is_planner, planner_by_name};
 
 /// An open evaluation folder.
 pub struct EvalSession {
@@ -199,7 +199,7 @@ impl EvalSession {
         let config = self.episode_config(m);
         let mut planner = planner_by_name(method, config.seed)
             .ok_or_else(|| EvalError::ExternalMethod(method.clone()))?;
-        if !PLANNER_NAMES.contains(&method.as_str()) {
+        if !is_planner(method) {
             return Err(EvalError::ExternalMethod(method.clone()));
         }
         if let Some(reason) = pcdp_sim::planners::map_problem(method, &map) {
@@ -295,7 +295,7 @@ impl EvalSession {
         if let Some(id) = &identity {
             id.check().map_err(&bad)?;
         }
-        let classical = PLANNER_NAMES.contains(&method) && planner_by_name(method, 0).is_some();
+        let classical = is_planner(method) && planner_by_name(method, 0).is_some();
         let external = !(classical || self.learned.contains_key(method));
         let run_identity = self.learned.get(method).cloned().unwrap_or_default();
         let identity = match identity {

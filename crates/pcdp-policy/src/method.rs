@@ -64,7 +64,7 @@ pub struct LearnedMethod {
 /// A method of a table row: a classical planner by name, or a learned method.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Method {
-    /// A planner of `pcdp_sim::planners::PLANNER_NAMES`.
+    /// A planner of `pcdp_sim::planners::planner_names` (built-in or registered).
     Classical(String),
     /// A learned method.
     Learned(LearnedMethod),
@@ -212,14 +212,14 @@ impl Method {
         if let Some((_, spec, _)) = PRESETS.iter().find(|(n, _, _)| *n == text) {
             return Ok(Method::Learned(spec.parse()?));
         }
-        if pcdp_sim::planners::PLANNER_NAMES.contains(&text) {
+        if pcdp_sim::planners::is_planner(text) {
             return Ok(Method::Classical(text.to_string()));
         }
         if text.contains('/') {
             return Ok(Method::Learned(text.parse()?));
         }
         let mut names: Vec<&str> = PRESETS.iter().map(|p| p.0).collect();
-        names.extend(pcdp_sim::planners::PLANNER_NAMES);
+        names.extend(pcdp_sim::planners::planner_names());
         names.sort_by_key(|n| distance(n, text));
         Err(PolicyError::Invalid(format!(
             "unknown method {text:?}: no preset, planner or spec (MODEL/PROPOSER/SELECTION/SCORE); \
@@ -314,7 +314,7 @@ impl FromStr for LearnedMethod {
         };
         for opt in &parts[4..] {
             match opt.split_once(':') {
-                Some(("extra", p)) if pcdp_sim::planners::PLANNER_NAMES.contains(&p) => {
+                Some(("extra", p)) if pcdp_sim::planners::is_planner(p) => {
                     m.extra = Some(p.to_string())
                 }
                 Some(("guidance", w)) => match w.parse::<f32>() {

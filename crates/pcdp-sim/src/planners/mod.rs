@@ -13,6 +13,9 @@ pub mod routing;
 pub mod tare;
 pub mod targeted;
 
+use std::collections::BTreeMap;
+use std::sync::RwLock;
+
 use dyn_clone::DynClone;
 use pcdp_graph::LatticeId;
 
@@ -90,8 +93,55 @@ pub fn map_problem(name: &str, map: &pcdp_map::MapFile) -> Option<String> {
     })
 }
 
-/// The planner called `name`, seeded; `None` for an unknown name.
+/// Makes a registered planner for an episode seed.
+pub type PlannerMaker = fn(u64) -> Box<dyn Planner>;
+
+/// Planners registered by other crates ([`register`]), by name.
+static REGISTERED: RwLock<BTreeMap<&'static str, PlannerMaker>> = RwLock::new(BTreeMap::new());
+
+/// Registers a planner of another crate under `name`, so that [`planner_by_name`], `pcdp run
+/// --planner`, `pcdp eval --methods` and the `extra:` of a learned method know it (call it
+/// before running pcdp's command line or evaluation, as `examples/rust-planner` does). A name
+/// that is taken, built-in or registered, is refused.
+pub fn register(name: &'static str, make: PlannerMaker) -> Result<(), String> {
+    let mut registered = REGISTERED.write().unwrap_or_else(|e| e.into_inner());
+    if PLANNER_NAMES.contains(&name) || registered.contains_key(name) {
+        return Err(format!("planner {name:?} is already a planner"));
+    }
+    if name.is_empty() || name.contains([',', '/', ':']) || name.chars().any(char::is_whitespace) {
+        return Err(format!(
+            "planner name {name:?}: use a non-empty name without ',', '/', ':' or spaces"
+        ));
+    }
+    registered.insert(name, make);
+    Ok(())
+}
+
+/// Every planner name: the built-in ones ([`PLANNER_NAMES`]), then the registered ones.
+pub fn planner_names() -> Vec<&'static str> {
+    let registered = REGISTERED.read().unwrap_or_else(|e| e.into_inner());
+    PLANNER_NAMES
+        .iter()
+        .copied()
+        .chain(registered.keys().copied())
+        .collect()
+}
+
+/// Whether `name` is a planner, built-in or registered.
+pub fn is_planner(name: &str) -> bool {
+    PLANNER_NAMES.contains(&name)
+        || (REGISTERED.read().unwrap_or_else(|e| e.into_inner())).contains_key(name)
+}
+
+/// The planner called `name` (built-in or registered), seeded; `None` for an unknown name.
 pub fn planner_by_name(name: &str, seed: u64) -> Option<Box<dyn Planner>> {
+    let registered = || {
+        let make = *REGISTERED
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(name)?;
+        Some(make(seed))
+    };
     match name {
         "nearest" => Some(Box::new(nearest::Nearest)),
         "nbvp" => Some(Box::new(nbvp::Nbvp::new(seed))),
@@ -110,6 +160,6 @@ pub fn planner_by_name(name: &str, seed: u64) -> Option<Box<dyn Planner>> {
         ))),
         "tare" => Some(Box::new(tare::Tare::new(seed))),
         "ground_truth" => Some(Box::new(ground_truth::GroundTruth::new(seed))),
-        _ => None,
+        _ => registered(),
     }
 }
