@@ -38,7 +38,7 @@ class ClusterError(RuntimeError):
     """Ray is missing, or the cluster cannot be reached."""
 
 
-def connect(address: str):
+def connect(address: str) -> Any:  # the ray module
     """Connects to the Ray cluster at ``address`` (``local``: starts one here); returns ``ray``."""
     try:
         import ray
@@ -56,7 +56,7 @@ def connect(address: str):
     return ray
 
 
-def as_completed(ray, refs: list) -> Iterator[Any]:
+def as_completed(ray: Any, refs: list[Any]) -> Iterator[Any]:
     """The results of ``refs`` in the order they finish (a failed task raises its error)."""
     pending = list(refs)
     while pending:
@@ -87,7 +87,7 @@ def demo_shard(settings: dict[str, Any], shard: int, shards: int) -> dict[str, A
 
 
 def run_demo_shards(
-    ray,
+    ray: Any,
     settings: dict[str, Any],
     shards: int,
     retries: int = 3,
@@ -125,7 +125,7 @@ def episode_task(task: tuple[int, str, dict[str, Any]], settings: dict[str, Any]
 
 
 def run_episodes(
-    ray,
+    ray: Any,
     tasks: Iterable[tuple[int, str, dict[str, Any]]],
     settings: dict[str, Any],
     retries: int = 3,

@@ -104,17 +104,18 @@ class ReverseProcess:
         self.clip = cfg["clip_sample_range"]
         self.steps = [self._coefficients(scheduler, t) for t in scheduler.timesteps]
 
-    def _coefficients(self, s, t: torch.Tensor) -> tuple:
+    def _coefficients(self, s: DDPMScheduler | DDIMScheduler, t: torch.Tensor) -> tuple:
         """``(t, sqrt(alpha_t), sqrt(beta_t), c_orig, c_other, sigma)`` as diffusers computes them."""
         ac = s.alphas_cumprod
         alpha_t = ac[t]
         beta_t = 1 - alpha_t
-        if self.ddim:
-            prev = t - s.config.num_train_timesteps // s.num_inference_steps
+        if isinstance(s, DDIMScheduler):  # self.ddim
+            prev = t - s.config["num_train_timesteps"] // s.num_inference_steps
             alpha_prev = ac[prev] if prev >= 0 else s.final_alpha_cumprod
             # eta = 0: std_dev_t is 0, so the direction's coefficient is sqrt(1 - alpha_prev - 0)
             return t, alpha_t**0.5, beta_t**0.5, alpha_prev**0.5, (1 - alpha_prev) ** 0.5, None
-        prev = s.previous_timestep(t)
+        # diffusers annotates an int; its own DDPMScheduler.step passes the tensor timestep, as here.
+        prev = s.previous_timestep(t)  # type: ignore[arg-type]
         alpha_prev = ac[prev] if prev >= 0 else s.one
         beta_prev = 1 - alpha_prev
         current_alpha = alpha_t / alpha_prev

@@ -84,7 +84,9 @@ from pettingzoo import ParallelEnv
 from .constants import FEATURE_SCALE_M, NUM_OFFSETS, UTILITY_SCALE
 
 if TYPE_CHECKING:
-    from ._core import Episode, PlannerName, ScoreName, SelectorName
+    from pettingzoo import AECEnv
+
+    from ._core import Episode, Map, PlannerName, ScoreName, SelectorName
     from .gif import GifRecorder
 
 #: Offsets (di, dj) of the 25 actions, in action order.
@@ -104,9 +106,12 @@ MAX_VISIBLE_FRONTIERS = 22 * 22
 WALL_CLOCK_METRICS = ("wall_s", "plan_ms_per_step")
 #: Belief codes of the state: unknown, free, occupied.
 UNKNOWN, FREE, OCCUPIED = 0, 1, 2
+#: One agent's observation: ``features``, ``node_mask``, ``neighbours``, ``current``, ``action_mask``.
+Observation = dict[str, np.ndarray]
 
 
-def _core():
+def _core() -> Any:
+    """The native module, imported on first use."""
     from . import _core
 
     return _core
@@ -199,7 +204,7 @@ class _Task:
 
     def reset(
         self, seed: int | None, options: dict[str, Any] | None, rng: np.random.Generator
-    ) -> tuple[list[dict], dict]:
+    ) -> tuple[list[Observation], dict[str, Any]]:
         """A new episode (map, start) from the seed (else the next seed of ``rng``) and options;
         the agents' observations and info. A failed reset leaves no episode."""
         self.episode = None
@@ -232,7 +237,7 @@ class _Task:
         obs = self.observe()
         return obs, {**self.info(final=False), "seed": episode_seed}
 
-    def _check_fits(self, m) -> None:
+    def _check_fits(self, m: Map) -> None:
         """A ValueError unless map ``m`` fits the spaces: no wider or taller than the first map,
         and no more free lattice points (the most nodes its graph can have) than ``max_nodes``."""
         if m.width > self.width or m.height > self.height:
@@ -256,7 +261,7 @@ class _Task:
             raise RuntimeError(f"no episode: call reset() before {what} (a failed reset leaves none)")
         return self.episode
 
-    def observe(self) -> list[dict[str, np.ndarray]]:
+    def observe(self) -> list[Observation]:
         ep = self.live("observe()")
         raw = ep.observe(pad_to=self.max_nodes)
         n = raw["features"].shape[2]
@@ -278,7 +283,9 @@ class _Task:
             for i in range(self.agents)
         ]
 
-    def step(self, actions: list[Any], names: list[str]) -> tuple[list[dict], np.ndarray, bool, bool, dict]:
+    def step(
+        self, actions: list[Any], names: list[str]
+    ) -> tuple[list[Observation], np.ndarray, bool, bool, dict[str, Any]]:
         """Executes one action per agent; observations, rewards [A], terminated, truncated, info."""
         ep = self.live("step()")
         if ep.finished:
@@ -398,7 +405,9 @@ class ExplorationParallelEnv(ParallelEnv):
         """The (shared, always the same) action space of every agent."""
         return self._task.action_space
 
-    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Observation], dict[str, dict[str, Any]]]:
         """Starts a new episode: ``seed`` (an integer in 0..=2^64-1) seeds ``np_random`` and the
         episode; without it the episode's seed is drawn from ``np_random``. ``options`` may set
         ``map_file``, ``size_m``, ``map_seed``. Returns observations and infos per agent."""
@@ -411,7 +420,15 @@ class ExplorationParallelEnv(ParallelEnv):
         self.agents = list(self.possible_agents)
         return dict(zip(self.agents, obs, strict=True)), {a: dict(info) for a in self.agents}
 
-    def step(self, actions: dict[str, Any]):
+    def step(
+        self, actions: dict[str, Any]
+    ) -> tuple[
+        dict[str, Observation],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
         """One decision for every live agent (``actions``: agent -> action); returns observations,
         rewards, terminations, truncations and infos per agent. At the end ``agents`` becomes empty."""
         if not self.agents:
@@ -469,7 +486,7 @@ def parallel_env(**options: Any) -> ExplorationParallelEnv:
     return ExplorationParallelEnv(**options)
 
 
-def env(**options: Any):
+def env(**options: Any) -> AECEnv:
     """PettingZoo's AEC factory: :func:`parallel_env` with ``options`` as an AEC environment
     (``pettingzoo.utils.parallel_to_aec``; agents act in turn, the team moves once all have)."""
     from pettingzoo.utils import parallel_to_aec
@@ -492,7 +509,9 @@ class ExplorationEnv(gymnasium.Env):
         self.observation_space = self._task.observation_space
         self.action_space = self._task.action_space
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Observation, dict[str, Any]]:
         """Starts a new episode (see :meth:`ExplorationParallelEnv.reset`); returns the observation and
         info."""
         self._task.episode = None
@@ -501,7 +520,7 @@ class ExplorationEnv(gymnasium.Env):
         obs, info = self._task.reset(seed, options, self.np_random)
         return obs[0], info
 
-    def step(self, action):
+    def step(self, action: Any) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
         """One move (or trajectories with ``candidates``); returns observation, reward, terminated,
         truncated, info."""
         obs, rewards, terminated, truncated, info = self._task.step([action], ["agent_0"])

@@ -11,13 +11,16 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import torch
 
 from .config import planner_list
 from .data import BATCH_KEYS, Batch
+
+if TYPE_CHECKING:
+    from ._core import Dataset
 
 
 class BatchSource(Protocol):
@@ -86,7 +89,7 @@ class BatchListSource:
 class DatasetSource:
     """Windows of a ``pcdp._core.Dataset``, padded per batch by the native reader."""
 
-    def __init__(self, dataset, index: np.ndarray | None = None) -> None:
+    def __init__(self, dataset: Dataset, index: np.ndarray | None = None) -> None:
         self.dataset = dataset
         self.index = np.arange(len(dataset), dtype=np.int64) if index is None else np.asarray(index, np.int64)
 
@@ -104,7 +107,7 @@ class DatasetSource:
 
 def load_demonstrations(
     demos: str | os.PathLike, planners: Sequence[str] | None, include_failed: bool = False
-):
+) -> tuple[Dataset, np.ndarray]:
     """The ``pcdp._core.Dataset`` of the demonstrations in ``demos`` and the episode id of each window."""
     from . import _core  # the native reader; only needed for real data
 

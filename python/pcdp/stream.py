@@ -19,14 +19,20 @@ from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from .data import Batch
+
+if TYPE_CHECKING:
+    from ._core import Dataset
+
+#: ``load(files)``: the ``pcdp._core.Dataset`` of those demonstration files.
+Loader = Callable[[Sequence[str]], "Dataset"]
 
 #: One episode in this many is held out for validation (5%).
 DEFAULT_HOLDOUT_EVERY = 20
@@ -35,19 +41,19 @@ DEFAULT_HOLDOUT_EVERY = 20
 class _Loader:
     """Loads one chunk of files in a background thread."""
 
-    def __init__(self, load, files: Sequence[str]) -> None:
+    def __init__(self, load: Loader, files: Sequence[str]) -> None:
         self.result: Any = None
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._run, args=(load, list(files)), daemon=True)
         self.thread.start()
 
-    def _run(self, load, files: list[str]) -> None:
+    def _run(self, load: Loader, files: list[str]) -> None:
         try:
             self.result = load(files)
         except BaseException as e:  # re-raised in the training thread
             self.error = e
 
-    def get(self):
+    def get(self) -> Dataset:
         self.thread.join()
         if self.error is not None:
             raise self.error
@@ -64,7 +70,7 @@ class StreamingSource:
     def __init__(
         self,
         files: Sequence[str],
-        load,
+        load: Loader,
         files_per_chunk: int,
         batches_per_chunk: int,
         seed: int,
