@@ -29,10 +29,11 @@ import hashlib
 import heapq
 import importlib
 import importlib.util
+import inspect
 import math
 import multiprocessing
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
 from pathlib import Path
@@ -100,9 +101,14 @@ def load(ref: str) -> Callable[[], Planner]:
     return factory
 
 
-def make(ref: str) -> Planner:
+#: A user method as the evaluation takes it: a ``py:`` reference, or the class (or function)
+#: itself (importable by name in a worker process, as a module-level class is).
+MethodRef = str | Callable[[], Planner]
+
+
+def make(ref: MethodRef) -> Planner:
     """A fresh planner of ``ref``, checked to have ``plan``."""
-    factory = load(ref)
+    factory = load(ref) if isinstance(ref, str) else ref
     try:
         planner = factory()
     except Exception as e:
@@ -112,6 +118,19 @@ def make(ref: str) -> Planner:
     return planner
 
 
+def source_sha256(ref: MethodRef) -> str:
+    """SHA-256 of the source file that defines ``ref`` (empty when there is none): the identity
+    its rows of ``results.csv`` record, so a resume does not mix two versions of a method."""
+    factory = load(ref) if isinstance(ref, str) else ref
+    try:
+        source = inspect.getsourcefile(factory)
+    except TypeError:  # a built-in
+        source = None
+    if source is None or not Path(source).is_file():
+        return ""
+    return hashlib.sha256(Path(source).read_bytes()).hexdigest()
+
+
 def label(ref: str) -> str:
     """The planner's name in demonstrations: its ``name`` attribute, else the attribute name in
     ``ref`` in lower case."""
@@ -119,19 +138,19 @@ def label(ref: str) -> str:
     return name if isinstance(name, str) and name else ref.rpartition(":")[2].lower()
 
 
-def run_episode(spec: dict[str, Any], ref: str, where: str) -> str:
+def run_episode(spec: dict[str, Any], ref: MethodRef, where: str) -> str:
     """One episode of ``ref`` (a fresh planner, ``reset`` with the episode's ``info``) from the
-    ``spec`` of ``Evaluation.spec``; returns its metrics as JSON. ``where`` names the episode in
-    errors."""
+    ``spec`` of ``Evaluation.spec``; returns its metrics as JSON. ``where`` names the method and
+    episode in errors."""
     planner = make(ref)
     reset = getattr(planner, "reset", None)
     if callable(reset):
         try:
             reset(dict(spec))
         except Exception as e:
-            raise UserError(f"{ref} on {where}: reset() raised {e!r}") from e
+            raise UserError(f"{where}: reset() raised {e!r}") from e
     try:
-        return _core.run_user_episode(spec, planner, f"{ref} on {where}")
+        return _core.run_user_episode(spec, planner, where)
     except _core.EpisodeError as e:
         raise UserError(str(e)) from e.__cause__
 
@@ -210,25 +229,37 @@ def run_rows(
     workers: int,
     timeout_s: float = EPISODE_TIMEOUT_S,
     progress: bool = False,
+    methods: Mapping[str, MethodRef] | None = None,
 ) -> list[Failure]:
-    """Runs the ``pending`` episodes of user methods of ``ev`` in ``workers`` worker processes
-    and records each finished one; returns the failures (the rest are recorded either way).
-    A worker that dies or runs past ``timeout_s`` is replaced."""
-    for method in sorted({m for _, m in pending}):
-        make(method)  # refuse a broken reference before any episode runs
+    """Runs the ``pending`` episodes of user methods of ``ev`` (its ``external`` methods) in
+    ``workers`` worker processes and records each finished one, its rows naming the SHA-256 of
+    the method's source; returns the failures (the rest are recorded either way). A method is
+    its ``py:`` name, or ``methods[name]`` (a class or function, for the Python API). A worker
+    that dies or runs past ``timeout_s`` is replaced.
+
+        ev = _core.Evaluation("runs/mine", ["nearest", "mine"], external=["mine"], generate=5)
+        ev.run_pending()
+        run_rows(ev, ev.pending(), workers=2, methods={"mine": MyPlanner})
+        print(ev.finish())
+    """
+    refs = {m: (methods or {}).get(m, m) for _, m in pending}
+    digests = {name: source_sha256(ref) for name, ref in refs.items()}
+    for ref in refs.values():
+        make(ref)  # refuse a broken method before any episode runs
     failures: list[Failure] = []
-    for map_index, method, outcome in _pool_results(ev, pending, workers, timeout_s, progress):
+    for map_index, method, outcome in _pool_results(ev, pending, refs, workers, timeout_s, progress):
         if isinstance(outcome, Failure):
             failures.append(outcome)
             print(f"pcdp-eval: {outcome.message}", file=sys.stderr)
         else:
-            ev.record(map_index, method, outcome)
+            ev.record(map_index, method, outcome, spec="python", model_sha256=digests[method])
     return failures
 
 
 def _pool_results(
     ev: _core.Evaluation,
     pending: Sequence[tuple[int, str]],
+    refs: Mapping[str, MethodRef],
     workers: int,
     timeout_s: float,
     progress: bool,
@@ -239,7 +270,13 @@ def _pool_results(
     context = multiprocessing.get_context("spawn")
     with ProcessPool(max_workers=max(1, workers), context=context) as pool:
         futures = [
-            (m, method, pool.submit(run_episode, timeout_s, ev.spec(m), method, ev.map_name(m)))
+            (
+                m,
+                method,
+                pool.submit(
+                    run_episode, timeout_s, ev.spec(m), refs[method], f"{method} on {ev.map_name(m)}"
+                ),
+            )
             for m, method in pending
         ]
         for m, method, future in tqdm(futures, desc="user methods", disable=not progress, unit="episode"):

@@ -126,3 +126,37 @@ def test_a_bad_reference_is_refused_before_any_episode(tmp_path, capsys, ref, me
     assert _eval(out, ["nearest", ref]) == 2
     assert message in capsys.readouterr().err
     assert not (out / "results.csv").exists()
+
+
+def test_a_changed_method_does_not_mix_its_rows_with_the_old_ones(tmp_path, capsys):
+    method = tmp_path / "mine.py"
+    method.write_text(Path(NEAREST_PY.split(":")[1]).read_text())
+    ref = f"py:{method}:Method"
+    out = tmp_path / "eval"
+    assert _eval(out, ["nearest", ref], "--until-map", "1") == 0
+    with open(out / "results.csv") as f:
+        first = [r for r in csv.DictReader(f) if r["method"] == ref]
+    assert len(first) == 1 and len(first[0]["model_sha256"]) == 64
+    method.write_text(method.read_text() + "\n# changed\n")
+    assert _eval(out, ["nearest", ref]) == 1
+    err = capsys.readouterr().err
+    assert first[0]["model_sha256"] in err, err
+    assert len(_rows(out)) == 4  # nearest on three maps and the first row of the method
+
+
+def test_the_python_api_takes_the_method_class_itself(tmp_path, monkeypatch):
+    from pcdp import _core
+    from pcdp.user import run_rows
+
+    monkeypatch.syspath_prepend(str(ROOT / "examples/methods"))
+    from nearest_py import Method
+
+    ev = _core.Evaluation(
+        str(tmp_path / "api"), ["nearest", "mine"], external=["mine"], generate=2, size_m=60.0
+    )
+    ev.run_pending(threads=1)
+    assert run_rows(ev, ev.pending(), workers=2, methods={"mine": Method}) == []
+    ev.finish()
+    rows = _rows(tmp_path / "api")
+    for m in {m for m, _ in rows}:
+        assert rows[(m, "mine")]["d_max"] == rows[(m, "nearest")]["d_max"]

@@ -216,13 +216,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ClusterError as e:
             print(f"pcdp-eval: {e} (finished episodes are kept; rerun to resume)", file=sys.stderr)
             return 1
-    failures = run_user_rows(
-        ev,
-        [(m, k) for m, k in pending if is_user_ref(k)],
-        args.threads or os.cpu_count() or 1,
-        args.method_timeout,
-        not args.quiet,
-    )
+    try:
+        failures = run_user_rows(
+            ev,
+            [(m, k) for m, k in pending if is_user_ref(k)],
+            args.threads or os.cpu_count() or 1,
+            args.method_timeout,
+            not args.quiet,
+        )
+    except _core.EvalError as e:  # e.g. a method whose source changed since its first rows
+        print(f"pcdp-eval: {e} (finished episodes are kept)", file=sys.stderr)
+        return 1
     ev.finish()
     summary = (Path(args.out) / "summary.json").read_text()
     print(summary.rstrip("\n") if args.json else brief(json.loads(summary), args.out))
