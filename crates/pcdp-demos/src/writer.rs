@@ -9,9 +9,10 @@
 //!
 //! Names. A temporary file is created exclusively (`O_EXCL`: never through a symbolic link,
 //! never over an existing file); a part number whose `.partial` name is taken (by a file that
-//! appeared after the folder was listed) is skipped. A closed file gets its final name only if
-//! no file has it (a hard link, then the temporary name removed), so a finished file is never
-//! replaced. Readers ([`crate::reader::demo_files`]) take `*.mcap` as finished and
+//! appeared after the folder was listed) is skipped. A closed file of a rotating writer gets
+//! its final name only if no file has it (a hard link, then the temporary name removed), so a
+//! finished file is never replaced; a single-file writer's file replaces the file its caller
+//! named (a rename). Readers ([`crate::reader::demo_files`]) take `*.mcap` as finished and
 //! `*.mcap.partial` as cut (read up to their last complete episode); the single-file writer's
 //! temporary names (`.mcap.repairing`, `.mcap.writing`) are neither.
 //!
@@ -180,6 +181,7 @@ impl DemoWriter {
 
     /// A writer of the one file `done` (no rotation), written as `done` + `temp_suffix` until
     /// finished; `temp_suffix` is the part of the name after `.mcap`, e.g. `.mcap.repairing`.
+    /// The finished file replaces any file at `done`.
     pub fn single(
         done: &Path,
         temp_suffix: &str,
@@ -325,7 +327,12 @@ impl DemoWriter {
                 e,
             ));
         }
-        rename_new(&partial, &done)?;
+        if self.single.is_some() {
+            // The caller named this file: it replaces what was there, whole.
+            std::fs::rename(&partial, &done).map_err(|e| DemoError::io(&partial, e))?;
+        } else {
+            rename_new(&partial, &done)?;
+        }
         self.closed.push(done);
         Ok(())
     }

@@ -1,7 +1,7 @@
 //! The demonstration writer's temporary names: created exclusively (a planted link is never
-//! followed, a taken name is skipped), a finished file is never replaced at the final rename,
-//! a single-file writer's stale temporary is replaced, and readers take only `*.mcap` and
-//! `*.mcap.partial`.
+//! followed, a taken name is skipped); a rotating writer never replaces a file at a final name
+//! (a single-file writer replaces the file its caller named); a single-file writer's stale
+//! temporary is replaced; readers take only `*.mcap` and `*.mcap.partial`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -98,6 +98,13 @@ fn a_single_file_writer_replaces_its_stale_temporary_without_following_a_link() 
     assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
     assert!(!temp.exists() && std::fs::symlink_metadata(&temp).is_err());
     assert_eq!(read(&done).len(), 1);
+    // The caller named the file: writing it again replaces it (DAgger re-runs an episode).
+    let mut w = DemoWriter::single(&done, ".mcap.writing", BTreeMap::new()).unwrap();
+    w.write(&eps[2]).unwrap();
+    w.finish().unwrap();
+    let again = read(&done);
+    assert_eq!(again.len(), 1);
+    assert_eq!(again[0].header, eps[2].header);
     // A stale plain file there is replaced too.
     std::fs::write(&temp, b"left by a crash").unwrap();
     let other = dir.path().join("dagger-000002.mcap");
