@@ -12,9 +12,17 @@ The protocol (the one the Rust planners follow, ``pcdp_sim::planners::Planner``)
             # (``view.agents[a]``), every hop an edge (``view.neighbours``); the episode
             # executes the first hop of each; a path of one node stays
 
+    class Method:                            # or: propose, and let the team choose
+        selection = "joint"                  # the paper's joint selection, or "independent"
+        score = "paper"                      # a score of SCORE_NAMES
+        def propose(self, view) -> list[list[list[int]]]
+            # per agent, candidate paths from its node (hops of at most 2 lattice steps per
+            # axis, the first 8 used); the built-in selection picks one per agent
+
 :class:`pcdp.TeamView` holds the shared lattice graph as arrays over its nodes (``ij``,
 ``xy_m``, ``utility``, ``visited``, ``neighbours``, ``hop_m``), every agent's node
-(``agents``) and the shared belief. A planner is named on the command line as
+(``agents``) and the shared belief. A method with ``propose`` in place of ``plan`` is a row of
+``pcdp-eval`` only (a demonstrator plans). A planner is named on the command line as
 ``py:MODULE:ATTR`` or ``py:FILE.py:ATTR``; ``ATTR`` is a class (made once per episode, with no
 arguments) or a function returning such an object. Every episode runs in a worker process;
 one that raises, returns a bad path or runs past the time limit is reported with the method,
@@ -113,8 +121,8 @@ def make(ref: MethodRef) -> Planner:
         planner = factory()
     except Exception as e:
         raise UserError(f"{ref!r}: making the planner raised {e!r}") from e
-    if not callable(getattr(planner, "plan", None)):
-        raise UserError(f"{ref!r}: the object has no plan(view) method (see pcdp.user)")
+    if not any(callable(getattr(planner, m, None)) for m in ("plan", "propose")):
+        raise UserError(f"{ref!r}: the object has no plan(view) or propose(view) method (see pcdp.user)")
     return planner
 
 
@@ -193,6 +201,8 @@ def demonstrator(ref: str, seed: int) -> Planner:
     """A planner of ``ref`` for a demonstration episode seeded ``seed`` (``reset`` with
     ``{"seed": seed}`` if it has one): the factory ``pcdp-demos`` gives the Rust generator."""
     planner = make(ref)
+    if not callable(getattr(planner, "plan", None)):
+        raise UserError(f"{ref!r}: a demonstrator needs plan(view) (propose is for pcdp-eval rows)")
     reset = getattr(planner, "reset", None)
     if callable(reset):
         reset({"seed": seed})

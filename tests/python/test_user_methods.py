@@ -118,7 +118,7 @@ def test_a_fixed_method_resumes_only_its_missing_episodes(tmp_path, capsys):
         (f"py:{ROOT / 'examples/methods/nearest_py.py'}:Missing", "has no attribute 'Missing'"),
         ("py:pcdp_no_such_module:Method", "importing pcdp_no_such_module raised"),
         ("py:math:pi", "is not a class or function"),
-        ("py:builtins:object", "has no plan(view) method"),
+        ("py:builtins:object", "has no plan(view) or propose(view) method"),
     ],
 )
 def test_a_bad_reference_is_refused_before_any_episode(tmp_path, capsys, ref, message):
@@ -160,3 +160,45 @@ def test_the_python_api_takes_the_method_class_itself(tmp_path, monkeypatch):
     rows = _rows(tmp_path / "api")
     for m in {m for m, _ in rows}:
         assert rows[(m, "mine")]["d_max"] == rows[(m, "nearest")]["d_max"]
+
+
+FRONTIER_CANDIDATES = f"py:{ROOT / 'examples/methods/frontier_candidates.py'}:Method"
+
+
+def test_a_proposing_method_is_selected_by_the_team(tmp_path):
+    independent = tmp_path / "alone.py"
+    independent.write_text(
+        f"import sys\nsys.path.insert(0, {str(ROOT / 'examples/methods')!r})\n"
+        "from frontier_candidates import Method as Joint\n\n"
+        "class Method(Joint):\n    selection = 'independent'\n"
+    )
+    alone = f"py:{independent}:Method"
+    out = tmp_path / "eval"
+    assert _eval(out, ["nearest", FRONTIER_CANDIDATES, alone]) == 0
+    rows = _rows(out)
+    maps = sorted({m for m, _ in rows})
+    for m in maps:
+        assert rows[(m, FRONTIER_CANDIDATES)]["success"] == "true", rows[(m, FRONTIER_CANDIDATES)]
+    joint = [rows[(m, FRONTIER_CANDIDATES)]["d_max"] for m in maps]
+    assert joint != [rows[(m, alone)]["d_max"] for m in maps]  # the selection matters
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ("return [[[int(a)]] for a in view.agents][:1]", "propose() returned 1 lists for 3 agents"),
+        ("return [[] for a in view.agents]", "agent 0: no candidate"),
+        (
+            "a = int(view.agents[0])\n"
+            "far = max(range(len(view.ij)), key=lambda k: abs(view.ij[k] - view.ij[a]).max())\n"
+            "return [[[a, far]]] + [[[int(b)]] for b in view.agents[1:]]",
+            "a hop of (",
+        ),
+    ],
+)
+def test_bad_candidates_are_reported(tmp_path, capsys, body, message):
+    path = tmp_path / "bad.py"
+    path.write_text("class Method:\n    def propose(self, view):\n" + textwrap.indent(body, " " * 8) + "\n")
+    assert _eval(tmp_path / "eval", ["nearest", f"py:{path}:Method"]) == 1
+    err = capsys.readouterr().err
+    assert message in err and ", step 0:" in err, err

@@ -104,9 +104,10 @@ fn new_episode(map: SpecMap, config: &pcdp_sim::EpisodeConfig) -> PyResult<pcdp_
     pcdp_sim::Episode::new(map, config).map_err(crate::errors::episode_error)
 }
 
-/// Runs one episode of the Python planner `planner` (an object with `plan(view) -> paths`,
-/// see `pcdp.user`) from the `spec` of `Evaluation.spec`, in the Rust episode loop of the
-/// built-in planners, and returns its metrics as JSON. `label` names the method and episode
+/// Runs one episode of the Python planner `planner` (an object with `plan(view) -> paths`, or
+/// with `propose(view) -> candidates` for the built-in selection; see `pcdp.user`) from the
+/// `spec` of `Evaluation.spec`, in the Rust episode loop of the built-in planners, and returns
+/// its metrics as JSON. `label` names the method and episode
 /// in errors: a `plan` call that raises or returns a bad path ends the episode with an
 /// `EpisodeError` naming it, the step and the agent.
 #[pyfunction]
@@ -117,8 +118,15 @@ pub fn run_user_episode(
 ) -> PyResult<String> {
     let (map, config) = episode_spec(spec)?;
     let mut ep = new_episode(map, &config)?;
-    let mut planner = crate::user_planner::PyPlanner::new(planner, label);
-    let metrics = crate::user_planner::run_to_end(&mut ep, &mut planner)?;
+    let py = spec.py();
+    let plans = planner.bind(py).hasattr("plan")?;
+    let metrics = if !plans && planner.bind(py).hasattr("propose")? {
+        let proposer = crate::user_planner::PyProposer::new(py, planner, label)?;
+        crate::user_planner::run_proposer_to_end(py, &mut ep, &proposer)?
+    } else {
+        let mut planner = crate::user_planner::PyPlanner::new(planner, label);
+        crate::user_planner::run_to_end(&mut ep, &mut planner)?
+    };
     serde_json::to_string(&metrics).map_err(|e| EvalError::new_err(e.to_string()))
 }
 

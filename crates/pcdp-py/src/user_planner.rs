@@ -300,3 +300,158 @@ pub fn run_to_end(
     }
     Ok(episode.metrics())
 }
+
+/// A Python object with `propose(view)` (one list of candidate paths per agent, each a path of
+/// node indices from the agent's node, hops of at most 2 lattice steps per axis): the team
+/// picks one candidate per agent with the built-in selection, as the learned methods do.
+/// `selection` (`"joint"`, the paper's exhaustive joint selection in 25 m groups, or
+/// `"independent"`) and `score` (`Score::NAMES`) are read from the object (defaults: joint,
+/// paper).
+pub struct PyProposer {
+    obj: Py<PyAny>,
+    label: String,
+    config: pcdp_sim::selection::SelectionConfig,
+}
+
+impl PyProposer {
+    /// `obj` proposing under the name `label`; its `selection` and `score` checked.
+    pub fn new(py: Python<'_>, obj: Py<PyAny>, label: String) -> PyResult<Self> {
+        use pcdp_rerank::Selector;
+        use pcdp_sim::selection::{Score, SelectionConfig};
+        let text = |name: &str, default: &str| -> PyResult<String> {
+            match obj.bind(py).getattr(name) {
+                Ok(v) => v.extract::<String>(),
+                Err(_) => Ok(default.to_string()),
+            }
+        };
+        let score: Score = text("score", "paper")?
+            .parse()
+            .map_err(|e| EpisodeError::new_err(format!("{label}: score: {e}")))?;
+        let mut config = SelectionConfig::with_score(score);
+        config.selector = match text("selection", "joint")?.as_str() {
+            "joint" => Selector::Exhaustive,
+            "independent" => Selector::Independent,
+            other => {
+                return Err(EpisodeError::new_err(format!(
+                    "{label}: selection {other:?}: use \"joint\" or \"independent\""
+                )));
+            }
+        };
+        Ok(Self { obj, label, config })
+    }
+
+    fn error(&self, step: usize, what: String) -> PyErr {
+        EpisodeError::new_err(format!("{}, step {step}: {what}", self.label))
+    }
+
+    /// The candidates of one decision as lattice offsets [A][K][PRED_HORIZON] (padded with
+    /// stays), checked.
+    fn propose(
+        &self,
+        py: Python<'_>,
+        view: &TeamView,
+    ) -> PyResult<Vec<Vec<Vec<pcdp_sim::selection::Offset>>>> {
+        let arrays = Py::new(py, PyTeamView::new(py, view)?)?;
+        let out = self
+            .obj
+            .call_method1(py, "propose", (arrays,))
+            .map_err(|e| self.raised(py, view.step, e))?;
+        let lists: Vec<Vec<Vec<i64>>> = out.extract(py).map_err(|e| {
+            self.error(
+                view.step,
+                format!("propose() must return, per agent, a list of paths of node indices ({e})"),
+            )
+        })?;
+        if lists.len() != view.agents.len() {
+            return Err(self.error(
+                view.step,
+                format!(
+                    "propose() returned {} lists for {} agents",
+                    lists.len(),
+                    view.agents.len()
+                ),
+            ));
+        }
+        let graph = &view.world.graph;
+        let lattice = graph.lattice();
+        let nodes = graph.nodes();
+        let horizon = pcdp_sim::frames::PRED_HORIZON;
+        let mut all = Vec::with_capacity(lists.len());
+        for (a, (list, &at)) in lists.iter().zip(view.agents).enumerate() {
+            if list.is_empty() {
+                return Err(self.error(view.step, format!("agent {a}: no candidate")));
+            }
+            let mut candidates = Vec::with_capacity(list.len());
+            for (c, path) in list.iter().enumerate() {
+                let ids: Vec<LatticeId> = (path.iter())
+                    .map(|&k| usize::try_from(k).ok().and_then(|k| nodes.get(k).copied()))
+                    .collect::<Option<_>>()
+                    .ok_or_else(|| {
+                        let n = nodes.len();
+                        self.error(
+                            view.step,
+                            format!(
+                                "agent {a}, candidate {c}: {path:?} names a node outside 0..{n}"
+                            ),
+                        )
+                    })?;
+                if ids.first() != Some(&at) {
+                    return Err(self.error(
+                        view.step,
+                        format!(
+                            "agent {a}, candidate {c}: {path:?} does not start at the agent's node"
+                        ),
+                    ));
+                }
+                let mut offsets = Vec::with_capacity(horizon);
+                for w in ids.windows(2).take(horizon) {
+                    let ((i0, j0), (i1, j1)) = (lattice.ij(w[0]), lattice.ij(w[1]));
+                    let (di, dj) = (i1 - i0, j1 - j0);
+                    if di.abs() > 2 || dj.abs() > 2 {
+                        return Err(self.error(
+                            view.step,
+                            format!("agent {a}, candidate {c}: a hop of ({di}, {dj}) lattice steps (at most 2 per axis)"),
+                        ));
+                    }
+                    offsets.push((di, dj));
+                }
+                offsets.resize(horizon, (0, 0));
+                candidates.push(offsets);
+            }
+            all.push(candidates);
+        }
+        Ok(all)
+    }
+
+    fn raised(&self, py: Python<'_>, step: usize, e: PyErr) -> PyErr {
+        let what = e
+            .value(py)
+            .repr()
+            .map_or_else(|_| "an exception".into(), |r| r.to_string());
+        let wrapped = self.error(step, format!("propose() raised {what}"));
+        wrapped.set_cause(py, Some(e));
+        wrapped
+    }
+}
+
+/// Runs `episode` to its end with `proposer`: at each decision its candidates, the team's
+/// selection, every agent's first move; the proposing time counts as planning time.
+pub fn run_proposer_to_end(
+    py: Python<'_>,
+    episode: &mut pcdp_sim::Episode,
+    proposer: &PyProposer,
+) -> PyResult<pcdp_sim::EpisodeMetrics> {
+    while !episode.finished() {
+        let started = std::time::Instant::now();
+        let view = TeamView {
+            world: &episode.world,
+            agents: &episode.agents,
+            step: episode.steps(),
+        };
+        let candidates = proposer.propose(py, &view)?;
+        episode.add_plan_time(started.elapsed().as_secs_f64());
+        (episode.step_with_candidates(&candidates, &proposer.config))
+            .map_err(|e| proposer.error(episode.steps(), e.to_string()))?;
+    }
+    Ok(episode.metrics())
+}
