@@ -65,7 +65,7 @@ def make_scheduler(
 def diffusion_loss(
     predict_noise: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
     actions: torch.Tensor,
-    scheduler: DDPMScheduler,
+    scheduler: DDPMScheduler | DDIMScheduler,
     generator: torch.Generator | None = None,
 ) -> torch.Tensor:
     """MSE of the prediction for clean actions ``[B, T, A]`` (noise, random timesteps, predict) to the

@@ -57,7 +57,7 @@ def _light(colour: tuple[int, int, int]) -> tuple[int, ...]:
     return tuple(int(0.45 * v + 0.55 * 255) for v in colour)
 
 
-def trajectory_cells(start: tuple[int, int], offsets) -> list[tuple[int, int]]:
+def trajectory_cells(start: tuple[int, int], offsets: np.ndarray) -> list[tuple[int, int]]:
     """The cells of the lattice nodes a trajectory of offsets ``[T, 2]`` visits from ``start``
     (``start`` first)."""
     x, y = start

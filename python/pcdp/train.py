@@ -16,8 +16,9 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -37,13 +38,17 @@ from .policy import RECOMMENDED_DDIM_STEPS, Policy
 from .sources import BatchSource
 from .train_state import TrainState, check_names, read_state, save_checkpoint_and_state, state_path
 
+if TYPE_CHECKING:
+    from diffusers.schedulers.scheduling_ddim import DDIMScheduler
+    from diffusers.schedulers.scheduling_ddpm import DDPMScheduler
+
 __all__ = ["Objective", "train", "training_loss", "validate"]
 
 
 def training_loss(
     network: PolicyNetwork,
     batch: Batch,
-    scheduler,
+    scheduler: DDPMScheduler | DDIMScheduler,
     generator: torch.Generator,
     dropout_rate: float,
     action_head_weight: float = 1.0,
@@ -109,7 +114,13 @@ class Objective(torch.nn.Module):
     """:func:`training_loss` of ``network`` as a module's forward, so that
     ``DistributedDataParallel`` can wrap it and average the gradients of every rank."""
 
-    def __init__(self, network: PolicyNetwork, scheduler, dropout_rate: float, action_head_weight: float):
+    def __init__(
+        self,
+        network: PolicyNetwork,
+        scheduler: DDPMScheduler | DDIMScheduler,
+        dropout_rate: float,
+        action_head_weight: float,
+    ) -> None:
         super().__init__()
         self.network = network
         self.scheduler = scheduler
@@ -123,7 +134,7 @@ class Objective(torch.nn.Module):
         )
 
 
-def _rank_state(source, generator: torch.Generator, noise: torch.Generator) -> dict[str, Any]:
+def _rank_state(source: BatchSource, generator: torch.Generator, noise: torch.Generator) -> dict[str, Any]:
     """What one rank must save to resume exactly: its data position and random streams."""
     state = {
         "stream_position": list(getattr(source, "position", (0, 0, 0))),
@@ -143,7 +154,7 @@ def train(
     val_source: BatchSource | None = None,
     fresh: bool = False,
     progress: bool = True,
-    log=None,
+    log: Callable[[dict[str, Any]], object] | None = None,
     compile: bool = False,
     run: dict[str, Any] | None = None,
     device: torch.device | str = "cpu",

@@ -18,6 +18,7 @@ task (a Rust episode on a cluster node).
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -44,7 +45,7 @@ DEFAULT_METHODS = (
 )
 
 
-def parse_args(argv: Sequence[str] | None = None):
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line of ``pcdp-eval`` (``--help`` lists every option with its default)."""
     p = command_parser("pcdp-eval", __doc__, readable_defaults=True)
     add_maps_or_generate(

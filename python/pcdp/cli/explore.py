@@ -20,10 +20,15 @@ import argparse
 import os
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..pipes import quiet_broken_pipe
 from . import AGENTS, SEED, STEPS, command_parser, int_range, print_json_result
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from .._core import Episode
 
 #: The method ``pcdp-explore`` and ``make run`` use by default (our best PCDP row).
 DEFAULT_METHOD = "pcdp-gain"
@@ -102,7 +107,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         )
     m = _core.Map.load(args.map) if args.map else _core.Map.generate(args.size_m, args.generate)
 
-    def new_episode():
+    def new_episode() -> Episode:
         return _core.Episode(
             m,
             agents=args.agents,
@@ -118,7 +123,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if log is not None:
         log.record(episode)
 
-    def on_step(ep, cells, candidates, chosen) -> None:
+    def on_step(ep: Episode, cells: list[tuple[int, int]], candidates: np.ndarray, chosen: list[int]) -> None:
         if recorder is not None:
             recorder.add(ep, cells, candidates, chosen)
         if log is not None:
@@ -171,6 +176,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     short table (``--json``: every metric as JSON)."""
     args = parse_args(argv)
     return print_json_result("pcdp-explore", run, args, None if args.json else lambda r: table(r, args))
+
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -193,7 +193,7 @@ def run(args: argparse.Namespace) -> int:
     mine = state.rank(ranks.rank) if state is not None else {}
     position = tuple(mine.get("stream_position", (0, 0, 0)))
 
-    def load(chunk: Sequence[str], held_out: bool = False):
+    def load(chunk: Sequence[str], held_out: bool = False) -> _core.Dataset:
         dataset = _core.Dataset(
             args.demos,
             planners=planners,
