@@ -34,7 +34,7 @@ map's size: 0 unknown, 1 free, 2 occupied (also outside a smaller map).
 **Action** (per agent): ``Discrete(25)``, an integer (a float or bool is refused), the lattice
 offset ``k = (dj + 2) * 5 + (di + 2)`` (``di`` along x, ``dj`` along y, each -2..=2, 4 m per
 step; ``k = 12`` stays). A move that is not an edge is repaired as DARE does (the neighbour whose
-direction matches best; see ``pcdp_sim::selection::first_move``); ``action_mask`` says which
+direction matches best; see ``pcdp_sim::moves::first_move``); ``action_mask`` says which
 moves need no repair. With ``candidates=K`` an action is instead ``MultiDiscrete([25] * 8K)``: K
 trajectories of 8 offsets, and the team's joint selection (``selector``, default
 ``branch_and_bound``: the paper's exhaustive reranking, the same choice found faster; ``score``)

@@ -6,7 +6,7 @@ use anyhow::Result;
 use clap::Args;
 use pcdp_log::{EpisodeLog, LogStart, StepCandidates, episode_time_s};
 use pcdp_sim::physics::PhysicsConfig;
-use pcdp_sim::selection::Offset;
+use pcdp_sim::moves::Offset;
 use pcdp_sim::{Episode, EpisodeConfig};
 
 use crate::episode_args::{EpisodeLimitArg, TeamArg};

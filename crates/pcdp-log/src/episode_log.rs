@@ -40,7 +40,7 @@ use pcdp_map::{CELL_SIZE_M, Cell};
 use pcdp_graph::lattice::NODE_SPACING_CELLS;
 use pcdp_sim::Episode;
 use pcdp_sim::metrics::EpisodeMetrics;
-use pcdp_sim::selection::Offset;
+use pcdp_sim::moves::Offset;
 
 use crate::clock::{LogStart, timestamp};
 use crate::team_metrics::TeamMetrics;

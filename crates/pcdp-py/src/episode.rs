@@ -9,7 +9,8 @@ use pcdp_rerank::Selector;
 use pcdp_sim::frames::{Frame, FrameHistory, PaddedBatch};
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::planners::{Planner, planner_by_name};
-use pcdp_sim::selection::{Offset, Score, SelectionConfig, first_move};
+use pcdp_sim::moves::{Offset, first_move};
+use pcdp_sim::selection::{Score, SelectionConfig};
 use pcdp_sim::{Episode, EpisodeConfig, EpisodeMetrics, StartRule};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -217,8 +218,8 @@ impl PyEpisode {
     /// `selector` (independent, exhaustive, branch_and_bound, anytime) and `score` (`paper`:
     /// overlap + 0.02 x travel; `frontier_gain`: predicted frontier gain, counted once per group,
     /// against travel and cost to go; `coverage_tour`: every agent alone, the coverage route the
-    /// candidate would leave, see `pcdp_sim::tour`; `team_tour`: the same with agents in turn),
-    /// executes the first move of each choice and returns the chosen indices.
+    /// candidate would leave, see `pcdp_sim::selection::tour`; `team_tour`: the same with agents
+    /// in turn), executes the first move of each choice and returns the chosen indices.
     /// `travel_weight` overrides the score's weight per metre of travel.
     #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = 25.0, score = "paper",
         travel_weight = None))]

@@ -350,7 +350,7 @@ impl PyProposer {
         &self,
         py: Python<'_>,
         view: &TeamView,
-    ) -> PyResult<Vec<Vec<Vec<pcdp_sim::selection::Offset>>>> {
+    ) -> PyResult<Vec<Vec<Vec<pcdp_sim::moves::Offset>>>> {
         let arrays = Py::new(py, PyTeamView::new(py, view)?)?;
         let out = self
             .obj

@@ -8,17 +8,16 @@
 pub mod bounds;
 pub mod episode;
 pub mod frames;
-pub mod gain;
 pub mod map_check;
 pub mod map_info;
 pub mod metrics;
+pub mod moves;
 pub mod out_lock;
 pub mod physics;
 pub mod planners;
 pub mod progress;
 pub mod proposals;
 pub mod selection;
-pub mod tour;
 pub mod world;
 
 pub use episode::{Episode, EpisodeConfig, EpisodeError, StartRule};

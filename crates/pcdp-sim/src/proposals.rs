@@ -6,8 +6,8 @@
 use pcdp_graph::LatticeId;
 
 use crate::Episode;
+use crate::moves::Offset;
 use crate::planners::{DEMONSTRATOR_CLASSES, Planner, TeamView, planner_by_name};
-use crate::selection::Offset;
 
 /// Hops per candidate (the policy's prediction horizon T_p).
 pub const PRED_HORIZON: usize = 8;

@@ -3,7 +3,8 @@
 use pcdp_graph::lattice::bit_of_offset;
 use pcdp_map::generator::{GeneratorParams, generate};
 use pcdp_rerank::Selector;
-use pcdp_sim::selection::{Offset, SelectionConfig, first_move, select_candidates};
+use pcdp_sim::moves::{Offset, first_move};
+use pcdp_sim::selection::{SelectionConfig, select_candidates};
 use pcdp_sim::{Episode, EpisodeConfig};
 
 fn episode(agents: usize) -> Episode {
@@ -169,7 +170,7 @@ fn frontier_gain_prefers_the_candidate_that_sees_frontiers_over_standing_still()
 
 #[test]
 fn reached_paths_stop_where_the_offsets_leave_the_graph() {
-    use pcdp_sim::gain::reached_path;
+    use pcdp_sim::moves::reached_path;
     let ep = episode(1);
     let g = &ep.world.graph;
     let at = ep.agents[0];
@@ -231,7 +232,7 @@ fn stand_still_and_return_steps_are_counted() {
 
 #[test]
 fn under_frontier_gain_a_leading_stay_is_skipped() {
-    use pcdp_sim::gain::first_step;
+    use pcdp_sim::moves::first_step;
     let ep = episode(1);
     let g = &ep.world.graph;
     let at = ep.agents[0];

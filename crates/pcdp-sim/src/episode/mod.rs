@@ -16,11 +16,11 @@ use pcdp_map::{CellXY, MapFile};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::gain::first_step;
 use crate::metrics::{EpisodeMetrics, PhysicsMetrics};
+use crate::moves::{Offset, first_move, first_step};
 use crate::physics::{PhysicsConfig, RobotWorld, node_centres_m};
 use crate::planners::{Planner, TeamView};
-use crate::selection::{Offset, Score, SelectionConfig, first_move, select_candidates};
+use crate::selection::{Score, SelectionConfig, select_candidates};
 use crate::world::World;
 
 mod conflicts;
