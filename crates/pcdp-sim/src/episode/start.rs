@@ -7,7 +7,7 @@ use pcdp_map::{CellXY, MapFile};
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-use super::EpisodeError;
+use super::config::EpisodeError;
 use crate::world::World;
 
 /// Lattice cells of the full-knowledge graph's nodes (random starts draw from these).
