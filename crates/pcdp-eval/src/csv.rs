@@ -486,7 +486,9 @@ pub fn to_csv(rows: &[EpisodeRow], columns: Columns) -> Result<Vec<u8>, csv::Err
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a
-/// reader sees the old file or the new one, never a part.
+/// reader sees the old file or the new one, never a part. The temporary (`.NAME.tmp`) is
+/// created exclusively, after removing what an interrupted writer left there (a file or a
+/// link, never what a link points to), and removed again when the write fails.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
     let name = path
         .file_name()
@@ -497,10 +499,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
         let p = p.to_path_buf();
         move |source| EvalError::Io { path: p, source }
     };
-    let mut f = File::create(&tmp).map_err(io(&tmp))?;
-    f.write_all(bytes).map_err(io(&tmp))?;
-    f.sync_all().map_err(io(&tmp))?;
+    if std::fs::symlink_metadata(&tmp).is_ok_and(|m| !m.is_dir()) {
+        std::fs::remove_file(&tmp).map_err(io(&tmp))?;
+    }
+    let mut f = OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(io(&tmp))?;
+    let written = f.write_all(bytes).and_then(|()| f.sync_all());
     drop(f);
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(&tmp)(e));
+    }
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
@@ -686,5 +698,22 @@ mod tests {
         std::fs::write(&path, to_csv(&[half], Columns::plain(2)).unwrap()).unwrap();
         let e = read_results(&path, Columns::plain(2)).unwrap_err();
         assert!(e.to_string().contains("give both or neither"), "{e}");
+    }
+
+    #[test]
+    fn the_temporary_of_an_atomic_write_never_follows_a_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let victim = dir.path().join("victim.txt");
+        std::fs::write(&victim, b"precious").unwrap();
+        let path = dir.path().join("table.md");
+        std::os::unix::fs::symlink(&victim, dir.path().join(".table.md.tmp")).unwrap();
+        write_atomic(&path, b"the table").unwrap();
+        assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+        assert_eq!(std::fs::read(&path).unwrap(), b"the table");
+        assert!(std::fs::symlink_metadata(dir.path().join(".table.md.tmp")).is_err());
+        // A stale temporary file is replaced too.
+        std::fs::write(dir.path().join(".table.md.tmp"), b"left by a crash").unwrap();
+        write_atomic(&path, b"again").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"again");
     }
 }
