@@ -1,15 +1,13 @@
 //! `pcdp._core.Episode`: a multi-agent episode driven from Python.
 
-use std::collections::BTreeMap;
-
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use pcdp_graph::Observation;
 use pcdp_rerank::Selector;
 use pcdp_sim::frames::{Frame, FrameHistory, PaddedBatch};
-use pcdp_sim::physics::PhysicsConfig;
-use pcdp_sim::planners::{Planner, planner_by_name};
 use pcdp_sim::moves::{Offset, first_move};
+use pcdp_sim::physics::PhysicsConfig;
+use pcdp_sim::planners::{PlannerSet, UnknownPlanner};
 use pcdp_sim::selection::{Score, SelectionConfig};
 use pcdp_sim::{Episode, EpisodeConfig, EpisodeMetrics, StartRule};
 use pyo3::prelude::*;
@@ -25,16 +23,12 @@ use pythonize::pythonize;
 pub struct PyEpisode {
     pub(crate) ep: Episode,
     seed: u64,
-    /// The kept classical planners by name and seed (each keeps its state across calls).
-    planners: Kept<Box<dyn Planner>>,
-    /// The kept solo planners by name and seed: one instance per agent (`planner_moves(solo=True)`).
-    solo_planners: Kept<Vec<Box<dyn Planner>>>,
+    /// The kept classical planners by name and seed, team and solo (each keeps its state
+    /// across calls).
+    planners: PlannerSet,
     /// The frames of the last `observe` call.
     history: FrameHistory,
 }
-
-/// Kept planners by (name, seed).
-type Kept<T> = BTreeMap<(String, u64), T>;
 
 /// The selector `name` ([`Selector::NAMES`]); `anytime` restarts from the episode's seed.
 fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
@@ -87,8 +81,7 @@ impl PyEpisode {
         Ok(Self {
             ep,
             seed,
-            planners: Kept::new(),
-            solo_planners: Kept::new(),
+            planners: PlannerSet::new(),
             history: FrameHistory::new(),
         })
     }
@@ -123,20 +116,20 @@ impl PyEpisode {
     fn step_planner(&mut self, py: Python<'_>, name: &str) -> PyResult<()> {
         self.ensure_running()?;
         check_map(&self.ep, name)?;
-        let planner = kept_planner(&mut self.planners, name, self.seed)?;
+        let planner = self.planners.team(name, self.seed).map_err(unknown)?;
         let ep = &mut self.ep;
-        py.detach(|| ep.step(planner.as_mut()));
+        py.detach(|| ep.step(planner));
         Ok(())
     }
 
     /// Runs the episode to its end with the classical planner `name`; returns the metrics.
     fn run_planner<'py>(&mut self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
         check_map(&self.ep, name)?;
-        let planner = kept_planner(&mut self.planners, name, self.seed)?;
+        let planner = self.planners.team(name, self.seed).map_err(unknown)?;
         let ep = &mut self.ep;
         py.detach(|| {
             while !ep.finished() {
-                ep.step(planner.as_mut());
+                ep.step(&mut *planner);
             }
         });
         self.metrics(py)
@@ -161,11 +154,14 @@ impl PyEpisode {
         let ep = &mut self.ep;
         let seed = seed.unwrap_or(self.seed);
         let wanted = if solo {
-            let planners = solo_planners(&mut self.solo_planners, name, seed, ep.agents.len())?;
+            let planners = self
+                .planners
+                .solo(name, seed, ep.agents.len())
+                .map_err(unknown)?;
             py.detach(|| ep.plan_solo(planners))
         } else {
-            let planner = kept_planner(&mut self.planners, name, seed)?;
-            py.detach(|| ep.plan(planner.as_mut()))
+            let planner = self.planners.team(name, seed).map_err(unknown)?;
+            py.detach(|| ep.plan(planner))
         };
         let lattice = self.ep.world.graph.lattice();
         let mut out = Array2::<i64>::zeros((wanted.len(), 2));
@@ -263,17 +259,16 @@ impl PyEpisode {
     /// current belief alone, `pcdp_sim::Episode::without_sensing`).
     #[pyo3(signature = (planners = None, sensing = true))]
     fn copy(&self, planners: Option<Vec<String>>, sensing: bool) -> Self {
-        let wanted = |(name, _): &(String, u64)| planners.as_ref().is_none_or(|p| p.contains(name));
+        let wanted = |name: &str| {
+            planners
+                .as_ref()
+                .is_none_or(|p| p.iter().any(|n| n == name))
+        };
         let ep = self.ep.clone();
         Self {
             ep: if sensing { ep } else { ep.without_sensing() },
             seed: self.seed,
-            planners: (self.planners.iter().filter(|(n, _)| wanted(n)))
-                .map(|(n, p)| (n.clone(), p.clone()))
-                .collect(),
-            solo_planners: (self.solo_planners.iter().filter(|(n, _)| wanted(n)))
-                .map(|(n, p)| (n.clone(), p.clone()))
-                .collect(),
+            planners: self.planners.filtered(wanted),
             history: FrameHistory::new(),
         }
     }
@@ -360,8 +355,7 @@ impl PyEpisode {
         Self {
             ep,
             seed,
-            planners: Kept::new(),
-            solo_planners: Kept::new(),
+            planners: PlannerSet::new(),
             history: FrameHistory::new(),
         }
     }
@@ -376,14 +370,9 @@ impl PyEpisode {
     }
 }
 
-/// The planner `name` seeded with `seed`, or an error listing the known names.
-fn new_planner(name: &str, seed: u64) -> PyResult<Box<dyn Planner>> {
-    planner_by_name(name, seed).ok_or_else(|| {
-        EpisodeError::new_err(format!(
-            "unknown planner {name:?}; known: {}",
-            pcdp_sim::planners::PLANNER_NAMES.join(", ")
-        ))
-    })
+/// An unknown planner name as the binding's `EpisodeError`.
+fn unknown(e: UnknownPlanner) -> PyErr {
+    EpisodeError::new_err(e.to_string())
 }
 
 /// An error if planner `name` refuses the episode's map (`pcdp_sim::planners::map_problem`).
@@ -392,36 +381,6 @@ fn check_map(ep: &Episode, name: &str) -> PyResult<()> {
         Some(problem) => Err(EpisodeError::new_err(problem)),
         None => Ok(()),
     }
-}
-
-/// The kept planner `name` of `seed` (made on first use).
-fn kept_planner<'a>(
-    kept: &'a mut Kept<Box<dyn Planner>>,
-    name: &str,
-    seed: u64,
-) -> PyResult<&'a mut Box<dyn Planner>> {
-    let key = (name.to_string(), seed);
-    if !kept.contains_key(&key) {
-        kept.insert(key.clone(), new_planner(name, seed)?);
-    }
-    Ok(kept.get_mut(&key).expect("just inserted"))
-}
-
-/// The kept solo planners `name` of `seed`, one per agent (agent `a` seeded with `seed + a`).
-fn solo_planners<'a>(
-    kept: &'a mut Kept<Vec<Box<dyn Planner>>>,
-    name: &str,
-    seed: u64,
-    agents: usize,
-) -> PyResult<&'a mut [Box<dyn Planner>]> {
-    let key = (name.to_string(), seed);
-    if !kept.contains_key(&key) {
-        let planners = (0..agents as u64)
-            .map(|a| new_planner(name, seed.wrapping_add(a)))
-            .collect::<PyResult<Vec<_>>>()?;
-        kept.insert(key.clone(), planners);
-    }
-    Ok(kept.get_mut(&key).expect("just inserted"))
 }
 
 /// Actions int64 `[agents, 2]` as offsets, checked on the int64 values before narrowing: one

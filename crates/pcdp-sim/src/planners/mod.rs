@@ -10,6 +10,7 @@ pub mod info_gain;
 pub mod nbvp;
 pub mod nearest;
 pub mod routing;
+mod set;
 pub mod tare;
 pub mod targeted;
 
@@ -20,6 +21,8 @@ use dyn_clone::DynClone;
 use pcdp_graph::LatticeId;
 
 use crate::world::World;
+
+pub use set::{PlannerSet, UnknownPlanner};
 
 /// What a planner sees at one decision step.
 #[derive(Clone, Copy, Debug)]
