@@ -246,19 +246,24 @@ def brief(summary: dict, out: str | None = None) -> str:
     has the lowest mean D_max, the makespan, the paper's primary metric, and which the highest),
     then where output folder ``out`` keeps the rest."""
     rows = summary["methods"]
+    width = max([26, *(len(r["method"]) + 1 for r in rows)])
     lines = [
         f"{summary['maps']} maps, {summary['config']['agents']} agents (mean over maps; D_max is the "
         "makespan in metres, lower is better)",
         "",
-        f"{'method':<26} {'success':>8} {'D_max':>8} {'D_sum':>8} {'imbalance':>10} {'ms/decision':>12}",
+        f"{'method':<{width}} {'success':>8} {'D_max':>8} {'D_sum':>8} {'imbalance':>10} {'ms/decision':>12}",
     ]
     for r in rows:
         d_max, d_sum, imbalance = (r[k]["mean"] for k in ("d_max", "d_sum", "d_imbalance"))
         lines.append(
-            f"{r['method']:<26} {100 * r['success_rate']:>7.0f}% {d_max:>8.1f} {d_sum:>8.1f} "
+            f"{r['method']:<{width}} {100 * r['success_rate']:>7.0f}% {d_max:>8.1f} {d_sum:>8.1f} "
             f"{imbalance:>10.1f} {r['plan_ms_per_step']['mean']:>12.1f}"
         )
-    ranked = sorted((r for r in rows if r["d_max"]["n"]), key=lambda r: r["d_max"]["mean"])
+    # A row that finishes fewer episodes has travelled less: rank the rows that finish the most.
+    done = max((r["success_rate"] for r in rows if r["d_max"]["n"]), default=0.0)
+    ranked = sorted(
+        (r for r in rows if r["d_max"]["n"] and r["success_rate"] == done), key=lambda r: r["d_max"]["mean"]
+    )
     if ranked:
         best, worst = ranked[0], ranked[-1]
         lines += [
