@@ -2,7 +2,8 @@
 //!
 //! A coordination group of `agents` agents stands on the nodes nearest the start of a generated
 //! 140 m map (after the team's first sensing); each agent gets `k` candidates, seeded random
-//! walks of 8 hops along the graph's edges, turned into traversed cells (supercover) and travel.
+//! walks of [`PRED_HORIZON`] (8) hops along the graph's edges, turned into traversed cells
+//! (supercover) and travel.
 //! Stages: the pairwise overlap table, independent, exhaustive (when `k^agents <= 2^24`), branch
 //! and bound (exact; skipped above 16 agents, where it takes seconds), and the anytime solver with its gap where the
 //! exact optimum is known. For groups of at most 4096 combinations the paper's procedure written
@@ -22,10 +23,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+use pcdp_sim::frames::PRED_HORIZON;
 use pcdp_sim::{Episode, EpisodeConfig};
-
-/// Hops per candidate (the paper's prediction horizon).
-pub const CANDIDATE_HOPS: usize = 8;
 
 /// The plain-Python reference, shipped inside the binary.
 const PLAIN_PYTHON: &str = include_str!("../../pcdp-rerank/benches/plain_rerank.py");
@@ -157,7 +156,7 @@ pub fn bench_rerank(
     })
 }
 
-/// `k` seeded 8-hop graph walks for each of `agents` agents standing near the start of a
+/// `k` seeded graph walks of [`PRED_HORIZON`] hops for each of `agents` agents standing near the start of a
 /// generated 140 m map.
 pub fn realistic_candidates(
     agents: usize,
@@ -181,8 +180,8 @@ pub fn realistic_candidates(
         let mut list = Vec::with_capacity(k);
         for _ in 0..k {
             let mut at: LatticeId = start;
-            let mut steps = Vec::with_capacity(CANDIDATE_HOPS);
-            for _ in 0..CANDIDATE_HOPS {
+            let mut steps = Vec::with_capacity(PRED_HORIZON);
+            for _ in 0..PRED_HORIZON {
                 let next: Vec<LatticeId> = graph.neighbours(at).filter(|&n| n != at).collect();
                 let to = if next.is_empty() {
                     at

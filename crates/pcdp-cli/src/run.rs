@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use pcdp_log::{EpisodeLog, LogStart, StepCandidates, episode_time_s};
-use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::moves::Offset;
+use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::{Episode, EpisodeConfig};
 
 use crate::episode_args::{EpisodeLimitArg, TeamArg};

@@ -3,8 +3,9 @@
 use pcdp_eval::safety::{SafetyConfig, run_safety_study};
 use pcdp_map::generator::{GeneratorParams, generate};
 use pcdp_rerank::Selector;
+use pcdp_sim::frames::PRED_HORIZON;
 use pcdp_sim::planners::{DEMONSTRATOR_CLASSES, planner_by_name};
-use pcdp_sim::proposals::{PRED_HORIZON, PlannerProposals};
+use pcdp_sim::proposals::PlannerProposals;
 use pcdp_sim::selection::{Score, SelectionConfig};
 use pcdp_sim::{Episode, EpisodeConfig};
 

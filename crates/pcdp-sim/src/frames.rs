@@ -186,6 +186,13 @@ mod tests {
         assert_eq!(at(&mut h, 3, 13), (13, 13)); // step 2 was not observed
     }
 
+    /// `pcdp-rerank` depends on nothing of ours, so its benchmark walks restate the horizon;
+    /// this ties the two.
+    #[test]
+    fn the_rerank_benchmark_walks_are_as_long_as_the_prediction_horizon() {
+        assert_eq!(pcdp_rerank::bench_support::WALK_STEPS, PRED_HORIZON);
+    }
+
     #[test]
     fn padding_fills_neighbours_in_edge_order() {
         let o = obs(1);

@@ -6,11 +6,9 @@
 use pcdp_graph::LatticeId;
 
 use crate::Episode;
+use crate::frames::PRED_HORIZON;
 use crate::moves::Offset;
 use crate::planners::{DEMONSTRATOR_CLASSES, Planner, TeamView, planner_by_name};
-
-/// Hops per candidate (the policy's prediction horizon T_p).
-pub const PRED_HORIZON: usize = 8;
 
 /// One planner per demonstrator class, proposing a candidate each for every agent.
 pub struct PlannerProposals {
