@@ -22,7 +22,8 @@ pub struct LearnedArgs {
     #[arg(long, value_name = "W", value_parser = crate::bounds::in_range_usize::<1, 100_000>)]
     pub recovery: Option<usize>,
     /// Folder of the models index (index.json) that model names refer to (default:
-    /// $PCDP_MODELS, else ./models, else the repository's models/).
+    /// $PCDP_MODELS, else ./models, else the repository's models/; the wheel's `pcdp` sets
+    /// $PCDP_MODELS to the package's own models unless it is set).
     #[arg(long, value_name = "DIR")]
     pub models: Option<PathBuf>,
 }

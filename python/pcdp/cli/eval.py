@@ -86,7 +86,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--models",
         default=None,
         metavar="DIR",
-        help="folder of the models index that model names refer to (default: $PCDP_MODELS, else ./models)",
+        help="folder of the models index that model names refer to (default: the first with an index.json of "
+        "$PCDP_MODELS, the installed package's models, the repository's models/, ./models)",
     )
     p.add_argument(
         "--until-map",
