@@ -10,11 +10,11 @@ a selector and a score:
   coordination groups (25 m);
 - score ``paper``: overlap + 0.02 x travel of the cells each candidate crosses (the paper's);
   ``frontier_gain``: the frontier points each candidate would see, counted once per group, against
-  its travel and cost to go (ours; `crates/pcdp-sim/src/gain.rs`); ``coverage_tour``: every agent
-  alone takes the candidate after which TARE's min-max route over the remaining viewpoints is
-  shortest, a rollout with TARE's router as the base policy (ours; `crates/pcdp-sim/src/tour.rs`);
-  ``team_tour``: the same with the agents choosing in turn, each knowing the others' choices
-  (multi-agent rollout, ours);
+  its travel and cost to go (ours; `crates/pcdp-sim/src/selection/gain.rs`); ``coverage_tour``:
+  every agent alone takes the candidate after which TARE's min-max route over the remaining
+  viewpoints is shortest, a rollout with TARE's router as the base policy (ours;
+  `crates/pcdp-sim/src/selection/tour.rs`); ``team_tour``: the same with the agents choosing in
+  turn, each knowing the others' choices (multi-agent rollout, ours);
 - ``extra``: a classical planner whose next ``T_p - 1`` moves are one more candidate per agent
   (``*-gain-tare``: hybrids of ours, the diffusion candidates beside TARE's plan).
 
