@@ -9,8 +9,8 @@ use std::time::Instant;
 
 use pcdp_rerank::Selector;
 use pcdp_sim::frames::{Frame, FrameHistory};
-use pcdp_sim::planners::{Planner, planner_by_name};
 use pcdp_sim::moves::Offset;
+use pcdp_sim::planners::{Planner, planner_by_name};
 use pcdp_sim::selection::SelectionConfig;
 use pcdp_sim::{Episode, EpisodeMetrics};
 

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use numpy::PyReadonlyArray4;
 use pcdp_log::{EpisodeLog, LogStart, StepCandidates, episode_time_s};
-use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::moves::Offset;
+use pcdp_sim::physics::PhysicsConfig;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
