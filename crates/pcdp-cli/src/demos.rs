@@ -24,10 +24,10 @@ use crate::bounds::{
 };
 use crate::output::{out, outln};
 use pcdp_demos::DemoError;
+use pcdp_demos::classes::Classes;
 use pcdp_demos::plan::{MapSet, Shard};
 use pcdp_demos::reader::{Dataset, Detail, Filter, OnDamage, demo_files};
 use pcdp_demos::run::{GenerateConfig, Labels, generate};
-use pcdp_demos::schema::parse_planners;
 use pcdp_demos::stats::DatasetStats;
 use pcdp_demos::windows::build_windows;
 use pcdp_demos::writer::PARTIAL_SUFFIX;
@@ -187,7 +187,9 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
         }) => {
             let t = Instant::now();
             let filter = Filter {
-                planners: planners.as_deref().map(parse_planners).transpose()?,
+                planners: (planners.as_deref())
+                    .map(|p| Classes::default().parse(p))
+                    .transpose()?,
                 // Failed episodes give no windows by default: do not load them at all.
                 success: (!include_failed).then_some(true),
                 ..Filter::default()
@@ -252,7 +254,7 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
                 .ok_or_else(|| DemoError::Config("give the output folder: --out DIR".into()))?;
             let mut config = GenerateConfig::new(
                 maps,
-                parse_planners(&g.planners)?,
+                Classes::default().parse(&g.planners)?,
                 g.episodes_per_planner,
                 g.seed,
                 &out,

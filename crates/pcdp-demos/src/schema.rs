@@ -62,12 +62,6 @@ pub fn class_name(id: u8) -> &'static str {
     PLANNER_CLASSES.get(id as usize).copied().unwrap_or("?")
 }
 
-/// Parses `all` or a comma-separated list of the built-in class names into class ids (with
-/// a user's classes: [`crate::classes::Classes::parse`]).
-pub fn parse_planners(s: &str) -> Result<Vec<u8>, crate::DemoError> {
-    crate::classes::Classes::default().parse(s)
-}
-
 /// Where an episode's map came from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MapRef {
