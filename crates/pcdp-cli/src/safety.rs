@@ -1,4 +1,4 @@
-//! `pcdp safety`: the collision-aware selection study ([`pcdp_eval::safety`]).
+//! `pcdp safety`: the collision-aware selection study ([`pcdp_eval::studies::safety`]).
 
 use anyhow::{Result, bail};
 use clap::Args;
@@ -35,7 +35,7 @@ pub struct SafetyArgs {
 }
 
 pub fn run(args: SafetyArgs) -> Result<()> {
-    use pcdp_eval::safety::{SafetyConfig, markdown, run_safety_study};
+    use pcdp_eval::studies::safety::{SafetyConfig, markdown, run_safety_study};
     if args.generate == 0 || args.generate > 100_000 {
         bail!("--generate must be in 1..=100000, got {}", args.generate);
     }

@@ -1,4 +1,4 @@
-//! `pcdp two-robots`: the paper's two-robot scenario ([`pcdp_eval::scenario`]).
+//! `pcdp two-robots`: the paper's two-robot scenario ([`pcdp_eval::studies::scenario`]).
 
 use anyhow::{Result, bail};
 use clap::Args;
@@ -25,7 +25,7 @@ pub struct TwoRobotsArgs {
 }
 
 pub fn run(args: TwoRobotsArgs) -> Result<()> {
-    use pcdp_eval::scenario::{markdown, two_robot_run};
+    use pcdp_eval::studies::scenario::{markdown, two_robot_run};
     if args.steps == 0 || args.steps > 100_000 {
         bail!("--steps must be in 1..=100000, got {}", args.steps);
     }

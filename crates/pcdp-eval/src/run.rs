@@ -1,40 +1,14 @@
 //! Running an evaluation: resume from the output folder, run the rest in parallel, summarise.
 
 use std::collections::HashSet;
-use std::path::PathBuf;
 
 use pcdp_map::MapFile;
 use rayon::prelude::*;
 
-use crate::csv::EpisodeRow;
 use crate::error::EvalError;
 use crate::plan::EvalConfig;
+use crate::report::EvalReport;
 use crate::session::EvalSession;
-use crate::table::EvalSummary;
-
-/// Per-episode results, appended as episodes finish and rewritten sorted at the end.
-pub const RESULTS_CSV: &str = "results.csv";
-/// The resolved configuration the results belong to.
-pub const MANIFEST_JSON: &str = "eval.json";
-/// The Markdown table.
-pub const TABLE_MD: &str = "table.md";
-/// The aggregates as JSON.
-pub const SUMMARY_JSON: &str = "summary.json";
-
-/// What an evaluation did.
-#[derive(Clone, Debug)]
-pub struct EvalReport {
-    /// This evaluation's rows, sorted by (map index, method order).
-    pub rows: Vec<EpisodeRow>,
-    /// The aggregates written to `table.md` and `summary.json`.
-    pub summary: EvalSummary,
-    /// Episodes run by this call.
-    pub ran: usize,
-    /// Episodes found finished in the results CSV and not run again.
-    pub reused: usize,
-    /// The output folder.
-    pub out: PathBuf,
-}
 
 /// Runs every method of `config` on every map, resuming from the results already in
 /// `config.out`, and writes `results.csv`, `eval.json`, `table.md` and `summary.json` there.

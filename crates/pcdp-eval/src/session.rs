@@ -16,8 +16,9 @@ use crate::csv::{
     Appender, Columns, EpisodeRow, MethodIdentity, ResultsFile, read_results, to_csv, write_atomic,
 };
 use crate::error::EvalError;
+use crate::files::{MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD};
 use crate::plan::{EvalConfig, EvalPlan, Manifest};
-use crate::run::{EvalReport, MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD};
+use crate::report::EvalReport;
 use crate::stats::summarize;
 use crate::table::{EvalSummary, markdown};
 use pcdp_sim::episode::{Episode, EpisodeConfig, EpisodeError};

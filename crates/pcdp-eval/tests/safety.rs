@@ -1,6 +1,6 @@
 //! Planner-style proposals and the collision-aware selection study.
 
-use pcdp_eval::safety::{SafetyConfig, run_safety_study};
+use pcdp_eval::studies::safety::{SafetyConfig, run_safety_study};
 use pcdp_map::generator::{GeneratorParams, generate};
 use pcdp_rerank::Selector;
 use pcdp_sim::frames::PRED_HORIZON;
@@ -79,7 +79,7 @@ fn the_study_runs_both_variants_under_physics_and_repeats_exactly() {
 
 #[test]
 fn the_two_robot_scenario_starts_the_pair_apart_and_tracks_its_separation() {
-    use pcdp_eval::scenario::two_robot_run;
+    use pcdp_eval::studies::scenario::two_robot_run;
     use pcdp_sim::StartRule;
 
     let map = generate(&GeneratorParams::for_size(60.0).unwrap(), 3).unwrap();

@@ -1,7 +1,7 @@
 //! Candidates from the demonstrator planners themselves: for every agent, one trajectory per
 //! planner class (the first [`PRED_HORIZON`] hops of that planner's plan, as lattice offsets).
 //! This is what PCDP's planner-conditioned samples imitate, so it studies the selection stage
-//! (e.g. the conflict term of `pcdp_eval::safety`) without a trained model.
+//! (e.g. the conflict term of `pcdp_eval::studies::safety`) without a trained model.
 
 use pcdp_graph::LatticeId;
 

@@ -11,7 +11,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::episode_seed;
+use crate::plan::episode_seed;
 use crate::stats::Stat;
 use pcdp_map::generator::{GeneratorError, GeneratorParams, generate};
 use pcdp_rerank::RerankError;
