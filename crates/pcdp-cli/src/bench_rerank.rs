@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use pcdp_graph::LatticeId;
 use pcdp_map::generator::{GeneratorParams, generate};
-use pcdp_rerank::bench_support::instance_to_json;
+use pcdp_rerank::bench_support::{PLAIN_RERANK_PY, instance_to_json};
 use pcdp_rerank::{
     AnytimeConfig, Candidate, DEFAULT_CELL_SIZE, Footprint, OverlapTable, Weights, anytime,
     branch_and_bound, exhaustive, independent,
@@ -25,9 +25,6 @@ use serde::Serialize;
 
 use pcdp_sim::frames::PRED_HORIZON;
 use pcdp_sim::{Episode, EpisodeConfig};
-
-/// The plain-Python reference, shipped inside the binary.
-const PLAIN_PYTHON: &str = include_str!("../../pcdp-rerank/benches/plain_rerank.py");
 
 /// Median time of one stage, with the score it found.
 #[derive(Clone, Debug, Serialize)]
@@ -211,7 +208,7 @@ fn run_plain_python(candidates: &[Vec<Candidate>]) -> anyhow::Result<Option<(f64
     std::fs::create_dir_all(&dir)?;
     let script = dir.join("plain_rerank.py");
     let instance = dir.join("instance.json");
-    std::fs::write(&script, PLAIN_PYTHON)?;
+    std::fs::write(&script, PLAIN_RERANK_PY)?;
     std::fs::write(&instance, instance_to_json(candidates))?;
     let output = std::process::Command::new("python3")
         .arg(&script)

@@ -1,5 +1,6 @@
 //! Synthetic instances for benchmarks, the `pcdp bench rerank` CLI and the
-//! plain-Python reference script.
+//! plain-Python reference script, and that script itself ([`PLAIN_RERANK_PY`]), so a user of
+//! it (the CLI ships it in its binary) takes it from here, not from this crate's files.
 
 use crate::candidate::{Candidate, DEFAULT_CELL_SIZE};
 use crate::footprint::Footprint;
@@ -10,6 +11,17 @@ use crate::supercover::Cell;
 pub const LATTICE_CELLS: i32 = 10;
 /// Steps per candidate walk.
 pub const WALK_STEPS: usize = 8;
+
+/// The paper's joint reranking written plainly in Python (`benches/plain_rerank.py`:
+/// `itertools.product` over sets), the reference the Rust selectors are timed and checked
+/// against. Run as `python3 plain_rerank.py INSTANCE.json [REPEATS]` on an instance written by
+/// [`instance_to_json`]; it prints `{"best": [...], "score": f, "seconds_per_group": f}`.
+///
+/// ```
+/// use pcdp_rerank::bench_support::PLAIN_RERANK_PY;
+/// assert!(PLAIN_RERANK_PY.contains("itertools.product"));
+/// ```
+pub const PLAIN_RERANK_PY: &str = include_str!("../benches/plain_rerank.py");
 
 /// A synthetic team: agent positions (metres) and candidates per agent.
 #[derive(Debug, Clone)]
@@ -81,7 +93,7 @@ pub fn synthetic_instance(agents: usize, k: usize, seed: u64) -> Instance {
     }
 }
 
-/// Serialises candidates as the JSON read by `benches/plain_rerank.py`:
+/// Serialises candidates as the JSON read by [`PLAIN_RERANK_PY`]:
 /// `{"agents":[[{"cells":[[x,y],...],"travel":f},...],...]}`.
 ///
 /// ```
