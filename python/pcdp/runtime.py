@@ -35,7 +35,10 @@ def model_dirs() -> list[Path]:
 
 
 def models_dir() -> Path:
-    """The first folder of :func:`model_dirs` with a models index (else ``./models``)."""
+    """``$PCDP_MODELS`` if set (with an index or not: a setting is never passed over), else the
+    first folder of :func:`model_dirs` with a models index (else ``./models``)."""
+    if folder := os.environ.get("PCDP_MODELS"):
+        return Path(folder)
     for place in model_dirs():
         if (place / MODELS_INDEX).is_file():
             return place
@@ -49,6 +52,8 @@ def model_file(model: str | os.PathLike) -> Path:
         return Path(model)
     index = models_dir() / MODELS_INDEX
     if not index.is_file():
+        if os.environ.get("PCDP_MODELS"):
+            raise FileNotFoundError(f"$PCDP_MODELS={os.environ['PCDP_MODELS']}: no models index {index}")
         looked = ", ".join(str(p) for p in model_dirs())
         raise FileNotFoundError(f"no models index ({MODELS_INDEX}) in any of: {looked}")
     entries = json.loads(index.read_text())

@@ -54,6 +54,10 @@ def test_models_are_found_in_the_package_and_a_missing_index_names_every_place(t
     assert runtime.model_file("pcdp").name == "pcdp-cpu.safetensors"
     monkeypatch.setenv("PCDP_MODELS", str(tmp_path))
     assert runtime.model_dirs()[0] == tmp_path
+    # A setting is never passed over: its folder has no index, and the error says so.
+    with pytest.raises(FileNotFoundError, match=r"\$PCDP_MODELS=.*no models index"):
+        runtime.model_file("pcdp")
+    monkeypatch.delenv("PCDP_MODELS")
     monkeypatch.setattr(runtime, "model_dirs", lambda: [tmp_path / "a", tmp_path / "b"])
     monkeypatch.setattr(runtime.Path, "cwd", lambda: tmp_path)
     with pytest.raises(FileNotFoundError, match="a, .*b"):
