@@ -8,12 +8,14 @@
 //! resolved configuration, which a resumed run must match), `table.md` and `summary.json`
 //! (their names: [`files`]).
 
+pub mod atomic;
 pub mod compare;
 pub mod csv;
 pub mod error;
 pub mod files;
 pub mod plan;
 pub mod report;
+mod resume;
 pub mod run;
 pub mod session;
 pub mod stats;

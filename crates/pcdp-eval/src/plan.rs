@@ -382,8 +382,8 @@ impl EvalPlan {
     }
 
     /// The columns of the results CSV this version writes (older files keep theirs).
-    pub fn columns(&self) -> crate::Columns {
-        crate::Columns {
+    pub fn columns(&self) -> crate::csv::Columns {
+        crate::csv::Columns {
             agents: self.agents,
             physics: self.physics,
             recovery: self.recovery.is_some(),

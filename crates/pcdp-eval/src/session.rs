@@ -6,19 +6,18 @@
 //! policies) are recorded from their finished episodes with [`EvalSession::record`].
 
 use std::collections::{BTreeMap, HashMap, HashSet};
-use std::path::Path;
 use std::sync::{Mutex, PoisonError};
 
 use pcdp_map::MapFile;
 
+use crate::atomic::{write_atomic, write_json};
 use crate::compare::compare;
-use crate::csv::{
-    Appender, Columns, EpisodeRow, MethodIdentity, ResultsFile, read_results, to_csv, write_atomic,
-};
+use crate::csv::{Appender, Columns, EpisodeRow, MethodIdentity, read_results, to_csv};
 use crate::error::EvalError;
 use crate::files::{MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD};
-use crate::plan::{EvalConfig, EvalPlan, Manifest};
+use crate::plan::{EvalConfig, EvalPlan};
 use crate::report::EvalReport;
+use crate::resume::{check_identities, check_learned, check_manifest, check_rows, drop_rows};
 use crate::stats::summarize;
 use crate::table::{EvalSummary, markdown};
 use pcdp_sim::episode::{Episode, EpisodeConfig, EpisodeError};
@@ -420,86 +419,6 @@ impl EvalSession {
     }
 }
 
-/// Errors unless `eval.json` exists and describes the same evaluation as `current`; returns the
-/// methods it lists (the order of the folder's table so far).
-fn check_manifest(path: &Path, csv: &Path, current: &Manifest) -> Result<Manifest, EvalError> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(EvalError::MissingManifest {
-                csv: csv.into(),
-                manifest: path.into(),
-            });
-        }
-        Err(source) => {
-            return Err(EvalError::Io {
-                path: path.into(),
-                source,
-            });
-        }
-    };
-    let saved: Manifest = serde_json::from_str(&text).map_err(|source| EvalError::Json {
-        path: path.into(),
-        source,
-    })?;
-    match current.mismatch(&saved) {
-        Some(what) => Err(EvalError::ConfigMismatch {
-            path: path.into(),
-            what,
-        }),
-        None => Ok(saved),
-    }
-}
-
-/// Checks that the folder's rows of every learned method of this run were made with the same
-/// spec, model, sampler and sampling seed (methods in `rerun` excepted, their rows are
-/// dropped); rows of a learned method with no entry (another harness, or no `eval.json`
-/// entry) are refused too. The saved entries of the folder's other methods are kept in
-/// `current`, so `eval.json` keeps describing every row.
-fn check_learned(
-    saved: &Manifest,
-    current: &mut Manifest,
-    rows: &[EpisodeRow],
-    rerun: &[String],
-    path: &Path,
-) -> Result<(), EvalError> {
-    for (name, entry) in &current.learned {
-        if rerun.contains(name) || !rows.iter().any(|r| &r.method == name) {
-            continue;
-        }
-        let what = match saved.learned.get(name) {
-            Some(old) if old == entry => continue,
-            Some(old) => format!(
-                "{name} was {} (model sha256 {}..., {}, sampling seed {}), now {} (model \
-                 sha256 {}..., {}, sampling seed {}); --rerun {name} or use another --out",
-                old.spec,
-                &old.model_sha256[..old.model_sha256.len().min(12)],
-                old.sampler,
-                old.sampling_seed,
-                entry.spec,
-                &entry.model_sha256[..entry.model_sha256.len().min(12)],
-                entry.sampler,
-                entry.sampling_seed
-            ),
-            None => format!(
-                "the folder has rows of {name} but no record of how they were made (another \
-                 harness or an older version); --rerun {name} or use another --out"
-            ),
-        };
-        return Err(EvalError::ConfigMismatch {
-            path: path.into(),
-            what,
-        });
-    }
-    for (name, entry) in &saved.learned {
-        current
-            .learned
-            .entry(name.clone())
-            .or_insert_with(|| entry.clone());
-    }
-    Ok(())
-}
-
 /// The rows of a folder's table: every method with results in `rows`, in the order of
 /// `invoked` (this run's methods) when it names them all, else in the `earlier` order of the
 /// folder's table with this run's new methods after them (and any other method by name).
@@ -522,114 +441,4 @@ pub fn table_methods(invoked: &[String], earlier: &[String], rows: &[EpisodeRow]
         }
     }
     order
-}
-
-/// Keeps the results CSV of `out` as the first free `results.rerun-N.csv`, then rewrites it
-/// without the rows of `methods`; returns what is left.
-fn drop_rows(
-    out: &Path,
-    existing: &ResultsFile,
-    methods: &[String],
-    columns: Columns,
-) -> Result<ResultsFile, EvalError> {
-    let csv_path = out.join(RESULTS_CSV);
-    let backup = (1..)
-        .map(|n| out.join(format!("results.rerun-{n}.csv")))
-        .find(|p| !p.exists())
-        .expect("a free backup name");
-    std::fs::copy(&csv_path, &backup).map_err(|source| EvalError::Io {
-        path: backup.clone(),
-        source,
-    })?;
-    let rows: Vec<EpisodeRow> = existing
-        .rows
-        .iter()
-        .filter(|r| !methods.contains(&r.method))
-        .cloned()
-        .collect();
-    let bytes = to_csv(&rows, columns).map_err(|source| EvalError::Csv {
-        path: csv_path.clone(),
-        source,
-    })?;
-    write_atomic(&csv_path, &bytes)?;
-    Ok(ResultsFile {
-        rows,
-        valid_len: bytes.len() as u64,
-        columns: Some(columns),
-    })
-}
-
-/// The identity of each method's rows in `rows` (with the line of its first row), checking
-/// that every row of a method has the same identity and, where `expected` gives this run's
-/// identity of a method, that its rows have it.
-fn check_identities(
-    rows: &[EpisodeRow],
-    expected: impl Fn(&str) -> Option<MethodIdentity>,
-    csv: &Path,
-) -> Result<HashMap<String, (MethodIdentity, Option<u64>)>, EvalError> {
-    let mut ids: HashMap<String, (MethodIdentity, Option<u64>)> = HashMap::new();
-    for (i, r) in rows.iter().enumerate() {
-        let line = i as u64 + 2;
-        let refuse = |reason: String| EvalError::BadRow {
-            path: csv.into(),
-            line,
-            reason,
-        };
-        let m = &r.method;
-        if let Some((first, first_line)) = ids.get(m) {
-            if *first != r.identity {
-                return Err(refuse(format!(
-                    "{m} on map {} was made with {}, but line {} has {m} made with {first}; \
-                     the folder mixes two versions of {m}: --rerun {m} or use another --out",
-                    r.map,
-                    r.identity,
-                    first_line.unwrap_or(0)
-                )));
-            }
-            continue;
-        }
-        if let Some(want) = expected(m).filter(|w| *w != r.identity) {
-            return Err(refuse(format!(
-                "{m} on map {} was made with {}; this run's {m} is {want}: --rerun {m} or \
-                 use another --out",
-                r.map, r.identity
-            )));
-        }
-        ids.insert(m.clone(), (r.identity.clone(), Some(line)));
-    }
-    Ok(ids)
-}
-
-/// Errors on a row whose map, agents or seed disagree with the plan.
-fn check_rows(rows: &[EpisodeRow], plan: &EvalPlan, csv: &Path) -> Result<(), EvalError> {
-    for (i, r) in rows.iter().enumerate() {
-        let reason = match plan.maps.get(r.map_index) {
-            None => Some(format!("map index {} is out of range", r.map_index)),
-            Some(m) if m.name != r.map => Some(format!("map {} should be {}", r.map, m.name)),
-            Some(_) if r.agents != plan.agents => Some(format!("{} agents", r.agents)),
-            Some(_) if r.seed != plan.episode_seed(r.map_index) => Some(format!(
-                "seed {} should be {}",
-                r.seed,
-                plan.episode_seed(r.map_index)
-            )),
-            Some(_) => None,
-        };
-        if let Some(reason) = reason {
-            return Err(EvalError::BadRow {
-                path: csv.into(),
-                line: i as u64 + 2,
-                reason: format!("{reason}, which does not match {MANIFEST_JSON}"),
-            });
-        }
-    }
-    Ok(())
-}
-
-fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), EvalError> {
-    let mut text = serde_json::to_string_pretty(value).map_err(|source| EvalError::Json {
-        path: path.into(),
-        source,
-    })?;
-    text.push('\n');
-    write_atomic(path, text.as_bytes())
 }
