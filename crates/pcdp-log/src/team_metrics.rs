@@ -1,9 +1,8 @@
 //! `/metrics`: the team's metrics after every step, as JSON messages a Foxglove Plot panel
 //! draws (`/metrics.explored_fraction`, `/metrics.travel_m[0]`, ...).
-//!
-//! The selection's scores are not here: `pcdp_sim::selection` keeps them inside the choice
-//! (`Episode::step_with_candidates` returns the chosen indices only), so a log can show which
-//! candidate won but not by how much.
+//! With a method that selects among candidates by the `paper` or `frontier_gain` score, the
+//! team's selection score of the step too (`/metrics.selection_score`; the tour scores choose
+//! by a coverage route and give none).
 
 use foxglove::bytes::BufMut;
 use foxglove::{Encode, Schema};
@@ -29,6 +28,10 @@ pub struct TeamMetrics {
     pub driven_m: Option<Vec<f64>>,
     /// Whether the stall recovery moves the team this step (proposal-driven methods).
     pub recovering: bool,
+    /// The team score of the step's selection among candidates (lower is better), when the
+    /// method selects by a score that gives one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection_score: Option<f64>,
 }
 
 impl TeamMetrics {
@@ -44,6 +47,7 @@ impl TeamMetrics {
             d_sum_m,
             driven_m: ep.robots().map(|r| r.driven_m().to_vec()),
             recovering: ep.recovering(),
+            selection_score: ep.selection_score(),
         }
     }
 }
@@ -58,7 +62,8 @@ const SCHEMA: &str = r#"{
     "d_max_m": {"type": "number", "description": "longest travel (m)"},
     "d_sum_m": {"type": "number", "description": "total travel (m)"},
     "driven_m": {"type": "array", "items": {"type": "number"}, "description": "physics: driven per robot (m)"},
-    "recovering": {"type": "boolean", "description": "the stall recovery moves the team"}
+    "recovering": {"type": "boolean", "description": "the stall recovery moves the team"},
+    "selection_score": {"type": "number", "description": "team score of the step's selection (lower is better)"}
   },
   "required": ["steps", "explored_fraction", "travel_m", "d_max_m", "d_sum_m", "recovering"]
 }"#;
@@ -98,6 +103,7 @@ mod tests {
             d_sum_m: 3.0,
             driven_m: Some(vec![1.5, 2.5]),
             recovering: false,
+            selection_score: Some(0.5),
         };
         let mut buf = Vec::new();
         m.encode(&mut buf).unwrap();

@@ -251,3 +251,40 @@ fn an_interrupted_log_leaves_the_file_it_would_replace_as_it_was() {
         .collect();
     assert_eq!(names, ["run.mcap"], "no temporary file is left");
 }
+
+#[test]
+fn a_selection_among_candidates_puts_its_team_score_in_the_series() {
+    use pcdp_sim::selection::{Score, SelectionConfig};
+    let mut ep = episode(false);
+    assert_eq!(TeamMetrics::of(&ep).selection_score, None);
+    // Two candidates per agent: stay, or two hops east.
+    let candidates = vec![
+        vec![
+            vec![(0, 0); 8],
+            vec![
+                (1, 0),
+                (1, 0),
+                (0, 0),
+                (0, 0),
+                (0, 0),
+                (0, 0),
+                (0, 0),
+                (0, 0)
+            ]
+        ];
+        2
+    ];
+    for score in [Score::Paper, Score::FrontierGain] {
+        ep.step_with_candidates(&candidates, &SelectionConfig::with_score(score))
+            .unwrap();
+        let s = TeamMetrics::of(&ep).selection_score;
+        assert!(s.is_some_and(f64::is_finite), "{score:?}: {s:?}");
+    }
+    ep.step_with_candidates(&candidates, &SelectionConfig::with_score(Score::TeamTour))
+        .unwrap();
+    assert_eq!(
+        TeamMetrics::of(&ep).selection_score,
+        None,
+        "a tour score gives none"
+    );
+}

@@ -8,7 +8,7 @@ use pcdp_rerank::RerankError;
 
 use super::Episode;
 use crate::moves::{Offset, first_move, first_step};
-use crate::selection::{Score, SelectionConfig, select_candidates};
+use crate::selection::{Score, SelectionConfig, select_candidates_scored};
 
 impl Episode {
     /// One decision step from proposals: `candidates[a]` are agent `a`'s trajectories (lattice
@@ -30,7 +30,9 @@ impl Episode {
             });
         }
         let t = Instant::now();
-        let choice = select_candidates(&self.world, &self.agents, candidates, config)?;
+        let (choice, score) =
+            select_candidates_scored(&self.world, &self.agents, candidates, config)?;
+        self.selection_score = score;
         let g = &self.world.graph;
         let wanted: Vec<LatticeId> = self
             .agents
@@ -94,5 +96,15 @@ impl Episode {
                 .collect(),
             None => Vec::new(),
         }
+    }
+}
+
+impl Episode {
+    /// The team score of the last decision from proposals (lower is better: the sum over
+    /// coordination groups of the selection's objective, see `pcdp_rerank::select_team`), for
+    /// the `paper` and `frontier_gain` scores; `None` before one and for the tour scores, which
+    /// choose by the coverage route instead.
+    pub fn selection_score(&self) -> Option<f64> {
+        self.selection_score
     }
 }

@@ -75,6 +75,8 @@ pub struct Episode {
     stalled: usize,
     /// Decisions the running stall recovery still moves.
     recovery_left: usize,
+    /// The team score of the last selection from proposals, when its score gives one.
+    selection_score: Option<f64>,
     /// Decisions whose moves the stall recovery made.
     recovery_steps: usize,
 }
@@ -140,6 +142,7 @@ impl Episode {
             recovery: config.recovery,
             stalled: 0,
             recovery_left: 0,
+            selection_score: None,
             recovery_steps: 0,
         };
         if ep.agents.is_empty() {

@@ -24,4 +24,4 @@ pub mod tour;
 
 pub use config::SelectionConfig;
 pub use score::Score;
-pub use select::{candidate, select_candidates};
+pub use select::{candidate, select_candidates, select_candidates_scored};

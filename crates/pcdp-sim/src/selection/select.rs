@@ -37,6 +37,18 @@ pub fn select_candidates(
     candidates: &[Vec<Vec<Offset>>],
     config: &SelectionConfig,
 ) -> Result<Vec<usize>, RerankError> {
+    select_candidates_scored(world, agents, candidates, config).map(|(choice, _)| choice)
+}
+
+/// [`select_candidates`], with the team score of the choice (the selection's objective summed
+/// over coordination groups; lower is better) for the `paper` and `frontier_gain` scores, and
+/// `None` for the tour scores.
+pub fn select_candidates_scored(
+    world: &World,
+    agents: &[LatticeId],
+    candidates: &[Vec<Vec<Offset>>],
+    config: &SelectionConfig,
+) -> Result<(Vec<usize>, Option<f64>), RerankError> {
     let graph = &world.graph;
     let positions: Vec<[f64; 2]> = agents
         .iter()
@@ -49,8 +61,18 @@ pub fn select_candidates(
         })
         .collect();
     let cands: Vec<Vec<Candidate>> = match config.score {
-        Score::CoverageTour => return Ok(select_by_tour(world, agents, candidates, Turns::Alone)),
-        Score::TeamTour => return Ok(select_by_tour(world, agents, candidates, Turns::InTurn)),
+        Score::CoverageTour => {
+            return Ok((
+                select_by_tour(world, agents, candidates, Turns::Alone),
+                None,
+            ));
+        }
+        Score::TeamTour => {
+            return Ok((
+                select_by_tour(world, agents, candidates, Turns::InTurn),
+                None,
+            ));
+        }
         Score::Paper => agents
             .iter()
             .zip(candidates)
@@ -85,7 +107,7 @@ pub fn select_candidates(
         &config.weights,
         &config.selector,
     )?;
-    Ok(team.choice)
+    Ok((team.choice, Some(team.score)))
 }
 
 /// The candidates with a sample point in the middle of every hop besides its nodes, so the
