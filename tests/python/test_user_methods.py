@@ -202,3 +202,13 @@ def test_bad_candidates_are_reported(tmp_path, capsys, body, message):
     assert _eval(tmp_path / "eval", ["nearest", f"py:{path}:Method"]) == 1
     err = capsys.readouterr().err
     assert message in err and ", step 0:" in err, err
+
+
+def test_a_worker_killed_mid_episode_is_reported_and_the_run_goes_on(tmp_path, capsys):
+    # As the OOM killer would: the worker process dies without a word.
+    killed = _method_file(tmp_path, "import os, signal\nos.kill(os.getpid(), signal.SIGKILL)\n")
+    out = tmp_path / "eval"
+    assert _eval(out, ["nearest", killed]) == 1
+    err = capsys.readouterr().err
+    assert "the worker process died (exit code -9)" in err, err
+    assert sorted(k for _, k in _rows(out)) == ["nearest"] * 3
