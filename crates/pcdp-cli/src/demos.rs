@@ -25,9 +25,10 @@ use crate::bounds::{
 use crate::output::{out, outln};
 use pcdp_demos::DemoError;
 use pcdp_demos::classes::Classes;
+use pcdp_demos::config::{GenerateConfig, Labels};
 use pcdp_demos::plan::{MapSet, Shard};
 use pcdp_demos::reader::{Dataset, Detail, Filter, OnDamage, demo_files};
-use pcdp_demos::run::{GenerateConfig, Labels, generate};
+use pcdp_demos::run::generate;
 use pcdp_demos::stats::DatasetStats;
 use pcdp_demos::windows::build_windows;
 use pcdp_demos::writer::PARTIAL_SUFFIX;
@@ -134,7 +135,7 @@ struct GenerateArgs {
     #[arg(long, value_parser = in_range_usize::<1, MAX_THREADS>)]
     threads: Option<usize>,
     /// Decision limit per episode (see `DEMO_MAX_STEPS`).
-    #[arg(long, default_value_t = pcdp_demos::run::DEMO_MAX_STEPS,
+    #[arg(long, default_value_t = pcdp_demos::config::DEMO_MAX_STEPS,
         value_parser = in_range_usize::<1, MAX_STEPS>)]
     max_steps: usize,
     /// Rotate files at this many MB.

@@ -24,7 +24,7 @@
 //!   observation before the step: 5 node features as f32, sparse directed edges with self loops
 //!   as u16 pairs (u32 above 65 536 nodes), the current node index; the executed lattice action
 //!   `(di, dj)` in `-2..=2` (4 m per unit); the planner class; with `--labels plan` the
-//!   demonstrator's next 6 moves as it planned them on that step's belief, [`run::Labels`]).
+//!   demonstrator's next 6 moves as it planned them on that step's belief, [`config::Labels`]).
 //!
 //! Planner classes ([`schema::PLANNER_CLASSES`], ids 0..7): 0 nearest, 1 info_gain,
 //! 2 directional_+x, 3 directional_-x, 4 directional_+y, 5 directional_-y, 6 tare,
@@ -56,6 +56,7 @@
 //! reached) are kept in the files and skipped by default.
 
 pub mod classes;
+pub mod config;
 mod dataset;
 pub mod mcap_scan;
 pub mod plan;
@@ -69,9 +70,10 @@ pub mod writer;
 
 use std::path::PathBuf;
 
+pub use config::{GenerateConfig, Labels};
 pub use plan::{EpisodePlan, MapSet, Shard};
 pub use reader::{Dataset, Detail, EpisodeRecord, Filter, OnDamage, read_file, read_file_with};
-pub use run::{GenerateConfig, GenerateReport, generate};
+pub use run::{GenerateReport, generate};
 pub use schema::{EpisodeHeader, MapRef, PLANNER_CLASSES, SCHEMA_VERSION, StepRecord};
 pub use stats::DatasetStats;
 pub use windows::{Window, build_windows};

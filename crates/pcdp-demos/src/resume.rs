@@ -6,9 +6,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::DemoError;
+use crate::config::{GenerateConfig, Labels};
 use crate::plan::{EpisodePlan, MapSet};
 use crate::reader::{Detail, EpisodeRecord, Filter, read_file};
-use crate::run::{GenerateConfig, Labels};
 use crate::schema::{EpisodeHeader, MapRef};
 use crate::writer::{DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
 

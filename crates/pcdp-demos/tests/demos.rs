@@ -428,7 +428,8 @@ fn map_count_keeps_the_first_files_in_numeric_order_and_uses_them_in_string_orde
 /// episode itself makes with that demonstrator, and it reads back as training windows from t = 0.
 #[test]
 fn a_take_over_records_the_demonstrators_run_from_the_state_it_starts_in() {
-    use pcdp_demos::run::{EpisodeId, Labels, record_episode};
+    use pcdp_demos::config::Labels;
+    use pcdp_demos::run::{EpisodeId, record_episode};
     use pcdp_sim::planners::planner_by_name;
     use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 
@@ -505,7 +506,8 @@ fn a_take_over_records_the_demonstrators_run_from_the_state_it_starts_in() {
 /// windows take the plan after the current move where the executed moves differ.
 #[test]
 fn plan_labels_are_the_demonstrators_moves_on_the_steps_belief() {
-    use pcdp_demos::run::{EpisodeId, Labels, PLAN_MOVES, record_episode};
+    use pcdp_demos::config::{Labels, PLAN_MOVES};
+    use pcdp_demos::run::{EpisodeId, record_episode};
     use pcdp_sim::planners::planner_by_name;
     use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 

@@ -4,11 +4,12 @@ use std::path::PathBuf;
 
 use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pcdp_demos::config::{DEMO_MAX_STEPS, GenerateConfig};
 use pcdp_demos::plan::{MapSet, Shard};
 use pcdp_demos::reader::{
     Dataset, Detail, Filter, Holdout, OnDamage, demo_files as list_demo_files, read_file,
 };
-use pcdp_demos::run::{DEMO_MAX_STEPS, GenerateConfig, generate as run_demos};
+use pcdp_demos::run::generate as run_demos;
 use pcdp_demos::schema::class_id;
 use pcdp_demos::windows::{PRED_HORIZON, Window, build_windows};
 use pcdp_map::MapSource;

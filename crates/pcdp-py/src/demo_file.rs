@@ -3,7 +3,8 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use pcdp_demos::run::{EpisodeId, Labels, record_episode};
+use pcdp_demos::config::Labels;
+use pcdp_demos::run::{EpisodeId, record_episode};
 use pcdp_demos::schema::{MapRef, class_id};
 use pcdp_demos::writer::DemoWriter;
 use pcdp_sim::planners::planner_by_name;
