@@ -115,7 +115,7 @@ MethodRef = str | Callable[[], Planner]
 
 
 def make(ref: MethodRef) -> Planner:
-    """A fresh planner of ``ref``, checked to have ``plan``."""
+    """A fresh planner of ``ref``, checked to have ``plan`` or ``propose``."""
     factory = load(ref) if isinstance(ref, str) else ref
     try:
         planner = factory()
