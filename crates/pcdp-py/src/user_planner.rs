@@ -119,8 +119,8 @@ impl PyTeamView {
 }
 
 /// A Python object with `plan(view)` as a [`Planner`]. A call that raises or returns a bad
-/// path is kept (see [`Self::take_failure`]; it names `label`, the step and the agent) and every agent
-/// stays from then on; the caller ends the episode and reports it.
+/// path is kept ([`Self::take_failure`]; it names `label`, the step and the agent) and every
+/// agent stays from then on; the caller ends the episode and reports it.
 pub struct PyPlanner {
     obj: Py<PyAny>,
     label: String,
