@@ -162,7 +162,6 @@ impl PyPlanner {
     /// every hop an edge of the graph.
     fn lattice_paths(&self, view: &TeamView, paths: &[Vec<i64>]) -> PyResult<Vec<Vec<LatticeId>>> {
         let graph = &view.world.graph;
-        let nodes = graph.nodes();
         if paths.len() != view.agents.len() {
             return Err(self.error(
                 view,
@@ -175,28 +174,8 @@ impl PyPlanner {
         }
         let mut out = Vec::with_capacity(paths.len());
         for (a, (path, &at)) in paths.iter().zip(view.agents).enumerate() {
-            let ids: Vec<LatticeId> = path
-                .iter()
-                .map(|&k| usize::try_from(k).ok().and_then(|k| nodes.get(k).copied()))
-                .collect::<Option<_>>()
-                .ok_or_else(|| {
-                    self.error(
-                        view,
-                        format!(
-                            "agent {a}: path {path:?} names a node outside 0..{}",
-                            nodes.len()
-                        ),
-                    )
-                })?;
-            if ids.first() != Some(&at) {
-                return Err(self.error(
-                    view,
-                    format!(
-                        "agent {a}: path {path:?} does not start at the agent's node {}",
-                        graph.index_of(at).map_or(-1, i64::from)
-                    ),
-                ));
-            }
+            let ids = node_path(view, path, at)
+                .map_err(|what| self.error(view, format!("agent {a}: {what}")))?;
             if let Some(w) = ids
                 .windows(2)
                 .position(|w| !graph.neighbours(w[0]).any(|n| n == w[1]))
@@ -287,6 +266,24 @@ pub fn user_classes(
     pcdp_demos::classes::Classes::with_user(user)
 }
 
+/// `path` (node indices of `view`) as lattice ids, or why it is not a path from the agent's
+/// node `at`.
+fn node_path(view: &TeamView, path: &[i64], at: LatticeId) -> Result<Vec<LatticeId>, String> {
+    let graph = &view.world.graph;
+    let nodes = graph.nodes();
+    let ids: Vec<LatticeId> = (path.iter())
+        .map(|&k| usize::try_from(k).ok().and_then(|k| nodes.get(k).copied()))
+        .collect::<Option<_>>()
+        .ok_or_else(|| format!("path {path:?} names a node outside 0..{}", nodes.len()))?;
+    if ids.first() != Some(&at) {
+        let start = graph.index_of(at).map_or(-1, i64::from);
+        return Err(format!(
+            "path {path:?} does not start at the agent's node {start}"
+        ));
+    }
+    Ok(ids)
+}
+
 /// Runs `episode` to its end with `planner`, stopping at the first failed `plan` call.
 pub fn run_to_end(
     episode: &mut pcdp_sim::Episode,
@@ -374,7 +371,6 @@ impl PyProposer {
         }
         let graph = &view.world.graph;
         let lattice = graph.lattice();
-        let nodes = graph.nodes();
         let horizon = pcdp_sim::frames::PRED_HORIZON;
         let mut all = Vec::with_capacity(lists.len());
         for (a, (list, &at)) in lists.iter().zip(view.agents).enumerate() {
@@ -383,26 +379,9 @@ impl PyProposer {
             }
             let mut candidates = Vec::with_capacity(list.len());
             for (c, path) in list.iter().enumerate() {
-                let ids: Vec<LatticeId> = (path.iter())
-                    .map(|&k| usize::try_from(k).ok().and_then(|k| nodes.get(k).copied()))
-                    .collect::<Option<_>>()
-                    .ok_or_else(|| {
-                        let n = nodes.len();
-                        self.error(
-                            view.step,
-                            format!(
-                                "agent {a}, candidate {c}: {path:?} names a node outside 0..{n}"
-                            ),
-                        )
-                    })?;
-                if ids.first() != Some(&at) {
-                    return Err(self.error(
-                        view.step,
-                        format!(
-                            "agent {a}, candidate {c}: {path:?} does not start at the agent's node"
-                        ),
-                    ));
-                }
+                let ids = node_path(view, path, at).map_err(|what| {
+                    self.error(view.step, format!("agent {a}, candidate {c}: {what}"))
+                })?;
                 let mut offsets = Vec::with_capacity(horizon);
                 for w in ids.windows(2).take(horizon) {
                     let ((i0, j0), (i1, j1)) = (lattice.ij(w[0]), lattice.ij(w[1]));
