@@ -1,7 +1,7 @@
-//! The sizes of [`pcdp_sim::bounds`] as clap value parsers: an absurd size is a clear error
+//! The sizes of [`pcdp_run::bounds`] as clap value parsers: an absurd size is a clear error
 //! before anything is allocated for it.
 
-pub use pcdp_sim::bounds::*;
+pub use pcdp_run::bounds::*;
 
 /// Parses an integer in `MIN..=MAX`.
 pub fn in_range<const MIN: u64, const MAX: u64>(s: &str) -> Result<u64, String> {

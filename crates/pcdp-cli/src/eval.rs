@@ -88,7 +88,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         out: args.out,
         threads: args.threads,
         progress: if args.quiet {
-            pcdp_sim::Progress::none()
+            pcdp_run::Progress::none()
         } else {
             eval_bar()
         },

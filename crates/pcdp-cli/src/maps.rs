@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use pcdp_map::MapFile;
-use pcdp_sim::map_info::map_info;
+use pcdp_run::map_info::map_info;
 
 use crate::bounds::{MAX_MAPS, in_range};
 use crate::map_arg::generate;

@@ -1,7 +1,7 @@
-//! Progress bars (indicatif) for the libraries' progress reports ([`pcdp_sim::Progress`]).
+//! Progress bars (indicatif) for the libraries' progress reports ([`pcdp_run::Progress`]).
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
-use pcdp_sim::{Progress, ProgressSink};
+use pcdp_run::{Progress, ProgressSink};
 
 /// An indicatif bar as a [`ProgressSink`]: `begin` sets its length.
 struct Bar(ProgressBar);

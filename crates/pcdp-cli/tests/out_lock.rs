@@ -6,7 +6,7 @@ mod common;
 
 use common::{pcdp, tiny_demos, tiny_eval};
 
-use pcdp_sim::out_lock::{LOCK_FILE, OutputLock};
+use pcdp_run::out_lock::{LOCK_FILE, OutputLock};
 
 #[test]
 fn a_second_writer_is_refused_naming_the_folder_and_the_holder() {

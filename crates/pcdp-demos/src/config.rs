@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use pcdp_sim::Progress;
+use pcdp_run::Progress;
 
 use crate::DemoError;
 use crate::classes::Classes;
@@ -114,10 +114,10 @@ impl GenerateConfig {
         }
     }
 
-    /// Refuses sizes beyond the bounds of [`pcdp_sim::bounds`] and counts whose arithmetic
+    /// Refuses sizes beyond the bounds of [`pcdp_run::bounds`] and counts whose arithmetic
     /// overflows (episodes, generator seeds), before anything is allocated for them.
     pub fn check_sizes(&self) -> Result<(), DemoError> {
-        use pcdp_sim::bounds::{MAX_AGENTS, MAX_EPISODES_PER_PLANNER, MAX_MAPS, MAX_STEPS};
+        use pcdp_run::bounds::{MAX_AGENTS, MAX_EPISODES_PER_PLANNER, MAX_MAPS, MAX_STEPS};
         let bad = |what: &str, v: u64, max: u64| {
             Err(DemoError::Config(format!(
                 "{what} must be in 1..={max}, got {v}"

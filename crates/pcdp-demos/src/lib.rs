@@ -186,7 +186,7 @@ pub enum DemoError {
     },
     /// Another run of the same shard holds the output folder's lock.
     #[error(transparent)]
-    Lock(#[from] pcdp_sim::out_lock::LockError),
+    Lock(#[from] pcdp_run::out_lock::LockError),
     /// A bad setting.
     #[error("{0}")]
     Config(String),

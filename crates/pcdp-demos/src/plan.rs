@@ -10,8 +10,8 @@
 use std::path::{Path, PathBuf};
 
 use pcdp_map::MapFile;
+use pcdp_map::hash::{GOLDEN_GAMMA, splitmix64};
 use pcdp_map::source::{MapSource, numeric_range, png_files};
-use pcdp_rerank::rng::{GOLDEN_GAMMA, splitmix64};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -96,7 +96,7 @@ impl MapSet {
     /// settings), which the run's files record so a resume can compare it.
     pub fn check(&self, config: &pcdp_sim::EpisodeConfig) -> Result<String, DemoError> {
         use pcdp_map::hash::fnv1a64;
-        use pcdp_sim::map_check::check_map_files;
+        use pcdp_run::map_check::check_map_files;
         match self {
             Self::Files { dir, names } => {
                 let paths: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).collect();

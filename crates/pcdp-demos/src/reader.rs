@@ -21,7 +21,7 @@ use crate::schema::{
 };
 use crate::writer::PARTIAL_SUFFIX;
 use pcdp_map::hash::fnv1a64;
-use pcdp_rerank::splitmix64;
+use pcdp_map::hash::splitmix64;
 
 /// How much of each step to decode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -27,7 +27,7 @@ use crate::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord};
 use crate::stats::DatasetStats;
 use crate::writer::{DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
 use pcdp_graph::{Lattice, LatticeId};
-use pcdp_sim::out_lock::OutputLock;
+use pcdp_run::out_lock::OutputLock;
 use pcdp_sim::planners::Planner;
 use pcdp_sim::{Episode, EpisodeConfig, StartRule};
 

@@ -93,7 +93,7 @@ pub enum EvalError {
     },
     /// Another run holds the output folder's lock.
     #[error(transparent)]
-    Lock(#[from] pcdp_sim::out_lock::LockError),
+    Lock(#[from] pcdp_run::out_lock::LockError),
     /// A file of the output folder could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use pcdp_map::MapFile;
 use pcdp_map::generator::{GeneratorParams, generate};
 use pcdp_map::hash::fnv1a64;
-use pcdp_rerank::rng::{GOLDEN_GAMMA, splitmix64};
+use pcdp_map::hash::{GOLDEN_GAMMA, splitmix64};
 use serde::{Deserialize, Serialize};
 
 use crate::error::EvalError;
@@ -34,7 +34,7 @@ pub struct EvalConfig {
     /// Worker threads; `None` uses rayon's global pool (one per core).
     pub threads: Option<usize>,
     /// Where the run reports its progress (episodes finished).
-    pub progress: pcdp_sim::Progress,
+    pub progress: pcdp_run::Progress,
     /// Folder maps: skip this many files in numeric order of their names
     /// ([`pcdp_map::source::numeric_range`]; 3900 on dare-train leaves its validation maps).
     pub first_map: usize,
@@ -81,7 +81,7 @@ impl EvalConfig {
             max_steps: None,
             out,
             threads: None,
-            progress: pcdp_sim::Progress::none(),
+            progress: pcdp_run::Progress::none(),
             first_map: 0,
             map_count: None,
             external_methods: Vec::new(),

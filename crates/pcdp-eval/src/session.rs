@@ -20,8 +20,8 @@ use crate::report::EvalReport;
 use crate::resume::{check_identities, check_learned, check_manifest, check_rows, drop_rows};
 use crate::stats::summarize;
 use crate::table::{EvalSummary, markdown};
+use pcdp_run::out_lock::{LOCK_FILE, OutputLock};
 use pcdp_sim::episode::{Episode, EpisodeConfig, EpisodeError};
-use pcdp_sim::out_lock::{LOCK_FILE, OutputLock};
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::planners::{is_planner, planner_by_name};
 

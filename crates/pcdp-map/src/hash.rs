@@ -1,5 +1,7 @@
-//! FNV-1a (64 bit): the content hash of map files (manifests, file metadata, resume checks) and
-//! the fingerprints of other byte streams (demonstration steps, target sets of the planners).
+//! The project's hashes. FNV-1a (64 bit): the content hash of map files (manifests, file
+//! metadata, resume checks) and the fingerprints of other byte streams (demonstration steps,
+//! target sets of the planners). SplitMix64's mixer: the stateless seed mixer (episode seeds,
+//! hold-out hashes, map permutations) and the output of `pcdp_rerank`'s SplitMix64 generator.
 
 /// FNV-1a's offset basis.
 const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
@@ -54,4 +56,22 @@ impl Fnv1a {
     pub fn finish(self) -> u64 {
         self.0
     }
+}
+
+/// SplitMix64's increment of the state per output (2^64 / the golden ratio).
+pub const GOLDEN_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// The next output of a SplitMix64 generator in state `x` (so the first output of
+/// `pcdp_rerank::SplitMix64::new(x)`): the state advanced by [`GOLDEN_GAMMA`], then mixed. Also
+/// the project's stateless seed mixer (episode seeds, hold-out hashes, map permutations).
+///
+/// ```
+/// use pcdp_map::hash::splitmix64;
+/// assert_eq!(splitmix64(0), 0xE220_A839_7B1D_CDAF);
+/// ```
+pub fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(GOLDEN_GAMMA);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }

@@ -73,7 +73,7 @@ impl PyMap {
 
     /// Size, start, free space and full-knowledge graph, as `pcdp maps info --json`.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let i = py.detach(|| pcdp_sim::map_info::map_info(&self.inner));
+        let i = py.detach(|| pcdp_run::map_info::map_info(&self.inner));
         Ok(pythonize(py, &i)?.cast_into::<PyDict>()?)
     }
 }

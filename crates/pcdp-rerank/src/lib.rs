@@ -48,7 +48,7 @@ pub use footprint::Footprint;
 pub use group::{DEFAULT_RADIUS, coordination_groups};
 pub use independent::independent;
 pub use overlap_table::OverlapTable;
-pub use rng::{SplitMix64, splitmix64};
+pub use rng::SplitMix64;
 pub use score::GroupSelection;
 pub use selector::{Selector, TeamSelection, select, select_team};
 pub use supercover::Cell;

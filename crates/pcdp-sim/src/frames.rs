@@ -186,8 +186,8 @@ mod tests {
         assert_eq!(at(&mut h, 3, 13), (13, 13)); // step 2 was not observed
     }
 
-    /// `pcdp-rerank` depends on nothing of ours, so its benchmark walks restate the horizon;
-    /// this ties the two.
+    /// `pcdp-rerank` uses nothing of ours but `pcdp-map`'s hashes, so its benchmark walks
+    /// restate the horizon; this ties the two.
     #[test]
     fn the_rerank_benchmark_walks_are_as_long_as_the_prediction_horizon() {
         assert_eq!(pcdp_rerank::bench_support::WALK_STEPS, PRED_HORIZON);

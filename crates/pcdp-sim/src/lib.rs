@@ -5,22 +5,16 @@
 //! `pcdp-demos`, evaluations in `pcdp-eval`, Foxglove logs in `pcdp-log` and the `pcdp` tool in
 //! `pcdp-cli`.
 
-pub mod bounds;
 pub mod episode;
 pub mod frames;
-pub mod map_check;
-pub mod map_info;
 pub mod metrics;
 pub mod moves;
-pub mod out_lock;
 pub mod physics;
 pub mod planners;
-pub mod progress;
 pub mod proposals;
 pub mod selection;
 pub mod world;
 
 pub use episode::{Episode, EpisodeConfig, EpisodeError, StartRule};
 pub use metrics::{EpisodeMetrics, PhysicsMetrics};
-pub use progress::{Progress, ProgressSink};
 pub use world::World;

@@ -8,7 +8,7 @@ use pcdp_map::MapFile;
 use pcdp_map::hash::fnv1a64;
 use rayon::prelude::*;
 
-use crate::{Episode, EpisodeConfig};
+use pcdp_sim::{Episode, EpisodeConfig};
 
 /// A map file that failed its check.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
