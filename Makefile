@@ -2,8 +2,8 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 #: The extras `make test` adds to the venv of `make run`: torch (training and its tests), the test
-#: tools, Ray.
-TEST_EXTRAS := train test ray
+#: tools, Ray, onnx (pcdp-export-onnx).
+TEST_EXTRAS := train test ray export
 
 .PHONY: run test build venv test-venv lint
 
