@@ -309,6 +309,7 @@ def _shape(value: Any) -> str:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line of ``pcdp-export-onnx``."""
     from .cli import command_parser
 
     p = command_parser("pcdp-export-onnx", __doc__)
@@ -319,6 +320,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
+    """``pcdp-export-onnx MODEL --out DIR``: export, check, print the graphs' inputs and outputs."""
     args = parse_args(argv)
     try:
         summary = export(args.model, args.out, args.opset)
