@@ -4,6 +4,7 @@ reranking and evaluation). Units: cells are 0.4 m (``CELL_SIZE_M``), lattice nod
 
 from collections.abc import Sequence
 from os import PathLike
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -33,10 +34,22 @@ ScoreName = Literal["paper", "frontier_gain", "coverage_tour", "team_tour"]
 #: Every planner name, the eight demonstrator classes first (in class-id order).
 PLANNER_NAMES: list[PlannerName]
 METHOD_PRESETS: list[tuple[str, str, str]]
-CELL_SIZE_M: float
-NODE_SPACING_CELLS: int
 # The data contract (``pcdp.constants`` and ``pcdp.config.PLANNERS`` equal these; see
 # tests/python/test_contract.py).
+CELL_SIZE_M: float
+NODE_SPACING_CELLS: int
+#: Side in metres of a generated map when none is given.
+DEFAULT_SIZE_M: float
+#: The tools' sane bounds (``pcdp_run::bounds``).
+MAX_MAPS: int
+MAX_AGENTS: int
+MAX_STEPS: int
+MAX_EPISODES_PER_PLANNER: int
+MAX_CANDIDATES: int
+MAX_ROTATE_MB: int
+MAX_THREADS: int
+#: The joint selection's default coordination radius in metres.
+COORDINATION_RADIUS_M: float
 #: Planner classes in id order (the null id is their count).
 DEMONSTRATOR_CLASSES: list[str]
 SELECTOR_NAMES: list[SelectorName]
@@ -59,6 +72,23 @@ class RerankError(ValueError): ...
 class DatasetError(ValueError): ...
 class EvalError(ValueError): ...
 class ModelError(ValueError): ...
+class OutputLocked(ValueError): ...
+
+#: The lock file of a folder's single writer (evaluations, demonstrations).
+LOCK_FILE: str
+
+class OutputLock:
+    """The output lock of the Rust writers: an exclusive ``flock`` on ``folder/name`` holding this
+    process's id; ``OutputLocked`` names the holder. With ``remove`` the file goes on release."""
+
+    def __init__(
+        self, folder: str | PathLike[str], name: str = ".pcdp.lock", remove: bool = False
+    ) -> None: ...
+    @property
+    def path(self) -> Path: ...
+    def release(self) -> None: ...
+    def __enter__(self) -> OutputLock: ...
+    def __exit__(self, *exc: object) -> None: ...
 
 #: An observation batch: ``features`` float32 [A, 2, N, 5] (dx, dy in metres / 192, utility / 39,
 #: guidepost, occupancy), ``node_mask`` bool [A, 2, N], ``neighbours`` int64 [A, 2, N, 25]

@@ -12,7 +12,10 @@ MAX_OFFSET = 2
 NUM_BINS = 2 * MAX_OFFSET + 1
 #: Dimension of one encoded step (two one-hots).
 ACTION_DIM = 2 * NUM_BINS
-#: Lattice spacing in metres.
+#: Side of a map cell in metres (DARE's 0.4 m).
+CELL_SIZE_M = 0.4
+#: Lattice spacing in cells and in metres.
+NODE_SPACING_CELLS = 10
 LATTICE_M = 4.0
 #: Feature scale of ``dx``, ``dy`` in the observation (``dx / 192 m``).
 FEATURE_SCALE_M = 192.0
@@ -34,3 +37,17 @@ SELECTORS = ("independent", "exhaustive", "branch_and_bound", "anytime")
 #: Candidate scores (``step_candidates(score=...)``): the paper's, the predicted frontier gain, the
 #: coverage route a candidate leaves (agents alone), and the same with the agents in turn.
 SCORES = ("paper", "frontier_gain", "coverage_tour", "team_tour")
+#: Side in metres of a generated map when none is given (the paper's evaluation maps).
+DEFAULT_SIZE_M = 140.0
+#: The coordination radius of the joint selection in metres (agents closer than it choose together).
+COORDINATION_RADIUS_M = 25.0
+#: The tools' sane bounds (``pcdp_run::bounds``): maps per run, agents per episode, decisions per
+#: episode, demonstration episodes per planner, candidates per agent, the rotation size of
+#: demonstration files in MB, and threads or processes one command starts.
+MAX_MAPS = 100_000
+MAX_AGENTS = 64
+MAX_STEPS = 1_000_000
+MAX_EPISODES_PER_PLANNER = 1_000_000
+MAX_CANDIDATES = 256
+MAX_ROTATE_MB = 1 << 20
+MAX_THREADS = 1024

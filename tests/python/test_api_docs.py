@@ -83,14 +83,74 @@ def _stub_tree():
     return ast.parse((Path(pcdp.__file__).parent / "_core.pyi").read_text())
 
 
+_SKIPPED = ("self", "$self", "type", "$type", "args", "kwargs")
+
+
 def _runtime_params(obj) -> list[str]:
     sig = inspect.signature(obj)
-    return [p for p in sig.parameters if p not in ("self", "$self", "type", "$type", "args", "kwargs")]
+    return [p for p in sig.parameters if p not in _SKIPPED]
+
+
+def _stub_params(args) -> list[tuple[str, str, object]]:
+    """(name, kind, default) of a stub's parameters but ``self``: kind ``positional`` or
+    ``keyword``; default ``inspect.Parameter.empty``, the literal, or ``...`` for an expression."""
+    import ast
+
+    out = []
+    positional = args.posonlyargs + args.args
+    defaults = [inspect.Parameter.empty] * (len(positional) - len(args.defaults)) + list(args.defaults)
+    pairs = list(zip(positional, defaults, strict=True))
+    keyword = zip(args.kwonlyargs, args.kw_defaults, strict=True)
+    pairs += [(a, inspect.Parameter.empty if d is None else d) for a, d in keyword]
+    for i, (arg, default) in enumerate(pairs):
+        if arg.arg == "self":
+            continue
+        kind = "keyword" if i >= len(positional) else "positional"
+        if default is not inspect.Parameter.empty:
+            try:
+                default = ast.literal_eval(default)
+            except ValueError:
+                default = ...
+        out.append((arg.arg, kind, default))
+    return out
+
+
+def _runtime_signature(obj) -> list[tuple[str, str, object]]:
+    out = []
+    for p in inspect.signature(obj).parameters.values():
+        if p.name in _SKIPPED or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+            continue
+        kind = "keyword" if p.kind is p.KEYWORD_ONLY else "positional"
+        out.append((p.name, kind, p.default))
+    return out
+
+
+def _assert_same_signature(stub_args, obj, what: str) -> None:
+    """The stub's parameters are the extension's: the same names in order, keyword-only where
+    the extension's are, a default exactly where it has one, and the same default where both are
+    literals (the extension shows a default computed in Rust as ``...``)."""
+    stub, runtime = _stub_params(stub_args), _runtime_signature(obj)
+    assert [(n, k) for n, k, _ in stub] == [(n, k) for n, k, _ in runtime], what
+    for (name, _, mine), (_, _, theirs) in zip(stub, runtime, strict=True):
+        assert (mine is inspect.Parameter.empty) == (theirs is inspect.Parameter.empty), f"{what}({name})"
+        if mine is not inspect.Parameter.empty and mine is not ... and theirs is not ...:
+            assert mine == theirs, f"{what}({name}): stub {mine!r}, extension {theirs!r}"
+
+
+def _decorators(node) -> set[str]:
+    import ast
+
+    return {d.id for d in node.decorator_list if isinstance(d, ast.Name)}
+
+
+#: Types the stub may give a module constant, by the annotation's outer name.
+_CONSTANT_TYPES = {"float": float, "int": int, "str": str, "list": list}
 
 
 def test_type_stubs_match_the_extension():
-    """Every class, method and function of _core is in _core.pyi with the same parameters, and
-    the stub names nothing the extension lacks."""
+    """Every class, method and function of _core is in _core.pyi with the same parameters
+    (names, order, keyword-only, defaults), static methods and properties as such, exceptions
+    with the same base, constants with their type; and the stub names nothing the extension lacks."""
     import ast
 
     tree = _stub_tree()
@@ -99,29 +159,37 @@ def test_type_stubs_match_the_extension():
     for node in tree.body:
         if isinstance(node, ast.FunctionDef):
             stub_names.add(node.name)
-            params = [a.arg for a in node.args.args]
-            assert params == _runtime_params(getattr(_core, node.name)), node.name
+            _assert_same_signature(node.args, getattr(_core, node.name), node.name)
         elif isinstance(node, ast.ClassDef):
             stub_names.add(node.name)
             cls = getattr(_core, node.name)
             if issubclass(cls, BaseException):
+                assert [ast.unparse(b) for b in node.bases] == [b.__name__ for b in cls.__bases__], node.name
                 continue
             stub_members = set()
             for item in node.body:
                 if not isinstance(item, ast.FunctionDef):
                     continue
                 stub_members.add(item.name)
-                params = [a.arg for a in item.args.args + item.args.kwonlyargs if a.arg != "self"]
+                what = f"{node.name}.{item.name}"
                 if item.name == "__init__":
-                    assert params == _runtime_params(cls), node.name
-                elif item.name != "__len__" and not any(
-                    isinstance(d, ast.Name) and d.id == "property" for d in item.decorator_list
-                ):
-                    assert params == _runtime_params(getattr(cls, item.name)), f"{node.name}.{item.name}"
+                    _assert_same_signature(item.args, cls, node.name)
+                elif item.name in ("__len__", "__enter__", "__exit__"):
+                    assert hasattr(cls, item.name), what
+                elif "property" in _decorators(item):
+                    assert inspect.isdatadescriptor(vars(cls)[item.name]), f"{what} is no property"
+                else:
+                    member = vars(cls)[item.name]
+                    assert isinstance(member, staticmethod) == ("staticmethod" in _decorators(item)), what
+                    _assert_same_signature(item.args, getattr(cls, item.name), what)
             runtime = {m for m in vars(cls) if not m.startswith("_")}
-            assert stub_members - {"__init__", "__len__"} == runtime, node.name
+            assert stub_members - {"__init__", "__len__", "__enter__", "__exit__"} == runtime, node.name
         elif isinstance(node, ast.AnnAssign):
             stub_names.add(node.target.id)
+            outer = node.annotation.value if isinstance(node.annotation, ast.Subscript) else node.annotation
+            if hasattr(_core, node.target.id) and ast.unparse(outer) in _CONSTANT_TYPES:
+                value = getattr(_core, node.target.id)
+                assert type(value) is _CONSTANT_TYPES[ast.unparse(outer)], (node.target.id, value)
     runtime = {n for n in vars(_core) if not n.startswith("_")}
     assert runtime <= stub_names, runtime - stub_names
     assert {n for n in stub_names if n not in ("Observation", "Metrics")} <= runtime | {"__version__"}

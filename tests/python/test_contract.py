@@ -1,5 +1,6 @@
 """The Rust-Python data contract: Python's constants (importable without the extension) equal
-the ones ``pcdp._core`` exports from the Rust crates."""
+the ones ``pcdp._core`` exports from the Rust crates, and every constant of ``pcdp.constants`` is
+either one of them or derived from them (a new one must be listed here)."""
 
 import numpy as np
 import pytest
@@ -12,6 +13,69 @@ def test_planner_vocabulary_is_rusts_in_id_order():
     assert PLANNERS == tuple(_core.DEMONSTRATOR_CLASSES)
     assert set(PLANNERS) <= set(_core.PLANNER_NAMES)
     assert ModelConfig.preset("cpu").null_planner_id == len(_core.DEMONSTRATOR_CLASSES)
+
+
+#: Every constant Python shares with Rust: ``pcdp.constants`` name -> ``pcdp._core`` name.
+SHARED = {
+    "CELL_SIZE_M": "CELL_SIZE_M",
+    "NODE_SPACING_CELLS": "NODE_SPACING_CELLS",
+    "FEATURE_SCALE_M": "POSITION_SCALE_M",
+    "UTILITY_SCALE": "UTILITY_SCALE",
+    "NODE_FEATURES": "NODE_FEATURES",
+    "NUM_OFFSETS": "NEIGHBOURHOOD",
+    "SELF_OFFSET": "SELF_BIT",
+    "OBS_HORIZON": "OBS_HORIZON",
+    "PRED_HORIZON": "PRED_HORIZON",
+    "DEFAULT_SIZE_M": "DEFAULT_SIZE_M",
+    "COORDINATION_RADIUS_M": "COORDINATION_RADIUS_M",
+    "MAX_MAPS": "MAX_MAPS",
+    "MAX_AGENTS": "MAX_AGENTS",
+    "MAX_STEPS": "MAX_STEPS",
+    "MAX_EPISODES_PER_PLANNER": "MAX_EPISODES_PER_PLANNER",
+    "MAX_CANDIDATES": "MAX_CANDIDATES",
+    "MAX_ROTATE_MB": "MAX_ROTATE_MB",
+    "MAX_THREADS": "MAX_THREADS",
+}
+#: Constants of ``pcdp.constants`` derived from shared ones (checked by the tests below).
+DERIVED = {"MAX_OFFSET", "NUM_BINS", "ACTION_DIM", "LATTICE_M", "CURRENT_STEP", "SELECTORS", "SCORES"}
+#: Names ``pcdp._core`` exports that are no Python constant (Python reads them from the extension).
+RUST_ONLY = {
+    "DEMONSTRATOR_CLASSES",  # pcdp.config.PLANNERS (below)
+    "PLANNER_NAMES",
+    "METHOD_PRESETS",
+    "SELECTOR_NAMES",  # constants.SELECTORS (below)
+    "SCORE_NAMES",  # constants.SCORES (below)
+    "NODE_SPACING_M",  # constants.LATTICE_M (below)
+    "OFFSET_OF_BIT",  # the offset order (below)
+    "LOCK_FILE",  # the output lock's, used through _core.OutputLock
+}
+
+
+def _constants(module) -> set[str]:
+    return {n for n, v in vars(module).items() if n.isupper() and isinstance(v, int | float | str | tuple)}
+
+
+@pytest.mark.parametrize(("python", "rust"), sorted(SHARED.items()))
+def test_shared_constant_equals_rusts(python, rust):
+    value, expected = getattr(constants, python), getattr(_core, rust)
+    assert type(value) is type(expected), (python, value, expected)
+    assert value == expected, (python, value, expected)
+
+
+def test_every_constant_is_shared_or_derived():
+    """A constant of ``pcdp.constants`` that is neither in SHARED nor DERIVED is a fact restated
+    without a test; an exported number of the extension that is in none of the lists is one the
+    contract does not cover."""
+    assert _constants(constants) == set(SHARED) | DERIVED
+    exported = _constants(_core) | {n for n, v in vars(_core).items() if n.isupper() and isinstance(v, list)}
+    assert exported == set(SHARED.values()) | RUST_ONLY
+
+
+def test_derived_constants_follow_the_shared_ones():
+    assert constants.NUM_BINS**2 == _core.NEIGHBOURHOOD
+    assert constants.MAX_OFFSET == max(max(abs(d) for d in o) for o in _core.OFFSET_OF_BIT)
+    assert constants.ACTION_DIM == 2 * constants.NUM_BINS
+    assert constants.CURRENT_STEP == _core.OBS_HORIZON - 1
 
 
 def test_observation_constants_match():

@@ -3,6 +3,7 @@
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use pcdp_graph::Observation;
+use pcdp_graph::lattice::{NEIGHBOURHOOD, SELF_BIT};
 use pcdp_rerank::Selector;
 use pcdp_sim::frames::{Frame, FrameHistory, PaddedBatch};
 use pcdp_sim::moves::{Offset, first_move};
@@ -177,13 +178,13 @@ impl PyEpisode {
     /// agent's node, as bool [A, 25] (the stay offset 12 always is).
     fn action_masks<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<bool>> {
         let g = &self.ep.world.graph;
-        let mut out = Array2::<bool>::from_elem((self.ep.agents.len(), 25), false);
+        let mut out = Array2::<bool>::from_elem((self.ep.agents.len(), NEIGHBOURHOOD), false);
         for (a, &at) in self.ep.agents.iter().enumerate() {
             let mask = g.edge_mask(at);
-            for k in 0..25 {
+            for k in 0..NEIGHBOURHOOD {
                 out[[a, k]] = mask & (1 << k) != 0;
             }
-            out[[a, 12]] = true;
+            out[[a, SELF_BIT as usize]] = true;
         }
         out.into_pyarray(py)
     }
@@ -217,7 +218,7 @@ impl PyEpisode {
     /// candidate would leave, see `pcdp_sim::selection::tour`; `team_tour`: the same with agents
     /// in turn), executes the first move of each choice and returns the chosen indices.
     /// `travel_weight` overrides the score's weight per metre of travel.
-    #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = 25.0, score = "paper",
+    #[pyo3(signature = (candidates, selector = "branch_and_bound", radius_m = pcdp_rerank::DEFAULT_RADIUS, score = "paper",
         travel_weight = None))]
     fn step_candidates(
         &mut self,

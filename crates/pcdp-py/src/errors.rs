@@ -51,7 +51,7 @@ pub fn model_error(e: pcdp_policy::PolicyError) -> PyErr {
 
 /// An I/O error as Python's own class by its kind: `FileNotFoundError`, `NotADirectoryError`,
 /// `PermissionError`, or `OSError`, with `message` (the library error's text, naming the path).
-fn io_error(error: &std::io::Error, message: String) -> PyErr {
+pub fn io_error(error: &std::io::Error, message: String) -> PyErr {
     use std::io::ErrorKind;
     match error.kind() {
         ErrorKind::NotFound => PyFileNotFoundError::new_err(message),

@@ -9,10 +9,14 @@ mod errors;
 mod evaluation;
 mod log;
 mod map;
+mod out_lock;
 mod policy;
 mod user_planner;
 
 use pyo3::prelude::*;
+
+/// Side in metres of a generated map when none is given (the paper's evaluation maps).
+pub const DEFAULT_SIZE_M: f64 = 140.0;
 
 /// Runs the `pcdp` command line with `argv` (without the program name) and returns its exit
 /// status (`python -m pcdp` and the `pcdp` console script of the wheel; feature `cli`).
@@ -24,9 +28,22 @@ fn cli(py: Python<'_>, argv: Vec<String>) -> u8 {
 }
 
 /// The data contract between Rust and Python (tests/python/test_contract.py checks that
-/// `pcdp.constants` and `pcdp.config` agree with it).
+/// `pcdp.constants` and `pcdp.config` agree with it): every number and name Python shares with
+/// the Rust crates.
 fn contract(m: &Bound<'_, PyModule>) -> PyResult<()> {
     use pcdp_graph::{lattice, observation};
+    use pcdp_run::bounds;
+    m.add("CELL_SIZE_M", pcdp_map::CELL_SIZE_M)?;
+    m.add("NODE_SPACING_CELLS", lattice::NODE_SPACING_CELLS)?;
+    m.add("DEFAULT_SIZE_M", DEFAULT_SIZE_M)?;
+    m.add("MAX_MAPS", bounds::MAX_MAPS)?;
+    m.add("MAX_AGENTS", bounds::MAX_AGENTS)?;
+    m.add("MAX_STEPS", bounds::MAX_STEPS)?;
+    m.add("MAX_EPISODES_PER_PLANNER", bounds::MAX_EPISODES_PER_PLANNER)?;
+    m.add("MAX_CANDIDATES", bounds::MAX_CANDIDATES)?;
+    m.add("MAX_ROTATE_MB", bounds::MAX_ROTATE_MB)?;
+    m.add("MAX_THREADS", bounds::MAX_THREADS)?;
+    m.add("COORDINATION_RADIUS_M", pcdp_rerank::DEFAULT_RADIUS)?;
     m.add(
         "DEMONSTRATOR_CLASSES",
         pcdp_sim::planners::DEMONSTRATOR_CLASSES.to_vec(),
@@ -74,11 +91,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cli, m)?)?;
     m.add("PLANNER_NAMES", pcdp_sim::planners::PLANNER_NAMES.to_vec())?;
     m.add("METHOD_PRESETS", pcdp_policy::PRESETS.to_vec())?;
-    m.add("CELL_SIZE_M", pcdp_map::CELL_SIZE_M)?;
-    m.add(
-        "NODE_SPACING_CELLS",
-        pcdp_graph::lattice::NODE_SPACING_CELLS,
-    )?;
+    out_lock::register(m)?;
     contract(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -137,7 +137,8 @@ fn frame(
     let slots = nb.shape()[3];
     if slots != pcdp_policy::encoder::NEIGHBOURHOOD {
         return Err(ModelError::new_err(format!(
-            "{slots} neighbour slots, expected 25"
+            "{slots} neighbour slots, expected {}",
+            pcdp_policy::encoder::NEIGHBOURHOOD
         )));
     }
     let mut frame = FrameInput {
@@ -148,7 +149,7 @@ fn frame(
         current: usize::try_from(c[[a, t]]).unwrap_or(usize::MAX),
     };
     for i in 0..real {
-        let mut row = [-1i32; 25];
+        let mut row = [-1i32; pcdp_policy::encoder::NEIGHBOURHOOD];
         for (k, slot) in row.iter_mut().enumerate() {
             let j = nb[[a, t, i, k]];
             *slot = if (0..real as i64).contains(&j) {

@@ -1,0 +1,96 @@
+//! `OutputLock`: the Rust output lock (`pcdp_run::out_lock`, the one `pcdp demos` and `pcdp eval`
+//! take) for Python writers (`pcdp-train`), so Rust and Python writers exclude each other with one
+//! implementation. A lock taken with `remove` deletes its file when released.
+
+use std::path::{Path, PathBuf};
+
+use pcdp_run::out_lock::{LockError, OutputLock};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+create_exception!(
+    _core,
+    OutputLocked,
+    PyValueError,
+    "Another process holds the output lock."
+);
+
+fn lock_error(e: LockError) -> PyErr {
+    match e {
+        LockError::Held { .. } => OutputLocked::new_err(e.to_string()),
+        LockError::Io { ref error, .. } => crate::errors::io_error(error, e.to_string()),
+    }
+}
+
+/// Whether the lock file at `path` is still the one `pid` locked and wrote its id into: a holder
+/// that removes its file may have done so between our open and our lock (then `path` is gone,
+/// or is a newer file, empty or holding another holder's id).
+fn still_current(path: &Path, pid: &str) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|text| text.trim() == pid)
+}
+
+/// A held lock on a folder's output; `release()` (or the end of the process) lets go of it.
+#[pyclass(name = "OutputLock", module = "pcdp._core")]
+pub struct PyOutputLock {
+    lock: Option<OutputLock>,
+    remove: bool,
+    path: PathBuf,
+}
+
+#[pymethods]
+impl PyOutputLock {
+    /// Takes the exclusive lock on `folder/name` without waiting and writes this process's id
+    /// into it; `OutputLocked` (a `ValueError`) names the folder and the holder's pid. With
+    /// `remove` the file is deleted when the lock is released.
+    #[new]
+    #[pyo3(signature = (folder, name = pcdp_run::out_lock::LOCK_FILE, remove = false))]
+    fn new(folder: PathBuf, name: &str, remove: bool) -> PyResult<Self> {
+        let pid = std::process::id().to_string();
+        loop {
+            let lock = OutputLock::acquire(&folder, name).map_err(lock_error)?;
+            if still_current(lock.path(), &pid) {
+                let path = lock.path().to_path_buf();
+                return Ok(Self {
+                    lock: Some(lock),
+                    remove,
+                    path,
+                });
+            }
+        }
+    }
+
+    /// The lock file.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.path.clone()
+    }
+
+    /// Releases the lock; a lock taken with `remove` deletes its file first (while still
+    /// holding it, so a waiting writer re-checks the file it locked).
+    fn release(&mut self) {
+        if let Some(lock) = self.lock.take() {
+            if self.remove {
+                let _ = std::fs::remove_file(lock.path());
+            }
+            drop(lock);
+        }
+    }
+
+    fn __enter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    #[pyo3(signature = (*_exc))]
+    fn __exit__(&mut self, _exc: &Bound<'_, pyo3::types::PyTuple>) {
+        self.release();
+    }
+}
+
+/// Registers `OutputLock`, `OutputLocked` and `LOCK_FILE` on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyOutputLock>()?;
+    m.add("OutputLocked", m.py().get_type::<OutputLocked>())?;
+    m.add("LOCK_FILE", pcdp_run::out_lock::LOCK_FILE)?;
+    Ok(())
+}
