@@ -89,58 +89,18 @@ fn decode(table: &OverlapTable, mut index: u64) -> Vec<usize> {
 /// counts (order-free), then `unary + pair_term`.
 fn scan(table: &OverlapTable, start: u64, end: u64) -> (f64, u64) {
     let n = table.agents();
+    if n == 1 {
+        return scan_one_agent(table, start, end);
+    }
     // Scores are finite (validated inputs), so the first one always wins; if
     // they overflowed to +inf the start index with score +inf is still exact.
     let mut best = (f64::INFINITY, start);
-    if n == 1 {
-        let u = table.unary_row(0);
-        for c in start..end {
-            let s = (0.0 + u[c as usize]) + table.pair_term(0, 0);
-            if s < best.0 {
-                best = (s, c);
-            }
-        }
-        return best;
-    }
     let (la, lb) = (n - 2, n - 1);
-    let (ka, kb) = (table.candidates(la), table.candidates(lb));
-    let block = (ka * kb) as u64;
-    let conflicts = table.has_conflicts();
+    let kb = table.candidates(lb);
+    let block = (table.candidates(la) * kb) as u64;
     let mut digits = decode(table, start);
-    // prefix sums over agents 0..=k for k < la
-    let mut unary = vec![0.0_f64; n];
-    let mut overlap = vec![0_u64; n];
-    let mut conflict = vec![0_u64; n];
-    let recompute = |k: usize,
-                     digits: &[usize],
-                     unary: &mut [f64],
-                     overlap: &mut [u64],
-                     conflict: &mut [u64]| {
-        let ck = digits[k];
-        let (pu, po, pc) = if k == 0 {
-            (0.0, 0, 0)
-        } else {
-            (unary[k - 1], overlap[k - 1], conflict[k - 1])
-        };
-        unary[k] = pu + table.unary(k, ck);
-        let mut o = po;
-        let mut c = pc;
-        for (i, &ci) in digits[..k].iter().enumerate() {
-            o += u64::from(table.overlap(i, ci, k, ck));
-            if conflicts {
-                c += u64::from(table.conflicts(i, ci, k, ck));
-            }
-        }
-        overlap[k] = o;
-        conflict[k] = c;
-    };
-    for k in 0..la {
-        recompute(k, &digits, &mut unary, &mut overlap, &mut conflict);
-    }
-    let (mut a_o, mut a_c, mut a_u) = (vec![0_u64; ka], vec![0_u64; ka], vec![0.0_f64; ka]);
-    let (mut b_o, mut b_c) = (vec![0_u64; kb], vec![0_u64; kb]);
-    let ub = table.unary_row(lb);
-    let ua = table.unary_row(la);
+    let mut prefix = Prefix::new(table, &digits, la);
+    let mut rows = LastTwo::new(table, la, lb);
     let mut blk = start / block;
     let last_blk = (end - 1) / block;
     let mut inner_lo = (start % block) as usize;
@@ -150,51 +110,183 @@ fn scan(table: &OverlapTable, start: u64, end: u64) -> (f64, u64) {
         } else {
             block as usize
         };
-        let (pu, po, pc) = if la == 0 {
+        rows.fill(table, &digits, prefix.before(la));
+        rows.scan_block(table, blk * block, inner_lo..inner_hi, &mut best);
+        if blk == last_blk {
+            break;
+        }
+        blk += 1;
+        inner_lo = 0;
+        // la >= 1 here: with la == 0 there is a single block
+        let p = advance_odometer(table, &mut digits, la);
+        for k in p..la {
+            prefix.recompute(table, k, &digits);
+        }
+    }
+    best
+}
+
+/// [`scan`] of a lone agent: its candidates' unary costs and no pairs.
+fn scan_one_agent(table: &OverlapTable, start: u64, end: u64) -> (f64, u64) {
+    let mut best = (f64::INFINITY, start);
+    let u = table.unary_row(0);
+    for c in start..end {
+        let s = (0.0 + u[c as usize]) + table.pair_term(0, 0);
+        if s < best.0 {
+            best = (s, c);
+        }
+    }
+    best
+}
+
+/// Advances the odometer over agents `0..la` (`la >= 1`) by one; returns the most significant
+/// agent whose digit changed (the prefix sums from it on are stale).
+fn advance_odometer(table: &OverlapTable, digits: &mut [usize], la: usize) -> usize {
+    let mut p = la - 1;
+    loop {
+        digits[p] += 1;
+        if digits[p] < table.candidates(p) {
+            return p;
+        }
+        digits[p] = 0;
+        p -= 1;
+    }
+}
+
+/// Prefix sums of the leading agents' choice: over agents `0..=k`, the unary costs (folded
+/// left to right from `0.0`), the pair overlaps and the pair conflicts.
+struct Prefix {
+    unary: Vec<f64>,
+    overlap: Vec<u64>,
+    conflict: Vec<u64>,
+    conflicts: bool,
+}
+
+impl Prefix {
+    /// The sums of agents `0..la` for `digits`.
+    fn new(table: &OverlapTable, digits: &[usize], la: usize) -> Self {
+        let n = table.agents();
+        let mut prefix = Self {
+            unary: vec![0.0; n],
+            overlap: vec![0; n],
+            conflict: vec![0; n],
+            conflicts: table.has_conflicts(),
+        };
+        for k in 0..la {
+            prefix.recompute(table, k, digits);
+        }
+        prefix
+    }
+
+    /// The sums over agents `0..k`: `(unary, overlap, conflict)`, zeros for `k == 0`.
+    fn before(&self, k: usize) -> (f64, u64, u64) {
+        if k == 0 {
             (0.0, 0, 0)
         } else {
-            (unary[la - 1], overlap[la - 1], conflict[la - 1])
-        };
-        a_o.fill(po);
-        a_c.fill(pc);
-        b_o.fill(0);
-        b_c.fill(0);
-        for (i, &ci) in digits[..la].iter().enumerate() {
-            for (acc, &v) in a_o.iter_mut().zip(table.overlap_row(i, ci, la)) {
-                *acc += u64::from(v);
-            }
-            for (acc, &v) in b_o.iter_mut().zip(table.overlap_row(i, ci, lb)) {
-                *acc += u64::from(v);
-            }
-            if conflicts {
-                for (acc, &v) in a_c.iter_mut().zip(table.conflict_row(i, ci, la)) {
-                    *acc += u64::from(v);
-                }
-                for (acc, &v) in b_c.iter_mut().zip(table.conflict_row(i, ci, lb)) {
-                    *acc += u64::from(v);
-                }
+            (self.unary[k - 1], self.overlap[k - 1], self.conflict[k - 1])
+        }
+    }
+
+    /// Recomputes the sums at agent `k` from those at `k - 1` and `digits[..=k]`.
+    fn recompute(&mut self, table: &OverlapTable, k: usize, digits: &[usize]) {
+        let ck = digits[k];
+        let (pu, po, pc) = self.before(k);
+        self.unary[k] = pu + table.unary(k, ck);
+        let mut o = po;
+        let mut c = pc;
+        for (i, &ci) in digits[..k].iter().enumerate() {
+            o += u64::from(table.overlap(i, ci, k, ck));
+            if self.conflicts {
+                c += u64::from(table.conflicts(i, ci, k, ck));
             }
         }
-        for (u, &x) in a_u.iter_mut().zip(ua) {
+        self.overlap[k] = o;
+        self.conflict[k] = c;
+    }
+}
+
+/// The last two agents `la`, `lb` against a fixed prefix: per candidate of `la` its overlap,
+/// conflict and unary sums with the prefix; per candidate of `lb` its overlap and conflict
+/// sums with the prefix agents.
+struct LastTwo<'a> {
+    la: usize,
+    lb: usize,
+    conflicts: bool,
+    a_o: Vec<u64>,
+    a_c: Vec<u64>,
+    a_u: Vec<f64>,
+    b_o: Vec<u64>,
+    b_c: Vec<u64>,
+    ua: &'a [f64],
+    ub: &'a [f64],
+}
+
+impl<'a> LastTwo<'a> {
+    /// Buffers for agents `la` and `lb` of `table`.
+    fn new(table: &'a OverlapTable, la: usize, lb: usize) -> Self {
+        let (ka, kb) = (table.candidates(la), table.candidates(lb));
+        Self {
+            la,
+            lb,
+            conflicts: table.has_conflicts(),
+            a_o: vec![0; ka],
+            a_c: vec![0; ka],
+            a_u: vec![0.0; ka],
+            b_o: vec![0; kb],
+            b_c: vec![0; kb],
+            ua: table.unary_row(la),
+            ub: table.unary_row(lb),
+        }
+    }
+
+    /// The sums against the prefix `digits[..la]`, whose own sums are `(pu, po, pc)`.
+    fn fill(&mut self, table: &OverlapTable, digits: &[usize], (pu, po, pc): (f64, u64, u64)) {
+        let (la, lb) = (self.la, self.lb);
+        self.a_o.fill(po);
+        self.a_c.fill(pc);
+        self.b_o.fill(0);
+        self.b_c.fill(0);
+        for (i, &ci) in digits[..la].iter().enumerate() {
+            add_row(&mut self.a_o, table.overlap_row(i, ci, la));
+            add_row(&mut self.b_o, table.overlap_row(i, ci, lb));
+            if self.conflicts {
+                add_row(&mut self.a_c, table.conflict_row(i, ci, la));
+                add_row(&mut self.b_c, table.conflict_row(i, ci, lb));
+            }
+        }
+        for (u, &x) in self.a_u.iter_mut().zip(self.ua) {
             *u = pu + x;
         }
-        let base = blk * block;
-        let (a0, a1) = (inner_lo / kb, (inner_hi - 1) / kb);
+    }
+
+    /// Scores the pairs `inner` of the block starting at combination index `base` (pair
+    /// `a * kb + b` is candidate `a` of `la` with candidate `b` of `lb`) into `best`.
+    fn scan_block(
+        &self,
+        table: &OverlapTable,
+        base: u64,
+        inner: std::ops::Range<usize>,
+        best: &mut (f64, u64),
+    ) {
+        let (b_o, b_c, ub) = (&self.b_o[..], &self.b_c[..], self.ub);
+        let kb = b_o.len();
+        let (lo, hi) = (inner.start, inner.end);
+        let (a0, a1) = (lo / kb, (hi - 1) / kb);
         for a in a0..=a1 {
-            let b0 = if a == a0 { inner_lo % kb } else { 0 };
-            let b1 = if a == a1 { (inner_hi - 1) % kb + 1 } else { kb };
-            let row = table.overlap_row(la, a, lb);
-            let (ao, au) = (a_o[a], a_u[a]);
+            let b0 = if a == a0 { lo % kb } else { 0 };
+            let b1 = if a == a1 { (hi - 1) % kb + 1 } else { kb };
+            let row = table.overlap_row(self.la, a, self.lb);
+            let (ao, au) = (self.a_o[a], self.a_u[a]);
             let idx = base + (a * kb) as u64;
-            if conflicts {
-                let crow = table.conflict_row(la, a, lb);
-                let ac = a_c[a];
+            if self.conflicts {
+                let crow = table.conflict_row(self.la, a, self.lb);
+                let ac = self.a_c[a];
                 for b in b0..b1 {
                     let o = ao + b_o[b] + u64::from(row[b]);
                     let c = ac + b_c[b] + u64::from(crow[b]);
                     let s = (au + ub[b]) + table.pair_term(o, c);
                     if s < best.0 {
-                        best = (s, idx + b as u64);
+                        *best = (s, idx + b as u64);
                     }
                 }
             } else {
@@ -202,32 +294,19 @@ fn scan(table: &OverlapTable, start: u64, end: u64) -> (f64, u64) {
                     let o = ao + b_o[b] + u64::from(row[b]);
                     let s = (au + ub[b]) + table.pair_term(o, 0);
                     if s < best.0 {
-                        best = (s, idx + b as u64);
+                        *best = (s, idx + b as u64);
                     }
                 }
             }
         }
-        if blk == last_blk {
-            break;
-        }
-        blk += 1;
-        inner_lo = 0;
-        // advance the odometer over agents 0..la (la >= 1 here: with la == 0
-        // there is a single block)
-        let mut p = la - 1;
-        loop {
-            digits[p] += 1;
-            if digits[p] < table.candidates(p) {
-                break;
-            }
-            digits[p] = 0;
-            p -= 1;
-        }
-        for k in p..la {
-            recompute(k, &digits, &mut unary, &mut overlap, &mut conflict);
-        }
     }
-    best
+}
+
+/// Adds the table row `row` to the sums `acc`, element by element.
+fn add_row(acc: &mut [u64], row: &[u32]) {
+    for (a, &v) in acc.iter_mut().zip(row) {
+        *a += u64::from(v);
+    }
 }
 
 #[cfg(test)]
