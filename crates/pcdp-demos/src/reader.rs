@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use crate::DemoError;
 pub use crate::dataset::{Dataset, check_collisions, demo_files};
-use crate::mcap_scan::{Event, MAGIC, walk};
+use crate::mcap_scan::{Event, MAGIC, Walk, walk};
 use crate::schema::{
     EPISODE_TOPIC, EpisodeHeader, METADATA_NAME, READABLE_VERSIONS, SCHEMA_VERSION, STEP_TOPIC,
     StepRecord, VERSION_KEY,
@@ -185,7 +185,7 @@ pub fn read_file_with(
     let bytes = std::fs::read(path).map_err(|e| DemoError::io(path, e))?;
     let partial = path.to_string_lossy().ends_with(PARTIAL_SUFFIX);
     let strict = !partial && on_damage == OnDamage::Fail;
-    let mut report = FileReport {
+    let report = FileReport {
         path: path.into(),
         episodes: 0,
         indices: Vec::new(),
@@ -196,49 +196,83 @@ pub fn read_file_with(
         metadata: BTreeMap::new(),
     };
     if !bytes.starts_with(MAGIC) {
-        if !(MAGIC.starts_with(&bytes) && is_demo_name(path)) {
-            return Err(DemoError::NotMcap { path: path.into() });
-        }
-        let problem = "cut before the end of the MCAP magic".to_string();
-        if strict {
-            return Err(DemoError::Damaged {
-                path: path.into(),
-                offset: 0,
-                problem,
-            });
-        }
-        report.stopped = Some(problem);
-        report.skipped_bytes = bytes.len() as u64;
-        return Ok(report);
+        return cut_in_magic(path, &bytes, strict, report);
     }
-    let mut kinds: HashMap<u16, Kind> = HashMap::new();
-    let mut pending: HashMap<u64, Pending> = HashMap::new();
-    let mut demo_channels = false;
-    let full = detail == Detail::Full;
-    let walked = walk(&bytes, |event| -> Result<(), DemoError> {
+    let mut state = FileState {
+        path,
+        filter,
+        on_damage,
+        full: detail == Detail::Full,
+        kinds: HashMap::new(),
+        pending: HashMap::new(),
+        demo_channels: false,
+        report,
+    };
+    let walked = walk(&bytes, |event| state.on_event(event, &mut visit))?;
+    state.finish(walked, strict)
+}
+
+/// A file that does not start with the MCAP magic: an error, unless it is a demonstration file
+/// cut inside the magic and `strict` is off (then an empty report saying so).
+fn cut_in_magic(
+    path: &Path,
+    bytes: &[u8],
+    strict: bool,
+    mut report: FileReport,
+) -> Result<FileReport, DemoError> {
+    if !(MAGIC.starts_with(bytes) && is_demo_name(path)) {
+        return Err(DemoError::NotMcap { path: path.into() });
+    }
+    let problem = "cut before the end of the MCAP magic".to_string();
+    if strict {
+        return Err(DemoError::Damaged {
+            path: path.into(),
+            offset: 0,
+            problem,
+        });
+    }
+    report.stopped = Some(problem);
+    report.skipped_bytes = bytes.len() as u64;
+    Ok(report)
+}
+
+/// A problem of the record at byte `offset` of `path`, as the error naming both.
+fn record_problem(path: &Path, offset: u64) -> impl Fn(String) -> DemoError + '_ {
+    move |p| DemoError::malformed(path, format!("byte {offset}: {p}"))
+}
+
+/// What [`read_file_with`] knows while it walks a file's records.
+struct FileState<'a> {
+    path: &'a Path,
+    filter: &'a Filter,
+    on_damage: OnDamage,
+    /// Whether steps are decoded in full ([`Detail::Full`]).
+    full: bool,
+    /// The kind of each channel seen so far.
+    kinds: HashMap<u16, Kind>,
+    /// The episodes whose header was read and whose steps are not all in, by index.
+    pending: HashMap<u64, Pending>,
+    /// Whether a channel of the demonstration topics was seen.
+    demo_channels: bool,
+    report: FileReport,
+}
+
+impl FileState<'_> {
+    /// Takes one record of the walk; a complete kept episode goes to `visit`.
+    fn on_event(
+        &mut self,
+        event: Event<'_>,
+        visit: &mut impl FnMut(EpisodeRecord),
+    ) -> Result<(), DemoError> {
         match event {
             Event::Channel {
                 id,
                 topic,
                 metadata,
-            } => {
-                let demo = topic == EPISODE_TOPIC || topic == STEP_TOPIC;
-                let version = if demo {
-                    demo_channels = true;
-                    check_version(path, &topic, &metadata)?
-                } else {
-                    0
-                };
-                let k = match topic.as_str() {
-                    EPISODE_TOPIC => Kind::Episode,
-                    STEP_TOPIC => Kind::Step(version),
-                    _ => Kind::Other,
-                };
-                kinds.insert(id, k);
-            }
+            } => self.on_channel(id, &topic, &metadata)?,
             Event::Metadata { name, metadata } => {
                 if name == METADATA_NAME {
-                    report.metadata = metadata;
+                    self.report.metadata = metadata;
                 }
             }
             Event::Message {
@@ -247,105 +281,165 @@ pub fn read_file_with(
                 offset,
                 capacity_after,
             } => {
-                let kind = *kinds.get(&channel).ok_or_else(|| {
+                let kind = *self.kinds.get(&channel).ok_or_else(|| {
                     DemoError::malformed(
-                        path,
+                        self.path,
                         format!("byte {offset}: message on unknown channel {channel}"),
                     )
                 })?;
-                let at = |p: String| DemoError::malformed(path, format!("byte {offset}: {p}"));
                 match kind {
                     Kind::Other => {}
-                    Kind::Episode => {
-                        let header = EpisodeHeader::decode(data).map_err(at)?;
-                        let messages = u64::from(header.steps) * header.agents() as u64;
-                        if on_damage == OnDamage::Fail
-                            && messages.saturating_mul(MIN_STEP_RECORD) > capacity_after
-                        {
-                            return Err(at(format!(
-                                "episode {} claims {} steps of {} agents ({messages} step \
-                                 messages), more than the {capacity_after} bytes left in the file \
-                                 can hold",
-                                header.index,
-                                header.steps,
-                                header.agents()
-                            )));
-                        }
-                        let keep = filter.accepts(&header);
-                        let reserve =
-                            messages.min(capacity_after / MIN_STEP_RECORD).min(1 << 12) as usize;
-                        let p = Pending {
-                            keep,
-                            seen: 0,
-                            offset,
-                            fingerprint: fnv1a64(data),
-                            steps: Vec::with_capacity(if keep { reserve } else { 0 }),
-                            header,
-                        };
-                        let index = p.header.index;
-                        if messages == 0 {
-                            if let Some(done) = complete(path, p, &mut report)? {
-                                visit(done);
-                            }
-                        } else if let Some(old) = pending.insert(index, p) {
-                            report.incomplete_messages += old.seen + 1;
-                        }
-                    }
-                    Kind::Step(version) => {
-                        let episode = data
-                            .get(..8)
-                            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
-                            .ok_or_else(|| at("step: record too short".into()))?;
-                        let Some(p) = pending.get_mut(&episode) else {
-                            return Err(at(format!("step of episode {episode} before its header")));
-                        };
-                        let step = StepRecord::decode(data, full && p.keep, version).map_err(at)?;
-                        p.seen += 1;
-                        p.fingerprint = p
-                            .fingerprint
-                            .wrapping_add(splitmix64(fnv1a64(&data[..STEP_FIXED.min(data.len())])));
-                        if p.keep {
-                            p.steps.push(step);
-                        }
-                        if p.seen as u64 == u64::from(p.header.steps) * p.header.agents() as u64 {
-                            let p = pending.remove(&episode).expect("present");
-                            if let Some(done) = complete(path, p, &mut report)? {
-                                visit(done);
-                            }
-                        }
-                    }
+                    Kind::Episode => self.on_header(data, offset, capacity_after, visit)?,
+                    Kind::Step(version) => self.on_step(data, offset, version, visit)?,
                 }
             }
         }
         Ok(())
-    })?;
-    if let Some(damage) = walked.damage {
-        if strict {
+    }
+
+    /// A channel record: its kind, and the schema version of a demonstration topic checked.
+    fn on_channel(
+        &mut self,
+        id: u16,
+        topic: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<(), DemoError> {
+        let demo = topic == EPISODE_TOPIC || topic == STEP_TOPIC;
+        let version = if demo {
+            self.demo_channels = true;
+            check_version(self.path, topic, metadata)?
+        } else {
+            0
+        };
+        let k = match topic {
+            EPISODE_TOPIC => Kind::Episode,
+            STEP_TOPIC => Kind::Step(version),
+            _ => Kind::Other,
+        };
+        self.kinds.insert(id, k);
+        Ok(())
+    }
+
+    /// An episode header at byte `offset`: pending until its steps are in (complete at once
+    /// without steps).
+    fn on_header(
+        &mut self,
+        data: &[u8],
+        offset: u64,
+        capacity_after: u64,
+        visit: &mut impl FnMut(EpisodeRecord),
+    ) -> Result<(), DemoError> {
+        let at = record_problem(self.path, offset);
+        let header = EpisodeHeader::decode(data).map_err(&at)?;
+        let messages = u64::from(header.steps) * header.agents() as u64;
+        if self.on_damage == OnDamage::Fail
+            && messages.saturating_mul(MIN_STEP_RECORD) > capacity_after
+        {
+            return Err(at(format!(
+                "episode {} claims {} steps of {} agents ({messages} step \
+                 messages), more than the {capacity_after} bytes left in the file \
+                 can hold",
+                header.index,
+                header.steps,
+                header.agents()
+            )));
+        }
+        let keep = self.filter.accepts(&header);
+        let reserve = messages.min(capacity_after / MIN_STEP_RECORD).min(1 << 12) as usize;
+        let p = Pending {
+            keep,
+            seen: 0,
+            offset,
+            fingerprint: fnv1a64(data),
+            steps: Vec::with_capacity(if keep { reserve } else { 0 }),
+            header,
+        };
+        let index = p.header.index;
+        if messages == 0 {
+            return self.complete(p, visit);
+        }
+        if let Some(old) = self.pending.insert(index, p) {
+            self.report.incomplete_messages += old.seen + 1;
+        }
+        Ok(())
+    }
+
+    /// A step message of schema `version` at byte `offset`: added to its pending episode, which
+    /// completes with its last step.
+    fn on_step(
+        &mut self,
+        data: &[u8],
+        offset: u64,
+        version: u32,
+        visit: &mut impl FnMut(EpisodeRecord),
+    ) -> Result<(), DemoError> {
+        let at = record_problem(self.path, offset);
+        let episode = data
+            .get(..8)
+            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+            .ok_or_else(|| at("step: record too short".into()))?;
+        let Some(p) = self.pending.get_mut(&episode) else {
+            return Err(at(format!("step of episode {episode} before its header")));
+        };
+        let step = StepRecord::decode(data, self.full && p.keep, version).map_err(&at)?;
+        p.seen += 1;
+        p.fingerprint = p
+            .fingerprint
+            .wrapping_add(splitmix64(fnv1a64(&data[..STEP_FIXED.min(data.len())])));
+        if p.keep {
+            p.steps.push(step);
+        }
+        if p.seen as u64 == u64::from(p.header.steps) * p.header.agents() as u64 {
+            let p = self.pending.remove(&episode).expect("present");
+            return self.complete(p, visit);
+        }
+        Ok(())
+    }
+
+    /// Counts a complete episode and hands it to `visit` if it is kept.
+    fn complete(
+        &mut self,
+        p: Pending,
+        visit: &mut impl FnMut(EpisodeRecord),
+    ) -> Result<(), DemoError> {
+        if let Some(done) = complete(self.path, p, &mut self.report)? {
+            visit(done);
+        }
+        Ok(())
+    }
+
+    /// The report once the walk ended: damage is an error when `strict` (else noted), as is a
+    /// file without demonstration channels, or (when `strict`) an episode left incomplete.
+    fn finish(mut self, walked: Walk, strict: bool) -> Result<FileReport, DemoError> {
+        let path = self.path;
+        if let Some(damage) = walked.damage {
+            if strict {
+                return Err(DemoError::Damaged {
+                    path: path.into(),
+                    offset: damage.offset,
+                    problem: damage.problem,
+                });
+            }
+            self.report.stopped = Some(format!("byte {}: {}", damage.offset, damage.problem));
+            self.report.skipped_bytes = walked.skipped_bytes;
+        } else if !self.demo_channels {
+            return Err(DemoError::Foreign { path: path.into() });
+        }
+        if strict && let Some(p) = self.pending.values().min_by_key(|p| p.offset) {
             return Err(DemoError::Damaged {
                 path: path.into(),
-                offset: damage.offset,
-                problem: damage.problem,
+                offset: p.offset,
+                problem: format!(
+                    "episode {} holds {} of its {} step messages",
+                    p.header.index,
+                    p.seen,
+                    u64::from(p.header.steps) * p.header.agents() as u64
+                ),
             });
         }
-        report.stopped = Some(format!("byte {}: {}", damage.offset, damage.problem));
-        report.skipped_bytes = walked.skipped_bytes;
-    } else if !demo_channels {
-        return Err(DemoError::Foreign { path: path.into() });
+        self.report.incomplete_messages += self.pending.values().map(|p| p.seen + 1).sum::<usize>();
+        Ok(self.report)
     }
-    if strict && let Some(p) = pending.values().min_by_key(|p| p.offset) {
-        return Err(DemoError::Damaged {
-            path: path.into(),
-            offset: p.offset,
-            problem: format!(
-                "episode {} holds {} of its {} step messages",
-                p.header.index,
-                p.seen,
-                u64::from(p.header.steps) * p.header.agents() as u64
-            ),
-        });
-    }
-    report.incomplete_messages += pending.values().map(|p| p.seen + 1).sum::<usize>();
-    Ok(report)
 }
 
 /// A channel of the demonstration topics must carry a schema version this reader knows; returns

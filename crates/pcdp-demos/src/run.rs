@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use crate::DemoError;
 use crate::config::{GenerateConfig, Labels, PLAN_MOVES};
-use crate::plan::EpisodeSpec;
+use crate::plan::{EpisodePlan, EpisodeSpec};
 use crate::reader::{Detail, Filter, demo_files, read_file};
 use crate::resume::{
     check_against_plan, check_settings, remove_leftovers, repair_partial, run_metadata,
@@ -27,6 +27,7 @@ use crate::schema::{EpisodeHeader, MapRef, StepObservation, StepRecord};
 use crate::stats::DatasetStats;
 use crate::writer::{DemoWriter, EncodedEpisode, PARTIAL_SUFFIX};
 use pcdp_graph::{Lattice, LatticeId};
+use pcdp_run::Progress;
 use pcdp_run::out_lock::OutputLock;
 use pcdp_sim::planners::Planner;
 use pcdp_sim::{Episode, EpisodeConfig, StartRule};
@@ -60,16 +61,7 @@ impl GenerateReport {
 /// Runs (or resumes) a generation.
 pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
     let started = Instant::now();
-    if config.planners.is_empty() || config.agents == 0 || config.maps.is_empty() {
-        return Err(DemoError::Config(
-            "need at least one planner, one agent and one map".into(),
-        ));
-    }
-    let known = config.classes.names().len();
-    if let Some(&c) = config.planners.iter().find(|&&c| usize::from(c) >= known) {
-        return Err(DemoError::Config(format!("no planner class has id {c}")));
-    }
-    config.check_sizes()?;
+    check_request(config)?;
     let plan = config.plan();
     std::fs::create_dir_all(&config.out).map_err(|e| DemoError::io(&config.out, e))?;
     let prefix = format!("shard{}of{}", config.shard.index, config.shard.count);
@@ -81,54 +73,133 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
             path: config.out.clone(),
         });
     }
-    let mut done: HashSet<u64> = HashSet::new();
-    let mut headers: Vec<EpisodeHeader> = Vec::new();
-    let mut repaired = Vec::new();
     // Every map is checked before the first episode; its fingerprint goes into the files.
     let map_set = config.maps.check(&episode_config(config, 0))?;
     let metadata = run_metadata(config, &plan, &map_set);
-    if config.resume {
-        remove_leftovers(&config.out, &prefix)?;
-        for path in demo_files(&config.out)? {
-            let mut found = Vec::new();
-            let report = read_file(&path, Detail::Actions, &Filter::default(), |e| {
-                found.push(e.header)
-            })?;
-            check_settings(&path, &report.metadata, &metadata)?;
-            for h in &found {
-                check_against_plan(&path, h, &plan, config)?;
-            }
-            // Only this shard's cut files are rewritten: another shard may still be writing
-            // its own into a shared folder.
-            let own = path
-                .file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with(&format!("{prefix}-")));
-            if own
-                && path.to_string_lossy().ends_with(PARTIAL_SUFFIX)
-                && repair_partial(&path, &report.metadata)?
-            {
-                repaired.push(path.clone());
-            }
-            for h in found {
-                if config.shard.holds(h.index) && h.index < plan.len() && done.insert(h.index) {
-                    headers.push(h);
-                }
-            }
-        }
-    }
+    let mut found = if config.resume {
+        resume_scan(config, &plan, &prefix, &metadata)?
+    } else {
+        Found::default()
+    };
     let todo: Vec<u64> = (0..plan.len())
-        .filter(|&i| config.shard.holds(i) && !done.contains(&i))
+        .filter(|&i| config.shard.holds(i) && !found.done.contains(&i))
         .collect();
-    let already_done = done.len() as u64;
+    let already_done = found.done.len() as u64;
 
     let bar = config.progress.clone();
     bar.begin(todo.len() as u64);
 
-    let mut writer = DemoWriter::new(&config.out, &prefix, config.rotate_bytes, metadata)?;
-
+    let writer = DemoWriter::new(&config.out, &prefix, config.rotate_bytes, metadata)?;
     let (tx, rx) = mpsc::sync_channel::<(usize, EncodedEpisode)>(16);
-    let writer_bar = bar.clone();
-    let writer_thread = std::thread::spawn(move || {
+    let writer_thread = spawn_writer(writer, rx, bar.clone());
+    let work = run_workers(config, &plan, &todo, tx);
+    let (written_files, written) = writer_thread.join().expect("the writer thread panicked");
+    bar.end();
+    let files = written_files?;
+    work?;
+
+    let classes: Vec<String> = (config.classes.names().into_iter())
+        .map(String::from)
+        .collect();
+    let mut new_stats = DatasetStats::from_headers(&written, &classes);
+    new_stats.bytes = Some(
+        files
+            .iter()
+            .map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0))
+            .sum(),
+    );
+    let generated = written.len() as u64;
+    found.headers.extend(written);
+    found.headers.sort_by_key(|h| h.index);
+    Ok(GenerateReport {
+        generated,
+        already_done,
+        repaired: found.repaired,
+        files,
+        stats: DatasetStats::from_headers(&found.headers, &classes),
+        new_stats,
+        wall_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Refuses a generation without a planner, an agent or a map, with an unknown planner class,
+/// or with sizes beyond the bounds.
+fn check_request(config: &GenerateConfig) -> Result<(), DemoError> {
+    if config.planners.is_empty() || config.agents == 0 || config.maps.is_empty() {
+        return Err(DemoError::Config(
+            "need at least one planner, one agent and one map".into(),
+        ));
+    }
+    let known = config.classes.names().len();
+    if let Some(&c) = config.planners.iter().find(|&&c| usize::from(c) >= known) {
+        return Err(DemoError::Config(format!("no planner class has id {c}")));
+    }
+    config.check_sizes()
+}
+
+/// What a resume found in the output folder.
+#[derive(Default)]
+struct Found {
+    /// The indices of the shard's episodes already done.
+    done: HashSet<u64>,
+    /// Their headers.
+    headers: Vec<EpisodeHeader>,
+    /// This shard's cut files, rewritten as closed files.
+    repaired: Vec<PathBuf>,
+}
+
+/// Scans the folder's files for a resume: removes this shard's leftovers, checks every file's
+/// settings and every episode against the plan, rewrites this shard's cut files, and collects
+/// the shard's episodes already done.
+fn resume_scan(
+    config: &GenerateConfig,
+    plan: &EpisodePlan,
+    prefix: &str,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Found, DemoError> {
+    let mut out = Found::default();
+    remove_leftovers(&config.out, prefix)?;
+    for path in demo_files(&config.out)? {
+        let mut found = Vec::new();
+        let report = read_file(&path, Detail::Actions, &Filter::default(), |e| {
+            found.push(e.header)
+        })?;
+        check_settings(&path, &report.metadata, metadata)?;
+        for h in &found {
+            check_against_plan(&path, h, plan, config)?;
+        }
+        // Only this shard's cut files are rewritten: another shard may still be writing
+        // its own into a shared folder.
+        let own = path
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with(&format!("{prefix}-")));
+        if own
+            && path.to_string_lossy().ends_with(PARTIAL_SUFFIX)
+            && repair_partial(&path, &report.metadata)?
+        {
+            out.repaired.push(path.clone());
+        }
+        for h in found {
+            if config.shard.holds(h.index) && h.index < plan.len() && out.done.insert(h.index) {
+                out.headers.push(h);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// What the writer thread returns: the files written and closed (or the first error), and the
+/// headers of the episodes written.
+type Written = (Result<Vec<PathBuf>, DemoError>, Vec<EpisodeHeader>);
+
+/// Starts the writer thread: the episodes of `rx` (position in the run's to-do list, episode)
+/// are written in position order, each one advancing `bar`, until the channel closes.
+fn spawn_writer(
+    mut writer: DemoWriter,
+    rx: mpsc::Receiver<(usize, EncodedEpisode)>,
+    bar: Progress,
+) -> std::thread::JoinHandle<Written> {
+    std::thread::spawn(move || {
         let mut written = Vec::new();
         let result = (|| {
             // Episodes arrive in completion order; position `next` of `todo` is written next.
@@ -139,22 +210,32 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
                 while let Some(episode) = early.remove(&next) {
                     writer.write(&episode)?;
                     written.push(episode.header);
-                    writer_bar.advance(1);
+                    bar.advance(1);
                     next += 1;
                 }
             }
             writer.finish()
         })();
         (result, written)
-    });
+    })
+}
 
+/// Runs the episodes `todo` of `plan` on the worker threads, taken in order from a shared
+/// counter, and sends each one, encoded, to the writer through `tx`; the first failure stops
+/// the workers.
+fn run_workers(
+    config: &GenerateConfig,
+    plan: &EpisodePlan,
+    todo: &[u64],
+    tx: mpsc::SyncSender<(usize, EncodedEpisode)>,
+) -> Result<(), DemoError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.threads.unwrap_or(0))
         .build()
         .map_err(|e| DemoError::Config(format!("cannot start worker threads: {e}")))?;
     let taken = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);
-    let work = pool.install(|| {
+    pool.install(|| {
         (0..rayon::current_num_threads())
             .into_par_iter()
             .try_for_each_with(tx, |tx, _| {
@@ -174,33 +255,6 @@ pub fn generate(config: &GenerateConfig) -> Result<GenerateReport, DemoError> {
                 }
                 Ok(())
             })
-    });
-    let (written_files, written) = writer_thread.join().expect("the writer thread panicked");
-    bar.end();
-    let files = written_files?;
-    work?;
-
-    let classes: Vec<String> = (config.classes.names().into_iter())
-        .map(String::from)
-        .collect();
-    let mut new_stats = DatasetStats::from_headers(&written, &classes);
-    new_stats.bytes = Some(
-        files
-            .iter()
-            .map(|f| std::fs::metadata(f).map(|m| m.len()).unwrap_or(0))
-            .sum(),
-    );
-    let generated = written.len() as u64;
-    headers.extend(written);
-    headers.sort_by_key(|h| h.index);
-    Ok(GenerateReport {
-        generated,
-        already_done,
-        repaired,
-        files,
-        stats: DatasetStats::from_headers(&headers, &classes),
-        new_stats,
-        wall_s: started.elapsed().as_secs_f64(),
     })
 }
 
