@@ -263,74 +263,15 @@ impl EvalSession {
             map_index,
             reason,
         };
-        let planned = self
-            .plan
-            .maps
-            .get(map_index)
-            .ok_or_else(|| bad(format!("the evaluation has {} maps", self.plan.maps.len())))?;
-        if !self.plan.methods.iter().any(|m| m == method) {
-            return Err(bad("the method is not in the evaluation".into()));
-        }
-        if metrics.physics.is_some() != self.plan.physics {
-            return Err(bad(if self.plan.physics {
-                "the evaluation runs under physics, the episode did not".into()
-            } else {
-                "the episode ran under physics, the evaluation does not".into()
-            }));
-        }
-        if metrics.recovery_steps.is_some() != self.plan.recovery.is_some() {
-            return Err(bad(if self.plan.recovery.is_some() {
-                "the evaluation runs with stall recovery, the episode did not".into()
-            } else {
-                "the episode ran with stall recovery, the evaluation does not".into()
-            }));
-        }
-        if metrics.travel_m.len() != self.plan.agents {
-            return Err(bad(format!(
-                "{} agents, the evaluation has {}",
-                metrics.travel_m.len(),
-                self.plan.agents
-            )));
-        }
+        let map = self
+            .check_episode(map_index, method, &metrics)
+            .map_err(&bad)?;
         if let Some(id) = &identity {
             id.check().map_err(&bad)?;
         }
-        let classical = is_planner(method) && planner_by_name(method, 0).is_some();
-        let external = !(classical || self.learned.contains_key(method));
-        let run_identity = self.learned.get(method).cloned().unwrap_or_default();
-        let identity = match identity {
-            Some(given) if !external && given != run_identity => {
-                return Err(bad(format!(
-                    "the episode was made with {given}; this run's {method} is {run_identity}"
-                )));
-            }
-            Some(given) => given,
-            None if external => MethodIdentity::default(),
-            None => run_identity,
-        };
-        if self.columns.identity {
-            let mut ids = self
-                .identities
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner);
-            match ids.get(method) {
-                Some((folder, line)) if *folder != identity => {
-                    let csv = self.plan.out.join(RESULTS_CSV);
-                    let at = line.map_or_else(
-                        || "an earlier episode of this run".to_string(),
-                        |l| format!("{}, line {l},", csv.display()),
-                    );
-                    return Err(bad(format!(
-                        "{at} has {method} made with {folder}; this episode was made with \
-                         {identity}"
-                    )));
-                }
-                Some(_) => {}
-                None => {
-                    ids.insert(method.to_string(), (identity.clone(), None));
-                }
-            }
-        }
+        let identity = self.resolve_identity(method, identity).map_err(&bad)?;
+        self.check_folder_identity(method, &identity)
+            .map_err(&bad)?;
         let key = (map_index, method.to_string());
         if !self
             .done
@@ -341,7 +282,7 @@ impl EvalSession {
             return Err(bad("already recorded".into()));
         }
         let row = EpisodeRow {
-            map: planned.name.clone(),
+            map,
             map_index,
             method: method.into(),
             identity,
@@ -349,6 +290,108 @@ impl EvalSession {
             seed: self.plan.episode_seed(map_index),
             metrics,
         };
+        self.append_row(&row)?;
+        *self.ran.lock().unwrap_or_else(PoisonError::into_inner) += 1;
+        Ok(row)
+    }
+
+    /// Whether an episode fits the evaluation: its map and method are in the plan, it ran
+    /// under the plan's physics and stall recovery, with the plan's agents; returns the map's
+    /// name, or why not.
+    fn check_episode(
+        &self,
+        map_index: usize,
+        method: &str,
+        metrics: &pcdp_sim::EpisodeMetrics,
+    ) -> Result<String, String> {
+        let planned = self
+            .plan
+            .maps
+            .get(map_index)
+            .ok_or_else(|| format!("the evaluation has {} maps", self.plan.maps.len()))?;
+        if !self.plan.methods.iter().any(|m| m == method) {
+            return Err("the method is not in the evaluation".into());
+        }
+        if metrics.physics.is_some() != self.plan.physics {
+            return Err(if self.plan.physics {
+                "the evaluation runs under physics, the episode did not".into()
+            } else {
+                "the episode ran under physics, the evaluation does not".into()
+            });
+        }
+        if metrics.recovery_steps.is_some() != self.plan.recovery.is_some() {
+            return Err(if self.plan.recovery.is_some() {
+                "the evaluation runs with stall recovery, the episode did not".into()
+            } else {
+                "the episode ran with stall recovery, the evaluation does not".into()
+            });
+        }
+        if metrics.travel_m.len() != self.plan.agents {
+            return Err(format!(
+                "{} agents, the evaluation has {}",
+                metrics.travel_m.len(),
+                self.plan.agents
+            ));
+        }
+        Ok(planned.name.clone())
+    }
+
+    /// The identity an episode of `method` is recorded with: the caller's `given` one (which
+    /// for a learned or classical method must be the run's), else the run's (none for an
+    /// external method); or why not.
+    fn resolve_identity(
+        &self,
+        method: &str,
+        given: Option<MethodIdentity>,
+    ) -> Result<MethodIdentity, String> {
+        let classical = is_planner(method) && planner_by_name(method, 0).is_some();
+        let external = !(classical || self.learned.contains_key(method));
+        let run_identity = self.learned.get(method).cloned().unwrap_or_default();
+        Ok(match given {
+            Some(given) if !external && given != run_identity => {
+                return Err(format!(
+                    "the episode was made with {given}; this run's {method} is {run_identity}"
+                ));
+            }
+            Some(given) => given,
+            None if external => MethodIdentity::default(),
+            None => run_identity,
+        })
+    }
+
+    /// Refuses an identity of `method` other than the one of the folder's earlier rows of it
+    /// (when the results carry identities); the first one seen becomes the method's.
+    fn check_folder_identity(&self, method: &str, identity: &MethodIdentity) -> Result<(), String> {
+        if !self.columns.identity {
+            return Ok(());
+        }
+        let mut ids = self
+            .identities
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        match ids.get(method) {
+            Some((folder, line)) if folder != identity => {
+                let csv = self.plan.out.join(RESULTS_CSV);
+                let at = line.map_or_else(
+                    || "an earlier episode of this run".to_string(),
+                    |l| format!("{}, line {l},", csv.display()),
+                );
+                return Err(format!(
+                    "{at} has {method} made with {folder}; this episode was made with \
+                     {identity}"
+                ));
+            }
+            Some(_) => {}
+            None => {
+                ids.insert(method.to_string(), (identity.clone(), None));
+            }
+        }
+        Ok(())
+    }
+
+    /// Appends `row` to the results, opening them (and writing the manifest) first if this
+    /// session has not yet.
+    fn append_row(&self, row: &EpisodeRow) -> Result<(), EvalError> {
         let mut appender = self.appender.lock().unwrap_or_else(PoisonError::into_inner);
         if appender.is_none() {
             let out = &self.plan.out;
@@ -359,9 +402,8 @@ impl EvalSession {
                 self.columns,
             )?);
         }
-        appender.as_mut().expect("opened above").append(&row)?;
-        *self.ran.lock().unwrap_or_else(PoisonError::into_inner) += 1;
-        Ok(row)
+        appender.as_mut().expect("opened above").append(row)?;
+        Ok(())
     }
 
     /// Rewrites the CSV sorted by (map index, method) and writes `table.md` and `summary.json`

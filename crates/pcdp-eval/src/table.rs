@@ -50,6 +50,23 @@ fn dagger(method: &str) -> String {
 /// The Markdown table of `s`.
 pub fn markdown(s: &EvalSummary) -> String {
     let mut t = String::new();
+    for section in [
+        settings,
+        main_table,
+        learned_rows,
+        diagnostics,
+        recovery,
+        physics,
+        comparison,
+        timing,
+    ] {
+        section(&mut t, s);
+    }
+    t
+}
+
+/// The heading and the line of settings: maps, agents, seed, step limit, physics, recovery.
+fn settings(t: &mut String, s: &EvalSummary) {
     let c = &s.config;
     let maps = match &c.maps {
         MapsManifest::Folder { folder, files } => {
@@ -85,6 +102,10 @@ pub fn markdown(s: &EvalSummary) -> String {
          mean ± std (population) over episodes.\n",
         c.agents, c.seed
     );
+}
+
+/// The main table: success, explored rate and the distances of every method.
+fn main_table(t: &mut String, s: &EvalSummary) {
     let _ = writeln!(
         t,
         "| Method | Episodes | Success | Explored | D_max (m) | D_sum (m) | D_imbalance (m) |"
@@ -106,6 +127,11 @@ pub fn markdown(s: &EvalSummary) -> String {
     if s.methods.iter().any(|m| m.privileged) {
         let _ = writeln!(t, "\n† privileged: plans with the ground-truth map.");
     }
+}
+
+/// The learned rows: their spec, model hash, sampler and sampling seed (none without one).
+fn learned_rows(t: &mut String, s: &EvalSummary) {
+    let c = &s.config;
     let learned: Vec<_> = (s.methods.iter())
         .filter_map(|m| Some((&m.method, c.learned.get(&m.method)?)))
         .collect();
@@ -125,6 +151,10 @@ pub fn markdown(s: &EvalSummary) -> String {
             );
         }
     }
+}
+
+/// The diagnostics: travel, D_max at 90 % explored, overlap, steps, stand-still and return rates.
+fn diagnostics(t: &mut String, s: &EvalSummary) {
     let _ = writeln!(t, "\n## Diagnostics\n");
     let _ = writeln!(
         t,
@@ -146,6 +176,10 @@ pub fn markdown(s: &EvalSummary) -> String {
             pm(&m.return_rate, 4)
         );
     }
+}
+
+/// The stall recovery section (only when a method used it).
+fn recovery(t: &mut String, s: &EvalSummary) {
     if s.methods.iter().any(|m| m.recovery.is_some()) {
         let _ = writeln!(t, "\n## Stall recovery\n");
         let _ = writeln!(
@@ -168,6 +202,10 @@ pub fn markdown(s: &EvalSummary) -> String {
             }
         }
     }
+}
+
+/// The physics section (only when a method ran under physics).
+fn physics(t: &mut String, s: &EvalSummary) {
     if s.methods.iter().any(|m| m.physics.is_some()) {
         let _ = writeln!(t, "\n## Physics\n");
         let _ = writeln!(
@@ -195,6 +233,10 @@ pub fn markdown(s: &EvalSummary) -> String {
             }
         }
     }
+}
+
+/// The episode-level comparison of the methods (only with more than one).
+fn comparison(t: &mut String, s: &EvalSummary) {
     if s.methods.len() > 1 {
         let _ = writeln!(t, "\n## Episode-level comparison\n");
         let _ = writeln!(
@@ -232,6 +274,10 @@ pub fn markdown(s: &EvalSummary) -> String {
             );
         }
     }
+}
+
+/// The timing section (the only part that varies between runs).
+fn timing(t: &mut String, s: &EvalSummary) {
     let _ = writeln!(t, "\n{TIMING_HEADING}\n");
     let _ = writeln!(
         t,
@@ -251,5 +297,4 @@ pub fn markdown(s: &EvalSummary) -> String {
             pm(&m.plan_ms_per_step, 3)
         );
     }
-    t
 }

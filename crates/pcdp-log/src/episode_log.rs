@@ -35,7 +35,7 @@ use foxglove::schemas::{
     Vector2, Vector3, line_primitive, packed_element_field,
 };
 use foxglove::{Channel, ChannelBuilder, Context, McapWriteOptions, McapWriter, McapWriterHandle};
-use pcdp_map::{CELL_SIZE_M, Cell};
+use pcdp_map::{CELL_SIZE_M, Cell, OccupancyGrid};
 
 use pcdp_graph::lattice::NODE_SPACING_CELLS;
 use pcdp_sim::Episode;
@@ -216,74 +216,9 @@ impl EpisodeLog {
     pub fn record_step(&self, ep: &Episode, time_s: f64, candidates: Option<StepCandidates<'_>>) {
         let nanos = self.start.at(time_s);
         let stamp = timestamp(nanos);
-        let belief = &ep.world.belief;
-        let data: Vec<u8> = belief
-            .cells()
-            .iter()
-            .map(|&c| occupancy_percent(c))
-            .collect();
-        self.belief.log_with_time(
-            &Grid {
-                timestamp: Some(stamp),
-                frame_id: "map".into(),
-                pose: Some(pose(0.0, 0.0)),
-                column_count: belief.width() as u32,
-                cell_size: Some(Vector2 {
-                    x: CELL_SIZE_M,
-                    y: CELL_SIZE_M,
-                }),
-                row_stride: belief.width() as u32,
-                cell_stride: 1,
-                fields: vec![PackedElementField {
-                    name: "occupancy".into(),
-                    offset: 0,
-                    r#type: packed_element_field::NumericType::Uint8 as i32,
-                }],
-                data: data.into(),
-            },
-            nanos,
-        );
+        self.belief
+            .log_with_time(&belief_grid(&ep.world.belief, stamp), nanos);
         let positions = robot_positions(ep);
-        let [len, width] = self.footprint_m;
-        let robots = positions
-            .iter()
-            .enumerate()
-            .map(|(i, p)| CubePrimitive {
-                pose: Some(pose(p[0], p[1])),
-                size: Some(Vector3 {
-                    x: len,
-                    y: width,
-                    z: 0.3,
-                }),
-                color: Some(colour(COLOURS[i % COLOURS.len()], 1.0)),
-            })
-            .collect();
-        let s = CELL_SIZE_M;
-        let centre = |x: i32, y: i32| point((f64::from(x) + 0.5) * s, (f64::from(y) + 0.5) * s);
-        let frontiers = ep
-            .world
-            .frontiers
-            .points()
-            .map(|f| SpherePrimitive {
-                pose: Some(pose((f64::from(f.x) + 0.5) * s, (f64::from(f.y) + 0.5) * s)),
-                size: Some(Vector3 {
-                    x: 0.3,
-                    y: 0.3,
-                    z: 0.3,
-                }),
-                color: Some(colour([1.0, 0.55, 0.0], 1.0)),
-            })
-            .collect();
-        let graph = &ep.world.graph;
-        let lattice = graph.lattice();
-        let mut edges = Vec::new();
-        for &id in graph.nodes() {
-            for nb in graph.neighbours(id).filter(|&n| n > id) {
-                let (a, b) = (lattice.cell(id), lattice.cell(nb));
-                edges.push(centre(a.x, a.y));
-                edges.push(centre(b.x, b.y));
-            }
-        }
         let entity = |id: &str| SceneEntity {
             timestamp: Some(stamp),
             frame_id: "map".into(),
@@ -295,24 +230,15 @@ impl EpisodeLog {
                 deletions: Vec::new(),
                 entities: vec![
                     SceneEntity {
-                        cubes: robots,
+                        cubes: robot_cubes(&positions, self.footprint_m),
                         ..entity("robots")
                     },
                     SceneEntity {
-                        spheres: frontiers,
+                        spheres: frontier_spheres(ep),
                         ..entity("frontiers")
                     },
                     SceneEntity {
-                        lines: vec![LinePrimitive {
-                            r#type: line_primitive::Type::LineList as i32,
-                            pose: Some(pose(0.0, 0.0)),
-                            thickness: 0.05,
-                            scale_invariant: false,
-                            points: edges,
-                            color: Some(colour([0.3, 0.3, 0.3], 0.6)),
-                            colors: Vec::new(),
-                            indices: Vec::new(),
-                        }],
+                        lines: vec![graph_lines(ep)],
                         ..entity("graph")
                     },
                     SceneEntity {
@@ -395,6 +321,94 @@ pub fn refuse_inputs(out: &Path, inputs: &[&Path]) -> Result<(), LogError> {
         }
     }
     Ok(())
+}
+
+/// The belief as a `foxglove.Grid` in frame `map`: one uint8 per cell, field `occupancy`.
+fn belief_grid(belief: &OccupancyGrid, stamp: Timestamp) -> Grid {
+    let data: Vec<u8> = belief
+        .cells()
+        .iter()
+        .map(|&c| occupancy_percent(c))
+        .collect();
+    Grid {
+        timestamp: Some(stamp),
+        frame_id: "map".into(),
+        pose: Some(pose(0.0, 0.0)),
+        column_count: belief.width() as u32,
+        cell_size: Some(Vector2 {
+            x: CELL_SIZE_M,
+            y: CELL_SIZE_M,
+        }),
+        row_stride: belief.width() as u32,
+        cell_stride: 1,
+        fields: vec![PackedElementField {
+            name: "occupancy".into(),
+            offset: 0,
+            r#type: packed_element_field::NumericType::Uint8 as i32,
+        }],
+        data: data.into(),
+    }
+}
+
+/// The robots at `positions` as footprints (`[length, width]` in metres), one colour each.
+fn robot_cubes(positions: &[[f64; 2]], [len, width]: [f64; 2]) -> Vec<CubePrimitive> {
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| CubePrimitive {
+            pose: Some(pose(p[0], p[1])),
+            size: Some(Vector3 {
+                x: len,
+                y: width,
+                z: 0.3,
+            }),
+            color: Some(colour(COLOURS[i % COLOURS.len()], 1.0)),
+        })
+        .collect()
+}
+
+/// The belief's frontier points as small orange spheres at their cells' centres.
+fn frontier_spheres(ep: &Episode) -> Vec<SpherePrimitive> {
+    let s = CELL_SIZE_M;
+    ep.world
+        .frontiers
+        .points()
+        .map(|f| SpherePrimitive {
+            pose: Some(pose((f64::from(f.x) + 0.5) * s, (f64::from(f.y) + 0.5) * s)),
+            size: Some(Vector3 {
+                x: 0.3,
+                y: 0.3,
+                z: 0.3,
+            }),
+            color: Some(colour([1.0, 0.55, 0.0], 1.0)),
+        })
+        .collect()
+}
+
+/// The graph's edges, each once, as one grey line list between the nodes' cell centres.
+fn graph_lines(ep: &Episode) -> LinePrimitive {
+    let s = CELL_SIZE_M;
+    let centre = |x: i32, y: i32| point((f64::from(x) + 0.5) * s, (f64::from(y) + 0.5) * s);
+    let graph = &ep.world.graph;
+    let lattice = graph.lattice();
+    let mut edges = Vec::new();
+    for &id in graph.nodes() {
+        for nb in graph.neighbours(id).filter(|&n| n > id) {
+            let (a, b) = (lattice.cell(id), lattice.cell(nb));
+            edges.push(centre(a.x, a.y));
+            edges.push(centre(b.x, b.y));
+        }
+    }
+    LinePrimitive {
+        r#type: line_primitive::Type::LineList as i32,
+        pose: Some(pose(0.0, 0.0)),
+        thickness: 0.05,
+        scale_invariant: false,
+        points: edges,
+        color: Some(colour([0.3, 0.3, 0.3], 0.6)),
+        colors: Vec::new(),
+        indices: Vec::new(),
+    }
 }
 
 /// One line strip per candidate from its agent's cell: thin and light, the chosen one thick.

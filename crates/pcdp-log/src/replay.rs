@@ -11,7 +11,7 @@ use crate::episode_log::EpisodeLog;
 use pcdp_demos::DemoError;
 use pcdp_demos::reader::{Dataset, Detail, Filter};
 use pcdp_demos::run::lattice_move;
-use pcdp_demos::schema::{MapRef, class_name};
+use pcdp_demos::schema::{EpisodeHeader, MapRef, class_name};
 use pcdp_map::MapFile;
 use pcdp_map::generator::{GeneratorParams, generate};
 use pcdp_sim::physics::PhysicsConfig;
@@ -53,48 +53,9 @@ pub fn replay_to_log(
             ))
         })?;
     let h = &record.header;
-    let map = match &h.map {
-        MapRef::File(name) => {
-            let folder = maps.ok_or_else(|| {
-                DemoError::Config(format!(
-                    "episode {index} ran on map file {name}: give --maps DIR"
-                ))
-            })?;
-            // A name from the file's header: one plain file name, confined to --maps.
-            let plain = matches!(
-                Path::new(name).components().collect::<Vec<_>>()[..],
-                [std::path::Component::Normal(_)]
-            );
-            if !plain {
-                return Err(DemoError::Config(format!(
-                    "episode {index} names map {name:?}, which is not a file name inside --maps"
-                )));
-            }
-            let path = folder.join(name);
-            MapFile::read(&path).map_err(|e| DemoError::Map {
-                path: path.clone(),
-                problem: e.to_string(),
-            })?
-        }
-        MapRef::Generated { seed, size_m } => GeneratorParams::for_size(f64::from(*size_m))
-            .and_then(|p| generate(&p, *seed))
-            .map_err(|e| DemoError::Map {
-                path: format!("generated:{seed}").into(),
-                problem: e.to_string(),
-            })?,
-    };
+    let map = episode_map(index, &h.map, maps)?;
     let agents = h.agents();
-    let config = EpisodeConfig {
-        agents,
-        seed: h.seed,
-        max_steps: Some(h.step_limit as usize),
-        start: if agents == 1 {
-            StartRule::RandomNode
-        } else {
-            StartRule::NearStart
-        },
-        ..EpisodeConfig::default()
-    };
+    let config = replay_config(h);
     let mut ep = Episode::new(map, &config).map_err(|error| DemoError::Episode { index, error })?;
     let differs = |what: String| {
         DemoError::Config(format!(
@@ -146,4 +107,56 @@ pub fn replay_to_log(
         steps: ep.steps(),
         planner: name,
     })
+}
+
+/// The map of episode `index` (`map`, from its header): a plain file name inside `maps`, or a
+/// generated map.
+fn episode_map(index: u64, map: &MapRef, maps: Option<&Path>) -> Result<MapFile, DemoError> {
+    Ok(match map {
+        MapRef::File(name) => {
+            let folder = maps.ok_or_else(|| {
+                DemoError::Config(format!(
+                    "episode {index} ran on map file {name}: give --maps DIR"
+                ))
+            })?;
+            // A name from the file's header: one plain file name, confined to --maps.
+            let plain = matches!(
+                Path::new(name).components().collect::<Vec<_>>()[..],
+                [std::path::Component::Normal(_)]
+            );
+            if !plain {
+                return Err(DemoError::Config(format!(
+                    "episode {index} names map {name:?}, which is not a file name inside --maps"
+                )));
+            }
+            let path = folder.join(name);
+            MapFile::read(&path).map_err(|e| DemoError::Map {
+                path: path.clone(),
+                problem: e.to_string(),
+            })?
+        }
+        MapRef::Generated { seed, size_m } => GeneratorParams::for_size(f64::from(*size_m))
+            .and_then(|p| generate(&p, *seed))
+            .map_err(|e| DemoError::Map {
+                path: format!("generated:{seed}").into(),
+                problem: e.to_string(),
+            })?,
+    })
+}
+
+/// The episode settings of the recorded episode `h`: its agents, seed and step limit, one agent
+/// starting at a random node, a team near the start.
+fn replay_config(h: &EpisodeHeader) -> EpisodeConfig {
+    let agents = h.agents();
+    EpisodeConfig {
+        agents,
+        seed: h.seed,
+        max_steps: Some(h.step_limit as usize),
+        start: if agents == 1 {
+            StartRule::RandomNode
+        } else {
+            StartRule::NearStart
+        },
+        ..EpisodeConfig::default()
+    }
 }
