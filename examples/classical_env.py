@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from pcdp.constants import DEFAULT_SIZE_M
 from pcdp.env import ExplorationParallelEnv
 
 
@@ -18,7 +19,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--planner", default="nearest")
     p.add_argument("--agents", type=int, default=4)
-    p.add_argument("--size-m", type=float, default=140.0)
+    p.add_argument("--size-m", type=float, default=DEFAULT_SIZE_M)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     env = ExplorationParallelEnv(agents=args.agents, size_m=args.size_m)

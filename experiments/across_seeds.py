@@ -1,6 +1,6 @@
 """The diffusion rows of one table run with several sampling seeds (``pcdp-eval --sampling-seed``).
 
-    .venv/bin/python benches/python/across_seeds.py FOLDER FOLDER ... [--vs A:B,...]
+    .venv/bin/python experiments/across_seeds.py FOLDER FOLDER ... [--vs A:B,...]
     # e.g. runs/gen140 runs/gen140-sampling1 runs/gen140-sampling2 --vs pcdp-rerank:dare-rerank
 
 Reads each folder's ``results.csv`` (the same maps and starts in every folder; ``pcdp-eval``

@@ -1,6 +1,6 @@
 """Which candidate a diffusion method's selector takes, on the generated 140 m table's episodes.
 
-    .venv/bin/python benches/python/chosen_candidates.py METHOD MODELS_DIR MAPS [SAMPLING_SEED]
+    .venv/bin/python experiments/chosen_candidates.py METHOD MODELS_DIR MAPS [SAMPLING_SEED]
     # e.g. pcdp-rerank models 100      (models/next for the 20,000-step models)
 
 Per agent and decision: the planner id whose candidate was chosen (PCDP's ``planner`` proposer;
@@ -21,23 +21,28 @@ import torch
 
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
+from pcdp.constants import COORDINATION_RADIUS_M as RADIUS_M
+from pcdp.constants import DEFAULT_SIZE_M
 from pcdp.evaluate import episode_from_spec, sampler_seed
 from pcdp.methods import DIFFUSION_METHODS, MODELS, run_diffusion_episode
 from pcdp.policy import Policy
 
-#: The gen140 table's team size and the paper's coordination radius (m).
+#: The gen140 table's team size.
 AGENTS = 4
-RADIUS_M = 25.0
 
 
-def main(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
+def chosen_candidates(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
+    """Runs METHOD with the models of MODELS_DIR on the table's first ``n_maps`` episodes and
+    prints the shares above."""
     torch.set_num_threads(1)
     method = DIFFUSION_METHODS[name]
     net, _ = load_checkpoint(f"{models}/{MODELS[method.model]}")
     names = list(net.config.planners) if method.proposer == "planner" else ["sample"]
     policy = Policy(net, method="ddim", steps=10, compile=True)
     with tempfile.TemporaryDirectory() as folder:  # only the episodes' specs are wanted
-        ev = _core.Evaluation(folder, [name], [name], generate=n_maps, size_m=140.0, agents=AGENTS, seed=0)
+        ev = _core.Evaluation(
+            folder, [name], [name], generate=n_maps, size_m=DEFAULT_SIZE_M, agents=AGENTS, seed=0
+        )
         specs = [{**ev.spec(m), "sampling_seed": sampling_seed} for m in range(n_maps)]
     chosen, chosen_alone = Counter(), Counter()
     decisions = shortest = alone = 0
@@ -74,5 +79,11 @@ def main(name: str, models: str, n_maps: int, sampling_seed: int = 0) -> None:
     print("chosen (alone): " + ", ".join(f"{s} {chosen_alone[s] / max(alone, 1):.3f}" for s in styles))
 
 
+def main() -> None:
+    chosen_candidates(
+        sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]) if len(sys.argv) > 4 else 0
+    )
+
+
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]) if len(sys.argv) > 4 else 0)
+    main()

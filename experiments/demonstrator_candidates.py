@@ -1,6 +1,6 @@
 """PCDP's and DARE's selection with perfect imitation: the demonstrators' own plans as candidates.
 
-    .venv/bin/python benches/python/demonstrator_candidates.py MAPS [--first F] [--selector S]
+    .venv/bin/python experiments/demonstrator_candidates.py MAPS [--first F] [--selector S]
         [--score paper|frontier_gain] [--classes all|ground_truth] [--samples K] [--solo] [--blind]
     # e.g. 100 --solo                       PCDP's paper row, perfect imitation
     #      100 --solo --classes ground_truth DARE's rows, perfect imitation
@@ -37,12 +37,13 @@ from collections import Counter
 import numpy as np
 
 from pcdp import _core
+from pcdp.constants import COORDINATION_RADIUS_M as RADIUS_M
+from pcdp.constants import DEFAULT_SIZE_M
 from pcdp.evaluate import episode_from_spec
 from pcdp.methods import planner_plan
 
-#: The gen140 table's team size and the paper's coordination radius (m).
+#: The gen140 table's team size.
 AGENTS = 4
-RADIUS_M = 25.0
 
 
 def run_episode(
@@ -91,7 +92,7 @@ def main() -> None:
     last = args.first + args.maps
     with tempfile.TemporaryDirectory() as folder:  # only the episodes' specs are wanted
         if args.maps_dir is None:
-            where = dict(generate=last, size_m=140.0)
+            where = dict(generate=last, size_m=DEFAULT_SIZE_M)
         else:
             where = dict(maps_dir=args.maps_dir, first=args.dir_first, count=last)
         ev = _core.Evaluation(folder, ["nearest"], [], **where, agents=AGENTS, seed=0)

@@ -1,6 +1,6 @@
 """How closely PCDP's candidates imitate their planners in closed loop, class by class.
 
-    .venv/bin/python benches/python/imitation_fidelity.py MODELS_DIR MAPS [--first F] [--method M]
+    .venv/bin/python experiments/imitation_fidelity.py MODELS_DIR MAPS [--first F] [--method M]
     #     [--first-move model|planner] [--later-moves model|planner] [--blind] [--sampler ddpm:100]
     # e.g. models 20        (models/next for the 20,000-step model)
 
@@ -34,10 +34,11 @@ import torch
 
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
-from pcdp.data import Batch
+from pcdp.constants import DEFAULT_SIZE_M
 from pcdp.evaluate import episode_from_spec, parse_sampler, sampler_seed
 from pcdp.methods import DIFFUSION_METHODS, MODELS, planner_plan, propose
 from pcdp.policy import Policy
+from pcdp.training.data import Batch
 
 #: The gen140 table's team size.
 AGENTS = 4
@@ -114,7 +115,7 @@ def main() -> None:
     last = args.first + args.maps
     with tempfile.TemporaryDirectory() as folder:  # only the episodes' specs are wanted
         ev = _core.Evaluation(
-            folder, [args.method], [args.method], generate=last, size_m=140.0, agents=AGENTS, seed=0
+            folder, [args.method], [args.method], generate=last, size_m=DEFAULT_SIZE_M, agents=AGENTS, seed=0
         )
         specs = [{**ev.spec(m), "sampling_seed": 0} for m in range(args.first, last)]
     swap = (args.first_move == "planner", args.later_moves == "planner")

@@ -21,26 +21,37 @@ their way (+x: dx +8.1 m, -x: -9.1 m, +y: dy +12.1 m, -y: -6.5 m in 8 steps); th
 lowest loss in 8 of 8 rows and the demonstrator's current move 98-100% of the time for nearest
 and the directional ids (45-73% under the other ids).
 
-    python benches/python/planner_behaviour.py --checkpoint CKPT [--maps DIR] [--episodes 40] [--demos DIR]
+    python experiments/planner_behaviour.py --checkpoint CKPT [--maps DIR] [--episodes 40] [--demos DIR]
 """
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import numpy as np
 import torch
 
-import held_out
 from pcdp import _core
 from pcdp.actions import CURRENT_STEP, encode_actions
 from pcdp.checkpoint import load_checkpoint
-from pcdp.data import Batch
+from pcdp.constants import CELL_SIZE_M, LATTICE_M
 from pcdp.diffusion import make_scheduler
 from pcdp.policy import RECOMMENDED_DDIM_STEPS, Policy
+from pcdp.training.data import Batch
 
-LATTICE_M = 4.0
-CELL_M = 0.4
+#: DARE's training maps beside the repository (``../shared``); 3901-4000 are the validation set.
+DARE_TRAIN = Path(__file__).resolve().parents[2] / "shared/maps/dare-train"
+
+
+def held_out_parser(description: str) -> argparse.ArgumentParser:
+    """``--checkpoint``, ``--maps DIR``, ``--first``, ``--count`` (maps ``first .. first + count``)."""
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--maps", type=Path, default=DARE_TRAIN, help="folder of numbered map files")
+    p.add_argument("--first", type=int, default=3901, help="first map number (3901: validation)")
+    p.add_argument("--count", type=int, default=20)
+    return p
 
 
 def observations(
@@ -85,7 +96,7 @@ def demonstrator_displacement(states: list, planner: str, steps: int) -> np.ndar
                 break
             run.step_planner(planner)
         x1, y1 = run.agent_cells[0]
-        out.append(((x1 - x0) * CELL_M, (y1 - y0) * CELL_M))
+        out.append(((x1 - x0) * CELL_SIZE_M, (y1 - y0) * CELL_SIZE_M))
     return np.mean(out, axis=0)
 
 
@@ -137,7 +148,7 @@ def print_matrix(title: str, values: np.ndarray, names: list[str], best, fmt: st
 
 
 def main() -> None:
-    p = held_out.parser(__doc__.split("\n\n")[0])
+    p = held_out_parser(__doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=40)
     p.add_argument("--warmup", type=int, default=30, help="up to this many nearest steps first")
     p.add_argument("--steps", type=int, default=RECOMMENDED_DDIM_STEPS)

@@ -1,6 +1,6 @@
 """How a model's sampled current moves relate to its demonstrator's, on held-out windows.
 
-    python benches/python/sample_spread.py CKPT DEMOS ground_truth|all
+    python experiments/sample_spread.py CKPT DEMOS ground_truth|all
 
 On 256 held-out windows of the first 2 demonstration files, 8 DDIM-10 samples each: how often a
 sample is the demonstrator's move, how often one of the 8 is, how often a sample stays, how many
@@ -16,13 +16,14 @@ from pcdp import _core
 from pcdp.actions import decode_actions
 from pcdp.checkpoint import load_checkpoint
 from pcdp.constants import CURRENT_STEP
-from pcdp.data import Batch
 from pcdp.policy import Policy
+from pcdp.training.data import Batch
 
 K = 8
 
 
-def main(ckpt: str, demos: str, planners: str) -> None:
+def sample_spread(ckpt: str, demos: str, planners: str) -> None:
+    """Prints the shares above for checkpoint ``ckpt`` on the windows of ``demos``."""
     torch.set_num_threads(1)
     net, extra = load_checkpoint(ckpt)
     net.eval()
@@ -50,5 +51,9 @@ def main(ckpt: str, demos: str, planners: str) -> None:
             print(f"  action head argmax is the expert's move {head_hit:.3f}")
 
 
+def main() -> None:
+    sample_spread(*sys.argv[1:4])
+
+
 if __name__ == "__main__":
-    main(*sys.argv[1:4])
+    main()

@@ -3,7 +3,7 @@ the distinct nodes it visits and its stand-stills in the last 64 steps, the expl
 at half time, 64 steps before the end and at the end, and at the end each agent's guidepost: how
 many nodes its path to the nearest node with utility has and how far (straight line) that node is.
 
-    .venv/bin/python benches/python/unfinished_episodes.py METHOD MODEL MAP,MAP,...
+    .venv/bin/python experiments/unfinished_episodes.py METHOD MODEL MAP,MAP,...
     # e.g. dare-independent models/dare-cpu.safetensors 6,19,30,61,79
 
 The episodes are the table's (same map, start nodes and seed), so the metrics printed are its rows.
@@ -17,7 +17,7 @@ import torch
 
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
-from pcdp.constants import FEATURE_SCALE_M
+from pcdp.constants import DEFAULT_SIZE_M, FEATURE_SCALE_M
 from pcdp.evaluate import episode_from_spec
 from pcdp.methods import DIFFUSION_METHODS, run_diffusion_episode
 from pcdp.policy import Policy
@@ -25,15 +25,9 @@ from pcdp.policy import Policy
 #: The gen140 table's team size.
 AGENTS = 4
 
-method = DIFFUSION_METHODS[sys.argv[1]]
-model = sys.argv[2]
-maps = [int(x) for x in sys.argv[3].split(",")]
-torch.set_num_threads(1)
-net, _ = load_checkpoint(model)
-policy = Policy(net, method="ddim", steps=10)
-out = tempfile.mkdtemp()
-ev = _core.Evaluation(out, ["nearest"], [sys.argv[1]], generate=100, size_m=140.0, agents=AGENTS, seed=0)
-for mi in maps:
+
+def trace_episode(policy: Policy, method, ev: _core.Evaluation, mi: int) -> None:
+    """Runs map ``mi``'s episode of the table and prints its trace."""
     spec = ev.spec(mi)
     ep = episode_from_spec(spec)
     trace = []
@@ -57,3 +51,23 @@ for mi in maps:
         f"guidepost nodes {hops}, nearest useful node {to_useful} m away",
         flush=True,
     )
+
+
+def main() -> None:
+    method = DIFFUSION_METHODS[sys.argv[1]]
+    model = sys.argv[2]
+    maps = [int(x) for x in sys.argv[3].split(",")]
+    torch.set_num_threads(1)
+    net, _ = load_checkpoint(model)
+    policy = Policy(net, method="ddim", steps=10)
+    with tempfile.TemporaryDirectory() as out:
+        ev = _core.Evaluation(
+            out, ["nearest"], [sys.argv[1]], generate=100, size_m=DEFAULT_SIZE_M, agents=AGENTS, seed=0
+        )
+        for mi in maps:
+            trace_episode(policy, method, ev, mi)
+        del ev  # lets go of the folder's lock before the folder goes
+
+
+if __name__ == "__main__":
+    main()

@@ -1,9 +1,9 @@
 """Validation loss of checkpoints on the windows ``pcdp-train`` holds out, so models compare alike.
 
-    .venv/bin/python benches/python/val_loss.py DEMOS CKPT [CKPT ...] [--batches 4 16]
+    .venv/bin/python experiments/val_loss.py DEMOS CKPT [CKPT ...] [--batches 4 16]
 
 The held-out episodes (one in 20, by a hash of the index) of the first two files of ``DEMOS``,
-scored by :func:`pcdp.train.validate` with ``pcdp-train``'s seed for a run of seed 0 (fixed noise
+scored by :func:`pcdp.training.loop.validate` with ``pcdp-train``'s seed for a run of seed 0 (fixed noise
 and timesteps), at each of ``--batches`` batch counts of 128 windows (4 is what ``pcdp-train``
 prints). One torch thread.
 """
@@ -14,9 +14,9 @@ import torch
 
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
-from pcdp.sources import DatasetSource
-from pcdp.stream import DEFAULT_HOLDOUT_EVERY
-from pcdp.train import validate
+from pcdp.training.loop import validate
+from pcdp.training.sources import DatasetSource
+from pcdp.training.stream import DEFAULT_HOLDOUT_EVERY
 
 
 def main() -> None:

@@ -25,9 +25,10 @@ import torch
 
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint
-from pcdp.data import Batch
+from pcdp.constants import DEFAULT_SIZE_M
 from pcdp.methods import model_path
 from pcdp.policy import FrameCache, Policy
+from pcdp.training.data import Batch
 
 
 def run(
@@ -56,7 +57,7 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--decisions", type=int, default=60)
     p.add_argument("--ddpm-decisions", type=int, default=12, help="decisions for DDPM samplers (slow)")
-    p.add_argument("--size-m", type=float, default=140.0)
+    p.add_argument("--size-m", type=float, default=DEFAULT_SIZE_M)
     p.add_argument("--map-seed", type=int, default=0)
     p.add_argument("--samplers", nargs="+", default=["ddim:10", "ddpm:100"])
     p.add_argument("--compile", action="store_true", help="also time the compiled denoising step")

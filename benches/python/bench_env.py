@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from pcdp import _core
+from pcdp.constants import DEFAULT_SIZE_M
 from pcdp.env import OFFSETS, ExplorationParallelEnv
 
 
@@ -59,7 +60,7 @@ def env_loop(agents: int, size_m: float, steps: int, seed: int) -> float:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--agents", type=int, default=4)
-    p.add_argument("--size-m", type=float, default=140.0)
+    p.add_argument("--size-m", type=float, default=DEFAULT_SIZE_M)
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()

@@ -3,7 +3,7 @@
     .venv/bin/python benches/python/bench_model.py [--presets cpu paper] [--threads 2]
 
 Training: one optimiser step (forward, backward, AdamW) at batch 128 on synthetic windows with about
-300 nodes per frame (``pcdp.data.synthetic_batch``). Decision: 4 agents x 8 candidates (one per
+300 nodes per frame (``pcdp.training.data.synthetic_batch``). Decision: 4 agents x 8 candidates (one per
 planner id), encode once, then every denoising step in one batched pass; DDPM with 100 steps (the
 paper's evaluation) and DDIM with the recommended step count. "module DDIM" is the same decision
 through the training modules (memory per repeated observation, ``nn.TransformerDecoder`` at every
@@ -20,11 +20,11 @@ import time
 import torch
 
 from pcdp.config import ModelConfig
-from pcdp.data import BATCH_KEYS, Batch, synthetic_batch
 from pcdp.diffusion import make_scheduler, sample
 from pcdp.model import PolicyNetwork, count_parameters
 from pcdp.policy import RECOMMENDED_DDIM_STEPS, Policy
-from pcdp.train import training_loss
+from pcdp.training.data import BATCH_KEYS, Batch, synthetic_batch
+from pcdp.training.loop import training_loss
 
 
 def time_train_step(net: PolicyNetwork, batch, repeats: int) -> float:

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from pcdp import _core
+from pcdp.constants import DEFAULT_SIZE_M
 from pcdp.user import run_episode
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -42,7 +43,7 @@ class FixedMove:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--maps", type=int, default=5)
-    p.add_argument("--size-m", type=float, default=140.0)
+    p.add_argument("--size-m", type=float, default=DEFAULT_SIZE_M)
     p.add_argument("--agents", type=int, default=4)
     p.add_argument("--out", default="/tmp/pcdp-bench-user-method")
     args = p.parse_args()

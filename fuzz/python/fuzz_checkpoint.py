@@ -1,5 +1,5 @@
 """Coverage-guided fuzzing of checkpoint loading (``pcdp.checkpoint.load_checkpoint``) and of the
-training state (``pcdp.train_state.TrainState.load``) with atheris (libFuzzer for Python).
+training state (``pcdp.training.state.TrainState.load``) with atheris (libFuzzer for Python).
 
 The first byte picks what the rest is: 0 a whole checkpoint file, 1 a whole training-state file,
 2 the ``model_config`` JSON of the seed checkpoint (structure-aware: the fuzzer then explores the
@@ -31,7 +31,7 @@ with atheris.instrument_imports(include=["pcdp"]):
     import torch
 
     from pcdp.checkpoint import CheckpointError, load_checkpoint
-    from pcdp.train_state import TrainState
+    from pcdp.training.state import TrainState
 
 torch.set_num_threads(1)
 SCRATCH = tempfile.mkdtemp(prefix="pcdp-fuzz-", dir="/dev/shm" if os.path.isdir("/dev/shm") else None)

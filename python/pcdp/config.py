@@ -19,6 +19,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from .constants import ACTION_DIM, NODE_FEATURES, NUM_OFFSETS, OBS_HORIZON, PRED_HORIZON
+
 #: Planner classes in the order of their ids (REFERENCE.md A); the null id is ``len(PLANNERS)``.
 PLANNERS: tuple[str, ...] = (
     "nearest",
@@ -115,31 +117,31 @@ class ModelConfig:
     depend on in hundreds of steps rather than through the denoiser alone; sampling never uses it.
     On this machine's one-hour budget an ``epsilon`` model without the head did not learn to use
     the observation (sampled current-action accuracy 16% for ``nearest`` after 8000 steps);
-    ``sample`` with the head learns it (figures in ``benches/python/planner_behaviour.py``).
+    ``sample`` with the head learns it (figures in ``experiments/planner_behaviour.py``).
 
     ``planner_pooling``: the planner embedding also biases the query of the encoder's pooling
     cross-attention, so each planner id reads its own latent from the same node states (the
     planner picks *which* frontier matters, not only how to move). Without it the latent is
     planner-agnostic and only the denoiser sees the planner, as REFERENCE.md A states it; the
-    ``cpu`` preset turns it on (see ``benches/python/planner_behaviour.py`` for the effect).
+    ``cpu`` preset turns it on (see ``experiments/planner_behaviour.py`` for the effect).
     """
 
-    node_features: int = 5
+    node_features: int = NODE_FEATURES
     encoder_dim: int = 256
     encoder_layers: int = 6
     encoder_heads: int = 4
     encoder_ff: int = 512
     encoder_mixing: str = "attention"
     position_octaves: int = 0
-    max_degree: int = 25
+    max_degree: int = NUM_OFFSETS
     model_dim: int = 256
     denoiser_layers: int = 8
     denoiser_heads: int = 4
     denoiser_ff: int = 1024
     dropout: float = 0.3
-    obs_horizon: int = 2
-    pred_horizon: int = 8
-    action_dim: int = 10
+    obs_horizon: int = OBS_HORIZON
+    pred_horizon: int = PRED_HORIZON
+    action_dim: int = ACTION_DIM
     condition_on_planner: bool = True
     planner_pooling: bool = False
     prediction: str = "epsilon"
@@ -162,8 +164,14 @@ class ModelConfig:
             f"encoder_mixing must be one of {list(ENCODER_MIXING)}, got {self.encoder_mixing!r}",
         )
         _fraction("dropout", self.dropout)
-        _check(self.obs_horizon == 2, f"obs_horizon must be 2 (T_o of the paper), got {self.obs_horizon!r}")
-        _check(self.action_dim == 10, f"action_dim must be 10 (two 5-way one-hots), got {self.action_dim!r}")
+        _check(
+            self.obs_horizon == OBS_HORIZON,
+            f"obs_horizon must be {OBS_HORIZON} (T_o of the paper), got {self.obs_horizon!r}",
+        )
+        _check(
+            self.action_dim == ACTION_DIM,
+            f"action_dim must be {ACTION_DIM} (two 5-way one-hots), got {self.action_dim!r}",
+        )
         _check(
             isinstance(self.condition_on_planner, bool),
             f"condition_on_planner must be a bool, got {self.condition_on_planner!r}",

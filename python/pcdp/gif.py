@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from .constants import LATTICE_M
+from .constants import CELL_SIZE_M, LATTICE_M
 
 #: Agent colours (RGB), repeated for larger teams.
 COLOURS = [(220, 50, 47), (38, 139, 210), (133, 153, 0), (211, 54, 130), (181, 137, 0), (42, 161, 152)]
@@ -34,9 +34,7 @@ COLOURS = [(220, 50, 47), (38, 139, 210), (133, 153, 0), (211, 54, 130), (181, 1
 BELIEF_GREY = np.array([150, 255, 20], dtype=np.uint8)
 #: Frontier points.
 FRONTIER = (255, 140, 0)
-#: Side of a map cell in metres (DARE's 0.4 m).
-CELL_M = 0.4
-_CELLS_PER_STEP = round(LATTICE_M / CELL_M)
+_CELLS_PER_STEP = round(LATTICE_M / CELL_SIZE_M)
 
 #: Width of the panel beside the map (pixels), its font size and line height.
 PANEL_PX = 200

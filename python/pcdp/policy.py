@@ -14,7 +14,7 @@ Example::
 
     >>> import torch
     >>> from pcdp.config import ModelConfig
-    >>> from pcdp.data import synthetic_batch
+    >>> from pcdp.training.data import synthetic_batch
     >>> from pcdp.model import PolicyNetwork
     >>> policy = Policy(PolicyNetwork(ModelConfig.preset("cpu")), method="ddim", steps=4)
     >>> obs = synthetic_batch(2, num_nodes=30, seed=0).observation()
@@ -36,7 +36,7 @@ from .model import PolicyNetwork
 from .model.encoder import EncodedNodes
 
 if TYPE_CHECKING:
-    from .data import Batch
+    from .training.data import Batch
 
 #: DDIM step count recommended for fast decisions (quality close to DDPM-100 at a tenth of the cost).
 RECOMMENDED_DDIM_STEPS = 10

@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from .constants import CURRENT_STEP, MAX_OFFSET, NUM_BINS
+
 #: The models index of a models folder.
 MODELS_INDEX = "index.json"
 
@@ -95,7 +97,8 @@ class Policy:
     def sample(self, obs: dict, planner: np.ndarray, seed: int = 0, **kw: Any) -> np.ndarray:
         """Candidate offsets ``[A, K, T_p - 1, 2]`` from the current action on."""
         actions = self.sample_actions(obs, planner, seed=seed, **kw)
-        return (actions.reshape(*actions.shape[:3], 2, 5).argmax(-1) - 2)[:, :, 1:].astype(np.int64)
+        offsets = actions.reshape(*actions.shape[:3], 2, NUM_BINS).argmax(-1) - MAX_OFFSET
+        return offsets[:, :, CURRENT_STEP:].astype(np.int64)
 
     def planner_candidates(
         self, obs: dict, seed: int = 0, per_planner: int = 1, guidance: float | None = None

@@ -10,7 +10,7 @@ from pcdp.actions import (
     offset_index,
     valid_offsets,
 )
-from pcdp.data import synthetic_batch
+from pcdp.training.data import synthetic_batch
 
 
 def test_encoding_round_trips_every_offset():

@@ -4,8 +4,8 @@ import pytest
 import torch
 
 from pcdp.checkpoint import CheckpointError, load_checkpoint, load_weights, read_metadata, save_checkpoint
-from pcdp.data import synthetic_batch
 from pcdp.model import PolicyNetwork
+from pcdp.training.data import synthetic_batch
 
 
 def test_round_trip_gives_same_outputs(tiny_config, tmp_path):

@@ -20,6 +20,6 @@ def test_docstring_examples(name):
 
 def test_the_package_has_examples():
     attempted = 0
-    for name in ("pcdp", "pcdp.checkpoint", "pcdp.optim", "pcdp.sources"):
+    for name in ("pcdp", "pcdp.checkpoint", "pcdp.training.optim", "pcdp.training.sources"):
         attempted += doctest.testmod(importlib.import_module(name)).attempted
     assert attempted >= 6

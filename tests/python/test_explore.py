@@ -123,7 +123,7 @@ def test_a_copy_without_sensing_rolls_out_on_the_belief_as_it_stands():
 def test_each_planner_id_conditions_the_candidate_of_its_index(tiny_config):
     import torch
 
-    from pcdp.data import Batch
+    from pcdp.training.data import Batch
 
     policy = Policy(PolicyNetwork(tiny_config), method="ddim", steps=2)
     episode = core.Episode(core.Map.generate(45.0, 1), agents=2, seed=0)

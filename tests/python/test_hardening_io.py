@@ -10,7 +10,6 @@ from pathlib import Path
 import pytest
 
 from pcdp import _core as core
-from pcdp import out_lock
 
 
 def _into_closed_pipe(args: list[str]) -> subprocess.CompletedProcess:
@@ -68,7 +67,7 @@ def test_a_second_writer_of_an_eval_folder_is_refused_with_the_holders_pid(tmp_p
     out.mkdir()
     argv = ["--generate", "1", "--size-m", "40", "--methods", "nearest", "--agents", "1"]
     argv += ["--max-steps", "3", "--out", str(out)]
-    with out_lock.acquire(out):
+    with core.OutputLock(out):
         done = subprocess.run([sys.executable, "-m", "pcdp.cli.eval", *argv], capture_output=True, text=True)
         assert done.returncode == 2, done.stderr
         assert str(out) in done.stderr and f"process {os.getpid()}" in done.stderr, done.stderr
@@ -76,8 +75,8 @@ def test_a_second_writer_of_an_eval_folder_is_refused_with_the_holders_pid(tmp_p
     assert main(argv) == 0  # released: the same run goes ahead
     # A lock taken by Rust (the evaluation) refuses a Python holder too.
     ev = core.Evaluation(str(out), ["nearest"], [], generate=1, size_m=40.0, agents=1, max_steps=3)
-    with pytest.raises(out_lock.OutputLocked, match=f"process {os.getpid()}"):
-        out_lock.acquire(out)
+    with pytest.raises(core.OutputLocked, match=f"process {os.getpid()}"):
+        core.OutputLock(out)
     del ev
 
 
@@ -87,7 +86,7 @@ def test_a_second_trainer_of_a_model_is_refused_with_the_holders_pid(tmp_path, c
     demos = _demos(tmp_path)
     model = tmp_path / "m.safetensors"
     argv = ["--demos", str(demos), "--preset", "cpu", "--planners", "ground_truth", "--out", str(model)]
-    with out_lock.acquire(tmp_path, ".m.safetensors.lock"):
+    with core.OutputLock(tmp_path, ".m.safetensors.lock"):
         assert tr.main([*argv, "--steps", "2"]) == 2
     err = capsys.readouterr().err
     assert str(tmp_path) in err and f"process {os.getpid()}" in err, err
@@ -98,12 +97,12 @@ def test_the_python_lock_names_the_holder_and_lets_go():
     import tempfile
 
     with tempfile.TemporaryDirectory() as d:
-        held = out_lock.acquire(d)
-        with pytest.raises(out_lock.OutputLocked, match=rf"{d}: .*process {os.getpid()}"):
-            out_lock.acquire(d)
+        held = core.OutputLock(d)
+        with pytest.raises(core.OutputLocked, match=rf"{d}: .*process {os.getpid()}"):
+            core.OutputLock(d)
         held.release()
-        out_lock.acquire(d).release()
-        assert json.loads(Path(d, out_lock.LOCK_FILE).read_text()) == os.getpid()
+        core.OutputLock(d).release()
+        assert json.loads(Path(d, core.LOCK_FILE).read_text()) == os.getpid()
 
 
 def _trainable_demos(tmp_path: Path) -> Path:

@@ -4,10 +4,10 @@ import torch.nn.functional as F
 
 from pcdp.actions import encode_actions
 from pcdp.config import ConfigError, ModelConfig
-from pcdp.data import Batch, synthetic_batch
 from pcdp.diffusion import diffusion_loss, make_scheduler
 from pcdp.model import GraphEncoder, PlannerEmbedding, PolicyNetwork, planner_dropout
 from pcdp.model.encoder import neighbour_mean
+from pcdp.training.data import Batch, synthetic_batch
 
 
 def pad_nodes(b: Batch, extra: int) -> Batch:
@@ -200,7 +200,7 @@ def test_neighbour_mean_matrix_averages_valid_neighbours():
 def test_action_head_adds_a_cross_entropy_term(tiny_config):
     from dataclasses import replace
 
-    from pcdp.train import training_loss
+    from pcdp.training.loop import training_loss
 
     torch.manual_seed(0)
     net = PolicyNetwork(tiny_config).eval()

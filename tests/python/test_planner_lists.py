@@ -7,7 +7,7 @@ from pcdp.checkpoint import load_checkpoint, save_checkpoint
 from pcdp.config import ConfigError, ModelConfig
 from pcdp.dagger import TakeOvers
 from pcdp.model import PolicyNetwork
-from pcdp.sources import load_demonstrations
+from pcdp.training.sources import load_demonstrations
 
 
 def test_a_string_is_not_a_planner_list(tiny_config, tmp_path):

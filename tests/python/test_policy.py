@@ -6,10 +6,10 @@ import torch
 
 from pcdp.actions import decode_actions, encode_actions
 from pcdp.constants import CURRENT_STEP
-from pcdp.data import BATCH_KEYS, Batch, synthetic_batch
 from pcdp.diffusion import ReverseProcess, diffusion_loss, make_scheduler, sample
 from pcdp.model import PolicyNetwork
 from pcdp.policy import FrameCache, Policy
+from pcdp.training.data import BATCH_KEYS, Batch, synthetic_batch
 
 
 def test_pcdp_candidates_one_per_planner(tiny_config):

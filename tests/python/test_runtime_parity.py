@@ -15,9 +15,9 @@ import torch
 from pcdp import _core
 from pcdp.checkpoint import load_checkpoint, save_checkpoint
 from pcdp.config import ModelConfig
-from pcdp.data import Batch
 from pcdp.model import PolicyNetwork
 from pcdp.policy import Policy
+from pcdp.training.data import Batch
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 SHIPPED = sorted(p.name for p in MODELS.glob("*.safetensors"))

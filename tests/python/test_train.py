@@ -4,10 +4,10 @@ import torch
 
 from pcdp.checkpoint import load_checkpoint
 from pcdp.config import TrainConfig
-from pcdp.data import synthetic_batch
-from pcdp.sources import ArraySource, BatchListSource, split_by_episode
-from pcdp.train import train
-from pcdp.train_state import state_path
+from pcdp.training.data import synthetic_batch
+from pcdp.training.loop import train
+from pcdp.training.sources import ArraySource, BatchListSource, split_by_episode
+from pcdp.training.state import state_path
 
 
 def small_train_config(**kw) -> TrainConfig:
@@ -115,7 +115,7 @@ def test_resume_refuses_other_model(tiny_config, tmp_path):
 
 def test_training_on_native_demonstrations(tiny_config, tmp_path):
     core = pytest.importorskip("pcdp._core")
-    from pcdp.sources import DatasetSource, load_demonstrations
+    from pcdp.training.sources import DatasetSource, load_demonstrations
 
     demos = tmp_path / "demos"
     core.generate_demos(
@@ -170,7 +170,7 @@ def test_cli_streams_windows_from_the_reader_and_resumes(tmp_path, capsys):
 def test_cli_refuses_to_resume_on_rebuilt_demonstration_files(tmp_path, capsys):
     core = pytest.importorskip("pcdp._core")
     import pcdp.cli.train as tr
-    from pcdp.train_state import TrainState, state_path
+    from pcdp.training.state import TrainState, state_path
 
     demos = _native_demos(core, tmp_path / "demos", planners="ground_truth", episodes=4)
     out = tmp_path / "dare.safetensors"
@@ -194,7 +194,7 @@ def test_cli_refuses_to_resume_on_rebuilt_demonstration_files(tmp_path, capsys):
 
 def test_streaming_source_visits_every_file_and_resumes_at_its_position(tmp_path):
     core = pytest.importorskip("pcdp._core")
-    from pcdp.stream import StreamingSource
+    from pcdp.training.stream import StreamingSource
 
     demos = _native_demos(core, tmp_path / "demos")
     files = [str(f) for f in core.demo_files(demos)]

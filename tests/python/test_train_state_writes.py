@@ -8,10 +8,10 @@ import torch
 
 from pcdp.checkpoint import load_checkpoint
 from pcdp.config import TrainConfig
-from pcdp.data import synthetic_batch
-from pcdp.sources import BatchListSource
-from pcdp.train import train
-from pcdp.train_state import read_state, state_path
+from pcdp.training.data import synthetic_batch
+from pcdp.training.loop import train
+from pcdp.training.sources import BatchListSource
+from pcdp.training.state import read_state, state_path
 
 CFG = TrainConfig(steps=6, warmup_steps=2, batch_size=8, val_every=3, checkpoint_every=3, val_batches=1)
 

@@ -11,6 +11,15 @@ import textwrap
 from collections.abc import Callable
 from typing import Any
 
+from ..constants import (  # noqa: F401  (re-exported: the commands' bounds)
+    MAX_AGENTS,
+    MAX_EPISODES_PER_PLANNER,
+    MAX_MAPS,
+    MAX_ROTATE_MB,
+    MAX_STEPS,
+    MAX_THREADS,
+)
+
 
 class ReadableDefaultsFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
     """``--help`` with each default shown once and readably: ``(default: X)`` is added only where
@@ -76,14 +85,6 @@ def command_parser(prog: str, doc: str | None, readable_defaults: bool = True) -
 
 #: Seeds are unsigned 64-bit integers (the simulator's and torch's).
 MAX_SEED = 2**64 - 1
-#: The simulator's limits (``pcdp_sim::bounds``): maps per run, agents per episode, decisions.
-MAX_MAPS = 100_000
-MAX_AGENTS = 64
-MAX_STEPS = 1_000_000
-MAX_EPISODES_PER_PLANNER = 1_000_000
-MAX_ROTATE_MB = 1 << 20
-#: Most threads or processes one command starts.
-MAX_THREADS = 1024
 
 
 def int_range(low: int, high: int | None = None) -> Callable[[str], int]:

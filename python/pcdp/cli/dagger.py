@@ -24,6 +24,7 @@ from pathlib import Path
 import torch
 
 from ..checkpoint import load_checkpoint
+from ..constants import DEFAULT_SIZE_M
 from ..dagger import INDEX_BASE, LearnedEpisode, TakeOvers, pending, run_learned_episode, summary
 from ..evaluate import parse_sampler, sha256
 from ..methods import DIFFUSION_METHODS, model_path
@@ -59,7 +60,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--count", type=int_range(1, MAX_MAPS), default=None, help="with --maps: use this many files"
     )
-    p.add_argument("--size-m", type=float, default=140.0, help="side of generated maps")
+    p.add_argument("--size-m", type=float, default=DEFAULT_SIZE_M, help="side of generated maps")
     p.add_argument("--seed", type=SEED, default=0, help="first generated map seed; episode seeds follow it")
     p.add_argument("--agents", type=AGENTS, default=4, help="agents per episode")
     p.add_argument("--max-steps", type=STEPS, default=None, help="decision limit (default: by map size)")

@@ -25,6 +25,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..constants import DEFAULT_SIZE_M
 from ..pipes import quiet_broken_pipe
 from . import MAX_SEED, add_maps_or_generate, check_seed_range, command_parser, int_range
 
@@ -61,7 +62,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "on dare-train: the validation maps 3901-4000)",
     )
     p.add_argument("--count", type=int_range(1), default=None, help="--maps: use at most this many files")
-    p.add_argument("--size-m", type=float, default=140.0, help="side of generated maps in metres")
+    p.add_argument("--size-m", type=float, default=DEFAULT_SIZE_M, help="side of generated maps in metres")
     p.add_argument("--agents", type=int_range(1, 64), default=4, help="agents per episode")
     p.add_argument("--seed", type=int_range(0, MAX_SEED), default=0, help="the evaluation seed")
     p.add_argument(

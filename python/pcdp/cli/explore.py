@@ -22,6 +22,7 @@ import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
+from ..constants import DEFAULT_SIZE_M
 from ..pipes import quiet_broken_pipe
 from . import AGENTS, SEED, STEPS, command_parser, int_range, print_json_result
 
@@ -45,7 +46,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")
     src.add_argument("--generate", type=SEED, default=0, help="seed of a generated map")
-    p.add_argument("--size-m", type=float, default=140.0, help="side of a generated map")
+    p.add_argument("--size-m", type=float, default=DEFAULT_SIZE_M, help="side of a generated map")
     p.add_argument("--agents", type=AGENTS, default=4, help="agents in the team")
     p.add_argument("--seed", type=SEED, default=0, help="episode and noise seed")
     p.add_argument(

@@ -26,11 +26,12 @@ import torch
 from PIL import Image, ImageDraw
 
 from ..config import PLANNERS
-from ..gif import BELIEF_GREY, CELL_M, trajectory_cells
+from ..constants import CELL_SIZE_M, DEFAULT_SIZE_M
+from ..gif import BELIEF_GREY, trajectory_cells
 from ..pipes import quiet_broken_pipe
 from . import SEED, THREADS, command_parser, int_range
 
-#: Largest side of one panel in pixels (``--window-m`` / 0.4 m x ``--scale``).
+#: Largest side of one panel in pixels (``--window-m`` / ``CELL_SIZE_M`` x ``--scale``).
 MAX_PANEL_PX = 8192
 
 #: One colour per planner id (the eight demonstrator classes), also used for the DARE samples.
@@ -52,7 +53,7 @@ def diversity(start: tuple[int, int], candidates: np.ndarray) -> dict[str, float
     ends = [trajectory_cells(start, c)[-1] for c in candidates]
     pairs = list(itertools.combinations(ends, 2))
     mean = float(np.mean([np.hypot(a[0] - b[0], a[1] - b[1]) for a, b in pairs])) if pairs else 0.0
-    return {"distinct": len({c.tobytes() for c in candidates}), "mean_end_distance_m": mean * CELL_M}
+    return {"distinct": len({c.tobytes() for c in candidates}), "mean_end_distance_m": mean * CELL_SIZE_M}
 
 
 def draw_panel(
@@ -110,9 +111,9 @@ def diversity_figure(args: argparse.Namespace) -> dict[str, Any]:
     diversity numbers of both sets."""
     from .. import _core
     from ..checkpoint import load_checkpoint
-    from ..data import Batch
     from ..methods import model_path
     from ..policy import Policy
+    from ..training.data import Batch
 
     torch.set_num_threads(args.threads)
     pcdp_file = args.pcdp_model or model_path("pcdp")
@@ -142,7 +143,7 @@ def diversity_figure(args: argparse.Namespace) -> dict[str, Any]:
         sets[name] = cands[0].numpy().astype(np.int64)
     belief = np.asarray(ep.belief())
     frontiers = ep.frontier_cells()
-    window = round(args.window_m / CELL_M)
+    window = round(args.window_m / CELL_SIZE_M)
     left = draw_panel(
         belief, frontiers, start, sets["pcdp"], "PCDP: one trajectory per planner id",
         list(PLANNERS[: len(sets["pcdp"])]),
@@ -179,7 +180,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--map", help="a DARE-format map file")
     src.add_argument("--generate", type=SEED, default=0, help="seed of a generated map")
-    p.add_argument("--size-m", type=float, default=140.0, help="side of a generated map")
+    p.add_argument("--size-m", type=float, default=DEFAULT_SIZE_M, help="side of a generated map")
     p.add_argument(
         "--warmup", type=int_range(0, 1_000_000), default=12, help="steps of nearest before the observation"
     )
@@ -201,9 +202,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ..checkpoint import CheckpointError
 
     args = parse_args(argv)
-    if not 0 < args.window_m <= 1000 or round(args.window_m / CELL_M) * args.scale > MAX_PANEL_PX:
+    if not 0 < args.window_m <= 1000 or round(args.window_m / CELL_SIZE_M) * args.scale > MAX_PANEL_PX:
         print(
-            f"pcdp-figure: --window-m must be in (0, 1000] metres and --window-m / {CELL_M} m x --scale "
+            f"pcdp-figure: --window-m must be in (0, 1000] metres and --window-m / {CELL_SIZE_M} m x --scale "
             f"at most {MAX_PANEL_PX} pixels, got {args.window_m} m at scale {args.scale}",
             file=sys.stderr,
         )

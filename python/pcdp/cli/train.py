@@ -2,7 +2,7 @@
 
 ``pcdp-train --demos DIR --preset cpu|wide|wide-encoder|paper --planners all|ground_truth --out CKPT``
 streams the demonstrations in DIR (read by ``pcdp._core``), holds out whole episodes for validation and
-writes ``CKPT`` and ``CKPT.state`` (:mod:`pcdp.train`). Run again with the same arguments (a
+writes ``CKPT`` and ``CKPT.state`` (:mod:`pcdp.training.loop`). Run again with the same arguments (a
 larger ``--steps`` continues the schedule) to resume; ``--fresh`` starts over.
 ``--planners ground_truth`` trains the DARE baseline: ground-truth windows only, no planner
 conditioning. Under ``torchrun`` each process is one rank of a data-parallel run.
@@ -14,24 +14,29 @@ conditioning. Under ``torchrun`` each process is one rank of a data-parallel run
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
-from .. import distributed, out_lock
 from ..config import CPU_SCHEDULE_PRESETS, ModelConfig, TrainConfig
 from ..model import PolicyNetwork, count_parameters
 from ..pipes import quiet_broken_pipe
-from ..sources import DatasetSource
-from ..stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
-from ..train import train
-from ..train_state import files_fingerprint, read_state, state_path
+from ..training import distributed
+from ..training.loop import train
+from ..training.sources import DatasetSource
+from ..training.state import TrainState, files_fingerprint, read_state, state_path
+from ..training.stream import DEFAULT_HOLDOUT_EVERY, StreamingSource
 from . import MAX_SEED, NON_NEGATIVE, POSITIVE, SEED, THREADS, command_parser
+
+if TYPE_CHECKING:
+    from .. import _core
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -103,12 +108,26 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+def checkpoint_lock(out: str | os.PathLike[str]) -> contextlib.AbstractContextManager[object]:
+    """The lock of a training run that writes checkpoint ``out``: ``.NAME.lock`` beside it (the
+    output lock of the Rust writers, ``pcdp._core.OutputLock``), removed on release; another
+    holder is an ``OutputLocked`` (a ``ValueError``) naming the folder and its pid. None on
+    ``torchrun`` ranks other than 0 (they do not write), nor when the folder is missing
+    (``pcdp-train`` reports that itself)."""
+    out = Path(out)
+    if os.environ.get("RANK", "0") != "0" or not out.parent.is_dir() or out.is_dir():
+        return contextlib.nullcontext()
+    from .. import _core
+
+    return _core.OutputLock(out.parent, f".{out.name}.lock", remove=True)
+
+
 @quiet_broken_pipe
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-train``: trains (or resumes) a policy and writes the checkpoint; returns the exit status."""
     try:
         args = parse_args(argv)
-        with out_lock.for_checkpoint(args.out):  # one writer per checkpoint
+        with checkpoint_lock(args.out):  # one writer per checkpoint
             return run(args)
     except BrokenPipeError:  # stdout closed: quiet_broken_pipe ends the script
         raise
@@ -117,16 +136,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
-def run(args: argparse.Namespace) -> int:
-    """``pcdp-train`` with parsed arguments (under ``torchrun``, one rank of a data-parallel run)."""
-    from .. import _core
-
-    ranks = distributed.from_env()
-    if args.seed + ranks.world - 1 > MAX_SEED:
-        raise ValueError(f"--seed {args.seed} with {ranks.world} ranks: seeds past {MAX_SEED} (2^64 - 1)")
-    device = distributed.resolve_device(args.device, ranks)
-    if args.threads:
-        torch.set_num_threads(args.threads)
+def configs(args: argparse.Namespace) -> tuple[TrainConfig, ModelConfig, list[str] | None]:
+    """The training and model configs of the arguments, and the planners to read (None: all)."""
     overrides: dict[str, Any] = {"seed": args.seed}
     if args.steps is not None:
         overrides["steps"] = args.steps
@@ -137,8 +148,11 @@ def run(args: argparse.Namespace) -> int:
     train_cfg = TrainConfig.preset(args.preset, **overrides)
     model_cfg = ModelConfig.preset(args.preset, condition_on_planner=args.planners == "all")
     planners = None if args.planners == "all" else ["ground_truth"]
-    if train_cfg.batch_size % ranks.world:
-        raise ValueError(f"--batch-size {train_cfg.batch_size} is not divisible by {ranks.world} ranks")
+    return train_cfg, model_cfg, planners
+
+
+def checked_out(args: argparse.Namespace) -> tuple[Path, TrainState | None]:
+    """``--out`` (a ValueError unless it can be written) and the state of a run to resume there."""
     out = Path(args.out)
     if out.is_dir():
         raise ValueError(f"--out {out}: is a directory (give the checkpoint file to write)")
@@ -147,17 +161,12 @@ def run(args: argparse.Namespace) -> int:
     state = None if args.fresh else read_state(out)
     if out.exists() and state is None and not args.force:
         raise ValueError(f"--out {out}: exists and would be replaced by a new run; use --force")
-    files = [str(f) for f in _core.demo_files(args.demos)]
-    if not files:
-        print(f"pcdp-train: {args.demos}: no demonstration files", file=sys.stderr)
-        return 2
-    if len(files) < ranks.world:
-        raise ValueError(f"{args.demos}: {len(files)} demonstration files for {ranks.world} ranks")
-    if model_cfg.condition_on_planner:
-        # The planner vocabulary is the data's: the built-in classes, then any of the user's
-        # (pcdp-demos --planners py:...), each its own planner id.
-        model_cfg = replace(model_cfg, planners=tuple(_core.demo_planner_classes(files)))
-    run = {
+    return out, state
+
+
+def run_record(args: argparse.Namespace, files: list[str], train_cfg: TrainConfig) -> dict[str, Any]:
+    """The run configuration kept in the training state (a resume must match it)."""
+    return {
         "demos": str(Path(args.demos).resolve()),
         "files": len(files),
         "files_fingerprint": files_fingerprint(files),
@@ -170,28 +179,30 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "batch_size": train_cfg.batch_size,
     }
-    if args.init is not None:
-        from ..checkpoint import CheckpointError, read_metadata
-        from ..evaluate import sha256
 
-        try:
-            init_cfg, _ = read_metadata(args.init)
-        except (CheckpointError, OSError) as e:
-            print(f"pcdp-train: --init: {e}", file=sys.stderr)
-            return 2
-        if init_cfg != model_cfg:
-            diffs = ", ".join(init_cfg.differences(model_cfg))
-            print(f"pcdp-train: --init {args.init}: another model ({diffs} differ)", file=sys.stderr)
-            return 2
-        run["init"] = {"path": str(Path(args.init).resolve()), "sha256": sha256(args.init)}
-    if args.lr is not None:
-        run["lr"] = args.lr
-    if ranks.world > 1:  # a one-process run keeps the keys it always had, so old states resume
-        run["world_size"] = ranks.world
-    if state is not None:
-        state.check_resumable(model_cfg, run, state_path(out))
-    mine = state.rank(ranks.rank) if state is not None else {}
-    position = tuple(mine.get("stream_position", (0, 0, 0)))
+
+def check_init(args: argparse.Namespace, model_cfg: ModelConfig, run: dict[str, Any]) -> bool:
+    """Whether ``--init`` is a checkpoint of the same model (else says why on stderr); records it
+    in ``run``."""
+    from ..checkpoint import CheckpointError, read_metadata
+    from ..evaluate import sha256
+
+    try:
+        init_cfg, _ = read_metadata(args.init)
+    except (CheckpointError, OSError) as e:
+        print(f"pcdp-train: --init: {e}", file=sys.stderr)
+        return False
+    if init_cfg != model_cfg:
+        diffs = ", ".join(init_cfg.differences(model_cfg))
+        print(f"pcdp-train: --init {args.init}: another model ({diffs} differ)", file=sys.stderr)
+        return False
+    run["init"] = {"path": str(Path(args.init).resolve()), "sha256": sha256(args.init)}
+    return True
+
+
+def dataset_loader(args: argparse.Namespace, planners: list[str] | None) -> Callable[..., _core.Dataset]:
+    """Reads a chunk of demonstration files (the held-out windows with ``held_out``)."""
+    from .. import _core  # noqa: F811  (the extension, loaded on first use)
 
     def load(chunk: Sequence[str], held_out: bool = False) -> _core.Dataset:
         dataset = _core.Dataset(
@@ -210,13 +221,53 @@ def run(args: argparse.Namespace) -> int:
             )
         return dataset
 
+    return load
+
+
+def run(args: argparse.Namespace) -> int:
+    """``pcdp-train`` with parsed arguments (under ``torchrun``, one rank of a data-parallel run)."""
+    from .. import _core
+
+    ranks = distributed.from_env()
+    if args.seed + ranks.world - 1 > MAX_SEED:
+        raise ValueError(f"--seed {args.seed} with {ranks.world} ranks: seeds past {MAX_SEED} (2^64 - 1)")
+    device = distributed.resolve_device(args.device, ranks)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    train_cfg, model_cfg, planners = configs(args)
+    if train_cfg.batch_size % ranks.world:
+        raise ValueError(f"--batch-size {train_cfg.batch_size} is not divisible by {ranks.world} ranks")
+    out, state = checked_out(args)
+    files = [str(f) for f in _core.demo_files(args.demos)]
+    if not files:
+        print(f"pcdp-train: {args.demos}: no demonstration files", file=sys.stderr)
+        return 2
+    if len(files) < ranks.world:
+        raise ValueError(f"{args.demos}: {len(files)} demonstration files for {ranks.world} ranks")
+    if model_cfg.condition_on_planner:
+        # The planner vocabulary is the data's: the built-in classes, then any of the user's
+        # (pcdp-demos --planners py:...), each its own planner id.
+        model_cfg = replace(model_cfg, planners=tuple(_core.demo_planner_classes(files)))
+    run = run_record(args, files, train_cfg)
+    if args.init is not None and not check_init(args, model_cfg, run):
+        return 2
+    if args.lr is not None:
+        run["lr"] = args.lr
+    if ranks.world > 1:  # a one-process run keeps the keys it always had, so old states resume
+        run["world_size"] = ranks.world
+    if state is not None:
+        state.check_resumable(model_cfg, run, state_path(out))
+    mine = state.rank(ranks.rank) if state is not None else {}
+    position = tuple(mine.get("stream_position", (0, 0, 0)))
+    load = dataset_loader(args, planners)
+
     distributed.init(ranks, device)
     try:
         # Rank r streams every world-th file; the seed of its index stream differs by rank.
         source = StreamingSource(
             ranks.share(files), load, args.chunk_files, args.chunk_batches, args.seed + ranks.rank, position
         )
-        val = load(files[: args.val_files], held_out=True) if ranks.main else None
+        val = load(files[: args.val_files], True) if ranks.main else None
         if val is not None:  # the main rank
             print(
                 f"pcdp-train: {len(files)} files streamed {source.files_per_chunk} at a time "

@@ -1,104 +1,42 @@
-"""Standard environment APIs for the exploration task: PettingZoo (team) and Gymnasium (one agent).
-
-Both run ``pcdp._core.Episode`` (the project's simulator; no second implementation) on a DARE-format
-map file or a generated map.
-
-- :class:`ExplorationParallelEnv`: a PettingZoo ``ParallelEnv`` with agents ``agent_0`` ...
-  ``agent_{A-1}`` exploring one shared belief map; :func:`parallel_env` and :func:`env` (its AEC
-  form) are the PettingZoo factories.
-- :class:`ExplorationEnv`: a Gymnasium ``Env`` for one agent, registered as
-  ``pcdp/Exploration-v0`` by ``import pcdp`` (``gymnasium.make("pcdp/Exploration-v0")``).
-
-**Spaces** are fixed by the first map (``map_file``, or a generated map of ``size_m``): a reset to
-a map wider or taller than it, or whose graph can hold more than ``max_nodes`` nodes (its free
-lattice points), fails at ``reset()``. Build the environment with the largest map you reset to.
-
-**Observation** (per agent, a ``Dict`` space): the agent's previous and current graph frames
-(``T_o = 2``; the first step repeats the current frame), padded to ``max_nodes`` nodes:
-
-- ``features`` float32 ``[2, N, 5]``: per node ``dx``, ``dy`` (its offset from the agent's node,
-  metres / 192, within the first map's extent), ``utility`` (frontier points visible from it /
-  39, at most 484 / 39), ``guidepost`` (1 on the nodes of the shortest path to the nearest node
-  with utility), ``occupancy`` (1 where another agent stands, -1 at the agent's own node);
-  padding rows are 0;
-- ``node_mask`` int8 ``[2, N]``: 1 for real nodes;
-- ``neighbours`` int64 ``[2, N, 25]``: per node, the indices of its graph neighbours (itself
-  included), ascending, padded with -1;
-- ``current`` int64 ``[2]``: the agent's node index in each frame;
-- ``action_mask`` int8 ``[25]``: 1 for the offsets that are edges of the agent's node (the
-  stay offset 12 always); ``action_masks()`` gives the same as booleans, for maskable trainers.
-
-**State** (``state()``, ``state_space``): the team's shared belief, uint8 ``[H, W]`` of the first
-map's size: 0 unknown, 1 free, 2 occupied (also outside a smaller map).
-
-**Action** (per agent): ``Discrete(25)``, an integer (a float or bool is refused), the lattice
-offset ``k = (dj + 2) * 5 + (di + 2)`` (``di`` along x, ``dj`` along y, each -2..=2, 4 m per
-step; ``k = 12`` stays). A move that is not an edge is repaired as DARE does (the neighbour whose
-direction matches best; see ``pcdp_sim::moves::first_move``); ``action_mask`` says which
-moves need no repair. With ``candidates=K`` an action is instead ``MultiDiscrete([25] * 8K)``: K
-trajectories of 8 offsets, and the team's joint selection (``selector``, default
-``branch_and_bound``: the paper's exhaustive reranking, the same choice found faster; ``score``)
-picks one per agent and executes its first move.
-
-**Reward** (per agent, every step): ``area_weight`` x the team's newly explored free area (m²,
-shared: the belief is shared) minus ``travel_weight`` x the agent's own travel this step (m).
-Defaults 0.01 per m² and 0.1 per m.
-
-**Seeding** (Gymnasium's convention): ``reset(seed=S)`` seeds the environment's ``np_random`` and
-plays episode ``S`` (start, and the generated map unless ``map_seed``); a ``reset()`` without a
-seed plays the episode of the next seed drawn from ``np_random``, so the episodes after one seeded
-reset differ and repeat with the seed. ``info["seed"]`` at a reset is the episode's seed.
-
-**Episode end**: ``terminated`` when no node the team can reach has utility (exploration done),
-``truncated`` at the step limit (128 decisions on maps up to 100 m, 256 above, or
-``max_steps``). ``info`` holds ``step`` and ``travel_m`` (metres per agent), and at the end
-``metrics``: the paper's metrics (``d_max``, ``d_sum``, ``d_imbalance`` in metres,
-``overlap_ratio``, ``success``, ... as ``pcdp._core.Episode.metrics``, less its wall-clock
-timings, so that the info of a seed is reproducible).
-
-Example::
-
-    >>> from pcdp.env import ExplorationParallelEnv
-    >>> env = ExplorationParallelEnv(agents=2, size_m=60.0)
-    >>> obs, infos = env.reset(seed=3)
-    >>> sorted(obs["agent_0"])
-    ['action_mask', 'current', 'features', 'neighbours', 'node_mask']
-    >>> obs, rewards, terminated, truncated, infos = env.step({a: 12 for a in env.agents})
-    >>> infos["agent_0"]["step"]
-    1
-"""
+"""The exploration task both environment classes run (see :mod:`pcdp.env`): the episode of
+``pcdp._core.Episode``, its spaces, rewards and seeds, and the numbers of the spaces."""
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-import gymnasium
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
-from pettingzoo import ParallelEnv
 
-from .constants import FEATURE_SCALE_M, NUM_OFFSETS, UTILITY_SCALE
+from ..constants import (
+    DEFAULT_SIZE_M,
+    FEATURE_SCALE_M,
+    MAX_AGENTS,
+    MAX_CANDIDATES,
+    MAX_OFFSET,
+    MAX_STEPS,
+    NUM_BINS,
+    NUM_OFFSETS,
+    PRED_HORIZON,
+    UTILITY_SCALE,
+)
 
 if TYPE_CHECKING:
-    from pettingzoo import AECEnv
-
-    from ._core import Episode, Map, PlannerName, ScoreName, SelectorName
-    from .gif import GifRecorder
+    from .._core import Episode, Map, PlannerName, ScoreName, SelectorName
+    from ..gif import GifRecorder
 
 #: Offsets (di, dj) of the 25 actions, in action order.
-OFFSETS = np.array([(k % 5 - 2, k // 5 - 2) for k in range(NUM_OFFSETS)], dtype=np.int64)
+OFFSETS = np.array(
+    [(k % NUM_BINS - MAX_OFFSET, k // NUM_BINS - MAX_OFFSET) for k in range(NUM_OFFSETS)], dtype=np.int64
+)
 #: Steps of one trajectory action (``T_p``).
-TRAJECTORY_STEPS = 8
+TRAJECTORY_STEPS = PRED_HORIZON
 #: The Gymnasium id of :class:`ExplorationEnv` (registered by ``import pcdp``).
 ENV_ID = "pcdp/Exploration-v0"
 #: Seeds are unsigned 64-bit integers.
 MAX_SEED = 2**64 - 1
-#: The most agents of one episode (``pcdp_sim::bounds::MAX_AGENTS``).
-MAX_AGENTS = 64
 #: The most thinned frontier points a node sees: one per 1.6 m bin within 16 m, at most 22 bins
 #: per axis.
 MAX_VISIBLE_FRONTIERS = 22 * 22
@@ -112,7 +50,7 @@ Observation = dict[str, np.ndarray]
 
 def _core() -> Any:
     """The native module, imported on first use."""
-    from . import _core
+    from .. import _core
 
     return _core
 
@@ -142,7 +80,7 @@ class _Task:
         self,
         agents: int = 4,
         map_file: str | None = None,
-        size_m: float = 140.0,
+        size_m: float = DEFAULT_SIZE_M,
         map_seed: int | None = None,
         max_nodes: int | None = None,
         max_steps: int | None = None,
@@ -157,9 +95,9 @@ class _Task:
         if size_m <= 0 or not math.isfinite(size_m):
             raise ValueError(f"size_m must be a positive number of metres, got {size_m}")
         if candidates is not None:
-            candidates = _integer(candidates, "candidates", 1, 256)
+            candidates = _integer(candidates, "candidates", 1, MAX_CANDIDATES)
         if max_steps is not None:
-            max_steps = _integer(max_steps, "max_steps", 1, 1_000_000)
+            max_steps = _integer(max_steps, "max_steps", 1, MAX_STEPS)
         self.agents = agents
         self.defaults = {"map_file": map_file, "size_m": size_m, "map_seed": _seed(map_seed, "map_seed")}
         self.max_steps = max_steps
@@ -341,7 +279,7 @@ class _Task:
         """Every agent's action under the classical planner ``name`` (its next hop as a
         ``Discrete(25)`` action; the planner keeps its state across calls)."""
         moves = self.live("planner_actions()").planner_moves(name)
-        return [int((dj + 2) * 5 + (di + 2)) for di, dj in moves]
+        return [int((dj + MAX_OFFSET) * NUM_BINS + (di + MAX_OFFSET)) for di, dj in moves]
 
     def info(self, final: bool) -> dict[str, Any]:
         ep = self.live("info()")
@@ -353,188 +291,10 @@ class _Task:
     def render(self) -> np.ndarray:
         """The belief, frontiers, agents and trails as RGB uint8 [H, W, 3] (:mod:`pcdp.gif`'s
         picture, one pixel per cell)."""
-        from .gif import GifRecorder
+        from ..gif import GifRecorder
 
         episode = self.live("render()")
         if self.recorder is None:
             self.recorder = GifRecorder(scale=1, legend=False)
         self.recorder.add(episode, self.before)
         return np.asarray(self.recorder.frames.pop())
-
-
-class ExplorationParallelEnv(ParallelEnv):
-    """PettingZoo ``ParallelEnv``: ``agents`` robots explore one map with a shared belief.
-
-    Options (keywords; an unknown one is a TypeError): ``agents`` (team size), ``map_file`` (a DARE-
-    format PNG) or a generated map of ``size_m`` metres (seed ``map_seed``, else the episode's seed),
-    ``max_nodes`` (observation padding; default: every lattice point of the first map), ``max_steps``,
-    ``random_start`` (one agent at a random node instead of DARE's start), ``area_weight`` (reward per
-    m² newly explored), ``travel_weight`` (cost per m travelled), ``candidates`` (None:
-    ``Discrete(25)`` moves; K: K 8-step trajectories per agent resolved by the joint selection
-    ``selector`` with ``score``), ``render_mode`` (None or ``"rgb_array"``). ``reset(options=...)``
-    may override ``map_file``, ``size_m`` and ``map_seed``. See the module documentation for the
-    spaces and seeding.
-    """
-
-    metadata = {"name": "pcdp_exploration_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
-
-    def __init__(self, agents: int = 4, render_mode: str | None = None, **options: Any) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.render_mode = render_mode
-        self._task = _Task(agents, **options)
-        self.possible_agents = [f"agent_{i}" for i in range(self._task.agents)]
-        self.agents: list[str] = []
-        self.state_space = self._task.state_space
-        self._np_random: np.random.Generator | None = None
-        self.np_random_seed: int | None = None
-
-    @property
-    def np_random(self) -> np.random.Generator:
-        """The generator of the seeds of seedless resets (seeded by ``reset(seed=...)``, else from
-        the operating system's entropy on first use)."""
-        if self._np_random is None:
-            self._np_random, self.np_random_seed = seeding.np_random()
-        return self._np_random
-
-    def observation_space(self, agent: str) -> spaces.Dict:
-        """The (shared, always the same) observation space of every agent."""
-        return self._task.observation_space
-
-    def action_space(self, agent: str) -> spaces.Space:
-        """The (shared, always the same) action space of every agent."""
-        return self._task.action_space
-
-    def reset(
-        self, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[dict[str, Observation], dict[str, dict[str, Any]]]:
-        """Starts a new episode: ``seed`` (an integer in 0..=2^64-1) seeds ``np_random`` and the
-        episode; without it the episode's seed is drawn from ``np_random``. ``options`` may set
-        ``map_file``, ``size_m``, ``map_seed``. Returns observations and infos per agent."""
-        self.agents = []
-        self._task.episode = None
-        seed = _seed(seed)
-        if seed is not None:
-            self._np_random, self.np_random_seed = seeding.np_random(seed)
-        obs, info = self._task.reset(seed, options, self.np_random)
-        self.agents = list(self.possible_agents)
-        return dict(zip(self.agents, obs, strict=True)), {a: dict(info) for a in self.agents}
-
-    def step(
-        self, actions: dict[str, Any]
-    ) -> tuple[
-        dict[str, Observation],
-        dict[str, float],
-        dict[str, bool],
-        dict[str, bool],
-        dict[str, dict[str, Any]],
-    ]:
-        """One decision for every live agent (``actions``: agent -> action); returns observations,
-        rewards, terminations, truncations and infos per agent. At the end ``agents`` becomes empty."""
-        if not self.agents:
-            self._task.live("step()")
-            raise RuntimeError("the episode has ended; call reset()")
-        if not isinstance(actions, Mapping):
-            raise TypeError(f"actions must be a dict of agent -> action, got {type(actions).__name__}")
-        unknown = sorted(map(str, set(actions) - set(self.agents)))
-        if unknown:
-            raise ValueError(f"actions for unknown agents {unknown}; the agents are {self.agents}")
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"no action for {missing}")
-        agents = self.agents
-        obs, rewards, terminated, truncated, info = self._task.step([actions[a] for a in agents], agents)
-        if terminated or truncated:
-            self.agents = []
-        return (
-            dict(zip(agents, obs, strict=True)),
-            {a: float(r) for a, r in zip(agents, rewards, strict=True)},
-            {a: terminated for a in agents},
-            {a: truncated for a in agents},
-            {a: dict(info) for a in agents},
-        )
-
-    def state(self) -> np.ndarray:
-        """The global state: the team's shared belief, uint8 ``[H, W]`` (0 unknown, 1 free, 2
-        occupied) in ``state_space``."""
-        return self._task.state()
-
-    def action_masks(self) -> dict[str, np.ndarray]:
-        """Per live agent, the actions that need no repair (bool; see :meth:`_Task.action_masks`)."""
-        if not self.agents:
-            return {}
-        return dict(zip(self.agents, self._task.action_masks(), strict=True))
-
-    def planner_actions(self, name: PlannerName) -> dict[str, int]:
-        """The actions the classical planner ``name`` (``nearest``, ``tare``, ...; see
-        ``pcdp._core.PLANNER_NAMES``) would take now, per agent: a baseline or a teacher."""
-        return dict(zip(self.agents, self._task.planner_actions(name), strict=True))
-
-    def render(self) -> np.ndarray | None:
-        """The belief, frontiers, agents and trails as RGB uint8 [H, W, 3] with
-        ``render_mode="rgb_array"``, else None."""
-        return self._task.render() if self.render_mode == "rgb_array" else None
-
-    def close(self) -> None:
-        """Drops the episode."""
-        self._task.episode = None
-        self.agents = []
-
-
-def parallel_env(**options: Any) -> ExplorationParallelEnv:
-    """PettingZoo's parallel factory: an :class:`ExplorationParallelEnv` with ``options``."""
-    return ExplorationParallelEnv(**options)
-
-
-def env(**options: Any) -> AECEnv:
-    """PettingZoo's AEC factory: :func:`parallel_env` with ``options`` as an AEC environment
-    (``pettingzoo.utils.parallel_to_aec``; agents act in turn, the team moves once all have)."""
-    from pettingzoo.utils import parallel_to_aec
-
-    return parallel_to_aec(parallel_env(**options))
-
-
-class ExplorationEnv(gymnasium.Env):
-    """Gymnasium ``Env``: one agent explores a map (:class:`ExplorationParallelEnv` with one
-    agent; the same options but ``agents``, selector ``independent``). Registered as
-    ``pcdp/Exploration-v0``."""
-
-    metadata = {"render_modes": ["rgb_array"]}
-
-    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.render_mode = render_mode
-        self._task = _Task(1, **{"selector": "independent", **options})
-        self.observation_space = self._task.observation_space
-        self.action_space = self._task.action_space
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[Observation, dict[str, Any]]:
-        """Starts a new episode (see :meth:`ExplorationParallelEnv.reset`); returns the observation and
-        info."""
-        self._task.episode = None
-        seed = _seed(seed)
-        super().reset(seed=seed)
-        obs, info = self._task.reset(seed, options, self.np_random)
-        return obs[0], info
-
-    def step(self, action: Any) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
-        """One move (or trajectories with ``candidates``); returns observation, reward, terminated,
-        truncated, info."""
-        obs, rewards, terminated, truncated, info = self._task.step([action], ["agent_0"])
-        return obs[0], float(rewards[0]), terminated, truncated, info
-
-    def action_masks(self) -> np.ndarray:
-        """The actions that need no repair, bool ``[25]`` (``[8K * 25]`` with ``candidates``)."""
-        return self._task.action_masks()[0]
-
-    def planner_actions(self, name: PlannerName) -> int:
-        """The action the classical planner ``name`` would take now."""
-        return self._task.planner_actions(name)[0]
-
-    def render(self) -> np.ndarray | None:
-        """The belief, frontiers and the agent's trail as RGB uint8 [H, W, 3] with
-        ``render_mode="rgb_array"``, else None."""
-        return self._task.render() if self.render_mode == "rgb_array" else None

@@ -1,46 +1,15 @@
-"""The evaluation methods of the paper's Table 1 (and ours beside them), by name.
-
-A diffusion method is a model (a key of :data:`MODELS`), a way of proposing candidates,
-a selector and a score:
-
-- proposer ``planner``: one candidate per planner id (PCDP; ``pcdp-cfg*``: with classifier-free
-  guidance of the ids); ``null``: ``K`` samples under the null id (the same network,
-  unconditioned); ``sample``: ``K`` samples of an unconditioned model (DARE);
-- selector ``independent``: every agent alone; ``exhaustive``: the paper's joint reranking in
-  coordination groups (25 m);
-- score ``paper``: overlap + 0.02 x travel of the cells each candidate crosses (the paper's);
-  ``frontier_gain``: the frontier points each candidate would see, counted once per group, against
-  its travel and cost to go (ours; `crates/pcdp-sim/src/selection/gain.rs`); ``coverage_tour``:
-  every agent alone takes the candidate after which TARE's min-max route over the remaining
-  viewpoints is shortest, a rollout with TARE's router as the base policy (ours;
-  `crates/pcdp-sim/src/selection/tour.rs`); ``team_tour``: the same with the agents choosing in
-  turn, each knowing the others' choices (multi-agent rollout, ours);
-- ``extra``: a classical planner whose next ``T_p - 1`` moves are one more candidate per agent
-  (``*-gain-tare``: hybrids of ours, the diffusion candidates beside TARE's plan).
-
-The paper's rows keep the paper's names (``dare-independent`` is DARE as published: one sample
-per agent and decision); every other configuration has a name of its own. Classical methods
-(``nearest``, ``nbvp``, ``tare``, ``ground_truth``, ...) run in Rust.
-"""
+"""The table's diffusion methods by name (:data:`DIFFUSION_METHODS`), the models they use
+(:data:`MODELS`) and the classical rows (see :mod:`pcdp.methods`)."""
 
 from __future__ import annotations
 
 import os
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
-import torch
-
-from .data import Batch
-from .policy import Policy
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from ._core import Episode, PlannerName, ScoreName, SelectorName
-
+    from .._core import PlannerName, ScoreName, SelectorName
 #: The models a diffusion method can use, with their shipped files (in ``models/``).
 MODELS = {
     "pcdp": "pcdp-cpu.safetensors",
@@ -59,7 +28,7 @@ def model_path(model: str) -> Path:
     ``models/`` (an editable install), else in ``./models``."""
     if folder := os.environ.get("PCDP_MODELS"):
         return Path(folder) / MODELS[model]
-    repo = Path(__file__).resolve().parents[2] / "models"
+    repo = Path(__file__).resolve().parents[3] / "models"
     return (repo if repo.is_dir() else Path.cwd() / "models") / MODELS[model]
 
 
@@ -137,95 +106,3 @@ DIFFUSION_METHODS: dict[str, DiffusionMethod] = {
 
 #: Classical methods of the paper's table (any name of ``pcdp._core.PLANNER_NAMES`` works).
 CLASSICAL_METHODS = ("nearest", "nbvp", "tare", "ground_truth")
-
-
-def propose(policy: Policy, method: DiffusionMethod, obs: Batch, generator: torch.Generator) -> torch.Tensor:
-    """Candidate offsets ``[A, K, T_p - 1, 2]`` for one decision of every agent (from the current
-    action on, see :meth:`pcdp.policy.Policy.sample`)."""
-    if method.proposer == "planner":
-        if not policy.config.condition_on_planner:
-            raise ValueError(f"{method.describe()}: the model is not planner-conditioned")
-        per_planner, rest = divmod(method.k, policy.config.num_planners)
-        if rest or not per_planner:
-            ids = policy.config.num_planners
-            raise ValueError(f"{method.describe()}: K must be a multiple of the model's {ids} planner ids")
-        return policy.planner_candidates(
-            obs, generator=generator, per_planner=per_planner, guidance=method.guidance
-        )
-    if method.guidance is not None:
-        raise ValueError(f"{method.describe()}: guidance needs planner ids (proposer 'planner')")
-    if method.proposer in ("null", "sample"):
-        return policy.unconditioned_candidates(obs, k=method.k, generator=generator)
-    raise ValueError(f"unknown proposer {method.proposer!r}")
-
-
-def planner_plan(
-    episode: Episode,
-    planner: PlannerName,
-    steps: int,
-    solo: bool = False,
-    seed: int | None = None,
-    sensing: bool = True,
-) -> np.ndarray:
-    """The offsets ``[A, steps, 2]`` that classical ``planner`` would move every agent by in the
-    next ``steps`` decisions; stays once the episode would be finished.
-
-    The first decision is the episode's own kept planner (so a stateful planner such as TARE
-    carries its tour and warm start from decision to decision, as in its own row; its time
-    counts as the episode's planning time); the rest is rolled out on a copy of the episode,
-    which senses as it goes and carries that planner's state, and its time is added too. With
-    ``solo`` every agent is planned as if it explored alone (``Episode.planner_moves(solo=True)``:
-    a single-agent demonstrator on the shared belief) and the roll-out moves every agent so;
-    ``seed`` picks a planner instance of its own (default: the episode's seed). Without
-    ``sensing`` the roll-out does not sense as it goes (``Episode.copy(sensing=False)``): the
-    later moves are planned on the current belief alone, as a model sees it, instead of with
-    what the true map would show on the way."""
-    plan = np.zeros((len(episode.agent_cells), steps, 2), dtype=np.int64)
-    if episode.finished or steps == 0:
-        return plan
-    plan[:, 0] = episode.planner_moves(planner, solo, seed)
-    t = time.perf_counter()
-    sim = episode.copy(planners=[planner], sensing=sensing)  # only this planner's state travels
-    sim.step_actions(plan[:, 0])
-    for k in range(1, steps):
-        if sim.finished:
-            break
-        plan[:, k] = sim.planner_moves(planner, solo, seed)
-        sim.step_actions(plan[:, k])
-    episode.add_plan_time(time.perf_counter() - t)
-    return plan
-
-
-#: Called after every decision with (the episode after the move, every agent's cell before it,
-#: the candidates ``[A, K, T_p - 1, 2]``, the chosen index per agent).
-StepHook = Callable[["Episode", list[tuple[int, int]], np.ndarray, list[int]], None]
-
-
-def run_diffusion_episode(
-    policy: Policy,
-    method: DiffusionMethod,
-    episode: Episode,
-    seed: int = 0,
-    on_step: StepHook | None = None,
-) -> dict[str, Any]:
-    """Runs ``episode`` (a ``pcdp._core.Episode``) to its end with ``method``; returns its metrics.
-
-    The time spent sampling candidates is added to the episode's planning time, so
-    ``plan_ms_per_step`` is the whole decision time (sampling and selection) per step.
-    """
-    generator = torch.Generator().manual_seed(seed)
-    while not episode.finished:
-        t = time.perf_counter()
-        obs = Batch.from_numpy(episode.observe()).observation()
-        candidates = propose(policy, method, obs, generator).numpy().astype(np.int64)
-        episode.add_plan_time(time.perf_counter() - t)
-        if method.extra is not None:
-            plan = planner_plan(episode, method.extra, candidates.shape[2])
-            candidates = np.concatenate([candidates, plan[:, None]], axis=1)
-        cells = episode.agent_cells
-        chosen = episode.step_candidates(
-            candidates, selector=method.selector, score=method.score, travel_weight=method.travel
-        )
-        if on_step is not None:
-            on_step(episode, cells, candidates, chosen)
-    return episode.metrics()

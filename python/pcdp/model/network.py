@@ -4,7 +4,7 @@ Example::
 
     >>> import torch
     >>> from pcdp.config import ModelConfig
-    >>> from pcdp.data import synthetic_batch
+    >>> from pcdp.training.data import synthetic_batch
     >>> net = PolicyNetwork(ModelConfig.preset("cpu")).eval()
     >>> batch = synthetic_batch(2, num_nodes=30, seed=0)
     >>> z = net.encode(batch, batch.planner)
@@ -27,7 +27,7 @@ from .denoiser import Denoiser
 from .encoder import EncodedNodes, EncoderLayer, GraphEncoder
 
 if TYPE_CHECKING:
-    from ..data import Batch
+    from ..training.data import Batch
 
 
 class PolicyNetwork(nn.Module):
@@ -81,7 +81,7 @@ class PolicyNetwork(nn.Module):
             attn.forward = torch.compile(attn.forward, dynamic=True)  # type: ignore[method-assign]
 
     def encode_nodes(self, obs: Batch) -> EncodedNodes:
-        """Observation frames (a :class:`pcdp.data.Batch`) -> node states, before pooling."""
+        """Observation frames (a :class:`pcdp.training.data.Batch`) -> node states, before pooling."""
         return self.encoder.encode_nodes(obs.features, obs.node_mask, obs.neighbours, obs.current)
 
     def pool(self, nodes: EncodedNodes, planner: torch.Tensor | None) -> torch.Tensor:

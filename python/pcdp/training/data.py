@@ -28,8 +28,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from .actions import FEATURE_SCALE_M, LATTICE_M, MAX_OFFSET, NUM_OFFSETS, all_offsets
-from .config import PLANNERS
+from ..actions import FEATURE_SCALE_M, LATTICE_M, MAX_OFFSET, NUM_OFFSETS, all_offsets
+from ..config import PLANNERS
+from ..constants import UTILITY_SCALE
 
 BATCH_KEYS = ("features", "node_mask", "neighbours", "current", "actions", "planner")
 _DTYPES = {
@@ -174,7 +175,7 @@ def synthetic_batch(
             rel = (coords - pos) * LATTICE_M / FEATURE_SCALE_M
             feat = np.zeros((len(coords), 5), dtype=np.float32)
             feat[:, :2] = rel
-            feat[:, 2] = rng.integers(0, 40, len(coords)) * (rng.random(len(coords)) < 0.2) / 39.0
+            feat[:, 2] = rng.integers(0, 40, len(coords)) * (rng.random(len(coords)) < 0.2) / UTILITY_SCALE
             cur_idx = int(index[pos[0], pos[1]])
             feat[rng.integers(0, len(coords), 6), 3] = 1.0
             feat[cur_idx, 4] = -1.0

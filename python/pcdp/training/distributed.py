@@ -1,6 +1,6 @@
 """Data-parallel training under ``torchrun``: ranks, devices and the process group.
 
-``torchrun --nproc-per-node N -m pcdp.train ...`` starts N processes with ``RANK``,
+``torchrun --nproc-per-node N -m pcdp.cli.train ...`` starts N processes with ``RANK``,
 ``WORLD_SIZE`` and ``LOCAL_RANK`` set; :func:`from_env` reads them (a plain ``pcdp-train`` is rank
 0 of 1). Each rank trains on its own share of the demonstration files (``files[rank::world]``)
 with ``batch_size / world`` windows per step; gradients are averaged by

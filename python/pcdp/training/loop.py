@@ -1,10 +1,10 @@
 """The training loop of the policy (the library behind ``pcdp-train``, :mod:`pcdp.cli.train`).
 
-:func:`train` trains (or resumes) a network on any :class:`pcdp.sources.BatchSource`, keeps EMA
-weights (:mod:`pcdp.optim`), validates on held-out windows and writes
+:func:`train` trains (or resumes) a network on any :class:`pcdp.training.sources.BatchSource`, keeps EMA
+weights (:mod:`pcdp.training.optim`), validates on held-out windows and writes
 
 - ``CKPT``: the EMA weights with config and planner vocabulary (:mod:`pcdp.checkpoint`), and
-- ``CKPT.state``: everything needed to resume (:class:`pcdp.train_state.TrainState`).
+- ``CKPT.state``: everything needed to resume (:class:`pcdp.training.state.TrainState`).
 
 Run again with the same ``out`` to resume from the last checkpoint (``fresh=True`` starts over).
 A network without planner conditioning is the DARE baseline. The loop runs on synthetic data
@@ -17,6 +17,7 @@ import json
 import os
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -25,18 +26,18 @@ import torch
 from torch.nn import functional as F
 from tqdm import tqdm
 
+from ..actions import CURRENT_STEP, MAX_OFFSET, decode_actions, encode_actions
+from ..checkpoint import checkpoint_bytes, load_checkpoint
+from ..config import ModelConfig, TrainConfig
+from ..diffusion import diffusion_loss, make_scheduler
+from ..model import PolicyNetwork, planner_dropout
+from ..policy import RECOMMENDED_DDIM_STEPS, Policy
 from . import distributed
-from .actions import CURRENT_STEP, MAX_OFFSET, decode_actions, encode_actions
-from .checkpoint import checkpoint_bytes, load_checkpoint
-from .config import ModelConfig, TrainConfig
 from .data import Batch
-from .diffusion import diffusion_loss, make_scheduler
 from .distributed import Ranks
-from .model import PolicyNetwork, planner_dropout
 from .optim import EMA, cosine_with_warmup
-from .policy import RECOMMENDED_DDIM_STEPS, Policy
 from .sources import BatchSource
-from .train_state import TrainState, check_names, read_state, save_checkpoint_and_state, state_path
+from .state import TrainState, check_names, read_state, save_checkpoint_and_state, state_path
 
 if TYPE_CHECKING:
     from diffusers.schedulers.scheduling_ddim import DDIMScheduler
@@ -146,6 +147,142 @@ def _rank_state(source: BatchSource, generator: torch.Generator, noise: torch.Ge
     return state
 
 
+def _generators(seed: int, device: torch.device) -> tuple[torch.Generator, torch.Generator]:
+    """One CPU stream for data and noise (rank r: seed + r); on a GPU the noise has its own there."""
+    generator = torch.Generator().manual_seed(seed)
+    noise = generator
+    if device.type != "cpu":
+        noise = torch.Generator(device).manual_seed(seed)
+    return generator, noise
+
+
+@dataclass
+class _Parts:
+    """What a run trains (the network, its EMA copy, the optimiser and LR schedule) and the
+    random streams it draws batches and noise from."""
+
+    network: PolicyNetwork
+    ema: EMA
+    optimizer: torch.optim.Optimizer
+    lr_schedule: Any
+    generator: torch.Generator
+    noise: torch.Generator
+
+
+def _resume(state: TrainState, rank: int, parts: _Parts) -> int:
+    """Loads the saved state into the network, the EMA network, the optimiser, the LR schedule
+    and this rank's generators; returns the step to go on from."""
+    parts.network.load_state_dict(state.model)
+    parts.ema.network.load_state_dict(state.ema)
+    parts.optimizer.load_state_dict(state.optimizer)
+    parts.lr_schedule.load_state_dict(state.lr_schedule)
+    mine = state.rank(rank)
+    parts.generator.set_state(mine["generator"])
+    if parts.noise is not parts.generator and "noise_generator" in mine:
+        parts.noise.set_state(mine["noise_generator"])
+    torch.set_rng_state(mine["torch_rng"])
+    return state.step
+
+
+def _build(
+    model_cfg: ModelConfig,
+    train_cfg: TrainConfig,
+    device: torch.device,
+    ranks: Ranks,
+    state: TrainState | None,
+    init: str | os.PathLike | None,
+) -> tuple[_Parts, int]:
+    """The run's parts, new (from ``init``'s weights if given) or resumed from ``state``, and the
+    step they are at."""
+    torch.manual_seed(train_cfg.seed)
+    network = PolicyNetwork(model_cfg).to(device)
+    ema = EMA(network, train_cfg.ema_decay, train_cfg.ema_warmup_power)
+    optimizer = torch.optim.AdamW(
+        network.parameters(), lr=train_cfg.lr, betas=train_cfg.betas, weight_decay=train_cfg.weight_decay
+    )
+    lr_schedule = cosine_with_warmup(optimizer, train_cfg.warmup_steps, train_cfg.steps)
+    generator, noise = _generators(train_cfg.seed + ranks.rank, device)
+    parts = _Parts(network, ema, optimizer, lr_schedule, generator, noise)
+    if state is not None:
+        return parts, _resume(state, ranks.rank, parts)
+    if init is not None:
+        network.load_state_dict(load_checkpoint(init, expected=model_cfg)[0].state_dict())
+        ema.network.load_state_dict(network.state_dict())
+    return parts, 0
+
+
+def _save(
+    out: Path,
+    parts: _Parts,
+    step: int,
+    configs: tuple[ModelConfig, TrainConfig],
+    run: dict[str, Any],
+    metrics: dict[str, Any],
+    train_source: BatchSource,
+    ranks: Ranks,
+) -> None:
+    """Writes the checkpoint and the training state (rank 0; every rank hands in its streams)."""
+    model_cfg, train_cfg = configs
+    per_rank = distributed.gather(_rank_state(train_source, parts.generator, parts.noise), ranks)
+    if not ranks.main:
+        return
+    extra = {"step": step, "train_config": train_cfg.to_dict(), "metrics": metrics, "run": run}
+    state = TrainState(
+        model=parts.network.state_dict(),
+        ema=parts.ema.network.state_dict(),
+        optimizer=parts.optimizer.state_dict(),
+        lr_schedule=parts.lr_schedule.state_dict(),
+        step=step,
+        model_config=model_cfg,
+        train_config=train_cfg.to_dict(),
+        run=run,
+        ranks=per_rank,
+    )
+    save_checkpoint_and_state(out, checkpoint_bytes(parts.ema.network, extra=extra), state)
+
+
+def _objective(
+    network: PolicyNetwork, train_cfg: TrainConfig, prediction: str, ranks: Ranks, device: torch.device
+) -> torch.nn.Module:
+    """The training loss as a module, wrapped in DistributedDataParallel on several ranks."""
+    scheduler = make_scheduler("ddpm", prediction=prediction)
+    objective: torch.nn.Module = Objective(
+        network, scheduler, train_cfg.planner_dropout, train_cfg.action_head_weight
+    )
+    if ranks.world > 1:
+        from torch.nn.parallel import DistributedDataParallel
+
+        objective = DistributedDataParallel(
+            objective, device_ids=[device.index] if device.type == "cuda" else None
+        )
+    return objective
+
+
+def _validate(
+    network: PolicyNetwork, val_source: BatchSource, train_cfg: TrainConfig, device: torch.device
+) -> dict[str, float]:
+    """:func:`validate` with the training config's batches, batch size, seed and weights."""
+    return validate(
+        network,
+        val_source,
+        train_cfg.val_batches,
+        train_cfg.batch_size,
+        train_cfg.seed + 1,
+        train_cfg.action_head_weight,
+        device,
+    )
+
+
+def _update(
+    loss: torch.Tensor, network: torch.nn.Module, optimizer: torch.optim.Optimizer, grad_clip: float
+) -> None:
+    """One optimiser step on ``loss``, its gradients clipped to norm ``grad_clip``."""
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(network.parameters(), grad_clip)
+    optimizer.step()
+
+
 def train(
     model_cfg: ModelConfig,
     train_cfg: TrainConfig,
@@ -169,11 +306,11 @@ def train(
 
     ``run`` (JSON-able settings of the data stream, e.g. the demonstration folder) is saved with
     the state and must be equal to resume. A source with a ``position`` attribute (a
-    :class:`pcdp.stream.StreamingSource`) has it saved as ``stream_position``.
+    :class:`pcdp.training.stream.StreamingSource`) has it saved as ``stream_position``.
 
     ``device`` is where the network trains (batches are moved to it); ``amp="bf16"`` runs the
     forward pass under bfloat16 autocast. With ``ranks`` of a ``torchrun`` world (see
-    :mod:`pcdp.distributed`, process group joined), ``train_source`` is this rank's share, each
+    :mod:`pcdp.training.distributed`, process group joined), ``train_source`` is this rank's share, each
     step draws ``batch_size / world`` windows per rank and DistributedDataParallel averages the
     gradients; rank 0 alone validates and writes."""
     out = Path(out)
@@ -186,81 +323,27 @@ def train(
     if amp not in (None, "bf16"):
         raise ValueError(f"amp must be None or 'bf16', got {amp!r}")
     local_batch = train_cfg.batch_size // ranks.world
-    torch.manual_seed(train_cfg.seed)
-    network = PolicyNetwork(model_cfg).to(device)
-    ema = EMA(network, train_cfg.ema_decay, train_cfg.ema_warmup_power)
-    optimizer = torch.optim.AdamW(
-        network.parameters(), lr=train_cfg.lr, betas=train_cfg.betas, weight_decay=train_cfg.weight_decay
-    )
-    lr_schedule = cosine_with_warmup(optimizer, train_cfg.warmup_steps, train_cfg.steps)
-    # One CPU stream for data and noise (rank r: seed + r); on a GPU the noise has its own there.
-    generator = torch.Generator().manual_seed(train_cfg.seed + ranks.rank)
-    noise = generator
-    if device.type != "cpu":
-        noise = torch.Generator(device).manual_seed(train_cfg.seed + ranks.rank)
-    scheduler = make_scheduler("ddpm", prediction=model_cfg.prediction)
-    step = 0
     state = None if fresh else read_state(out)  # None without a saved state
     if state is not None:
         state.check_resumable(model_cfg, run, state_path(out))
-        network.load_state_dict(state.model)
-        ema.network.load_state_dict(state.ema)
-        optimizer.load_state_dict(state.optimizer)
-        lr_schedule.load_state_dict(state.lr_schedule)
-        mine = state.rank(ranks.rank)
-        generator.set_state(mine["generator"])
-        if noise is not generator and "noise_generator" in mine:
-            noise.set_state(mine["noise_generator"])
-        torch.set_rng_state(mine["torch_rng"])
-        step = state.step
-    elif init is not None:
-        network.load_state_dict(load_checkpoint(init, expected=model_cfg)[0].state_dict())
-        ema.network.load_state_dict(network.state_dict())
+    parts, step = _build(model_cfg, train_cfg, device, ranks, state, init)
+    network = parts.network
     if compile:
         network.compile_neighbour_attention()
-    objective: torch.nn.Module = Objective(
-        network, scheduler, train_cfg.planner_dropout, train_cfg.action_head_weight
-    )
-    if ranks.world > 1:
-        from torch.nn.parallel import DistributedDataParallel
-
-        objective = DistributedDataParallel(
-            objective, device_ids=[device.index] if device.type == "cuda" else None
-        )
+    objective = _objective(network, train_cfg, model_cfg.prediction, ranks, device)
     autocast = torch.autocast(device.type, dtype=torch.bfloat16, enabled=amp == "bf16")
     metrics: dict[str, Any] = {"step": step}
-
-    def save() -> None:
-        per_rank = distributed.gather(_rank_state(train_source, generator, noise), ranks)
-        if not ranks.main:
-            return
-        extra = {"step": step, "train_config": train_cfg.to_dict(), "metrics": metrics, "run": run}
-        state = TrainState(
-            model=network.state_dict(),
-            ema=ema.network.state_dict(),
-            optimizer=optimizer.state_dict(),
-            lr_schedule=lr_schedule.state_dict(),
-            step=step,
-            model_config=model_cfg,
-            train_config=train_cfg.to_dict(),
-            run=run,
-            ranks=per_rank,
-        )
-        save_checkpoint_and_state(out, checkpoint_bytes(ema.network, extra=extra), state)
 
     bar = tqdm(total=train_cfg.steps, initial=step, disable=not (progress and ranks.main), dynamic_ncols=True)
     t_last, n_last = time.perf_counter(), 0
     while step < train_cfg.steps:
         network.train()
-        batch = train_source.sample(local_batch, generator).to(device)
+        batch = train_source.sample(local_batch, parts.generator).to(device)
         with autocast:
-            loss = objective(batch, noise)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(network.parameters(), train_cfg.grad_clip)
-        optimizer.step()
-        lr_schedule.step()
-        ema.update(network, step)
+            loss = objective(batch, parts.noise)
+        _update(loss, network, parts.optimizer, train_cfg.grad_clip)
+        parts.lr_schedule.step()
+        parts.ema.update(network, step)
         step += 1
         n_last += len(batch) * ranks.world
         metrics.update(step=step, loss=distributed.mean(loss.item(), ranks, device))
@@ -273,20 +356,10 @@ def train(
         last = step == train_cfg.steps
         validating = step % train_cfg.val_every == 0 or last
         if val_source is not None and len(val_source) and validating and ranks.main:
-            metrics.update(
-                validate(
-                    ema.network,
-                    val_source,
-                    train_cfg.val_batches,
-                    train_cfg.batch_size,
-                    train_cfg.seed + 1,
-                    train_cfg.action_head_weight,
-                    device,
-                )
-            )
+            metrics.update(_validate(parts.ema.network, val_source, train_cfg, device))
             bar.write(json.dumps({k: round(v, 5) if isinstance(v, float) else v for k, v in metrics.items()}))
         if step % train_cfg.checkpoint_every == 0 or last:
-            save()
+            _save(out, parts, step, (model_cfg, train_cfg), run, metrics, train_source, ranks)
         if log is not None:
             log(dict(metrics))
     bar.close()

@@ -7,7 +7,7 @@ import math
 
 import torch
 
-from .model import PolicyNetwork
+from ..model import PolicyNetwork
 
 
 class EMA:

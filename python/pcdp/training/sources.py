@@ -1,10 +1,10 @@
 """Where training windows come from: the :class:`BatchSource` protocol and its implementations.
 
-A source hands out padded :class:`pcdp.data.Batch` es, drawn with a torch generator (``sample``)
+A source hands out padded :class:`pcdp.training.data.Batch` es, drawn with a torch generator (``sample``)
 or by index (``batch``). :class:`DatasetSource` reads a ``pcdp._core.Dataset`` (the native
 demonstration reader); :class:`ArraySource` and :class:`BatchListSource` hold windows in memory
 (tests, benchmarks, synthetic data). The streaming source over many files is
-:class:`pcdp.stream.StreamingSource`.
+:class:`pcdp.training.stream.StreamingSource`.
 """
 
 from __future__ import annotations
@@ -16,15 +16,15 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import torch
 
-from .config import planner_list
+from ..config import planner_list
 from .data import BATCH_KEYS, Batch
 
 if TYPE_CHECKING:
-    from ._core import Dataset
+    from .._core import Dataset
 
 
 class BatchSource(Protocol):
-    """Anything :func:`pcdp.train.train` can draw batches from."""
+    """Anything :func:`pcdp.training.loop.train` can draw batches from."""
 
     def __len__(self) -> int: ...
 
@@ -36,7 +36,8 @@ class BatchSource(Protocol):
 
 
 class ArraySource:
-    """Windows held as numpy arrays (the layout of :class:`pcdp.data.Batch`, padded to a common N)."""
+    """Windows held as numpy arrays (the layout of :class:`pcdp.training.data.Batch`, padded to a
+    common N)."""
 
     def __init__(self, arrays: Mapping[str, np.ndarray], index: np.ndarray | None = None) -> None:
         self.arrays = compact_windows(arrays)
@@ -109,7 +110,7 @@ def load_demonstrations(
     demos: str | os.PathLike, planners: Sequence[str] | None, include_failed: bool = False
 ) -> tuple[Dataset, np.ndarray]:
     """The ``pcdp._core.Dataset`` of the demonstrations in ``demos`` and the episode id of each window."""
-    from . import _core  # the native reader; only needed for real data
+    from .. import _core  # the native reader; only needed for real data
 
     ds = _core.Dataset(
         str(demos),

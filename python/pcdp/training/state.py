@@ -25,8 +25,8 @@ from typing import Any, BinaryIO
 
 import torch
 
-from .atomic import replacing
-from .config import ModelConfig
+from ..atomic import replacing
+from ..config import ModelConfig
 
 #: The per-rank entries of a state.
 RANK_KEYS = ("stream_position", "generator", "torch_rng", "noise_generator")

@@ -29,7 +29,7 @@ import torch
 from .data import Batch
 
 if TYPE_CHECKING:
-    from ._core import Dataset
+    from .._core import Dataset
 
 #: ``load(files)``: the ``pcdp._core.Dataset`` of those demonstration files.
 Loader = Callable[[Sequence[str]], "Dataset"]
@@ -61,7 +61,7 @@ class _Loader:
 
 
 class StreamingSource:
-    """A :class:`pcdp.train.BatchSource` over demonstration files, ``files_per_chunk`` at a time.
+    """A :class:`pcdp.training.sources.BatchSource` over demonstration files, ``files_per_chunk`` at a time.
 
     ``load(files)`` returns a ``pcdp._core.Dataset`` of those files (already filtered to the
     training episodes). ``len()`` is the number of windows of the current chunk.
