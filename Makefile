@@ -45,8 +45,8 @@ test: venv test-venv
 lint: venv test-venv
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	$(PY) -m ruff check python tests benches examples fuzz
-	$(PY) -m ruff format --check python tests benches examples fuzz
+	$(PY) -m ruff check python tests benches examples fuzz experiments
+	$(PY) -m ruff format --check python tests benches examples fuzz experiments
 	$(PY) -m mypy -p pcdp
 
 ## The docs site (mkdocs.yml, docs/): installs mkdocs-material and mkdocstrings into .docs-venv
