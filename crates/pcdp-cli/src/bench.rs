@@ -6,8 +6,9 @@ use pcdp_map::MapFile;
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::{Episode, EpisodeConfig};
 
-use crate::bench_rerank::{StageResult, bench_rerank};
-use crate::bench_step::{StageTimes, bench_step};
+use crate::bench_decide::DecideResult;
+use crate::bench_rerank::{RerankBench, StageResult, bench_rerank};
+use crate::bench_step::{StageTimes, StepBench, bench_step};
 use crate::bounds::{MAX_CANDIDATES, MAX_GROUP, MAX_REPEATS, MAX_STEPS, in_range_usize};
 use crate::episode_args::TeamArg;
 use crate::map_arg::MapArg;
@@ -106,114 +107,125 @@ pub fn run(command: BenchCommand) -> Result<()> {
             let net = pcdp_policy::Network::load(&pcdp_policy::learned::model_file(&model, &dir)?)?;
             let ep = crate::bench_decide::episode(source.load()?, agents)?;
             let r = crate::bench_decide::bench_decide(net, ep, k, sampler, decisions, threads)?;
-            if json {
-                outln!("{}", serde_json::to_string_pretty(&r)?)?;
-            } else {
-                outln!(
-                    "{} x {} candidates, {}, {} threads: median {:.2} ms, p95 {:.2} ms over {} \
-                     decisions ({:.2} GFLOP a decision, {:.1} GFLOP/s)",
-                    r.agents,
-                    r.k,
-                    r.sampler,
-                    r.threads,
-                    r.median_ms,
-                    r.p95_ms,
-                    r.decisions,
-                    r.gflop_per_decision,
-                    r.gflops
-                )?;
-            }
+            report(&r, json, print_decide)
         }
         BenchCommand::Physics {
             source,
             team,
             max_steps,
             json,
-        } => {
-            let r = bench_physics(source.load()?, &team, max_steps)?;
-            if json {
-                outln!("{}", serde_json::to_string_pretty(&r)?)?;
-            } else {
-                outln!(
-                    "{} robots, {} steps: {:.1} simulated s in {:.3} wall s driving, real-time factor {:.0}x",
-                    r.robots,
-                    r.steps,
-                    r.simulated_s,
-                    r.wall_s,
-                    r.real_time_factor
-                )?;
-            }
-        }
+        } => report(
+            &bench_physics(source.load()?, &team, max_steps)?,
+            json,
+            print_physics,
+        ),
         BenchCommand::Step {
             source,
             max_steps,
             json,
-        } => {
-            let r = bench_step(source.load()?, max_steps);
-            if json {
-                outln!("{}", serde_json::to_string_pretty(&r)?)?;
-            } else {
-                let row = |name: &str, t: &StageTimes| {
-                    outln!("{name:<14} {:>9.1} {:>9.1}", t.median_us, t.p95_us)
-                };
-                outln!("{:<14} {:>9} {:>9}", "stage (us)", "median", "p95")?;
-                row("sense", &r.sense)?;
-                row("graph update", &r.graph_update)?;
-                row("observation", &r.observation)?;
-                row("total", &r.total)?;
-                outln!(
-                    "steps {}  travel {:.1} m  explored {:.4}  complete {}  nodes {}",
-                    r.steps,
-                    r.travel_m,
-                    r.explored_rate,
-                    r.complete,
-                    r.nodes
-                )?;
-            }
-        }
+        } => report(&bench_step(source.load()?, max_steps), json, print_step),
         BenchCommand::Rerank {
             agents,
             k,
             seed,
             repeats,
             json,
-        } => {
-            let r = bench_rerank(agents, k, seed, repeats)?;
-            if json {
-                outln!("{}", serde_json::to_string_pretty(&r)?)?;
-            } else {
-                outln!(
-                    "group of {} agents, K = {} ({:.3e} combinations)",
-                    r.agents,
-                    r.k,
-                    r.combinations
-                )?;
-                outln!("overlap table        {:>12.1} us", r.overlap_table_us)?;
-                let row = |name: &str, s: &StageResult| {
-                    let gap = s.gap.map_or("unknown".into(), |g| format!("{g:.4}"));
-                    outln!(
-                        "{name:<20} {:>12.1} us  score {:>10.4}  gap {gap}",
-                        s.median_us,
-                        s.score
-                    )
-                };
-                row("independent", &r.independent)?;
-                if let Some(s) = &r.exhaustive {
-                    row("exhaustive", s)?;
-                }
-                if let Some(s) = &r.branch_and_bound {
-                    row("branch and bound", s)?;
-                }
-                row("anytime", &r.anytime)?;
-                if let (Some(p), Some(x)) = (r.python_s, r.speedup_vs_python) {
-                    let same = r.python_same_choice.unwrap_or(false);
-                    outln!(
-                        "plain Python         {:>12.1} us  ({x:.0}x slower than exhaustive; same choice: {same})",
-                        p * 1e6
-                    )?;
-                }
-            }
-        }
+        } => report(&bench_rerank(agents, k, seed, repeats)?, json, print_rerank),
+    }
+}
+
+/// Prints `r` as pretty JSON with `json`, else as `text` prints it.
+fn report<T: serde::Serialize>(r: &T, json: bool, text: fn(&T) -> Result<()>) -> Result<()> {
+    if json {
+        outln!("{}", serde_json::to_string_pretty(r)?)?;
+        Ok(())
+    } else {
+        text(r)
+    }
+}
+
+/// `pcdp bench decide`'s text: one line.
+fn print_decide(r: &DecideResult) -> Result<()> {
+    outln!(
+        "{} x {} candidates, {}, {} threads: median {:.2} ms, p95 {:.2} ms over {} \
+         decisions ({:.2} GFLOP a decision, {:.1} GFLOP/s)",
+        r.agents,
+        r.k,
+        r.sampler,
+        r.threads,
+        r.median_ms,
+        r.p95_ms,
+        r.decisions,
+        r.gflop_per_decision,
+        r.gflops
+    )?;
+    Ok(())
+}
+
+/// `pcdp bench physics`'s text: one line.
+fn print_physics(r: &PhysicsBench) -> Result<()> {
+    outln!(
+        "{} robots, {} steps: {:.1} simulated s in {:.3} wall s driving, real-time factor {:.0}x",
+        r.robots,
+        r.steps,
+        r.simulated_s,
+        r.wall_s,
+        r.real_time_factor
+    )?;
+    Ok(())
+}
+
+/// `pcdp bench step`'s text: a table of the stages, then the episode's figures.
+fn print_step(r: &StepBench) -> Result<()> {
+    let row =
+        |name: &str, t: &StageTimes| outln!("{name:<14} {:>9.1} {:>9.1}", t.median_us, t.p95_us);
+    outln!("{:<14} {:>9} {:>9}", "stage (us)", "median", "p95")?;
+    row("sense", &r.sense)?;
+    row("graph update", &r.graph_update)?;
+    row("observation", &r.observation)?;
+    row("total", &r.total)?;
+    outln!(
+        "steps {}  travel {:.1} m  explored {:.4}  complete {}  nodes {}",
+        r.steps,
+        r.travel_m,
+        r.explored_rate,
+        r.complete,
+        r.nodes
+    )?;
+    Ok(())
+}
+
+/// `pcdp bench rerank`'s text: one line per selector, and the plain Python comparison.
+fn print_rerank(r: &RerankBench) -> Result<()> {
+    outln!(
+        "group of {} agents, K = {} ({:.3e} combinations)",
+        r.agents,
+        r.k,
+        r.combinations
+    )?;
+    outln!("overlap table        {:>12.1} us", r.overlap_table_us)?;
+    let row = |name: &str, s: &StageResult| {
+        let gap = s.gap.map_or("unknown".into(), |g| format!("{g:.4}"));
+        outln!(
+            "{name:<20} {:>12.1} us  score {:>10.4}  gap {gap}",
+            s.median_us,
+            s.score
+        )
+    };
+    row("independent", &r.independent)?;
+    if let Some(s) = &r.exhaustive {
+        row("exhaustive", s)?;
+    }
+    if let Some(s) = &r.branch_and_bound {
+        row("branch and bound", s)?;
+    }
+    row("anytime", &r.anytime)?;
+    if let (Some(p), Some(x)) = (r.python_s, r.speedup_vs_python) {
+        let same = r.python_same_choice.unwrap_or(false);
+        outln!(
+            "plain Python         {:>12.1} us  ({x:.0}x slower than exhaustive; same choice: {same})",
+            p * 1e6
+        )?;
     }
     Ok(())
 }

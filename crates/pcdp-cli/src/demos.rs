@@ -13,7 +13,7 @@
 //! `1.png ..= 3900.png` (the first 3900 in numeric order), used in string order; `3901.png ..=
 //! 4000.png` are the validation set.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::{Args, Subcommand};
@@ -155,68 +155,20 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
             dir,
             json,
             skip_damaged,
-        }) => {
-            let t = Instant::now();
-            let files = demo_files(&dir)?;
-            let data = Dataset::load_files_with(
-                &files,
-                Detail::Actions,
-                &Filter::default(),
-                on_damage(skip_damaged),
-            )?;
-            let mut stats = DatasetStats::from_episodes(&data.episodes, &data.classes);
-            stats.bytes = Some(files_bytes(&files));
-            let secs = t.elapsed().as_secs_f64();
-            if json {
-                let v = serde_json::to_string_pretty(&stats).expect("stats serialise");
-                outln!("{v}")?;
-            } else {
-                out!("{stats}")?;
-                outln!(
-                    "{} files ({}), read in {secs:.2} s",
-                    files.len(),
-                    damage_note(&data)
-                )?;
-            }
-        }
+        }) => stats(&dir, json, skip_damaged)?,
         Some(DemosCommand::Windows {
             dir,
             count_only,
             planners,
             include_failed,
             skip_damaged,
-        }) => {
-            let t = Instant::now();
-            let filter = Filter {
-                planners: (planners.as_deref())
-                    .map(|p| Classes::default().parse(p))
-                    .transpose()?,
-                // Failed episodes give no windows by default: do not load them at all.
-                success: (!include_failed).then_some(true),
-                ..Filter::default()
-            };
-            let detail = if count_only {
-                Detail::Actions
-            } else {
-                Detail::Full
-            };
-            let data = Dataset::load_files_with(
-                &demo_files(&dir)?,
-                detail,
-                &filter,
-                on_damage(skip_damaged),
-            )?;
-            let read_s = t.elapsed().as_secs_f64();
-            let windows = build_windows(&data.episodes, include_failed);
-            let total_s = t.elapsed().as_secs_f64();
-            outln!(
-                "{} windows from {} episodes ({} agent steps) in {total_s:.2} s (reading {read_s:.2} s); {}",
-                windows.len(),
-                data.episodes.len(),
-                data.steps(),
-                damage_note(&data)
-            )?;
-        }
+        }) => windows(
+            &dir,
+            count_only,
+            planners.as_deref(),
+            include_failed,
+            skip_damaged,
+        )?,
         Some(DemosCommand::Log {
             dir,
             episode,
@@ -233,63 +185,130 @@ pub fn run(args: DemosArgs) -> anyhow::Result<()> {
                 out.display()
             )?;
         }
-        None => {
-            let g = args.generate;
-            let source = match (&g.maps, g.generate) {
-                (Some(dir), _) => MapSource::Folder(dir.clone()),
-                (None, Some(count)) => MapSource::Generated {
-                    count: count as usize,
-                    size_m: g.size_m,
-                },
-                (None, None) => {
-                    return Err(DemoError::Config(
-                        "give the maps: --maps DIR or --generate N (or a subcommand: stats, windows)"
-                            .into(),
-                    )
-                    .into());
-                }
-            };
-            let maps = MapSet::from_source(&source, g.map_count, g.seed)?;
-            let out = g
-                .out
-                .ok_or_else(|| DemoError::Config("give the output folder: --out DIR".into()))?;
-            let mut config = GenerateConfig::new(
-                maps,
-                Classes::default().parse(&g.planners)?,
-                g.episodes_per_planner,
-                g.seed,
-                &out,
-            );
-            if let Some(s) = &g.shard {
-                config.shard = Shard::parse(s)?;
-            }
-            config.resume = g.resume;
-            config.agents = g.agents;
-            config.threads = g.threads;
-            config.max_steps = Some(g.max_steps);
-            config.rotate_bytes = g.rotate_mb << 20;
-            config.labels = Labels::parse(&g.labels)?;
-            config.progress = crate::progress::demos_bar();
-            let r = generate(&config)?;
-            out!("{}", r.stats)?;
-            outln!(
-                "this run: {} episodes in {:.1} s ({:.2} episodes/s, {} agent steps), {} already done, {} cut files repaired",
-                r.generated,
-                r.wall_s,
-                r.episodes_per_s(),
-                r.new_stats.total.steps,
-                r.already_done,
-                r.repaired.len()
-            )?;
-            if let Some(per) = r.new_stats.bytes_per_step() {
-                outln!(
-                    "files written: {} ({:.1} MB, {per:.0} bytes per step, rotation at {} MB)",
-                    r.files.len(),
-                    r.new_stats.bytes.unwrap_or(0) as f64 / 1e6,
-                    config.rotate_bytes / (1 << 20)
-                )?;
-            }
+        None => generate_demos(args.generate)?,
+    }
+    Ok(())
+}
+
+/// `pcdp demos stats DIR`: the statistics of a folder's files, as text or JSON.
+fn stats(dir: &Path, json: bool, skip_damaged: bool) -> anyhow::Result<()> {
+    let t = Instant::now();
+    let files = demo_files(dir)?;
+    let data = Dataset::load_files_with(
+        &files,
+        Detail::Actions,
+        &Filter::default(),
+        on_damage(skip_damaged),
+    )?;
+    let mut stats = DatasetStats::from_episodes(&data.episodes, &data.classes);
+    stats.bytes = Some(files_bytes(&files));
+    let secs = t.elapsed().as_secs_f64();
+    if json {
+        let v = serde_json::to_string_pretty(&stats).expect("stats serialise");
+        outln!("{v}")?;
+    } else {
+        out!("{stats}")?;
+        outln!(
+            "{} files ({}), read in {secs:.2} s",
+            files.len(),
+            damage_note(&data)
+        )?;
+    }
+    Ok(())
+}
+
+/// `pcdp demos windows DIR`: how many training windows the folder's episodes give, and how
+/// fast they are read and cut.
+fn windows(
+    dir: &Path,
+    count_only: bool,
+    planners: Option<&str>,
+    include_failed: bool,
+    skip_damaged: bool,
+) -> anyhow::Result<()> {
+    let t = Instant::now();
+    let filter = Filter {
+        planners: planners.map(|p| Classes::default().parse(p)).transpose()?,
+        // Failed episodes give no windows by default: do not load them at all.
+        success: (!include_failed).then_some(true),
+        ..Filter::default()
+    };
+    let detail = if count_only {
+        Detail::Actions
+    } else {
+        Detail::Full
+    };
+    let data =
+        Dataset::load_files_with(&demo_files(dir)?, detail, &filter, on_damage(skip_damaged))?;
+    let read_s = t.elapsed().as_secs_f64();
+    let windows = build_windows(&data.episodes, include_failed);
+    let total_s = t.elapsed().as_secs_f64();
+    outln!(
+        "{} windows from {} episodes ({} agent steps) in {total_s:.2} s (reading {read_s:.2} s); {}",
+        windows.len(),
+        data.episodes.len(),
+        data.steps(),
+        damage_note(&data)
+    )?;
+    Ok(())
+}
+
+/// `pcdp demos --maps DIR | --generate N --out DIR …`: a generation (or its resume), then its
+/// statistics.
+fn generate_demos(g: GenerateArgs) -> anyhow::Result<()> {
+    let source = match (&g.maps, g.generate) {
+        (Some(dir), _) => MapSource::Folder(dir.clone()),
+        (None, Some(count)) => MapSource::Generated {
+            count: count as usize,
+            size_m: g.size_m,
+        },
+        (None, None) => {
+            return Err(DemoError::Config(
+                "give the maps: --maps DIR or --generate N (or a subcommand: stats, windows)"
+                    .into(),
+            )
+            .into());
         }
+    };
+    let maps = MapSet::from_source(&source, g.map_count, g.seed)?;
+    let out = g
+        .out
+        .ok_or_else(|| DemoError::Config("give the output folder: --out DIR".into()))?;
+    let mut config = GenerateConfig::new(
+        maps,
+        Classes::default().parse(&g.planners)?,
+        g.episodes_per_planner,
+        g.seed,
+        &out,
+    );
+    if let Some(s) = &g.shard {
+        config.shard = Shard::parse(s)?;
+    }
+    config.resume = g.resume;
+    config.agents = g.agents;
+    config.threads = g.threads;
+    config.max_steps = Some(g.max_steps);
+    config.rotate_bytes = g.rotate_mb << 20;
+    config.labels = Labels::parse(&g.labels)?;
+    config.progress = crate::progress::demos_bar();
+    let r = generate(&config)?;
+    out!("{}", r.stats)?;
+    outln!(
+        "this run: {} episodes in {:.1} s ({:.2} episodes/s, {} agent steps), {} already done, {} cut files repaired",
+        r.generated,
+        r.wall_s,
+        r.episodes_per_s(),
+        r.new_stats.total.steps,
+        r.already_done,
+        r.repaired.len()
+    )?;
+    if let Some(per) = r.new_stats.bytes_per_step() {
+        outln!(
+            "files written: {} ({:.1} MB, {per:.0} bytes per step, rotation at {} MB)",
+            r.files.len(),
+            r.new_stats.bytes.unwrap_or(0) as f64 / 1e6,
+            config.rotate_bytes / (1 << 20)
+        )?;
     }
     Ok(())
 }

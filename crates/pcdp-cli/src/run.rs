@@ -7,7 +7,9 @@ use clap::Args;
 use pcdp_log::{EpisodeLog, LogStart, StepCandidates, episode_time_s};
 use pcdp_sim::moves::Offset;
 use pcdp_sim::physics::PhysicsConfig;
-use pcdp_sim::{Episode, EpisodeConfig};
+use pcdp_sim::{Episode, EpisodeConfig, EpisodeMetrics};
+
+use pcdp_policy::ResolvedMethod;
 
 use crate::episode_args::{EpisodeLimitArg, TeamArg};
 use crate::map_arg::MapArg;
@@ -94,8 +96,34 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(log) = &log {
         log.record(&ep, episode_time_s(&ep));
     }
-    let mut step: Box<StepFn> = match resolved.first() {
-        Some((_, method)) => {
+    let mut step = decision(
+        resolved.first().map(|(_, m)| m),
+        &planner,
+        agents,
+        seed,
+        &learned,
+    )?;
+    run_episode(&mut ep, &mut step, log.as_ref())?;
+    drop(step);
+    let m = ep.metrics();
+    if let Some(log) = log {
+        log.finish(&m)?;
+    }
+    let described = source.describe();
+    print_metrics(&m, json, &planner, agents, seed, &described)
+}
+
+/// The decisions of the episode: `method`'s (a learned method, sampling from the seed plus the
+/// sampling seed) or the classical planner `planner`'s.
+fn decision(
+    method: Option<&ResolvedMethod>,
+    planner: &str,
+    agents: usize,
+    seed: u64,
+    learned: &crate::method_args::LearnedArgs,
+) -> Result<Box<StepFn>> {
+    Ok(match method {
+        Some(method) => {
             let seed = seed.wrapping_add(learned.sampling_seed);
             let mut driver =
                 pcdp_policy::LearnedDriver::new(method, agents, learned.sampler, seed)?;
@@ -103,7 +131,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
         None => {
             let mut p = TeamArg {
-                planner: planner.clone(),
+                planner: planner.to_string(),
                 agents,
             }
             .planner(seed)?;
@@ -112,37 +140,50 @@ pub fn run(args: RunArgs) -> Result<()> {
                 Ok(None)
             })
         }
-    };
+    })
+}
+
+/// Runs the episode to its end with `step`, logging every step (with a learned method's
+/// candidates) into `log`.
+fn run_episode(ep: &mut Episode, step: &mut Box<StepFn>, log: Option<&EpisodeLog>) -> Result<()> {
     while !ep.finished() {
         let lattice = ep.world.graph.lattice();
-        let from_cells: Vec<(i32, i32)> = match &log {
+        let from_cells: Vec<(i32, i32)> = match log {
             Some(_) => (ep.agents.iter())
                 .map(|&a| (lattice.cell(a).x, lattice.cell(a).y))
                 .collect(),
             None => Vec::new(),
         };
-        let proposals = step(&mut ep)?;
-        if let Some(log) = &log {
+        let proposals = step(ep)?;
+        if let Some(log) = log {
             let candidates = proposals.as_ref().map(|(offsets, chosen)| StepCandidates {
                 from_cells: &from_cells,
                 offsets,
                 chosen,
             });
-            log.record_step(&ep, episode_time_s(&ep), candidates);
+            log.record_step(ep, episode_time_s(ep), candidates);
         }
     }
-    drop(step);
-    let m = ep.metrics();
-    if let Some(log) = log {
-        log.finish(&m)?;
-    }
+    Ok(())
+}
+
+/// Prints the episode's metrics `m` (with the run's planner, agents, seed and `map`), as JSON
+/// with `json`.
+fn print_metrics(
+    m: &EpisodeMetrics,
+    json: bool,
+    planner: &str,
+    agents: usize,
+    seed: u64,
+    map: &str,
+) -> Result<()> {
     if json {
-        let mut value = serde_json::to_value(&m)?;
+        let mut value = serde_json::to_value(m)?;
         if let serde_json::Value::Object(fields) = &mut value {
-            fields.insert("planner".into(), planner.clone().into());
+            fields.insert("planner".into(), planner.into());
             fields.insert("agents".into(), agents.into());
             fields.insert("seed".into(), seed.into());
-            fields.insert("map".into(), source.describe().into());
+            fields.insert("map".into(), map.into());
         }
         outln!("{}", serde_json::to_string_pretty(&value)?)?;
     } else {
