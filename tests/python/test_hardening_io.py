@@ -105,6 +105,24 @@ def test_the_python_lock_names_the_holder_and_lets_go():
         assert json.loads(Path(d, core.LOCK_FILE).read_text()) == os.getpid()
 
 
+def test_a_removing_lock_deletes_its_file_when_released_and_refuses_a_second_holder(tmp_path):
+    """The checkpoint lock of pcdp-train (``remove=True``): the file is there while held, names
+    the holder, and is gone once released (also as a context manager)."""
+    held = core.OutputLock(tmp_path, ".m.safetensors.lock", remove=True)
+    lock = tmp_path / ".m.safetensors.lock"
+    assert held.path == lock and lock.read_text().strip() == str(os.getpid())
+    with pytest.raises(core.OutputLocked, match=rf"{tmp_path}: .*process {os.getpid()}"):
+        core.OutputLock(tmp_path, ".m.safetensors.lock", remove=True)
+    held.release()
+    held.release()  # a second release does nothing
+    assert not lock.exists()
+    with core.OutputLock(tmp_path, ".m.safetensors.lock", remove=True):
+        assert lock.exists()
+    assert not lock.exists()
+    with pytest.raises(FileNotFoundError, match="cannot take the lock"):
+        core.OutputLock(tmp_path / "missing")
+
+
 def _trainable_demos(tmp_path: Path) -> Path:
     out = tmp_path / "gt"
     core.generate_demos(out, generate=2, size_m=40.0, planners="ground_truth", episodes_per_planner=6)
