@@ -1,4 +1,4 @@
-"""Helpers of the torch-side analyses (``pcdp-dagger``, ``pcdp-figure``, ``benches/python``):
+"""Helpers of the torch-side analyses (``pcdp-dagger``, ``pcdp-figure``, ``experiments/``):
 the ``--sampler`` parser, an episode rebuilt from ``Evaluation.spec``, the sampler seed of an
 episode and a file's SHA-256. ``pcdp-eval`` itself runs in Rust (``pcdp._core.Evaluation``).
 """
