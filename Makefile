@@ -42,12 +42,15 @@ test: venv test-venv
 	cargo test --workspace
 	$(PY) -m pytest -q
 
+## Lints and the structure check (scripts/check_structure.py: no import circle between the files
+## of a crate or of python/pcdp, no .rs or .py file over 500 lines, the short-function lints on).
 lint: venv test-venv
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	$(PY) -m ruff check python tests benches examples fuzz experiments
-	$(PY) -m ruff format --check python tests benches examples fuzz experiments
+	$(PY) -m ruff check python tests benches examples fuzz experiments scripts
+	$(PY) -m ruff format --check python tests benches examples fuzz experiments scripts
 	$(PY) -m mypy -p pcdp
+	$(PY) scripts/check_structure.py
 
 ## The docs site (mkdocs.yml, docs/): installs mkdocs-material and mkdocstrings into .docs-venv
 ## on first use, then builds site/ with `mkdocs build --strict` (offline: the Python API pages
