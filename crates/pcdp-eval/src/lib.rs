@@ -28,7 +28,7 @@ pub use error::EvalError;
 pub use files::{MANIFEST_JSON, RESULTS_CSV, SUMMARY_JSON, TABLE_MD};
 pub use plan::{EvalConfig, EvalPlan, Manifest, MapSource, episode_seed};
 pub use report::EvalReport;
-pub use run::{run_eval, run_pending};
+pub use run::{run_eval, run_pending, runnable_pending};
 pub use session::EvalSession;
 pub use stats::{MethodSummary, PRIVILEGED_METHODS, Stat, summarize};
 pub use table::{EvalSummary, TIMING_HEADING, markdown};

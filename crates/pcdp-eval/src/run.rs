@@ -27,6 +27,22 @@ pub fn run_eval(config: &EvalConfig) -> Result<EvalReport, EvalError> {
     session.finish()
 }
 
+/// The pending episodes of `session` (map index, method index) that [`run_pending`] runs for
+/// `config`: those of maps below `until_map` (every map with `None`), without `config`'s
+/// external methods (their caller runs them).
+pub fn runnable_pending(
+    session: &EvalSession,
+    config: &EvalConfig,
+    until_map: Option<usize>,
+) -> Vec<(usize, usize)> {
+    session
+        .pending()
+        .into_iter()
+        .filter(|&(m, _)| until_map.is_none_or(|u| m < u))
+        .filter(|&(_, k)| !config.external_methods.contains(&session.plan.methods[k]))
+        .collect()
+}
+
 /// Runs the episodes `pending` (map index, method index) of `session` in parallel (on
 /// `config.threads` threads, else rayon's global pool) and records each as it finishes:
 /// classical planners and the learned methods of `config`.

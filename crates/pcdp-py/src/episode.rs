@@ -3,10 +3,10 @@
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyReadonlyArray4};
 use pcdp_graph::Observation;
-use pcdp_graph::lattice::{NEIGHBOURHOOD, SELF_BIT};
+use pcdp_graph::lattice::NEIGHBOURHOOD;
 use pcdp_rerank::Selector;
 use pcdp_sim::frames::{Frame, FrameHistory, PaddedBatch};
-use pcdp_sim::moves::{Offset, first_move};
+use pcdp_sim::moves::{Offset, action_mask};
 use pcdp_sim::physics::PhysicsConfig;
 use pcdp_sim::planners::{PlannerSet, UnknownPlanner};
 use pcdp_sim::selection::{Score, SelectionConfig};
@@ -29,15 +29,6 @@ pub struct PyEpisode {
     planners: PlannerSet,
     /// The frames of the last `observe` call.
     history: FrameHistory,
-}
-
-/// The selector `name` ([`Selector::NAMES`]); `anytime` restarts from the episode's seed.
-fn selector_by_name(name: &str, seed: u64) -> PyResult<Selector> {
-    let mut selector: Selector = name.parse().map_err(rerank_error)?;
-    if let Selector::Anytime(config) = &mut selector {
-        config.seed = seed;
-    }
-    Ok(selector)
 }
 
 #[pymethods]
@@ -116,7 +107,7 @@ impl PyEpisode {
     /// Executes one step with the classical planner `name` (kept across calls).
     fn step_planner(&mut self, py: Python<'_>, name: &str) -> PyResult<()> {
         self.ensure_running()?;
-        check_map(&self.ep, name)?;
+        refused(self.ep.planner_problem(name))?;
         let planner = self.planners.team(name, self.seed).map_err(unknown)?;
         let ep = &mut self.ep;
         py.detach(|| ep.step(planner));
@@ -125,7 +116,7 @@ impl PyEpisode {
 
     /// Runs the episode to its end with the classical planner `name`; returns the metrics.
     fn run_planner<'py>(&mut self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
-        check_map(&self.ep, name)?;
+        refused(self.ep.planner_problem(name))?;
         let planner = self.planners.team(name, self.seed).map_err(unknown)?;
         let ep = &mut self.ep;
         py.detach(|| {
@@ -151,7 +142,7 @@ impl PyEpisode {
         solo: bool,
         seed: Option<u64>,
     ) -> PyResult<Bound<'py, PyArray2<i64>>> {
-        check_map(&self.ep, name)?;
+        refused(self.ep.planner_problem(name))?;
         let ep = &mut self.ep;
         let seed = seed.unwrap_or(self.seed);
         let wanted = if solo {
@@ -164,12 +155,11 @@ impl PyEpisode {
             let planner = self.planners.team(name, seed).map_err(unknown)?;
             py.detach(|| ep.plan(planner))
         };
-        let lattice = self.ep.world.graph.lattice();
-        let mut out = Array2::<i64>::zeros((wanted.len(), 2));
-        for (a, (&at, &to)) in self.ep.agents.iter().zip(&wanted).enumerate() {
-            let ((i0, j0), (i1, j1)) = (lattice.ij(at), lattice.ij(to));
-            out[[a, 0]] = i64::from(i1 - i0);
-            out[[a, 1]] = i64::from(j1 - j0);
+        let offsets = self.ep.offsets_to(&wanted);
+        let mut out = Array2::<i64>::zeros((offsets.len(), 2));
+        for (a, &(di, dj)) in offsets.iter().enumerate() {
+            out[[a, 0]] = i64::from(di);
+            out[[a, 1]] = i64::from(dj);
         }
         Ok(out.into_pyarray(py))
     }
@@ -180,11 +170,9 @@ impl PyEpisode {
         let g = &self.ep.world.graph;
         let mut out = Array2::<bool>::from_elem((self.ep.agents.len(), NEIGHBOURHOOD), false);
         for (a, &at) in self.ep.agents.iter().enumerate() {
-            let mask = g.edge_mask(at);
-            for k in 0..NEIGHBOURHOOD {
-                out[[a, k]] = mask & (1 << k) != 0;
+            for (k, allowed) in action_mask(g, at).into_iter().enumerate() {
+                out[[a, k]] = allowed;
             }
-            out[[a, SELF_BIT as usize]] = true;
         }
         out.into_pyarray(py)
     }
@@ -202,12 +190,7 @@ impl PyEpisode {
             )));
         }
         let offsets = action_offsets(&a.view())?;
-        let wanted: Vec<_> = offsets
-            .iter()
-            .zip(&self.ep.agents)
-            .map(|(&offset, &at)| first_move(&self.ep.world.graph, at, &[offset]))
-            .collect();
-        self.ep.execute(&wanted);
+        self.ep.execute_offsets(&offsets);
         Ok(())
     }
 
@@ -233,7 +216,7 @@ impl PyEpisode {
         let score: Score = score.parse().map_err(RerankError::new_err)?;
         let lists = candidate_offsets(&candidates, self.ep.agents.len())?;
         let mut config = SelectionConfig {
-            selector: selector_by_name(selector, self.seed)?,
+            selector: Selector::seeded(selector, self.seed).map_err(rerank_error)?,
             radius_m,
             ..SelectionConfig::with_score(score)
         };
@@ -376,12 +359,10 @@ fn unknown(e: UnknownPlanner) -> PyErr {
     EpisodeError::new_err(e.to_string())
 }
 
-/// An error if planner `name` refuses the episode's map (`pcdp_sim::planners::map_problem`).
-fn check_map(ep: &Episode, name: &str) -> PyResult<()> {
-    match pcdp_sim::planners::map_problem(name, &ep.world.map) {
-        Some(problem) => Err(EpisodeError::new_err(problem)),
-        None => Ok(()),
-    }
+/// A planner's refusal of the episode's map (`pcdp_sim::Episode::planner_problem`) as the
+/// binding's `EpisodeError`.
+fn refused(problem: Option<String>) -> PyResult<()> {
+    problem.map_or(Ok(()), |p| Err(EpisodeError::new_err(p)))
 }
 
 /// Actions int64 `[agents, 2]` as offsets, checked on the int64 values before narrowing: one
@@ -458,7 +439,7 @@ mod tests {
     fn the_signature_default_is_the_library_default_selector() {
         assert_eq!(Selector::default().name(), "branch_and_bound");
         assert_eq!(
-            selector_by_name("branch_and_bound", 0).unwrap(),
+            Selector::seeded("branch_and_bound", 0).unwrap(),
             Selector::default()
         );
     }

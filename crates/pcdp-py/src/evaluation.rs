@@ -336,12 +336,7 @@ impl PyEvaluation {
         }
         #[cfg(not(feature = "cli"))]
         let _ = progress;
-        let pending: Vec<(usize, usize)> = s
-            .pending()
-            .into_iter()
-            .filter(|&(m, _)| until_map.is_none_or(|u| m < u))
-            .filter(|&(_, k)| !config.external_methods.contains(&s.plan.methods[k]))
-            .collect();
+        let pending = pcdp_eval::runnable_pending(s, &config, until_map);
         py.detach(|| pcdp_eval::run_pending(s, &config, &pending))
             .map_err(eval_error)?;
         Ok(pending.len())

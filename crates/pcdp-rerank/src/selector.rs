@@ -38,6 +38,26 @@ impl Selector {
             Self::Anytime(_) => Self::NAMES[3],
         }
     }
+
+    /// The selector `name` ([`Self::NAMES`]) for an episode of seed `seed`: `anytime` restarts
+    /// from `seed` (the others draw nothing).
+    ///
+    /// ```
+    /// use pcdp_rerank::Selector;
+    /// let Selector::Anytime(config) = Selector::seeded("anytime", 7).unwrap() else {
+    ///     panic!("anytime")
+    /// };
+    /// assert_eq!(config.seed, 7);
+    /// assert_eq!(Selector::seeded("exhaustive", 7), Ok(Selector::Exhaustive));
+    /// assert!(Selector::seeded("nope", 7).is_err());
+    /// ```
+    pub fn seeded(name: &str, seed: u64) -> Result<Self> {
+        let mut selector: Self = name.parse()?;
+        if let Self::Anytime(config) = &mut selector {
+            config.seed = seed;
+        }
+        Ok(selector)
+    }
 }
 
 /// A selector by its name ([`Selector::NAMES`]); `anytime` gets the default

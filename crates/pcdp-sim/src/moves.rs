@@ -6,11 +6,29 @@
 //! ([`reached_path`]), and [`first_step`] is the first move of that path that leaves the node
 //! (the move of the frontier-gain and tour scores, `crate::selection`).
 
-use pcdp_graph::lattice::bit_of_offset;
+use pcdp_graph::lattice::{Lattice, NEIGHBOURHOOD, SELF_BIT, bit_of_offset};
 use pcdp_graph::{LatticeGraph, LatticeId};
 
 /// One lattice offset `(di, dj)` of a trajectory, in lattice units (4 m).
 pub type Offset = (i32, i32);
+
+/// The lattice offset of the hop from node `from` to node `to` (`(0, 0)`: staying).
+pub fn offset_between(lattice: &Lattice, from: LatticeId, to: LatticeId) -> Offset {
+    let ((i0, j0), (i1, j1)) = (lattice.ij(from), lattice.ij(to));
+    (i1 - i0, j1 - j0)
+}
+
+/// Which of the 25 lattice offsets (index `(dj + 2) * 5 + (di + 2)`) are edges of `node`; the
+/// stay offset ([`SELF_BIT`]) always is.
+pub fn action_mask(graph: &LatticeGraph, node: LatticeId) -> [bool; NEIGHBOURHOOD] {
+    let mask = graph.edge_mask(node);
+    let mut out = [false; NEIGHBOURHOOD];
+    for (k, allowed) in out.iter_mut().enumerate() {
+        *allowed = mask & (1 << k) != 0;
+    }
+    out[SELF_BIT as usize] = true;
+    out
+}
 
 /// The node the first move of `offsets` leads to from `node`.
 ///

@@ -6,9 +6,21 @@ use pcdp_map::CellXY;
 
 use super::Episode;
 use super::conflicts::resolve_conflicts;
+use crate::moves::{Offset, first_move};
 use crate::physics::node_centres_m;
 
 impl Episode {
+    /// Executes one lattice move per agent, `offsets[a]` from agent `a`'s node, repaired to an
+    /// edge when it is not one ([`first_move`]).
+    pub fn execute_offsets(&mut self, offsets: &[Offset]) {
+        let wanted: Vec<LatticeId> = offsets
+            .iter()
+            .zip(&self.agents)
+            .map(|(&offset, &at)| first_move(&self.world.graph, at, &[offset]))
+            .collect();
+        self.execute(&wanted);
+    }
+
     /// Moves every agent one hop towards `wanted` (resolving conflicts), then senses.
     pub fn execute(&mut self, wanted: &[LatticeId]) {
         let useful = self.useful_nodes();

@@ -6,9 +6,25 @@ use std::time::Instant;
 use pcdp_graph::LatticeId;
 
 use super::Episode;
-use crate::planners::{Planner, TeamView};
+use crate::moves::{Offset, offset_between};
+use crate::planners::{Planner, TeamView, map_problem};
 
 impl Episode {
+    /// Why the classical planner `name` cannot run on this episode's map at a bounded cost, if
+    /// it cannot ([`map_problem`]).
+    pub fn planner_problem(&self, name: &str) -> Option<String> {
+        map_problem(name, &self.world.map)
+    }
+
+    /// The lattice offset of every agent's hop to `wanted[a]` (`(0, 0)`: staying), e.g. the
+    /// moves of a [`Self::plan`].
+    pub fn offsets_to(&self, wanted: &[LatticeId]) -> Vec<Offset> {
+        let lattice = self.world.graph.lattice();
+        (self.agents.iter().zip(wanted))
+            .map(|(&at, &to)| offset_between(lattice, at, to))
+            .collect()
+    }
+
     /// One decision step with `planner`; returns the nodes the agents moved from.
     pub fn step(&mut self, planner: &mut dyn Planner) -> Vec<LatticeId> {
         let wanted = self.plan(planner);
