@@ -1,0 +1,522 @@
+//! One denoising pass of a shipped model (`Denoiser.forward_cached`: the candidates' noisy
+//! actions, one timestep, the static memory's cross-attention cache) in four engines, on the
+//! same inputs, single-threaded:
+//!
+//! - `pcdp-policy`: the runtime's own pass (hand-written kernels over matrixmultiply);
+//! - `tract`: tract-onnx running `pcdp-export-onnx`'s `denoiser_step.onnx`, optimised for the
+//!   benchmark's shapes;
+//! - `candle`: candle-core/candle-nn reading the safetensors and building the same pass;
+//! - `torch`: torch eager on one thread (`torch_pass.py`, a child process).
+//!
+//! Each engine's prediction is checked against pcdp-policy's (max abs difference) before it is
+//! timed; the JSON printed holds the median and p95 of one pass and of ten chained passes (a
+//! DDIM-10 decision's denoiser work, without the sampler's elementwise updates).
+//! See README.md for the command.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail, ensure};
+use candle_core::{DType, Device, IndexOp, Tensor};
+use candle_nn::{Linear, Module};
+use ndarray::Array2;
+use pcdp_policy::checkpoint::Checkpoint;
+use pcdp_policy::denoiser::{Denoiser, Scratch};
+use serde_json::{Value, json};
+use tract_onnx::prelude::{
+    Datum, Framework, InferenceFact, InferenceModelExt, IntoRunnable, IntoTValue, TValue, tvec,
+};
+
+/// tract's tensor (`Tensor` is candle's here).
+type TractTensor = tract_onnx::prelude::Tensor;
+
+/// DDIM-10's timesteps over 1000 training steps (the values do not change the cost).
+const DDIM10: [usize; 10] = [900, 800, 700, 600, 500, 400, 300, 200, 100, 0];
+
+struct Args {
+    model: PathBuf,
+    onnx: PathBuf,
+    python: Option<PathBuf>,
+    agents: usize,
+    k: usize,
+    passes: usize,
+    decisions: usize,
+}
+
+fn args() -> Result<Args> {
+    let mut a = Args {
+        model: "models/pcdp-cpu.safetensors".into(),
+        onnx: "target/engines/onnx/denoiser_step.onnx".into(),
+        python: Some(".venv/bin/python".into()),
+        agents: 4,
+        k: 8,
+        passes: 300,
+        decisions: 40,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().with_context(|| format!("{flag} needs a value"));
+        match flag.as_str() {
+            "--model" => a.model = value()?.into(),
+            "--onnx" => a.onnx = value()?.into(),
+            "--python" => a.python = Some(value()?.into()),
+            "--no-torch" => a.python = None,
+            "--agents" => a.agents = value()?.parse()?,
+            "--k" => a.k = value()?.parse()?,
+            "--passes" => a.passes = value()?.parse()?,
+            "--decisions" => a.decisions = value()?.parse()?,
+            _ => bail!(
+                "unknown argument {flag}; flags: --model, --onnx, --python, --no-torch, \
+                 --agents, --k, --passes, --decisions"
+            ),
+        }
+    }
+    Ok(a)
+}
+
+/// Standard normal draws from a fixed xorshift stream (Box-Muller).
+fn normals(n: usize, seed: u64) -> Vec<f32> {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut uniform = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let (u, v) = (uniform(), uniform());
+            ((-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()) as f32
+        })
+        .collect()
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len(), "outputs of different sizes");
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// Median and p95 (nearest rank) in ms.
+fn stats(mut ms: Vec<f64>) -> Value {
+    ms.sort_by(f64::total_cmp);
+    let at = |q: f64| ms[((q * ms.len() as f64).ceil() as usize).clamp(1, ms.len()) - 1];
+    json!({"median": at(0.5), "p95": at(0.95), "samples": ms.len()})
+}
+
+/// An engine: the prediction for noisy actions `[B * T_p * A]` at timestep `t`.
+type Pass<'a> = Box<dyn FnMut(&[f32], usize) -> Result<Vec<f32>> + 'a>;
+
+/// Times `pass`: warm-up, `passes` single passes, `decisions` runs of ten chained passes.
+fn time_engine(
+    pass: &mut Pass<'_>,
+    sample: &[f32],
+    passes: usize,
+    decisions: usize,
+) -> Result<Value> {
+    for _ in 0..20 {
+        pass(sample, DDIM10[0])?;
+    }
+    let mut one = Vec::with_capacity(passes);
+    for i in 0..passes {
+        let t0 = Instant::now();
+        std::hint::black_box(pass(sample, DDIM10[i % 10])?);
+        one.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    let mut ten = Vec::with_capacity(decisions);
+    for _ in 0..decisions {
+        let t0 = Instant::now();
+        let mut x = sample.to_vec();
+        for &t in &DDIM10 {
+            x = pass(&x, t)?;
+        }
+        std::hint::black_box(x);
+        ten.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(json!({"pass_ms": stats(one), "ddim10_ms": stats(ten)}))
+}
+
+/// The denoiser pass in candle, from the checkpoint's tensors.
+struct CandleDenoiser {
+    dim: usize,
+    heads: usize,
+    freqs: Vec<f32>,
+    cond_pos0: Vec<f32>,
+    cond1: Linear,
+    cond2: Linear,
+    input_emb: Linear,
+    pos_emb: Tensor,
+    mask: Tensor,
+    layers: Vec<CandleLayer>,
+    ln_f: (Tensor, Tensor),
+    head: Linear,
+}
+
+struct CandleLayer {
+    norm1: (Tensor, Tensor),
+    self_in: Linear,
+    self_out: Linear,
+    norm2: (Tensor, Tensor),
+    cross_q: Linear,
+    cross_k: Linear,
+    cross_v: Linear,
+    cross_out: Linear,
+    norm3: (Tensor, Tensor),
+    ff1: Linear,
+    ff2: Linear,
+}
+
+fn mish(x: &Tensor) -> candle_core::Result<Tensor> {
+    x * (x.exp()? + 1.0)?.log()?.tanh()?
+}
+
+impl CandleDenoiser {
+    fn load(w: &HashMap<String, Tensor>, dim: usize, heads: usize, layers: usize) -> Result<Self> {
+        let get = |name: &str| -> Result<Tensor> {
+            w.get(name)
+                .cloned()
+                .with_context(|| format!("no tensor {name}"))
+        };
+        let linear = |p: &str| -> Result<Linear> {
+            Ok(Linear::new(
+                get(&format!("{p}.weight"))?,
+                Some(get(&format!("{p}.bias"))?),
+            ))
+        };
+        let norm = |p: &str| -> Result<(Tensor, Tensor)> {
+            Ok((get(&format!("{p}.weight"))?, get(&format!("{p}.bias"))?))
+        };
+        let mut out = Vec::new();
+        for l in 0..layers {
+            let p = format!("denoiser.decoder.layers.{l}");
+            let ca_w = get(&format!("{p}.multihead_attn.in_proj_weight"))?;
+            let ca_b = get(&format!("{p}.multihead_attn.in_proj_bias"))?;
+            let part = |i: usize| -> Result<Linear> {
+                Ok(Linear::new(
+                    ca_w.narrow(0, i * dim, dim)?.contiguous()?,
+                    Some(ca_b.narrow(0, i * dim, dim)?.contiguous()?),
+                ))
+            };
+            out.push(CandleLayer {
+                norm1: norm(&format!("{p}.norm1"))?,
+                self_in: Linear::new(
+                    get(&format!("{p}.self_attn.in_proj_weight"))?,
+                    Some(get(&format!("{p}.self_attn.in_proj_bias"))?),
+                ),
+                self_out: linear(&format!("{p}.self_attn.out_proj"))?,
+                norm2: norm(&format!("{p}.norm2"))?,
+                cross_q: part(0)?,
+                cross_k: part(1)?,
+                cross_v: part(2)?,
+                cross_out: linear(&format!("{p}.multihead_attn.out_proj"))?,
+                norm3: norm(&format!("{p}.norm3"))?,
+                ff1: linear(&format!("{p}.linear1"))?,
+                ff2: linear(&format!("{p}.linear2"))?,
+            });
+        }
+        let pos_emb = get("denoiser.pos_emb")?; // [1, T, D]
+        let horizon = pos_emb.dim(1)?;
+        let mask: Vec<f32> = (0..horizon * horizon)
+            .map(|i| {
+                if i % horizon > i / horizon {
+                    f32::NEG_INFINITY
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let half = dim / 2;
+        let step = -(10000f64.ln()) / (half.max(2) - 1) as f64;
+        Ok(Self {
+            dim,
+            heads,
+            freqs: (0..half).map(|i| (i as f32 * step as f32).exp()).collect(),
+            cond_pos0: get("denoiser.cond_pos_emb")?.i((0, 0))?.to_vec1()?,
+            cond1: linear("denoiser.cond_encoder.0")?,
+            cond2: linear("denoiser.cond_encoder.2")?,
+            input_emb: linear("denoiser.input_emb")?,
+            pos_emb,
+            mask: Tensor::from_vec(mask, (horizon, horizon), &Device::Cpu)?,
+            layers: out,
+            ln_f: norm("denoiser.ln_f")?,
+            head: linear("denoiser.head")?,
+        })
+    }
+
+    fn time_token(&self, t: usize) -> candle_core::Result<Tensor> {
+        let half = self.freqs.len();
+        let mut e = vec![0.0f32; self.dim];
+        for (i, &f) in self.freqs.iter().enumerate() {
+            let arg = t as f32 * f;
+            e[i] = arg.sin() + self.cond_pos0[i];
+            e[half + i] = arg.cos() + self.cond_pos0[half + i];
+        }
+        let e = Tensor::from_vec(e, (1, self.dim), &Device::Cpu)?;
+        self.cond2.forward(&mish(&self.cond1.forward(&e)?)?)
+    }
+
+    /// `sample` [B, T, A], the cache `keys`/`values` [B, L, S-1, D] -> prediction [B, T, A].
+    fn forward(
+        &self,
+        sample: &Tensor,
+        t: usize,
+        keys: &Tensor,
+        values: &Tensor,
+    ) -> candle_core::Result<Tensor> {
+        let (b, horizon, _) = sample.dims3()?;
+        let (d, h) = (self.dim, self.heads);
+        let hd = d / h;
+        let scale = (hd as f64).powf(-0.5);
+        let heads = |x: Tensor, len: usize| -> candle_core::Result<Tensor> {
+            x.reshape((b, len, h, hd))?.transpose(1, 2)?.contiguous()
+        };
+        let merge = |y: Tensor| -> candle_core::Result<Tensor> {
+            y.transpose(1, 2)?.reshape((b, horizon, d))
+        };
+        let ln = |x: &Tensor, n: &(Tensor, Tensor)| candle_nn::ops::layer_norm(x, &n.0, &n.1, 1e-5);
+        let t_tok = self.time_token(t)?; // [1, D]
+        let m = keys.dim(2)?;
+        let mut x = self
+            .input_emb
+            .forward(sample)?
+            .broadcast_add(&self.pos_emb)?;
+        for (l, layer) in self.layers.iter().enumerate() {
+            // causal self-attention
+            let qkv = layer.self_in.forward(&ln(&x, &layer.norm1)?)?;
+            let q = (heads(qkv.narrow(2, 0, d)?, horizon)? * scale)?;
+            let k = heads(qkv.narrow(2, d, d)?, horizon)?;
+            let v = heads(qkv.narrow(2, 2 * d, d)?, horizon)?;
+            let att = q.matmul(&k.t()?)?.broadcast_add(&self.mask)?;
+            let y = candle_nn::ops::softmax_last_dim(&att)?.matmul(&v)?;
+            x = (x + layer.self_out.forward(&merge(y)?)?)?;
+            // cross-attention over [time token, static rows]
+            let q = (heads(layer.cross_q.forward(&ln(&x, &layer.norm2)?)?, horizon)? * scale)?;
+            let kt = layer
+                .cross_k
+                .forward(&t_tok)?
+                .unsqueeze(0)?
+                .broadcast_as((b, 1, d))?;
+            let vt = layer
+                .cross_v
+                .forward(&t_tok)?
+                .unsqueeze(0)?
+                .broadcast_as((b, 1, d))?;
+            let k = heads(Tensor::cat(&[&kt, &keys.i((.., l))?], 1)?, m + 1)?;
+            let v = heads(Tensor::cat(&[&vt, &values.i((.., l))?], 1)?, m + 1)?;
+            let att = candle_nn::ops::softmax_last_dim(&q.matmul(&k.t()?)?)?;
+            x = (x + layer.cross_out.forward(&merge(att.matmul(&v)?)?)?)?;
+            // feed-forward
+            let f = layer.ff1.forward(&ln(&x, &layer.norm3)?)?.gelu_erf()?;
+            x = (x + layer.ff2.forward(&f)?)?;
+        }
+        self.head.forward(&ln(&x, &self.ln_f)?)
+    }
+}
+
+fn write_f32(path: &Path, v: &[f32]) -> Result<()> {
+    let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+    std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+fn read_f32(path: &Path) -> Result<Vec<f32>> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect())
+}
+
+fn main() -> Result<()> {
+    let args = args()?;
+    for var in ["RAYON_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"] {
+        ensure!(
+            std::env::var(var).as_deref() == Ok("1"),
+            "set {var}=1: every engine is measured on one thread (see README.md)"
+        );
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build_global()
+        .ok();
+    let mut ck = Checkpoint::read(&args.model)?;
+    let config = ck.config.clone();
+    let den = Denoiser::load(&mut ck, &config)?;
+    let (d, t, a, layers) = (
+        config.model_dim,
+        config.pred_horizon,
+        config.action_dim,
+        config.denoiser_layers,
+    );
+    let m = den.memory_rows;
+    let b = args.agents * args.k;
+
+    // The same inputs for every engine: noisy actions, and the cache of static memory rows
+    // computed from random condition tokens (the values do not change the cost).
+    let sample = normals(b * t * a, 1);
+    let cond = Array2::from_shape_vec((b * m, d), normals(b * m * d, 2))?;
+    let memory = den.static_memory(cond);
+    let cache = den.cache(memory.view());
+    let weights = candle_core::safetensors::load(&args.model, &Device::Cpu)?;
+    let mem = Tensor::from_vec(
+        memory.iter().copied().collect::<Vec<f32>>(),
+        (b, m, d),
+        &Device::Cpu,
+    )?;
+    let (mut ks, mut vs) = (Vec::new(), Vec::new());
+    for l in 0..layers {
+        let w = &weights[&format!("denoiser.decoder.layers.{l}.multihead_attn.in_proj_weight")];
+        let bias = &weights[&format!("denoiser.decoder.layers.{l}.multihead_attn.in_proj_bias")];
+        for (i, out) in [(1, &mut ks), (2, &mut vs)] {
+            let lin = Linear::new(w.narrow(0, i * d, d)?, Some(bias.narrow(0, i * d, d)?));
+            out.push(lin.forward(&mem)?);
+        }
+    }
+    let keys = Tensor::stack(&ks, 1)?.to_dtype(DType::F32)?.contiguous()?; // [B, L, m, D]
+    let values = Tensor::stack(&vs, 1)?.contiguous()?;
+    let keys_v: Vec<f32> = keys.flatten_all()?.to_vec1()?;
+    let values_v: Vec<f32> = values.flatten_all()?.to_vec1()?;
+
+    // pcdp-policy: the time token (its cross-attention keys and values), then the cached pass
+    let mut scratch = Scratch::default();
+    let mut pcdp: Pass = Box::new(move |x: &[f32], step: usize| {
+        let tok = den.time_token(step);
+        let mut out = vec![0.0f32; x.len()];
+        den.forward_cached(x, &tok, &cache, &mut scratch, &mut out);
+        Ok(out)
+    });
+    let reference = pcdp(&sample, DDIM10[0])?;
+
+    // tract, optimised for these shapes
+    let onnx_err = || {
+        format!(
+            "{}: run `pcdp-export-onnx pcdp --out DIR` first (README.md)",
+            args.onnx.display()
+        )
+    };
+    let plan = tract_onnx::onnx()
+        .model_for_path(&args.onnx)
+        .with_context(onnx_err)?
+        .with_input_fact(
+            0,
+            InferenceFact::dt_shape(f32::datum_type(), tvec!(b, t, a)),
+        )?
+        .with_input_fact(1, InferenceFact::dt_shape(i64::datum_type(), tvec!(1)))?
+        .with_input_fact(
+            2,
+            InferenceFact::dt_shape(f32::datum_type(), tvec!(b, layers, m, d)),
+        )?
+        .with_input_fact(
+            3,
+            InferenceFact::dt_shape(f32::datum_type(), tvec!(b, layers, m, d)),
+        )?
+        .into_optimized()?
+        .into_runnable()?;
+    let tk: TValue = TractTensor::from_shape(&[b, layers, m, d], &keys_v)?.into_tvalue();
+    let tv: TValue = TractTensor::from_shape(&[b, layers, m, d], &values_v)?.into_tvalue();
+    let mut tract: Pass = Box::new(move |x: &[f32], step: usize| {
+        let s = TractTensor::from_shape(&[b, t, a], x)?.into_tvalue();
+        let ts = TractTensor::from_shape(&[1], &[step as i64])?.into_tvalue();
+        let out = plan.run(tvec![s, ts, tk.clone(), tv.clone()])?;
+        Ok(out[0]
+            .to_plain_array_view::<f32>()?
+            .iter()
+            .copied()
+            .collect())
+    });
+
+    // candle
+    let cd = CandleDenoiser::load(&weights, d, config.denoiser_heads, layers)?;
+    let mut candle: Pass = Box::new(move |x: &[f32], step: usize| {
+        let s = Tensor::from_slice(x, (b, t, a), &Device::Cpu)?;
+        let out = cd.forward(&s, step, &keys, &values)?;
+        Ok(out.flatten_all()?.to_vec1()?)
+    });
+
+    let mut engines = serde_json::Map::new();
+    for (name, pass) in [
+        ("pcdp-policy", &mut pcdp),
+        ("tract", &mut tract),
+        ("candle", &mut candle),
+    ] {
+        let diff = max_abs_diff(&pass(&sample, DDIM10[0])?, &reference);
+        let mut r = time_engine(pass, &sample, args.passes, args.decisions)?;
+        r["max_abs_diff_vs_pcdp_policy"] = json!(diff);
+        eprintln!("{name}: {r}");
+        engines.insert(name.into(), r);
+    }
+
+    // torch eager, one thread, in a child process on the same inputs
+    if let Some(python) = &args.python {
+        let dir = std::env::temp_dir().join(format!("pcdp-engines-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        write_f32(&dir.join("sample.f32"), &sample)?;
+        write_f32(&dir.join("keys.f32"), &keys_v)?;
+        write_f32(&dir.join("values.f32"), &values_v)?;
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("torch_pass.py");
+        let out = Command::new(python)
+            .arg(&script)
+            .args([
+                "--model".as_ref(),
+                args.model.as_os_str(),
+                "--dir".as_ref(),
+                dir.as_os_str(),
+            ])
+            .args([
+                "--candidates",
+                &b.to_string(),
+                "--passes",
+                &args.passes.to_string(),
+            ])
+            .args(["--decisions", &args.decisions.to_string()])
+            .args(["--timesteps", &DDIM10.map(|x| x.to_string()).join(",")])
+            .output()
+            .with_context(|| format!("running {}", python.display()))?;
+        ensure!(
+            out.status.success(),
+            "torch_pass.py failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut r: Value = serde_json::from_slice(&out.stdout).context("torch_pass.py's JSON")?;
+        let diff = max_abs_diff(&read_f32(&dir.join("prediction.f32"))?, &reference);
+        r["max_abs_diff_vs_pcdp_policy"] = json!(diff);
+        eprintln!("torch: {r}");
+        engines.insert("torch".into(), r);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    let med = |e: &Value, k: &str| e[k]["median"].as_f64().unwrap_or(f64::NAN);
+    let (p1, p10) = (
+        med(&engines["pcdp-policy"], "pass_ms"),
+        med(&engines["pcdp-policy"], "ddim10_ms"),
+    );
+    for e in engines.values_mut() {
+        let (e1, e10) = (med(e, "pass_ms"), med(e, "ddim10_ms"));
+        e["median_vs_pcdp_policy"] = json!({"pass": e1 / p1, "ddim10": e10 / p10});
+    }
+    // Which pcdp-policy was measured: the tree's commit, and whether the crate had changes
+    let git = |args: &[&str]| -> String {
+        Command::new("git")
+            .args(args)
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+            .unwrap_or_default()
+    };
+    let changed = !git(&["status", "--porcelain", "--", "crates/pcdp-policy"]).is_empty();
+    let report = json!({
+        "pcdp_policy_tree": {"commit": git(&["rev-parse", "--short", "HEAD"]), "uncommitted_changes": changed},
+        "model": args.model,
+        "onnx": args.onnx,
+        "candidates": b,
+        "action_rows": b * t,
+        "model_dim": d,
+        "decoder_layers": layers,
+        "threads": 1,
+        "engines": engines,
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(())
+}
