@@ -50,6 +50,9 @@ MAX_ROTATE_MB: int
 MAX_THREADS: int
 #: The joint selection's default coordination radius in metres.
 COORDINATION_RADIUS_M: float
+#: Demonstration runs: the default decision limit of an episode, the default file rotation in MB.
+DEMO_MAX_STEPS: int
+DEFAULT_ROTATE_MB: int
 #: Planner classes in id order (the null id is their count).
 DEMONSTRATOR_CLASSES: list[str]
 SELECTOR_NAMES: list[SelectorName]

@@ -51,3 +51,7 @@ MAX_EPISODES_PER_PLANNER = 1_000_000
 MAX_CANDIDATES = 256
 MAX_ROTATE_MB = 1 << 20
 MAX_THREADS = 1024
+#: Demonstration runs: the default decision limit of an episode, and the size in MB at which
+#: their files rotate by default.
+DEMO_MAX_STEPS = 256
+DEFAULT_ROTATE_MB = 64

@@ -35,6 +35,8 @@ SHARED = {
     "MAX_CANDIDATES": "MAX_CANDIDATES",
     "MAX_ROTATE_MB": "MAX_ROTATE_MB",
     "MAX_THREADS": "MAX_THREADS",
+    "DEMO_MAX_STEPS": "DEMO_MAX_STEPS",
+    "DEFAULT_ROTATE_MB": "DEFAULT_ROTATE_MB",
 }
 #: Constants of ``pcdp.constants`` derived from shared ones (checked by the tests below).
 DERIVED = {"MAX_OFFSET", "NUM_BINS", "ACTION_DIM", "LATTICE_M", "CURRENT_STEP", "SELECTORS", "SCORES"}

@@ -17,6 +17,8 @@ use pyo3::prelude::*;
 
 /// Side in metres of a generated map when none is given (the paper's evaluation maps).
 pub const DEFAULT_SIZE_M: f64 = 140.0;
+/// Size in MB at which demonstration files rotate by default.
+pub const DEFAULT_ROTATE_MB: u64 = pcdp_demos::writer::DEFAULT_ROTATE_BYTES >> 20;
 
 /// Runs the `pcdp` command line with `argv` (without the program name) and returns its exit
 /// status (`python -m pcdp` and the `pcdp` console script of the wheel; feature `cli`).
@@ -44,6 +46,8 @@ fn contract(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_ROTATE_MB", bounds::MAX_ROTATE_MB)?;
     m.add("MAX_THREADS", bounds::MAX_THREADS)?;
     m.add("COORDINATION_RADIUS_M", pcdp_rerank::DEFAULT_RADIUS)?;
+    m.add("DEMO_MAX_STEPS", pcdp_demos::config::DEMO_MAX_STEPS)?;
+    m.add("DEFAULT_ROTATE_MB", DEFAULT_ROTATE_MB)?;
     m.add(
         "DEMONSTRATOR_CLASSES",
         pcdp_sim::planners::DEMONSTRATOR_CLASSES.to_vec(),

@@ -23,6 +23,7 @@ from typing import Any
 from tqdm import tqdm
 
 from ..config import PLANNERS
+from ..constants import DEFAULT_ROTATE_MB, DEMO_MAX_STEPS
 from ..pipes import quiet_broken_pipe
 from . import (
     AGENTS,
@@ -72,9 +73,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run in --out")
     p.add_argument("--agents", type=AGENTS, default=1, help="agents per episode")
-    p.add_argument("--max-steps", type=STEPS, default=256, help="decision limit per episode")
+    p.add_argument("--max-steps", type=STEPS, default=DEMO_MAX_STEPS, help="decision limit per episode")
     p.add_argument(
-        "--rotate-mb", type=int_range(1, MAX_ROTATE_MB), default=64, help="rotate files at this many MB"
+        "--rotate-mb",
+        type=int_range(1, MAX_ROTATE_MB),
+        default=DEFAULT_ROTATE_MB,
+        help="rotate files at this many MB",
     )
     p.add_argument("--shards", type=int_range(1, MAX_SHARDS), default=1, help="split the run into N shards")
     p.add_argument(
