@@ -109,66 +109,87 @@ def _modules() -> tuple[type, type]:
             b, t, n, f = features.shape
             g = b * t
             mask = node_mask.reshape(g, n)
-            nbr = neighbours.reshape(g, n, -1)
-            own = torch.arange(n, device=features.device)
-            clamped = nbr.clamp(min=0, max=n - 1)
-            frame = torch.arange(g, device=features.device)[:, None, None] * n
-            flat = (frame + clamped).reshape(-1)  # [G * N * K] rows of the [G * N, D] nodes
-            valid = (nbr >= 0) & (nbr < n) & mask.reshape(-1)[flat].view_as(nbr)
-            first = valid[..., :1] | ~valid.any(-1, keepdim=True)  # a node without edges keeps one
-            valid = torch.cat([first, valid[..., 1:]], -1) & mask[..., None]
-            flat = (frame + torch.where(valid, clamped, own[None, :, None])).reshape(-1)
+            valid, flat = self._neighbour_rows(neighbours.reshape(g, n, -1), mask)
             x = features.reshape(g, n, f)
             if enc.position_octaves:
                 x = torch.cat([x, fourier_positions(x[..., :2], enc.position_octaves)], dim=-1)
             x = enc.embed(x)  # [G, N, D]
-            d = x.shape[-1]
-            k_nb = nbr.shape[-1]
             for block in enc.layers:
                 layer = cast(EncoderLayer, block)
-                h = layer.norm1(x)
-                attn = layer.attn
-                if isinstance(attn, NeighbourMean):
-                    weight = valid.float() / valid.sum(-1, keepdim=True).clamp(min=1).float()
-                    gathered = attn.neighbour(h).reshape(g * n, d)[flat].view(g, n, k_nb, d)
-                    mixed = attn.own(h) + (weight[..., None] * gathered).sum(2)
-                else:
-                    assert isinstance(attn, NeighbourAttention)
-                    heads, hd = attn.heads, attn.head_dim
-                    keys = attn.key(h).reshape(g * n, d)[flat].view(g, n, k_nb, heads, hd)
-                    values = attn.value(h).reshape(g * n, d)[flat].view(g, n, k_nb, heads, hd)
-                    q = attn.query(h).view(g, n, 1, heads, hd) * hd**-0.5
-                    scores = (q * keys).sum(-1).masked_fill(~valid[..., None], float("-inf"))
-                    p = scores.softmax(dim=2).nan_to_num(0.0)  # padding rows: no valid slot
-                    mixed = attn.out((p[..., None] * values).sum(2).reshape(g, n, d))
-                x = x + mixed
+                x = x + self._mix(layer, layer.norm1(x), valid, flat)
                 x = x + layer.ff(layer.norm2(x))
             x = enc.norm(x)
+            d = x.shape[-1]
             cur = x.gather(1, current.reshape(g, 1, 1).expand(g, 1, d))  # [G, 1, D]
             if net.planner is not None and net.pool_query is not None:
                 emb = net.planner.embedding(planner)  # [B, model_dim]
                 cur = cur + net.pool_query(emb).repeat_interleave(t, dim=0)[:, None]
-            pool = enc.pool_attn
+            z = enc.proj(self._pool(x, mask, cur)).view(b, t, -1)
+            tokens = [z]
+            if net.planner is not None:
+                tokens.append(net.planner.embedding(planner)[:, None])
+            return self._cache(net.denoiser.static_memory(torch.cat(tokens, dim=1)))
+
+        @staticmethod
+        def _neighbour_rows(nbr: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+            """The valid neighbour slots [G, N, K] (as ``encode_nodes`` has them; none for padding
+            nodes) and every slot's row of the flattened [G * N, D] nodes (a node's own where
+            the slot is invalid)."""
+            g, n, _ = nbr.shape
+            own = torch.arange(n, device=nbr.device)
+            clamped = nbr.clamp(min=0, max=n - 1)
+            frame = torch.arange(g, device=nbr.device)[:, None, None] * n
+            flat = (frame + clamped).reshape(-1)
+            valid = (nbr >= 0) & (nbr < n) & mask.reshape(-1)[flat].view_as(nbr)
+            first = valid[..., :1] | ~valid.any(-1, keepdim=True)  # a node without edges keeps one
+            valid = torch.cat([first, valid[..., 1:]], -1) & mask[..., None]
+            return valid, (frame + torch.where(valid, clamped, own[None, :, None])).reshape(-1)
+
+        @staticmethod
+        def _mix(
+            layer: EncoderLayer, h: torch.Tensor, valid: torch.Tensor, flat: torch.Tensor
+        ) -> torch.Tensor:
+            """A layer's neighbour mixing (mean or attention) of normed node states [G, N, D]."""
+            g, n, d = h.shape
+            k_nb = valid.shape[-1]
+            attn = layer.attn
+            if isinstance(attn, NeighbourMean):
+                weight = valid.float() / valid.sum(-1, keepdim=True).clamp(min=1).float()
+                gathered = attn.neighbour(h).reshape(g * n, d)[flat].view(g, n, k_nb, d)
+                return attn.own(h) + (weight[..., None] * gathered).sum(2)
+            assert isinstance(attn, NeighbourAttention)
+            heads, hd = attn.heads, attn.head_dim
+            keys = attn.key(h).reshape(g * n, d)[flat].view(g, n, k_nb, heads, hd)
+            values = attn.value(h).reshape(g * n, d)[flat].view(g, n, k_nb, heads, hd)
+            q = attn.query(h).view(g, n, 1, heads, hd) * hd**-0.5
+            scores = (q * keys).sum(-1).masked_fill(~valid[..., None], float("-inf"))
+            p = scores.softmax(dim=2).nan_to_num(0.0)  # padding rows: no valid slot
+            return attn.out((p[..., None] * values).sum(2).reshape(g, n, d))
+
+        def _pool(self, x: torch.Tensor, mask: torch.Tensor, cur: torch.Tensor) -> torch.Tensor:
+            """The pooling cross-attention from each frame's (biased) current node [G, 1, D] over
+            its real nodes -> [G, D] (``GraphEncoder.pool`` before ``proj``)."""
+            pool = self.net.encoder.pool_attn
+            g, _, d = x.shape
             heads = pool.num_heads
             w, bias = pool.in_proj_weight, pool.in_proj_bias
             q = _split_heads(F.linear(cur, w[:d], bias[:d]), heads) * (d // heads) ** -0.5
             keys = _split_heads(F.linear(x, w[d : 2 * d], bias[d : 2 * d]), heads)
             values = _split_heads(F.linear(x, w[2 * d :], bias[2 * d :]), heads)
             scores = (q @ keys.transpose(-1, -2)).masked_fill(~mask[:, None, None], float("-inf"))
-            y = (scores.softmax(-1) @ values).transpose(1, 2).reshape(g, d)  # [G, D]
-            z = enc.proj(pool.out_proj(y)).view(b, t, -1)
-            tokens = [z]
-            if net.planner is not None:
-                tokens.append(net.planner.embedding(planner)[:, None])
-            memory = net.denoiser.static_memory(torch.cat(tokens, dim=1))  # [B, S-1, model_dim]
-            keys_out, values_out = [], []
-            for dec in net.denoiser.decoder.layers:
+            return pool.out_proj((scores.softmax(-1) @ values).transpose(1, 2).reshape(g, d))
+
+        def _cache(self, memory: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+            """Static memory rows [B, S-1, D] -> every layer's cross-attention keys and values,
+            stacked [B, L, S-1, D] (``Denoiser.cache`` before the split into heads)."""
+            keys, values = [], []
+            for dec in self.net.denoiser.decoder.layers:
                 ca = dec.multihead_attn
                 dm = ca.embed_dim
                 w, bias = ca.in_proj_weight, ca.in_proj_bias
-                keys_out.append(F.linear(memory, w[dm : 2 * dm], bias[dm : 2 * dm]))
-                values_out.append(F.linear(memory, w[2 * dm :], bias[2 * dm :]))
-            return torch.stack(keys_out, 1), torch.stack(values_out, 1)
+                keys.append(F.linear(memory, w[dm : 2 * dm], bias[dm : 2 * dm]))
+                values.append(F.linear(memory, w[2 * dm :], bias[2 * dm :]))
+            return torch.stack(keys, 1), torch.stack(values, 1)
 
     class DenoiserStepGraph(nn.Module):
         """``Denoiser.forward_cached`` with its cache as two stacked tensors [B, L, S-1, D]."""
