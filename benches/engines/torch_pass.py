@@ -1,7 +1,8 @@
 """The torch side of benches/engines: ``Denoiser.forward_cached`` of a shipped model, eager, on one
 thread, on the inputs the Rust harness wrote (raw little-endian float32: ``sample.f32``
 [B, T_p, A], ``keys.f32`` and ``values.f32`` [B, L, S-1, D]). Writes its prediction at the first
-timestep to ``prediction.f32`` and prints the timings as JSON (the harness runs it; see README.md).
+timestep to ``prediction.f32`` and prints the timings (and every sample, in ms) as JSON (the
+harness runs it once per round; see README.md).
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ def main() -> None:
     with torch.inference_mode():
         first = den.forward_cached(sample, torch.tensor([steps[0]]), cache)
         first.numpy().astype("<f4").tofile(args.dir / "prediction.f32")
-        for _ in range(20):
+        for _ in range(10):
             den.forward_cached(sample, torch.tensor([steps[0]]), cache)
         one = []
         for i in range(args.passes):
@@ -68,7 +69,14 @@ def main() -> None:
             for t in steps:
                 x = den.forward_cached(x, torch.tensor([t]), cache)
             ten.append((time.perf_counter() - t0) * 1e3)
-    out = {"pass_ms": stats(one), "ddim10_ms": stats(ten), "torch": torch.__version__, "threads": 1}
+    out = {
+        "pass_ms": stats(one),
+        "ddim10_ms": stats(ten),
+        "pass_samples": one,
+        "ddim10_samples": ten,
+        "torch": torch.__version__,
+        "threads": torch.get_num_threads(),
+    }
     print(json.dumps(out))
 
 

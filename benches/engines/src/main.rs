@@ -45,6 +45,7 @@ struct Args {
     k: usize,
     passes: usize,
     decisions: usize,
+    rounds: usize,
 }
 
 fn args() -> Result<Args> {
@@ -56,6 +57,7 @@ fn args() -> Result<Args> {
         k: 8,
         passes: 300,
         decisions: 40,
+        rounds: 5,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -69,9 +71,10 @@ fn args() -> Result<Args> {
             "--k" => a.k = value()?.parse()?,
             "--passes" => a.passes = value()?.parse()?,
             "--decisions" => a.decisions = value()?.parse()?,
+            "--rounds" => a.rounds = value()?.parse::<usize>()?.max(1),
             _ => bail!(
                 "unknown argument {flag}; flags: --model, --onnx, --python, --no-torch, \
-                 --agents, --k, --passes, --decisions"
+                 --agents, --k, --passes, --decisions, --rounds"
             ),
         }
     }
@@ -113,23 +116,30 @@ fn stats(mut ms: Vec<f64>) -> Value {
 /// An engine: the prediction for noisy actions `[B * T_p * A]` at timestep `t`.
 type Pass<'a> = Box<dyn FnMut(&[f32], usize) -> Result<Vec<f32>> + 'a>;
 
-/// Times `pass`: warm-up, `passes` single passes, `decisions` runs of ten chained passes.
-fn time_engine(
+/// Samples (ms) of one engine: single passes and runs of ten chained passes.
+#[derive(Default)]
+struct Samples {
+    one: Vec<f64>,
+    ten: Vec<f64>,
+}
+
+/// One round of `pass`: warm-up, `passes` single passes (timesteps cycling through DDIM-10's),
+/// `decisions` runs of ten chained passes.
+fn time_round(
     pass: &mut Pass<'_>,
     sample: &[f32],
     passes: usize,
     decisions: usize,
-) -> Result<Value> {
-    for _ in 0..20 {
+    into: &mut Samples,
+) -> Result<()> {
+    for _ in 0..10 {
         pass(sample, DDIM10[0])?;
     }
-    let mut one = Vec::with_capacity(passes);
     for i in 0..passes {
         let t0 = Instant::now();
         std::hint::black_box(pass(sample, DDIM10[i % 10])?);
-        one.push(t0.elapsed().as_secs_f64() * 1e3);
+        into.one.push(t0.elapsed().as_secs_f64() * 1e3);
     }
-    let mut ten = Vec::with_capacity(decisions);
     for _ in 0..decisions {
         let t0 = Instant::now();
         let mut x = sample.to_vec();
@@ -137,9 +147,9 @@ fn time_engine(
             x = pass(&x, t)?;
         }
         std::hint::black_box(x);
-        ten.push(t0.elapsed().as_secs_f64() * 1e3);
+        into.ten.push(t0.elapsed().as_secs_f64() * 1e3);
     }
-    Ok(json!({"pass_ms": stats(one), "ddim10_ms": stats(ten)}))
+    Ok(())
 }
 
 fn write_f32(path: &Path, v: &[f32]) -> Result<()> {
@@ -261,42 +271,25 @@ fn main() -> Result<()> {
         Ok(out.flatten_all()?.to_vec1()?)
     });
 
-    let mut engines = serde_json::Map::new();
-    for (name, pass) in [
-        ("pcdp-policy", &mut pcdp),
-        ("tract", &mut tract),
-        ("candle", &mut candle),
-    ] {
-        let diff = max_abs_diff(&pass(&sample, DDIM10[0])?, &reference);
-        let mut r = time_engine(pass, &sample, args.passes, args.decisions)?;
-        r["max_abs_diff_vs_pcdp_policy"] = json!(diff);
-        eprintln!("{name}: {r}");
-        engines.insert(name.into(), r);
-    }
-
-    // torch eager, one thread, in a child process on the same inputs
-    if let Some(python) = &args.python {
-        let dir = std::env::temp_dir().join(format!("pcdp-engines-{}", std::process::id()));
-        std::fs::create_dir_all(&dir)?;
-        write_f32(&dir.join("sample.f32"), &sample)?;
-        write_f32(&dir.join("keys.f32"), &keys_v)?;
-        write_f32(&dir.join("values.f32"), &values_v)?;
+    // torch eager, one thread, in a child process on the same inputs (once per round)
+    let dir = std::env::temp_dir().join(format!("pcdp-engines-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    write_f32(&dir.join("sample.f32"), &sample)?;
+    write_f32(&dir.join("keys.f32"), &keys_v)?;
+    write_f32(&dir.join("values.f32"), &values_v)?;
+    let (per_round, dec_round) = (
+        args.passes.div_ceil(args.rounds),
+        args.decisions.div_ceil(args.rounds),
+    );
+    let torch_round = |python: &Path, into: &mut Samples| -> Result<(Value, f32)> {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("torch_pass.py");
         let out = Command::new(python)
             .arg(&script)
-            .args([
-                "--model".as_ref(),
-                args.model.as_os_str(),
-                "--dir".as_ref(),
-                dir.as_os_str(),
-            ])
-            .args([
-                "--candidates",
-                &b.to_string(),
-                "--passes",
-                &args.passes.to_string(),
-            ])
-            .args(["--decisions", &args.decisions.to_string()])
+            .args(["--model".as_ref(), args.model.as_os_str()])
+            .args(["--dir".as_ref(), dir.as_os_str()])
+            .args(["--candidates", &b.to_string()])
+            .args(["--passes", &per_round.to_string()])
+            .args(["--decisions", &dec_round.to_string()])
             .args(["--timesteps", &DDIM10.map(|x| x.to_string()).join(",")])
             .output()
             .with_context(|| format!("running {}", python.display()))?;
@@ -305,12 +298,54 @@ fn main() -> Result<()> {
             "torch_pass.py failed: {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let mut r: Value = serde_json::from_slice(&out.stdout).context("torch_pass.py's JSON")?;
+        let r: Value = serde_json::from_slice(&out.stdout).context("torch_pass.py's JSON")?;
+        let floats = |k: &str| -> Vec<f64> {
+            r[k].as_array()
+                .map(|v| v.iter().filter_map(Value::as_f64).collect())
+                .unwrap_or_default()
+        };
+        into.one.extend(floats("pass_samples"));
+        into.ten.extend(floats("ddim10_samples"));
         let diff = max_abs_diff(&read_f32(&dir.join("prediction.f32"))?, &reference);
-        r["max_abs_diff_vs_pcdp_policy"] = json!(diff);
-        eprintln!("torch: {r}");
-        engines.insert("torch".into(), r);
-        std::fs::remove_dir_all(&dir).ok();
+        Ok((json!({"torch": r["torch"], "threads": r["threads"]}), diff))
+    };
+
+    // Rounds: every engine in turn, so that the machine's load falls on all of them alike.
+    let names = ["pcdp-policy", "tract", "candle"];
+    let mut passes_of: [&mut Pass; 3] = [&mut pcdp, &mut tract, &mut candle];
+    let mut diffs = Vec::new();
+    for pass in passes_of.iter_mut() {
+        diffs.push(max_abs_diff(&pass(&sample, DDIM10[0])?, &reference));
+    }
+    let mut samples: Vec<Samples> = (0..4).map(|_| Samples::default()).collect();
+    let mut torch_info = None;
+    for round in 0..args.rounds {
+        for (i, pass) in passes_of.iter_mut().enumerate() {
+            time_round(pass, &sample, per_round, dec_round, &mut samples[i])?;
+        }
+        if let Some(python) = &args.python {
+            torch_info = Some(torch_round(python, &mut samples[3])?);
+        }
+        eprintln!("round {} of {} done", round + 1, args.rounds);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    let mut engines = serde_json::Map::new();
+    for (i, s) in samples.into_iter().enumerate() {
+        let (name, diff, extra) = match (i, &torch_info) {
+            (3, Some((info, diff))) => ("torch", *diff, info.clone()),
+            (3, None) => continue,
+            _ => (names[i], diffs[i], json!({})),
+        };
+        let mut r = json!({
+            "pass_ms": stats(s.one),
+            "ddim10_ms": stats(s.ten),
+            "max_abs_diff_vs_pcdp_policy": diff,
+        });
+        if let (Some(r), Some(extra)) = (r.as_object_mut(), extra.as_object()) {
+            r.extend(extra.clone());
+        }
+        eprintln!("{name}: {r}");
+        engines.insert(name.into(), r);
     }
 
     let med = |e: &Value, k: &str| e[k]["median"].as_f64().unwrap_or(f64::NAN);
