@@ -74,6 +74,7 @@ nav:
       - Robots under physics: guides/physics.md
       - Foxglove logs: guides/foxglove.md
       - Scaling out with Ray: guides/ray.md
+      - ONNX export and engines: guides/onnx.md
   - Reference: reference.md
   - Results: results.md
   - Experiments: experiments.md
