@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::Path;
 
-use ndarray::{Array1, Array2};
+use ndarray::{Array1, Array2, Axis, Slice};
 use safetensors::{Dtype, SafeTensors};
 
 use crate::config::{Contract, ModelConfig};
@@ -158,14 +158,31 @@ impl Checkpoint {
     /// The packed attention in-projection `prefix` (`in_proj_weight` `[3 d, d]`), split into
     /// its query, key and value maps.
     pub fn in_proj(&mut self, prefix: &str, d: usize) -> Result<[Linear; 3], PolicyError> {
+        let (weight, bias) = self.in_proj_tensors(prefix, d)?;
+        let part = |i: usize| {
+            let rows = Slice::from(i * d..(i + 1) * d);
+            Linear::new(
+                weight.slice_axis(Axis(0), rows).to_owned(),
+                Some(bias.slice_axis(Axis(0), rows).to_owned()),
+            )
+        };
+        Ok([part(0), part(1), part(2)])
+    }
+
+    /// The packed attention in-projection `prefix` as one map `d -> 3 d` (query, key, value).
+    pub fn in_proj_fused(&mut self, prefix: &str, d: usize) -> Result<Linear, PolicyError> {
+        let (weight, bias) = self.in_proj_tensors(prefix, d)?;
+        Ok(Linear::new(weight, Some(bias)))
+    }
+
+    fn in_proj_tensors(
+        &mut self,
+        prefix: &str,
+        d: usize,
+    ) -> Result<(Array2<f32>, Array1<f32>), PolicyError> {
         let weight = self.matrix(&format!("{prefix}.in_proj_weight"), &[3 * d, d], 3 * d, d)?;
         let bias = self.vector(&format!("{prefix}.in_proj_bias"), 3 * d)?;
-        let packed = Linear::new(weight, Some(bias));
-        Ok([
-            packed.rows(0, d),
-            packed.rows(d, 2 * d),
-            packed.rows(2 * d, 3 * d),
-        ])
+        Ok((weight, bias))
     }
 
     /// Drops the tensors sampling never reads (those under `prefix`).

@@ -6,16 +6,17 @@
 
 use ndarray::{Array1, Array2, ArrayView2, Axis, Slice};
 
+use crate::attention::{self, Shape};
 use crate::checkpoint::Checkpoint;
 use crate::config::ModelConfig;
 use crate::error::PolicyError;
-use crate::nn::{LayerNorm, Linear, Mlp, axpy, dot, flat, gelu, mish, softmax};
+use crate::kernel::{Activation, Epilogue};
+use crate::nn::{LayerNorm, Linear, Mlp, flat};
 
 struct DecoderLayer {
     norm1: LayerNorm,
-    self_q: Linear,
-    self_k: Linear,
-    self_v: Linear,
+    /// Query, key and value of the self-attention in one map (`d -> 3 d`).
+    self_qkv: Linear,
     self_out: Linear,
     norm2: LayerNorm,
     cross_q: Linear,
@@ -77,13 +78,11 @@ impl Denoiser {
         let mut layers = Vec::new();
         for l in 0..config.denoiser_layers {
             let p = format!("denoiser.decoder.layers.{l}");
-            let [self_q, self_k, self_v] = ck.in_proj(&format!("{p}.self_attn"), d)?;
+            let self_qkv = ck.in_proj_fused(&format!("{p}.self_attn"), d)?;
             let [cross_q, cross_k, cross_v] = ck.in_proj(&format!("{p}.multihead_attn"), d)?;
             layers.push(DecoderLayer {
                 norm1: ck.layer_norm(&format!("{p}.norm1"), d)?,
-                self_q,
-                self_k,
-                self_v,
+                self_qkv,
                 self_out: ck.linear(&format!("{p}.self_attn.out_proj"), d, d, true)?,
                 norm2: ck.layer_norm(&format!("{p}.norm2"), d)?,
                 cross_q,
@@ -94,7 +93,7 @@ impl Denoiser {
                 ff: Mlp {
                     first: ck.linear(&format!("{p}.linear1"), d, config.denoiser_ff, true)?,
                     second: ck.linear(&format!("{p}.linear2"), config.denoiser_ff, d, true)?,
-                    activation: gelu,
+                    activation: Activation::Gelu,
                 },
             });
         }
@@ -111,7 +110,7 @@ impl Denoiser {
             cond_encoder: Mlp {
                 first: ck.linear("denoiser.cond_encoder.0", d, 4 * d, true)?,
                 second: ck.linear("denoiser.cond_encoder.2", 4 * d, d, true)?,
-                activation: mish,
+                activation: Activation::Mish,
             },
             input_emb: ck.linear("denoiser.input_emb", a, d, true)?,
             pos_emb: ck.matrix("denoiser.pos_emb", &[1, t, d], t, d)?,
@@ -146,8 +145,9 @@ impl Denoiser {
         }
     }
 
-    /// The time token of diffusion step `t` (`[1, dim]`, through the condition encoder).
-    pub fn time_token(&self, t: usize) -> Array2<f32> {
+    /// The time token of diffusion step `t` through the condition encoder, and its
+    /// cross-attention key and value in every layer.
+    pub fn time_token(&self, t: usize) -> TimeToken {
         let half = self.freqs.len();
         let mut e = Array2::<f32>::zeros((1, self.dim));
         for (i, &f) in self.freqs.iter().enumerate() {
@@ -155,92 +155,102 @@ impl Denoiser {
             e[[0, i]] = arg.sin() + self.cond_pos[[0, i]];
             e[[0, half + i]] = arg.cos() + self.cond_pos[[0, half + i]];
         }
-        self.cond_encoder.forward(e.view())
+        let token = self.cond_encoder.forward(e.view());
+        TimeToken {
+            keys: (self.layers.iter())
+                .map(|l| l.cross_k.forward(token.view()).into_raw_vec_and_offset().0)
+                .collect(),
+            values: (self.layers.iter())
+                .map(|l| l.cross_v.forward(token.view()).into_raw_vec_and_offset().0)
+                .collect(),
+        }
     }
 
-    /// The prediction `[rows * T_p, action_dim]` for noisy actions `sample` (same shape) of
-    /// `rows` candidates at the step whose [`Self::time_token`] is `t_tok`, with their memory's
-    /// `cache`.
+    /// The prediction `out` `[rows * T_p, action_dim]` for noisy actions `sample` (same shape,
+    /// row-major) of `rows` candidates at the step of `time`, with their memory's `cache`;
+    /// `scratch` holds the activations (kept from call to call, so a decision allocates once).
     pub fn forward_cached(
         &self,
-        sample: ArrayView2<'_, f32>,
-        t_tok: ArrayView2<'_, f32>,
+        sample: &[f32],
+        time: &TimeToken,
         cache: &MemoryCache,
-    ) -> Array2<f32> {
-        let (d, heads, t) = (self.dim, self.heads, self.horizon);
-        let rows = sample.nrows() / t;
-        let hd = d / heads;
-        let scale = (hd as f32).powf(-0.5);
-        let mut x = self.input_emb.forward(sample);
-        for (i, mut row) in x.axis_iter_mut(Axis(0)).enumerate() {
-            row += &self.pos_emb.row(i % t);
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) {
+        let (d, t) = (self.dim, self.horizon);
+        let tokens = sample.len() / self.input_emb.in_dim();
+        let ff = self.layers.first().map_or(0, |l| l.ff.first.out_dim());
+        scratch.fit(tokens, d, ff);
+        let shape = self.shape();
+        let Scratch {
+            x,
+            h,
+            qkv,
+            y,
+            hidden,
+            attention,
+        } = scratch;
+        self.input_emb.apply(sample, tokens, x, Epilogue::Store);
+        for (i, row) in x.chunks_exact_mut(d).enumerate() {
+            for (v, p) in row.iter_mut().zip(self.pos_emb.row(i % t)) {
+                *v += p;
+            }
         }
-        let m = self.memory_rows;
-        let mut scores = vec![0.0f32; t.max(m + 1)];
         for (l, layer) in self.layers.iter().enumerate() {
-            // causal self-attention
-            let h = layer.norm1.forward(x.view());
-            let mut q = layer.self_q.forward(h.view());
-            q *= scale;
-            let k = layer.self_k.forward(h.view());
-            let v = layer.self_v.forward(h.view());
-            let mut y = Array2::<f32>::zeros((rows * t, d));
-            let (qs, ks, vs) = (flat(&q), flat(&k), flat(&v));
-            let ys = y.as_slice_mut().expect("standard layout");
-            for b in 0..rows {
-                for hh in 0..heads {
-                    let c = hh * hd;
-                    for i in 0..t {
-                        let qi = &qs[(b * t + i) * d + c..][..hd];
-                        let sc = &mut scores[..=i];
-                        for (j, s) in sc.iter_mut().enumerate() {
-                            *s = dot(qi, &ks[(b * t + j) * d + c..][..hd]);
-                        }
-                        softmax(sc);
-                        let yi = &mut ys[(b * t + i) * d + c..][..hd];
-                        for (j, &p) in sc.iter().enumerate() {
-                            axpy(p, &vs[(b * t + j) * d + c..][..hd], yi);
-                        }
-                    }
-                }
-            }
-            x += &layer.self_out.forward(y.view());
-            // cross-attention over [time token, static rows]
-            let h = layer.norm2.forward(x.view());
-            let mut q = layer.cross_q.forward(h.view());
-            q *= scale;
-            let k_time = layer.cross_k.forward(t_tok);
-            let v_time = layer.cross_v.forward(t_tok);
-            let (kt, vt) = (flat(&k_time), flat(&v_time));
-            let (ks, vs) = (flat(&cache.keys[l]), flat(&cache.values[l]));
-            let qs = flat(&q);
-            let mut y = Array2::<f32>::zeros((rows * t, d));
-            let ys = y.as_slice_mut().expect("standard layout");
-            for b in 0..rows {
-                for hh in 0..heads {
-                    let c = hh * hd;
-                    for i in 0..t {
-                        let qi = &qs[(b * t + i) * d + c..][..hd];
-                        let sc = &mut scores[..=m];
-                        sc[0] = dot(qi, &kt[c..c + hd]);
-                        for j in 0..m {
-                            sc[1 + j] = dot(qi, &ks[(b * m + j) * d + c..][..hd]);
-                        }
-                        softmax(sc);
-                        let yi = &mut ys[(b * t + i) * d + c..][..hd];
-                        axpy(sc[0], &vt[c..c + hd], yi);
-                        for j in 0..m {
-                            axpy(sc[1 + j], &vs[(b * m + j) * d + c..][..hd], yi);
-                        }
-                    }
-                }
-            }
-            x += &layer.cross_out.forward(y.view());
-            // feed-forward
-            let h = layer.norm3.forward(x.view());
-            x += &layer.ff.forward(h.view());
+            layer.norm1.forward_into(x, h);
+            layer.self_qkv.apply(h, tokens, qkv, Epilogue::Store);
+            attention::self_attention(qkv, y, shape, attention);
+            layer.self_out.apply(y, tokens, x, Epilogue::Add);
+            layer.norm2.forward_into(x, h);
+            let q = &mut qkv[..tokens * d];
+            layer.cross_q.apply(h, tokens, q, Epilogue::Store);
+            let time_kv = (&time.keys[l][..], &time.values[l][..]);
+            let memory = (flat(&cache.keys[l]), flat(&cache.values[l]));
+            let m = self.memory_rows;
+            attention::cross_attention(q, time_kv, memory, m, y, shape, attention);
+            layer.cross_out.apply(y, tokens, x, Epilogue::Add);
+            layer.norm3.forward_into(x, h);
+            layer.ff.add_into(h, tokens, hidden, x);
         }
-        self.head.forward(self.ln_f.forward(x.view()).view())
+        self.ln_f.forward_into(x, h);
+        self.head.apply(h, tokens, out, Epilogue::Store);
+    }
+
+    fn shape(&self) -> Shape {
+        Shape {
+            dim: self.dim,
+            heads: self.heads,
+            tokens: self.horizon,
+        }
+    }
+}
+
+/// The time token's cross-attention key and value in every decoder layer (`[d]` each), for
+/// one diffusion step.
+pub struct TimeToken {
+    keys: Vec<Vec<f32>>,
+    values: Vec<Vec<f32>>,
+}
+
+/// The activations of a denoising pass, reused from step to step.
+#[derive(Default)]
+pub struct Scratch {
+    x: Vec<f32>,
+    h: Vec<f32>,
+    qkv: Vec<f32>,
+    y: Vec<f32>,
+    hidden: Vec<f32>,
+    attention: attention::Buffers,
+}
+
+impl Scratch {
+    /// Sized for `tokens` rows of width `d` and feed-forward width `ff`.
+    fn fit(&mut self, tokens: usize, d: usize, ff: usize) {
+        self.x.resize(tokens * d, 0.0);
+        self.h.resize(tokens * d, 0.0);
+        self.qkv.resize(tokens * 3 * d, 0.0);
+        self.y.resize(tokens * d, 0.0);
+        self.hidden.resize(tokens * ff, 0.0);
     }
 }
 

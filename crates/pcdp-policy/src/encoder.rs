@@ -8,7 +8,8 @@ use ndarray::{Array2, ArrayView2, Axis, Slice};
 use crate::checkpoint::Checkpoint;
 use crate::config::{Mixing, ModelConfig};
 use crate::error::PolicyError;
-use crate::nn::{LayerNorm, Linear, Mlp, axpy, dot, flat, gelu, softmax};
+use crate::kernel::Activation;
+use crate::nn::{LayerNorm, Linear, Mlp, axpy, dot, flat, softmax};
 
 /// Graph neighbours per node slot (the 5 x 5 neighbourhood, the node itself included).
 pub const NEIGHBOURHOOD: usize = pcdp_graph::lattice::NEIGHBOURHOOD;
@@ -121,7 +122,7 @@ impl GraphEncoder {
                 ff: Mlp {
                     first: ck.linear(&format!("{p}.ff.0"), d, config.encoder_ff, true)?,
                     second: ck.linear(&format!("{p}.ff.3"), config.encoder_ff, d, true)?,
-                    activation: gelu,
+                    activation: Activation::Gelu,
                 },
             });
         }

@@ -10,12 +10,12 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use ndarray::{Array2, Axis, concatenate};
+use ndarray::{Array2, Axis};
 use rayon::prelude::*;
 
 use crate::checkpoint::Checkpoint;
 use crate::config::{CURRENT_STEP, MAX_OFFSET, ModelConfig, NUM_BINS};
-use crate::denoiser::{Denoiser, MemoryCache};
+use crate::denoiser::{Denoiser, MemoryCache, Scratch};
 use crate::encoder::{EncodedFrame, FrameInput, GraphEncoder};
 use crate::error::PolicyError;
 use crate::nn::Linear;
@@ -206,37 +206,9 @@ impl Policy {
     ) -> Result<Actions, PolicyError> {
         let net = self.net.clone();
         let cfg = &net.config;
+        let k = check_request(cfg, frames, ids, guidance)?;
         let a = frames.len();
-        if ids.len() != a {
-            return Err(PolicyError::Input(format!(
-                "planner ids are for {} agents but the observation has {a}",
-                ids.len()
-            )));
-        }
-        let k = ids.first().map_or(0, Vec::len);
-        if k == 0 || ids.iter().any(|v| v.len() != k) {
-            return Err(PolicyError::Input(
-                "every agent needs the same number (>= 1) of planner ids".into(),
-            ));
-        }
-        if let Some(bad) = ids.iter().flatten().find(|&&i| i > cfg.null_id()) {
-            return Err(PolicyError::Input(format!(
-                "planner id {bad} is outside 0..={} (null = {})",
-                cfg.null_id(),
-                cfg.null_id()
-            )));
-        }
         let guided = guidance.is_some_and(|w| w != 1.0);
-        if guidance.is_some() && !cfg.condition_on_planner {
-            return Err(PolicyError::Input(
-                "guidance needs a planner-conditioned model".into(),
-            ));
-        }
-        for (i, pair) in frames.iter().enumerate() {
-            for f in pair {
-                check_frame(f, i)?;
-            }
-        }
         let encoded = self.encode(frames);
         let memory = self.candidate_memory(&encoded, ids);
         let den = &net.denoiser;
@@ -246,76 +218,87 @@ impl Policy {
             den.cache(self.candidate_memory(&encoded, &null).view())
         });
         let rows = a * k;
-        let (t, dim) = (cfg.pred_horizon, cfg.action_dim);
-        let mut x = vec![0.0f32; rows * t * dim];
+        let mut x = vec![0.0f32; rows * cfg.pred_horizon * cfg.action_dim];
         noise.fill(&mut x)?;
         let m = den.memory_rows;
         // One chunk per thread (at least CHUNK candidates): a row's arithmetic does not depend
         // on the rows beside it, so the samples do not depend on the chunks.
         let chunk = rows.div_ceil(rayon::current_num_threads()).max(CHUNK);
-        let chunks: Vec<(usize, usize)> = (0..rows)
+        let chunks: Vec<Chunk> = (0..rows)
             .step_by(chunk)
-            .map(|c| (c, (c + chunk).min(rows)))
-            .collect();
-        let chunk_caches: Vec<MemoryCache> = chunks
-            .iter()
-            .map(|&(c0, c1)| match &null_cache {
-                None => cache.rows(c0, c1, m),
-                Some(nc) => cache.rows(c0, c1, m).stacked(&nc.rows(c0, c1, m)),
+            .map(|c0| {
+                let c1 = (c0 + chunk).min(rows);
+                let cache = match &null_cache {
+                    None => cache.rows(c0, c1, m),
+                    Some(nc) => cache.rows(c0, c1, m).stacked(&nc.rows(c0, c1, m)),
+                };
+                Chunk {
+                    candidates: c0..c1,
+                    cache,
+                    scratch: Scratch::default(),
+                    input: Vec::new(),
+                    out: Vec::new(),
+                }
             })
             .collect();
-        let w = guidance.unwrap_or(1.0);
+        self.denoise(&mut x, chunks, guidance.filter(|_| guided), noise)?;
+        Ok(Actions {
+            agents: a,
+            k,
+            horizon: cfg.pred_horizon,
+            values: x,
+        })
+    }
+
+    /// The reverse process from the initial sample `x` (`[candidates, T_p, action_dim]`,
+    /// updated in place): every step predicts each chunk's candidates in parallel, under
+    /// classifier-free guidance `w` if given (each chunk's cache then holds the null id's rows
+    /// after its own), and takes the sampler's step with fresh noise where it has one.
+    fn denoise(
+        &self,
+        x: &mut [f32],
+        mut chunks: Vec<Chunk>,
+        guidance: Option<f32>,
+        noise: &mut dyn Noise,
+    ) -> Result<(), PolicyError> {
+        let cfg = &self.net.config;
+        let den = &self.net.denoiser;
+        let width = cfg.pred_horizon * cfg.action_dim;
         let mut step_noise = vec![0.0f32; x.len()];
+        let mut prediction = vec![0.0f32; x.len()];
         for step in &self.steps {
-            let t_tok = den.time_token(step.t);
-            let outs: Vec<Vec<f32>> = chunks
-                .par_iter()
-                .zip(&chunk_caches)
-                .map(|(&(c0, c1), cc)| {
-                    let xs = &x[c0 * t * dim..c1 * t * dim];
-                    let sample = Array2::from_shape_vec(((c1 - c0) * t, dim), xs.to_vec())
-                        .expect("chunk shape");
-                    let input = if guided {
-                        concatenate(Axis(0), &[sample.view(), sample.view()]).expect("same width")
-                    } else {
-                        sample
-                    };
-                    let out = den.forward_cached(input.view(), t_tok.view(), cc);
-                    let out = out.into_raw_vec_and_offset().0;
-                    if guided {
-                        let (cond, uncond) = out.split_at(out.len() / 2);
-                        uncond
-                            .iter()
-                            .zip(cond)
-                            .map(|(u, c)| u + w * (c - u))
-                            .collect()
-                    } else {
-                        out
+            let time = den.time_token(step.t);
+            let xs: &[f32] = x;
+            chunks.par_iter_mut().for_each(|c| {
+                let own = &xs[c.candidates.start * width..c.candidates.end * width];
+                c.input.clear();
+                c.input.extend_from_slice(own);
+                if guidance.is_some() {
+                    c.input.extend_from_slice(own);
+                }
+                c.out.resize(c.input.len(), 0.0);
+                den.forward_cached(&c.input, &time, &c.cache, &mut c.scratch, &mut c.out);
+                if let Some(w) = guidance {
+                    let (cond, uncond) = c.out.split_at_mut(own.len());
+                    for (c, u) in cond.iter_mut().zip(uncond.iter()) {
+                        *c = u + w * (*c - u);
                     }
-                })
-                .collect();
-            let out: Vec<f32> = outs.concat();
+                }
+            });
+            for c in &chunks {
+                let n = c.candidates.len() * width;
+                prediction[c.candidates.start * width..][..n].copy_from_slice(&c.out[..n]);
+            }
             let noise_now = if step.sigma.is_some() {
                 noise.fill(&mut step_noise)?;
                 Some(step_noise.as_slice())
             } else {
                 None
             };
-            apply(
-                step,
-                cfg.prediction,
-                self.sampler.kind,
-                &mut x,
-                &out,
-                noise_now,
-            );
+            let kind = self.sampler.kind;
+            apply(step, cfg.prediction, kind, x, &prediction, noise_now);
         }
-        Ok(Actions {
-            agents: a,
-            k,
-            horizon: t,
-            values: x,
-        })
+        Ok(())
     }
 
     /// Every agent's two frames encoded, the previous one from the cache when it is the
@@ -382,6 +365,56 @@ impl Policy {
         }
         net.denoiser.static_memory(cond)
     }
+}
+
+/// The candidates one thread denoises, their memory cache and their buffers.
+struct Chunk {
+    candidates: std::ops::Range<usize>,
+    cache: MemoryCache,
+    scratch: Scratch,
+    input: Vec<f32>,
+    out: Vec<f32>,
+}
+
+/// The candidates per agent of a request, or an error if its frames, planner ids or guidance
+/// do not fit the model `cfg`.
+fn check_request(
+    cfg: &ModelConfig,
+    frames: &[[FrameInput; 2]],
+    ids: &[Vec<usize>],
+    guidance: Option<f32>,
+) -> Result<usize, PolicyError> {
+    let a = frames.len();
+    if ids.len() != a {
+        return Err(PolicyError::Input(format!(
+            "planner ids are for {} agents but the observation has {a}",
+            ids.len()
+        )));
+    }
+    let k = ids.first().map_or(0, Vec::len);
+    if k == 0 || ids.iter().any(|v| v.len() != k) {
+        return Err(PolicyError::Input(
+            "every agent needs the same number (>= 1) of planner ids".into(),
+        ));
+    }
+    if let Some(bad) = ids.iter().flatten().find(|&&i| i > cfg.null_id()) {
+        return Err(PolicyError::Input(format!(
+            "planner id {bad} is outside 0..={} (null = {})",
+            cfg.null_id(),
+            cfg.null_id()
+        )));
+    }
+    if guidance.is_some() && !cfg.condition_on_planner {
+        return Err(PolicyError::Input(
+            "guidance needs a planner-conditioned model".into(),
+        ));
+    }
+    for (i, pair) in frames.iter().enumerate() {
+        for f in pair {
+            check_frame(f, i)?;
+        }
+    }
+    Ok(k)
 }
 
 /// An error if frame `f` of agent `agent` is malformed (no nodes, a current node or neighbour

@@ -1,0 +1,245 @@
+//! The matrix product of a linear layer, `y = x Wᵀ + b`, for the small shapes of the shipped
+//! networks (32 to 256 features, a few hundred rows).
+//!
+//! General GEMM libraries pack both operands on every call, which costs as much as the product
+//! itself at these sizes. Here the weights are packed once, when the model is read, into panels
+//! of [`PANEL`] output features (`[in, PANEL]` each, contiguous), and the rows of `x` are read in
+//! place: a block of `R` rows times one panel is `R x PANEL` accumulators held in registers, one
+//! fused multiply-add per weight and row. The loops are plain safe Rust that the compiler turns
+//! into AVX2/FMA code (x86-64-v3, `.cargo/config.toml`).
+//!
+//! Every output is `b_j` followed by `x_i0 w_0j, x_i1 w_1j, ...` added in order with one rounding
+//! each (`mul_add`), whatever block its row falls in, so results do not depend on how rows are
+//! split into blocks or threads. An epilogue (activation or residual add) is applied to the
+//! accumulators before they are stored, so no pass over the output is made after the product.
+
+use ndarray::ArrayView2;
+
+/// Output features per packed panel: two 8-lane vectors.
+pub const PANEL: usize = 16;
+
+/// Rows of one register block.
+const BLOCK_ROWS: usize = 6;
+
+/// What happens to the accumulators `x Wᵀ + b` of an output before it is stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Epilogue {
+    /// `y = x Wᵀ + b`.
+    Store,
+    /// `y = f(x Wᵀ + b)` with the layer's activation `f` applied elementwise.
+    Activate(Activation),
+    /// `y += x Wᵀ + b` (a residual connection).
+    Add,
+}
+
+/// An elementwise activation applied in an [`Epilogue`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Activation {
+    /// The exact (erf) GELU of `torch.nn.GELU()`.
+    Gelu,
+    /// `torch.nn.Mish`.
+    Mish,
+}
+
+impl Activation {
+    /// The activation of one value.
+    #[inline(always)]
+    pub fn apply(self, v: f32) -> f32 {
+        match self {
+            Activation::Gelu => crate::math::gelu_one(v),
+            Activation::Mish => crate::math::mish_one(v),
+        }
+    }
+}
+
+/// A linear layer's weights in [`PANEL`]-wide panels, and its bias padded to the panels.
+#[derive(Clone, Debug)]
+pub struct Packed {
+    inp: usize,
+    out: usize,
+    /// Panel `p` is `data[p * inp * PANEL..][..inp * PANEL]`: row `k` of it holds
+    /// `W[p * PANEL + c, k]` for `c` in `0..PANEL` (zero past `out`).
+    data: Vec<f32>,
+    /// `[panels * PANEL]`, zero past `out` (and everywhere for a layer without bias).
+    bias: Vec<f32>,
+}
+
+impl Packed {
+    /// Packs torch's `weight` `[out, in]` and `bias` `[out]`.
+    pub fn new(weight: ArrayView2<'_, f32>, bias: Option<&[f32]>) -> Self {
+        let (out, inp) = weight.dim();
+        let panels = out.div_ceil(PANEL);
+        let mut data = vec![0.0f32; panels * inp * PANEL];
+        for ((j, k), &w) in weight.indexed_iter() {
+            data[(j / PANEL) * inp * PANEL + k * PANEL + j % PANEL] = w;
+        }
+        let mut padded = vec![0.0f32; panels * PANEL];
+        if let Some(b) = bias {
+            padded[..out].copy_from_slice(b);
+        }
+        Self {
+            inp,
+            out,
+            data,
+            bias: padded,
+        }
+    }
+
+    /// Input features.
+    pub fn inp(&self) -> usize {
+        self.inp
+    }
+
+    /// Output features.
+    pub fn out(&self) -> usize {
+        self.out
+    }
+
+    /// `x` (`rows x in`, row-major) through the layer into `y` (`rows x out`), with `epilogue`.
+    ///
+    /// # Panics
+    /// If the slices are not `rows` rows of the layer's widths (a bug of the caller).
+    pub fn apply(&self, x: &[f32], rows: usize, y: &mut [f32], epilogue: Epilogue) {
+        let (inp, out) = (self.inp, self.out);
+        assert!(x.len() == rows * inp && y.len() == rows * out, "shape");
+        let panel_len = inp * PANEL;
+        for (p, panel) in self.data.chunks_exact(panel_len).enumerate() {
+            let bias: &[f32; PANEL] = self.bias[p * PANEL..][..PANEL].try_into().expect("panel");
+            let (c0, width) = (p * PANEL, PANEL.min(out - p * PANEL));
+            let mut r = 0;
+            while r < rows {
+                let n = BLOCK_ROWS.min(rows - r);
+                let xs = &x[r * inp..(r + n) * inp];
+                let ys = &mut y[r * out..(r + n) * out];
+                match n {
+                    6 => block::<6>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
+                    5 => block::<5>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
+                    4 => block::<4>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
+                    3 => block::<3>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
+                    2 => block::<2>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
+                    _ => block::<1>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
+                }
+                r += n;
+            }
+        }
+    }
+}
+
+/// `R` rows of `x` times one panel, into columns `c0..c0 + width` of those rows of `y`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn block<const R: usize>(
+    x: &[f32],
+    inp: usize,
+    panel: &[f32],
+    bias: &[f32; PANEL],
+    y: &mut [f32],
+    out: usize,
+    c0: usize,
+    width: usize,
+    epilogue: Epilogue,
+) {
+    let rows: [&[f32]; R] = std::array::from_fn(|r| &x[r * inp..(r + 1) * inp]);
+    let panel = &panel[..inp * PANEL];
+    let mut acc = [*bias; R];
+    for k in 0..inp {
+        let w: &[f32; PANEL] = panel[k * PANEL..][..PANEL].try_into().expect("panel row");
+        for r in 0..R {
+            let a = rows[r][k];
+            for c in 0..PANEL {
+                acc[r][c] = a.mul_add(w[c], acc[r][c]);
+            }
+        }
+    }
+    // A copy: the loop above then indexes `acc` only by constants, so it stays in registers.
+    let mut done = acc;
+    for (r, acc) in done.iter_mut().enumerate() {
+        if let Epilogue::Activate(f) = epilogue {
+            for v in acc.iter_mut() {
+                *v = f.apply(*v);
+            }
+        }
+        let dst = &mut y[r * out + c0..][..width];
+        // A whole panel is stored as two vectors, not by a call to memcpy.
+        match (<&mut [f32; PANEL]>::try_from(&mut *dst), epilogue) {
+            (Ok(dst), Epilogue::Add) => {
+                for (d, a) in dst.iter_mut().zip(acc.iter()) {
+                    *d += a;
+                }
+            }
+            (Ok(dst), _) => *dst = *acc,
+            (Err(_), Epilogue::Add) => {
+                for (d, a) in dst.iter_mut().zip(acc.iter()) {
+                    *d += a;
+                }
+            }
+            (Err(_), _) => dst.copy_from_slice(&acc[..width]),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::Array2;
+
+    fn reference(w: &Array2<f32>, b: &[f32], x: &[f32], rows: usize) -> Vec<f32> {
+        let (out, inp) = w.dim();
+        let mut y = vec![0.0f32; rows * out];
+        for i in 0..rows {
+            for j in 0..out {
+                let mut acc = b[j];
+                for k in 0..inp {
+                    acc = x[i * inp + k].mul_add(w[[j, k]], acc);
+                }
+                y[i * out + j] = acc;
+            }
+        }
+        y
+    }
+
+    #[test]
+    fn every_shape_equals_the_ordered_sum() {
+        for (rows, inp, out) in [
+            (1, 3, 1),
+            (7, 5, 17),
+            (13, 64, 10),
+            (256, 64, 192),
+            (6, 33, 32),
+        ] {
+            let w = Array2::from_shape_fn((out, inp), |(j, k)| ((j * 7 + k * 3) % 11) as f32 - 5.1);
+            let b: Vec<f32> = (0..out).map(|j| j as f32 * 0.25 - 1.0).collect();
+            let x: Vec<f32> = (0..rows * inp)
+                .map(|i| ((i * 13) % 17) as f32 * 0.1 - 0.8)
+                .collect();
+            let packed = Packed::new(w.view(), Some(&b));
+            let mut y = vec![f32::NAN; rows * out];
+            packed.apply(&x, rows, &mut y, Epilogue::Store);
+            assert_eq!(y, reference(&w, &b, &x, rows), "{rows}x{inp}x{out}");
+            let mut added = vec![1.5f32; rows * out];
+            packed.apply(&x, rows, &mut added, Epilogue::Add);
+            let want: Vec<f32> = y.iter().map(|v| 1.5 + v).collect();
+            assert_eq!(added, want);
+        }
+    }
+
+    #[test]
+    fn a_row_does_not_depend_on_its_block() {
+        let (inp, out) = (20, 24);
+        let w = Array2::from_shape_fn((out, inp), |(j, k)| (j as f32 - k as f32) / 7.0);
+        let packed = Packed::new(w.view(), None);
+        let x: Vec<f32> = (0..11 * inp).map(|i| (i as f32 * 0.37).sin()).collect();
+        let mut all = vec![0.0; 11 * out];
+        packed.apply(&x, 11, &mut all, Epilogue::Activate(Activation::Gelu));
+        for i in 0..11 {
+            let mut one = vec![0.0; out];
+            packed.apply(
+                &x[i * inp..(i + 1) * inp],
+                1,
+                &mut one,
+                Epilogue::Activate(Activation::Gelu),
+            );
+            assert_eq!(one, all[i * out..(i + 1) * out]);
+        }
+    }
+}
