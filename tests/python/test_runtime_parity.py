@@ -22,10 +22,11 @@ from pcdp.training.data import Batch
 MODELS = Path(__file__).resolve().parents[2] / "models"
 SHIPPED = sorted(p.name for p in MODELS.glob("*.safetensors"))
 SAMPLERS = [("ddim", 10), ("ddpm", 100)]
-#: Max abs difference allowed per sampler. A single denoising pass agrees to about 4e-6 (float32
-#: GEMMs summed in another order); DDPM-100 ends within 1e-6, but DDIM-10's few large steps
-#: amplify those differences in a handful of sensitive candidates to up to 1.6e-4 (measured:
-#: 2 to 6 values of 2160 above 1e-5), so its bound is 5e-4 with every decoded action equal.
+#: Max abs difference allowed per sampler. A single denoising pass agrees to about 3e-6 (float32
+#: products summed in another order); DDPM-100 ends within 1e-6, but DDIM-10's few large steps
+#: amplify those differences in a handful of sensitive candidates (measured per shipped model:
+#: 2.3e-5 to 2.2e-4; pcdp-cpu's 3.2e-6 after one step, 1.2e-5 after two, 5e-5 after five), so
+#: its bound is 5e-4 with every decoded action equal.
 TOL = {"ddpm": 1e-4, "ddim": 5e-4}
 
 

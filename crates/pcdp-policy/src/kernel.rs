@@ -8,9 +8,10 @@
 //! fused multiply-add per weight and row. The loops are plain safe Rust that the compiler turns
 //! into AVX2/FMA code (x86-64-v3, `.cargo/config.toml`).
 //!
-//! Every output is `b_j` followed by `x_i0 w_0j, x_i1 w_1j, ...` added in order with one rounding
-//! each (`mul_add`), whatever block its row falls in, so results do not depend on how rows are
-//! split into blocks or threads. An epilogue (activation or residual add) is applied to the
+//! Every output is `x_i0 w_0j, x_i1 w_1j, ...` added in order with one rounding each (`mul_add`),
+//! then the bias `b_j` (the order of torch's `addmm` and of the GEMM this replaced), whatever
+//! block its row falls in, so results do not depend on how rows are split into blocks or
+//! threads. An epilogue (activation or residual add) is applied to the
 //! accumulators before they are stored, so no pass over the output is made after the product.
 
 use ndarray::ArrayView2;
@@ -141,7 +142,7 @@ fn block<const R: usize>(
 ) {
     let rows: [&[f32]; R] = std::array::from_fn(|r| &x[r * inp..(r + 1) * inp]);
     let panel = &panel[..inp * PANEL];
-    let mut acc = [*bias; R];
+    let mut acc = [[0.0f32; PANEL]; R];
     for k in 0..inp {
         let w: &[f32; PANEL] = panel[k * PANEL..][..PANEL].try_into().expect("panel row");
         for r in 0..R {
@@ -154,6 +155,9 @@ fn block<const R: usize>(
     // A copy: the loop above then indexes `acc` only by constants, so it stays in registers.
     let mut done = acc;
     for (r, acc) in done.iter_mut().enumerate() {
+        for (a, b) in acc.iter_mut().zip(bias) {
+            *a += b;
+        }
         if let Epilogue::Activate(f) = epilogue {
             for v in acc.iter_mut() {
                 *v = f.apply(*v);
@@ -188,11 +192,11 @@ mod tests {
         let mut y = vec![0.0f32; rows * out];
         for i in 0..rows {
             for j in 0..out {
-                let mut acc = b[j];
+                let mut acc = 0.0f32;
                 for k in 0..inp {
                     acc = x[i * inp + k].mul_add(w[[j, k]], acc);
                 }
-                y[i * out + j] = acc;
+                y[i * out + j] = acc + b[j];
             }
         }
         y
