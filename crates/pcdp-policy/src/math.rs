@@ -9,6 +9,7 @@ pub fn gelu_one(v: f32) -> f32 {
 
 /// `erf(x)` in float32 by Eigen's rational approximation (`generic_fast_erf_float`, within a
 /// few ULP of the correctly rounded value): branch-free, so the GELU loop vectorises.
+#[inline(always)]
 pub fn erf(x: f32) -> f32 {
     const ALPHA: [f32; 7] = [
         -2.726_142_3e-10,
