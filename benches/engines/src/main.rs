@@ -357,17 +357,11 @@ fn main() -> Result<()> {
         let (e1, e10) = (med(e, "pass_ms"), med(e, "ddim10_ms"));
         e["median_vs_pcdp_policy"] = json!({"pass": e1 / p1, "ddim10": e10 / p10});
     }
-    // Which pcdp-policy was measured: the tree's commit, and whether the crate had changes
-    let git = |args: &[&str]| -> String {
-        Command::new("git")
-            .args(args)
-            .output()
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-            .unwrap_or_default()
-    };
-    let changed = !git(&["status", "--porcelain", "--", "crates/pcdp-policy"]).is_empty();
     let report = json!({
-        "pcdp_policy_tree": {"commit": git(&["rev-parse", "--short", "HEAD"]), "uncommitted_changes": changed},
+        "pcdp_policy_build": {
+            "commit": env!("PCDP_POLICY_COMMIT"),
+            "changes": env!("PCDP_POLICY_CHANGES"),
+        },
         "model": args.model,
         "onnx": args.onnx,
         "candidates": b,
