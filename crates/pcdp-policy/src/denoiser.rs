@@ -4,7 +4,7 @@
 //! (`Denoiser.forward_cached`): the static memory rows' cross-attention keys and values are
 //! projected once per decision ([`Denoiser::cache`]), the time token once per step.
 
-use ndarray::{Array1, Array2, ArrayView2, Axis, Slice};
+use ndarray::{Array1, Array2, ArrayView2, Axis};
 
 use crate::attention::{self, Shape};
 use crate::checkpoint::Checkpoint;
@@ -49,23 +49,6 @@ pub struct Denoiser {
 pub struct MemoryCache {
     keys: Vec<Array2<f32>>,
     values: Vec<Array2<f32>>,
-}
-
-impl MemoryCache {
-    /// The cache of candidates `from..to` only.
-    pub fn rows(&self, from: usize, to: usize, memory_rows: usize) -> MemoryCache {
-        let r = Slice::from(from * memory_rows..to * memory_rows);
-        MemoryCache {
-            keys: self
-                .keys
-                .iter()
-                .map(|k| k.slice_axis(Axis(0), r).to_owned())
-                .collect(),
-            values: (self.values.iter())
-                .map(|v| v.slice_axis(Axis(0), r).to_owned())
-                .collect(),
-        }
-    }
 }
 
 impl Denoiser {

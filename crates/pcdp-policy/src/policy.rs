@@ -10,7 +10,7 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use ndarray::{Array2, Axis};
+use ndarray::{Array2, Axis, Slice, concatenate};
 use rayon::prelude::*;
 
 use crate::checkpoint::Checkpoint;
@@ -212,10 +212,9 @@ impl Policy {
         let encoded = self.encode(frames);
         let memory = self.candidate_memory(&encoded, ids);
         let den = &net.denoiser;
-        let cache = den.cache(memory.view());
-        let null_cache = guided.then(|| {
+        let null_memory = guided.then(|| {
             let null = vec![vec![cfg.null_id(); k]; a];
-            den.cache(self.candidate_memory(&encoded, &null).view())
+            self.candidate_memory(&encoded, &null)
         });
         let rows = a * k;
         let mut x = vec![0.0f32; rows * cfg.pred_horizon * cfg.action_dim];
@@ -224,13 +223,17 @@ impl Policy {
         // One chunk per thread (at least CHUNK candidates): a row's arithmetic does not depend
         // on the rows beside it, so the samples do not depend on the chunks.
         let chunk = rows.div_ceil(rayon::current_num_threads()).max(CHUNK);
-        let chunks: Vec<Chunk> = (0..rows)
-            .step_by(chunk)
+        let starts: Vec<usize> = (0..rows).step_by(chunk).collect();
+        let chunks: Vec<Chunk> = starts
+            .into_par_iter()
             .map(|c0| {
                 let c1 = (c0 + chunk).min(rows);
-                let cache = match &null_cache {
-                    None => cache.rows(c0, c1, m),
-                    Some(nc) => cache.rows(c0, c1, m).stacked(&nc.rows(c0, c1, m)),
+                let own = |mem: &Array2<f32>| {
+                    den.cache(mem.slice_axis(Axis(0), Slice::from(c0 * m..c1 * m)))
+                };
+                let cache = match &null_memory {
+                    None => own(&memory),
+                    Some(null) => own(&memory).stacked(&own(null)),
                 };
                 Chunk {
                     candidates: c0..c1,
@@ -331,36 +334,43 @@ impl Policy {
         out
     }
 
-    /// The denoiser's static memory of every (agent, candidate), `[A * K * rows, dim]`.
+    /// The denoiser's static memory of every (agent, candidate), `[A * K * rows, dim]`; each
+    /// agent's rows are pooled and encoded on their own (in parallel).
     fn candidate_memory(
         &self,
         encoded: &[[Arc<EncodedFrame>; 2]],
         ids: &[Vec<usize>],
     ) -> Array2<f32> {
+        let blocks: Vec<Array2<f32>> = (encoded.par_iter().zip(ids))
+            .map(|(frames, ids)| self.agent_memory(frames, ids))
+            .collect();
+        let views: Vec<_> = blocks.iter().map(|b| b.view()).collect();
+        concatenate(Axis(0), &views).expect("same width")
+    }
+
+    /// One agent's static memory rows, `[K * rows, dim]`: per candidate, its two frames pooled
+    /// (under its planner's query bias, with `planner_pooling`) and its planner embedding.
+    fn agent_memory(&self, frames: &[Arc<EncodedFrame>; 2], ids: &[usize]) -> Array2<f32> {
         let net = &self.net;
         let d = net.config.model_dim;
         let m = net.denoiser.memory_rows;
-        let k = ids[0].len();
-        let mut cond = Array2::<f32>::zeros((encoded.len() * k * m, d));
-        for (a, (frames, ids)) in encoded.iter().zip(ids).enumerate() {
-            let emb = net.planner.as_ref().map(|e| e.select(Axis(0), ids));
-            let bias = match (&net.pool_query, &emb) {
-                (Some(q), Some(e)) => Some(q.forward(e.view())),
-                _ => None,
-            };
-            for (f, frame) in frames.iter().enumerate() {
-                let z = net.encoder.pool(frame, bias.as_ref().map(|b| b.view()));
-                for c in 0..k {
-                    let row = (a * k + c) * m + f;
-                    cond.row_mut(row)
-                        .assign(&z.row(if bias.is_some() { c } else { 0 }));
-                }
+        let k = ids.len();
+        let mut cond = Array2::<f32>::zeros((k * m, d));
+        let emb = net.planner.as_ref().map(|e| e.select(Axis(0), ids));
+        let bias = match (&net.pool_query, &emb) {
+            (Some(q), Some(e)) => Some(q.forward(e.view())),
+            _ => None,
+        };
+        for (f, frame) in frames.iter().enumerate() {
+            let z = net.encoder.pool(frame, bias.as_ref().map(|b| b.view()));
+            for c in 0..k {
+                cond.row_mut(c * m + f)
+                    .assign(&z.row(if bias.is_some() { c } else { 0 }));
             }
-            if let Some(e) = &emb {
-                for c in 0..k {
-                    cond.row_mut((a * k + c) * m + frames.len())
-                        .assign(&e.row(c));
-                }
+        }
+        if let Some(e) = &emb {
+            for c in 0..k {
+                cond.row_mut(c * m + frames.len()).assign(&e.row(c));
             }
         }
         net.denoiser.static_memory(cond)
