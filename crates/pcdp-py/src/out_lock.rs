@@ -1,10 +1,11 @@
 //! `OutputLock`: the Rust output lock (`pcdp_run::out_lock`, the one `pcdp demos` and `pcdp eval`
 //! take) for Python writers (`pcdp-train`), so Rust and Python writers exclude each other with one
-//! implementation. A lock taken with `remove` deletes its file when released.
+//! implementation. A lock taken with `remove` deletes its file when released
+//! ([`OnRelease::Remove`]).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use pcdp_run::out_lock::{LockError, OutputLock};
+use pcdp_run::out_lock::{LockError, OnRelease, OutputLock};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -23,18 +24,10 @@ fn lock_error(e: LockError) -> PyErr {
     }
 }
 
-/// Whether the lock file at `path` is still the one `pid` locked and wrote its id into: a holder
-/// that removes its file may have done so between our open and our lock (then `path` is gone,
-/// or is a newer file, empty or holding another holder's id).
-fn still_current(path: &Path, pid: &str) -> bool {
-    std::fs::read_to_string(path).is_ok_and(|text| text.trim() == pid)
-}
-
 /// A held lock on a folder's output; `release()` (or the end of the process) lets go of it.
 #[pyclass(name = "OutputLock", module = "pcdp._core")]
 pub struct PyOutputLock {
     lock: Option<OutputLock>,
-    remove: bool,
     path: PathBuf,
 }
 
@@ -46,18 +39,16 @@ impl PyOutputLock {
     #[new]
     #[pyo3(signature = (folder, name = pcdp_run::out_lock::LOCK_FILE, remove = false))]
     fn new(folder: PathBuf, name: &str, remove: bool) -> PyResult<Self> {
-        let pid = std::process::id().to_string();
-        loop {
-            let lock = OutputLock::acquire(&folder, name).map_err(lock_error)?;
-            if still_current(lock.path(), &pid) {
-                let path = lock.path().to_path_buf();
-                return Ok(Self {
-                    lock: Some(lock),
-                    remove,
-                    path,
-                });
-            }
-        }
+        let on_release = if remove {
+            OnRelease::Remove
+        } else {
+            OnRelease::Keep
+        };
+        let lock = OutputLock::acquire_with(&folder, name, on_release).map_err(lock_error)?;
+        Ok(Self {
+            path: lock.path().to_path_buf(),
+            lock: Some(lock),
+        })
     }
 
     /// The lock file.
@@ -69,12 +60,7 @@ impl PyOutputLock {
     /// Releases the lock; a lock taken with `remove` deletes its file first (while still
     /// holding it, so a waiting writer re-checks the file it locked).
     fn release(&mut self) {
-        if let Some(lock) = self.lock.take() {
-            if self.remove {
-                let _ = std::fs::remove_file(lock.path());
-            }
-            drop(lock);
-        }
+        drop(self.lock.take());
     }
 
     fn __enter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
