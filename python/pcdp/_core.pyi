@@ -60,6 +60,10 @@ SCORE_NAMES: list[ScoreName]
 #: Observation scales: ``dx, dy`` in metres / POSITION_SCALE_M, utility / UTILITY_SCALE.
 POSITION_SCALE_M: float
 UTILITY_SCALE: float
+#: The most thinned frontier points a node sees (``utility`` is at most this / UTILITY_SCALE).
+MAX_VISIBLE_FRONTIERS: int
+#: The most planner classes a model may name.
+MAX_PLANNERS: int
 NODE_FEATURES: int
 NODE_SPACING_M: float
 NEIGHBOURHOOD: int

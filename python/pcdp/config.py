@@ -19,7 +19,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from .constants import ACTION_DIM, NODE_FEATURES, NUM_OFFSETS, OBS_HORIZON, PRED_HORIZON
+from .constants import ACTION_DIM, MAX_PLANNERS, NODE_FEATURES, NUM_OFFSETS, OBS_HORIZON, PRED_HORIZON
 
 #: Planner classes in the order of their ids (REFERENCE.md A); the null id is ``len(PLANNERS)``.
 PLANNERS: tuple[str, ...] = (
@@ -68,8 +68,6 @@ SIZE_LIMITS = {
     "pred_horizon": 64,
     "action_dim": 64,
 }
-#: The most planner classes a model may name.
-MAX_PLANNERS = 256
 
 
 def planner_list(value: Any, what: str = "planners") -> tuple[str, ...]:

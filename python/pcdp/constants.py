@@ -32,6 +32,9 @@ PRED_HORIZON = 8
 NODE_FEATURES = 5
 #: ``utility`` is frontier points visible from the node divided by this.
 UTILITY_SCALE = 39.0
+#: The most thinned frontier points a node sees (so ``utility`` is at most this / 39): one per
+#: 1.6 m bin within 16 m, at most 22 bins per axis.
+MAX_VISIBLE_FRONTIERS = 22 * 22
 #: Joint-selection names (``pcdp._core.Episode.step_candidates(selector=...)``).
 SELECTORS = ("independent", "exhaustive", "branch_and_bound", "anytime")
 #: Candidate scores (``step_candidates(score=...)``): the paper's, the predicted frontier gain, the
@@ -55,3 +58,5 @@ MAX_THREADS = 1024
 #: their files rotate by default.
 DEMO_MAX_STEPS = 256
 DEFAULT_ROTATE_MB = 64
+#: The most planner classes a model may name (``ModelConfig.planners``).
+MAX_PLANNERS = 256

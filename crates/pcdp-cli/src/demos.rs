@@ -139,7 +139,8 @@ struct GenerateArgs {
         value_parser = in_range_usize::<1, MAX_STEPS>)]
     max_steps: usize,
     /// Rotate files at this many MB.
-    #[arg(long, default_value_t = 64, value_parser = in_range::<1, MAX_ROTATE_MB>)]
+    #[arg(long, default_value_t = pcdp_demos::writer::DEFAULT_ROTATE_MB,
+        value_parser = in_range::<1, MAX_ROTATE_MB>)]
     rotate_mb: u64,
     /// What training windows take after the current move: `executed` (the moves made later,
     /// DARE's) or `plan` (the demonstrator's own plan at the step, made on its belief without

@@ -16,7 +16,7 @@ pub struct EvalArgs {
     #[command(flatten)]
     source: EvalMaps,
     /// Side in metres of generated maps (with --generate).
-    #[arg(long, default_value_t = 140.0)]
+    #[arg(long, default_value_t = pcdp_run::DEFAULT_SIZE_M)]
     size_m: f64,
     /// Comma-separated methods: planners (nearest, nbvp, tare, ...), learned presets
     /// (dare-rerank, pcdp-rerank, ...; `pcdp methods` lists them) or specs

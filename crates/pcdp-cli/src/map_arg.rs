@@ -17,7 +17,7 @@ pub struct MapArg {
     #[arg(long)]
     generate: Option<u64>,
     /// Side in metres of a generated map (140: the paper's evaluation size).
-    #[arg(long, default_value_t = 140.0)]
+    #[arg(long, default_value_t = pcdp_run::DEFAULT_SIZE_M)]
     size_m: f64,
 }
 

@@ -16,7 +16,7 @@ pub enum MapsCommand {
     /// Generate DARE-style maps (rooms and corridors on a 5 m tile grid) as PNG files.
     Generate {
         /// Map side in metres (100 for training maps, 140 for evaluation maps).
-        #[arg(long, default_value_t = 140.0)]
+        #[arg(long, default_value_t = pcdp_run::DEFAULT_SIZE_M)]
         size_m: f64,
         /// Number of maps.
         #[arg(long, default_value_t = 1, value_parser = in_range::<1, MAX_MAPS>)]

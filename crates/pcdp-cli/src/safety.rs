@@ -12,7 +12,7 @@ pub struct SafetyArgs {
     #[arg(long, default_value_t = 20)]
     generate: usize,
     /// Side of the maps in metres.
-    #[arg(long, default_value_t = 140.0)]
+    #[arg(long, default_value_t = pcdp_run::DEFAULT_SIZE_M)]
     size_m: f64,
     /// Team sizes, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "4,8")]

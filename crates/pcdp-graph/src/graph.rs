@@ -27,6 +27,15 @@ pub const MIN_UTILITY: u32 = 1;
 
 const UTILITY_RANGE_CELLS: i32 = 40;
 
+/// The most thinned frontier points a node sees (and so the largest utility): one per 1.6 m bin
+/// within 16 m, and the 16 m disc spans at most 22 bins per axis (its 80 cells are 20 bins, plus
+/// a part-bin at each end). The observation space's bound on `utility` (Python's
+/// `MAX_VISIBLE_FRONTIERS / UTILITY_SCALE`).
+pub const MAX_VISIBLE_FRONTIERS: u32 = {
+    let bins = (2 * UTILITY_RANGE_CELLS / pcdp_map::frontier::FRONTIER_BIN_CELLS + 2) as u32;
+    bins * bins
+};
+
 /// Settings of the graph.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GraphConfig {
@@ -384,4 +393,42 @@ pub fn visible_frontiers<'a>(
         let (dx, dy) = (f.x - at.x, f.y - at.y);
         dx * dx + dy * dy < r * r && sight(belief, at, *f) == Sight::Clear
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pcdp_map::frontier::FRONTIER_BIN_CELLS;
+
+    #[test]
+    fn no_node_sees_more_than_max_visible_frontiers_points() {
+        // Unknown cells at even (x, y), free elsewhere: every free cell is a frontier cell, so
+        // every thinning bin holds a point (the sight test can only lower the count).
+        let n = 120;
+        let cells = (0..n * n)
+            .map(|i| {
+                if (i % n) % 2 == 0 && (i / n) % 2 == 0 {
+                    Cell::Unknown
+                } else {
+                    Cell::Free
+                }
+            })
+            .collect();
+        let belief = OccupancyGrid::from_cells(n, n, cells).unwrap();
+        let (at, r) = (CellXY::new(61, 61), UTILITY_RANGE_CELLS);
+        let mut most = 0;
+        for sx in 0..FRONTIER_BIN_CELLS {
+            for sy in 0..FRONTIER_BIN_CELLS {
+                let frontiers = FrontierSet::new(&belief, CellXY::new(at.x + sx, at.y + sy));
+                let lo = CellXY::new(at.x - r, at.y - r);
+                let hi = CellXY::new(at.x + r, at.y + r);
+                let seen = frontiers
+                    .points_in_box(lo, hi)
+                    .filter(|f| (f.x - at.x).pow(2) + (f.y - at.y).pow(2) < r * r)
+                    .count();
+                most = most.max(seen);
+            }
+        }
+        assert!(most > 300 && most as u32 <= MAX_VISIBLE_FRONTIERS, "{most}");
+    }
 }

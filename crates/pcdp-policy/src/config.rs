@@ -121,6 +121,10 @@ pub const CURRENT_STEP: usize = pcdp_sim::frames::OBS_HORIZON - 1;
 /// loading allocate without bound.
 const SIZE_LIMITS: usize = 65_536;
 
+/// The most planner classes a model may name (its planner vocabulary; the null id is one past
+/// the last): Python's `pcdp.constants.MAX_PLANNERS`.
+pub const MAX_PLANNERS: usize = 256;
+
 impl ModelConfig {
     /// The null (planner-agnostic) id: one past the last planner.
     pub fn null_id(&self) -> usize {
@@ -168,9 +172,9 @@ impl ModelConfig {
                 self.position_octaves
             ));
         }
-        if self.planners.is_empty() || self.planners.len() > 256 {
+        if self.planners.is_empty() || self.planners.len() > MAX_PLANNERS {
             return Some(format!(
-                "{} planners; a model names 1 to 256",
+                "{} planners; a model names 1 to {MAX_PLANNERS}",
                 self.planners.len()
             ));
         }

@@ -33,7 +33,7 @@ use pcdp_sim::frames::{Frame, PaddedBatch};
 #[pyfunction]
 #[pyo3(signature = (out, maps_dir = None, map_count = None, generate = 20, size_m = 100.0,
     planners = "all", episodes_per_planner = 10, seed = 0, resume = false, shard = (1, 1),
-    agents = 1, threads = None, max_steps = DEMO_MAX_STEPS, rotate_mb = crate::DEFAULT_ROTATE_MB,
+    agents = 1, threads = None, max_steps = DEMO_MAX_STEPS, rotate_mb = pcdp_demos::writer::DEFAULT_ROTATE_MB,
     user_planners = Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_demos<'py>(

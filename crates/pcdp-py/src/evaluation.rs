@@ -159,7 +159,7 @@ impl PyEvaluation {
     /// named in the models index of `models` (default: `$PCDP_MODELS`, else `./models`).
     #[new]
     #[pyo3(signature = (out, methods, external = Vec::new(), maps_dir = None, generate = None,
-        size_m = crate::DEFAULT_SIZE_M, first = 0, count = None, agents = 4, seed = 0, max_steps = None,
+        size_m = pcdp_run::DEFAULT_SIZE_M, first = 0, count = None, agents = 4, seed = 0, max_steps = None,
         physics = false, rerun = Vec::new(), recovery = None, sampler = "ddim:10",
         sampling_seed = 0, models = None))]
     #[allow(clippy::too_many_arguments)]

@@ -15,11 +15,6 @@ mod user_planner;
 
 use pyo3::prelude::*;
 
-/// Side in metres of a generated map when none is given (the paper's evaluation maps).
-pub const DEFAULT_SIZE_M: f64 = 140.0;
-/// Size in MB at which demonstration files rotate by default.
-pub const DEFAULT_ROTATE_MB: u64 = pcdp_demos::writer::DEFAULT_ROTATE_BYTES >> 20;
-
 /// Runs the `pcdp` command line with `argv` (without the program name) and returns its exit
 /// status (`python -m pcdp` and the `pcdp` console script of the wheel; feature `cli`).
 #[cfg(feature = "cli")]
@@ -37,7 +32,7 @@ fn contract(m: &Bound<'_, PyModule>) -> PyResult<()> {
     use pcdp_run::bounds;
     m.add("CELL_SIZE_M", pcdp_map::CELL_SIZE_M)?;
     m.add("NODE_SPACING_CELLS", lattice::NODE_SPACING_CELLS)?;
-    m.add("DEFAULT_SIZE_M", DEFAULT_SIZE_M)?;
+    m.add("DEFAULT_SIZE_M", pcdp_run::DEFAULT_SIZE_M)?;
     m.add("MAX_MAPS", bounds::MAX_MAPS)?;
     m.add("MAX_AGENTS", bounds::MAX_AGENTS)?;
     m.add("MAX_STEPS", bounds::MAX_STEPS)?;
@@ -47,7 +42,7 @@ fn contract(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_THREADS", bounds::MAX_THREADS)?;
     m.add("COORDINATION_RADIUS_M", pcdp_rerank::DEFAULT_RADIUS)?;
     m.add("DEMO_MAX_STEPS", pcdp_demos::config::DEMO_MAX_STEPS)?;
-    m.add("DEFAULT_ROTATE_MB", DEFAULT_ROTATE_MB)?;
+    m.add("DEFAULT_ROTATE_MB", pcdp_demos::writer::DEFAULT_ROTATE_MB)?;
     m.add(
         "DEMONSTRATOR_CLASSES",
         pcdp_sim::planners::DEMONSTRATOR_CLASSES.to_vec(),
@@ -56,6 +51,11 @@ fn contract(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SCORE_NAMES", pcdp_sim::selection::Score::NAMES.to_vec())?;
     m.add("POSITION_SCALE_M", observation::POSITION_SCALE_M)?;
     m.add("UTILITY_SCALE", observation::UTILITY_SCALE)?;
+    m.add(
+        "MAX_VISIBLE_FRONTIERS",
+        pcdp_graph::graph::MAX_VISIBLE_FRONTIERS,
+    )?;
+    m.add("MAX_PLANNERS", pcdp_policy::config::MAX_PLANNERS)?;
     m.add("NODE_FEATURES", observation::NODE_FEATURES)?;
     m.add("NODE_SPACING_M", lattice::NODE_SPACING_M)?;
     m.add("NEIGHBOURHOOD", lattice::NEIGHBOURHOOD)?;

@@ -13,3 +13,8 @@ pub mod out_lock;
 pub mod progress;
 
 pub use progress::{Progress, ProgressSink};
+
+/// Side in metres of a generated map when a tool is given none (the paper's evaluation maps):
+/// the default of `pcdp eval`, `pcdp maps`, the map options of the other commands and the
+/// bindings (Python's `pcdp.constants.DEFAULT_SIZE_M`).
+pub const DEFAULT_SIZE_M: f64 = 140.0;

@@ -17,6 +17,7 @@ from ..constants import (
     MAX_CANDIDATES,
     MAX_OFFSET,
     MAX_STEPS,
+    MAX_VISIBLE_FRONTIERS,
     NUM_BINS,
     NUM_OFFSETS,
     PRED_HORIZON,
@@ -37,9 +38,6 @@ TRAJECTORY_STEPS = PRED_HORIZON
 ENV_ID = "pcdp/Exploration-v0"
 #: Seeds are unsigned 64-bit integers.
 MAX_SEED = 2**64 - 1
-#: The most thinned frontier points a node sees: one per 1.6 m bin within 16 m, at most 22 bins
-#: per axis.
-MAX_VISIBLE_FRONTIERS = 22 * 22
 #: Metrics of ``Episode.metrics`` that are wall-clock timings (left out of ``info``).
 WALL_CLOCK_METRICS = ("wall_s", "plan_ms_per_step")
 #: Belief codes of the state: unknown, free, occupied.

@@ -10,8 +10,11 @@ use super::mcap_file::{OpenFile, io_cause};
 use super::names::{create_file, rename_new};
 use crate::DemoError;
 
+/// Default rotation size of a file in MB (`pcdp demos --rotate-mb`, Python's
+/// `pcdp.constants.DEFAULT_ROTATE_MB`).
+pub const DEFAULT_ROTATE_MB: u64 = 64;
 /// Default rotation size of a file in bytes (64 MiB).
-pub const DEFAULT_ROTATE_BYTES: u64 = 64 << 20;
+pub const DEFAULT_ROTATE_BYTES: u64 = DEFAULT_ROTATE_MB << 20;
 
 /// Writes episodes into rotating MCAP files of one folder.
 pub struct DemoWriter {

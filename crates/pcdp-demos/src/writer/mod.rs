@@ -27,7 +27,7 @@ mod encoded;
 mod mcap_file;
 mod names;
 
-pub use demo_writer::{DEFAULT_ROTATE_BYTES, DemoWriter};
+pub use demo_writer::{DEFAULT_ROTATE_BYTES, DEFAULT_ROTATE_MB, DemoWriter};
 pub use encoded::EncodedEpisode;
 pub use mcap_file::ZSTD_LEVEL;
 pub use names::PARTIAL_SUFFIX;
