@@ -52,6 +52,7 @@ MAX_THREADS: int
 COORDINATION_RADIUS_M: float
 #: Demonstration runs: the default decision limit of an episode, the default file rotation in MB.
 DEMO_MAX_STEPS: int
+DEMO_SIZE_M: float
 DEFAULT_ROTATE_MB: int
 #: Planner classes in id order (the null id is their count).
 DEMONSTRATOR_CLASSES: list[str]

@@ -54,9 +54,10 @@ MAX_EPISODES_PER_PLANNER = 1_000_000
 MAX_CANDIDATES = 256
 MAX_ROTATE_MB = 1 << 20
 MAX_THREADS = 1024
-#: Demonstration runs: the default decision limit of an episode, and the size in MB at which
-#: their files rotate by default.
+#: Demonstration runs: the default decision limit of an episode, the side in metres of their
+#: generated maps, and the size in MB at which their files rotate by default.
 DEMO_MAX_STEPS = 256
+DEMO_SIZE_M = 100.0
 DEFAULT_ROTATE_MB = 64
 #: The most planner classes a model may name (``ModelConfig.planners``).
 MAX_PLANNERS = 256

@@ -38,6 +38,7 @@ SHARED = {
     "MAX_ROTATE_MB": "MAX_ROTATE_MB",
     "MAX_THREADS": "MAX_THREADS",
     "DEMO_MAX_STEPS": "DEMO_MAX_STEPS",
+    "DEMO_SIZE_M": "DEMO_SIZE_M",
     "DEFAULT_ROTATE_MB": "DEFAULT_ROTATE_MB",
 }
 #: Constants of ``pcdp.constants`` derived from shared ones (checked by the tests below).

@@ -108,7 +108,7 @@ struct GenerateArgs {
     #[arg(long, value_parser = in_range::<1, MAX_MAPS>)]
     generate: Option<u64>,
     /// Side in metres of generated maps.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = pcdp_demos::config::DEMO_SIZE_M)]
     size_m: f64,
     /// `all` (the 8 demonstrator classes) or a comma-separated list of class names.
     #[arg(long, default_value = "all")]

@@ -17,6 +17,10 @@ use crate::writer::DEFAULT_ROTATE_BYTES;
 /// maps; with 256, all of a 40-episode sample).
 pub const DEMO_MAX_STEPS: usize = 256;
 
+/// The default side in metres of generated demonstration maps (`pcdp demos --size-m`,
+/// `pcdp-demos --size-m`, `pcdp.constants.DEMO_SIZE_M`).
+pub const DEMO_SIZE_M: f64 = 100.0;
+
 /// What the training windows take as the actions after the current one.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Labels {

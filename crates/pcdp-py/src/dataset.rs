@@ -31,7 +31,7 @@ use pcdp_sim::frames::{Frame, PaddedBatch};
 /// `generated`, `already_done` (episodes of the shard found done), `repaired` (cut files
 /// rewritten), `files` (written now), `wall_s`.
 #[pyfunction]
-#[pyo3(signature = (out, maps_dir = None, map_count = None, generate = 20, size_m = 100.0,
+#[pyo3(signature = (out, maps_dir = None, map_count = None, generate = 20, size_m = pcdp_demos::config::DEMO_SIZE_M,
     planners = "all", episodes_per_planner = 10, seed = 0, resume = false, shard = (1, 1),
     agents = 1, threads = None, max_steps = DEMO_MAX_STEPS, rotate_mb = pcdp_demos::writer::DEFAULT_ROTATE_MB,
     user_planners = Vec::new()))]

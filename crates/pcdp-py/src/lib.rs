@@ -42,6 +42,7 @@ fn contract(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MAX_THREADS", bounds::MAX_THREADS)?;
     m.add("COORDINATION_RADIUS_M", pcdp_rerank::DEFAULT_RADIUS)?;
     m.add("DEMO_MAX_STEPS", pcdp_demos::config::DEMO_MAX_STEPS)?;
+    m.add("DEMO_SIZE_M", pcdp_demos::config::DEMO_SIZE_M)?;
     m.add("DEFAULT_ROTATE_MB", pcdp_demos::writer::DEFAULT_ROTATE_MB)?;
     m.add(
         "DEMONSTRATOR_CLASSES",

@@ -4,8 +4,8 @@ use crate::error::{RerankError, Result};
 use crate::footprint::Footprint;
 use crate::supercover::Cell;
 
-/// Default grid cell size of the paper's occupancy grid, in metres.
-pub const DEFAULT_CELL_SIZE: f64 = 0.4;
+/// Default grid cell size of the paper's occupancy grid, in metres (the map's).
+pub const DEFAULT_CELL_SIZE: f64 = pcdp_map::grid::CELL_SIZE_M;
 
 /// One candidate trajectory of one agent.
 ///

@@ -23,7 +23,7 @@ from typing import Any
 from tqdm import tqdm
 
 from ..config import PLANNERS
-from ..constants import DEFAULT_ROTATE_MB, DEMO_MAX_STEPS
+from ..constants import DEFAULT_ROTATE_MB, DEMO_MAX_STEPS, DEMO_SIZE_M
 from ..pipes import quiet_broken_pipe
 from . import (
     AGENTS,
@@ -54,7 +54,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         default=None,
         help="--maps: only the first N files in numeric order of names",
     )
-    p.add_argument("--size-m", type=float, default=100.0, help="side in metres of generated maps")
+    p.add_argument("--size-m", type=float, default=DEMO_SIZE_M, help="side in metres of generated maps")
     p.add_argument(
         "--planners",
         default="all",
