@@ -1,6 +1,7 @@
 //! The layers the networks are made of, over row-major `[rows, dim]` matrices: linear maps
-//! (weights packed once, [`crate::kernel`]), layer norm, GELU, Mish and a softmax over a few
-//! keys. Each computes what its torch module computes, in float32.
+//! (weights packed once, [`crate::kernel`]), layer norm, the two-layer MLP and a softmax over a
+//! few keys (the elementwise functions are in [`crate::math`]). Each computes what its torch
+//! module computes, in float32.
 
 use ndarray::{Array1, Array2, ArrayView2};
 
