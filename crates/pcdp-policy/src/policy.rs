@@ -283,8 +283,8 @@ impl Policy {
                 den.forward_cached(&c.input, &time, &c.cache, &mut c.scratch, &mut c.out);
                 if let Some(w) = guidance {
                     let (cond, uncond) = c.out.split_at_mut(own.len());
-                    for (c, u) in cond.iter_mut().zip(uncond.iter()) {
-                        *c = u + w * (*c - u);
+                    for (with_id, null) in cond.iter_mut().zip(uncond.iter()) {
+                        *with_id = null + w * (*with_id - null);
                     }
                 }
             });
