@@ -96,6 +96,12 @@ def test_the_readme_starts_with_make_run_and_make_test():
     assert readme_commands((ROOT / "README.md").read_text())[:2] == ["make run", "make test"]
 
 
+def test_the_readme_is_a_user_guide_of_at_most_250_lines():
+    # Results and experiments belong in docs/ (results.md, experiments.md), not the README.
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 250, f"README.md has {len(lines)} lines"
+
+
 def test_every_readme_command_runs_with_small_arguments(tmp_path):
     commands = readme_commands((ROOT / "README.md").read_text())
     assert len(commands) >= 6, commands
