@@ -69,9 +69,10 @@ impl LayerNorm {
 
     /// `x` `[rows, dim]` normalised per row.
     pub fn forward(&self, x: ArrayView2<'_, f32>) -> Array2<f32> {
-        let mut y = x.as_standard_layout().into_owned();
-        let slice = y.as_slice_mut().expect("standard layout");
-        self.normalise(slice);
+        let x = x.as_standard_layout();
+        let mut y = Array2::<f32>::zeros(x.dim());
+        let ys = y.as_slice_mut().expect("standard layout");
+        self.forward_into(x.as_slice().expect("standard layout"), ys);
         y
     }
 
@@ -102,32 +103,6 @@ impl LayerNorm {
             for ((v, w), b) in row.iter_mut().zip(w).zip(b) {
                 *v = *v * inv * w + b;
             }
-        }
-    }
-
-    /// Normalises every row of `y` in place.
-    fn normalise(&self, y: &mut [f32]) {
-        let dim = self.weight.len();
-        for row in y.chunks_exact_mut(dim) {
-            let mean = sum(row) / dim as f32;
-            for v in row.iter_mut() {
-                *v -= mean;
-            }
-            self.scale(row);
-        }
-    }
-
-    /// A centred row divided by its standard deviation, then scaled and shifted.
-    #[inline]
-    fn scale(&self, row: &mut [f32]) {
-        let (w, b) = (
-            self.weight.as_slice().expect("vector"),
-            self.bias.as_slice().expect("vector"),
-        );
-        let var = dot(row, row) / row.len() as f32;
-        let inv = 1.0 / (var + Self::EPS).sqrt();
-        for ((v, w), b) in row.iter_mut().zip(w).zip(b) {
-            *v = *v * inv * w + b;
         }
     }
 }
