@@ -2,17 +2,22 @@
 //! and cross-attention over the candidate's memory.
 //!
 //! A candidate's queries are transposed first (`[feature][token]`, scaled by `1/sqrt(head_dim)`
-//! as torch's attention scales them, tokens padded to a multiple of [`LANES`]), so a score is
-//! computed for [`LANES`] queries at once, one multiply-add per feature into accumulators held
-//! in registers, and the softmax runs across those lanes too: no horizontal sums. Scores sum
-//! features in order; the softmax subtracts the row's maximum; weighted values are added in key
-//! order.
+//! as torch's attention scales them, tokens padded to whole vectors of [`LANES`]), so a score is
+//! computed for [`LANES`] queries at once, and [`KEY_BLOCK`] keys at a time, one multiply-add
+//! per feature into accumulators held in registers; the softmax runs across those lanes too: no
+//! horizontal sums. Scores sum features in order; the softmax subtracts the row's maximum;
+//! weighted values are added in key order.
 
 use crate::math::exp;
-use crate::nn::axpy;
 
 /// Queries scored together (one 8-lane vector).
 const LANES: usize = 8;
+
+/// Keys scored together (one accumulator vector each).
+const KEY_BLOCK: usize = 8;
+
+/// One value per query lane.
+type Lanes = [f32; LANES];
 
 /// Widths of the attention: model width, heads, tokens per candidate.
 #[derive(Clone, Copy, Debug)]
@@ -30,96 +35,159 @@ impl Shape {
         self.dim / self.heads
     }
 
-    /// Tokens padded to whole [`LANES`].
-    fn padded(self) -> usize {
-        self.tokens.next_multiple_of(LANES)
+    /// Vectors of [`LANES`] queries per candidate.
+    fn groups(self) -> usize {
+        self.tokens.div_ceil(LANES)
     }
 }
 
-/// Reusable buffers: the transposed queries and one head's scores.
+/// Reusable buffers: the transposed queries `[d][group]` and one head's scores
+/// `[group][key]`.
 #[derive(Default)]
 pub struct Buffers {
-    queries: Vec<f32>,
-    scores: Vec<f32>,
-    max: Vec<f32>,
-    sum: Vec<f32>,
+    queries: Vec<Lanes>,
+    scores: Vec<Lanes>,
 }
 
 impl Buffers {
     fn fit(&mut self, shape: Shape, keys: usize) {
-        let t = shape.padded();
         // The padding lanes stay 0: their scores are finite and never read.
-        self.queries.resize(shape.dim * t, 0.0);
-        self.scores.resize(keys * t, 0.0);
-        self.max.resize(t, 0.0);
-        self.sum.resize(t, 0.0);
+        self.queries
+            .resize(shape.dim * shape.groups(), [0.0; LANES]);
+        self.scores.resize(keys * shape.groups(), [0.0; LANES]);
     }
 }
 
 /// `queries` `[t, stride]` (the first `d` of each row) scaled and transposed into `out`
-/// `[d][padded t]`.
-fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, out: &mut [f32]) {
-    let (d, t) = (shape.dim, shape.padded());
+/// `[d][group]`, in blocks of [`LANES`] tokens x [`LANES`] features where they are whole.
+fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, out: &mut [Lanes]) {
+    let (d, groups) = (shape.dim, shape.groups());
     let scale = (shape.head_dim() as f32).powf(-0.5);
-    for (i, row) in queries.chunks(stride).take(shape.tokens).enumerate() {
-        for (f, &q) in row[..d].iter().enumerate() {
-            out[f * t + i] = q * scale;
-        }
-    }
-}
-
-/// Scores `[key][padded query]` of one head (features `c..c + head_dim`) for `keys` (one
-/// `[d]` row each).
-fn scores<'k>(
-    queries: &[f32],
-    keys: impl Iterator<Item = &'k [f32]>,
-    c: usize,
-    shape: Shape,
-    out: &mut [f32],
-) {
-    let t = shape.padded();
-    for (key, s) in keys.zip(out.chunks_exact_mut(t)) {
-        let key = &key[c..c + shape.head_dim()];
-        for (lane, s) in s.chunks_exact_mut(LANES).enumerate() {
-            let mut acc = [0.0f32; LANES];
-            for (f, &k) in key.iter().enumerate() {
-                let q: &[f32; LANES] = queries[(c + f) * t + lane * LANES..][..LANES]
-                    .try_into()
-                    .expect("lanes");
-                for (a, q) in acc.iter_mut().zip(q) {
-                    *a = q.mul_add(k, *a);
+    let whole = d - d % LANES;
+    for (g, rows) in queries.chunks(stride * LANES).take(groups).enumerate() {
+        let n = rows.len().div_ceil(stride).min(shape.tokens - g * LANES);
+        if n == LANES {
+            for f0 in (0..whole).step_by(LANES) {
+                let block: [Lanes; LANES] = std::array::from_fn(|i| {
+                    rows[i * stride + f0..][..LANES]
+                        .try_into()
+                        .expect("block row")
+                });
+                for f in 0..LANES {
+                    out[(f0 + f) * groups + g] = std::array::from_fn(|i| block[i][f] * scale);
                 }
             }
-            s.copy_from_slice(&acc);
+        }
+        let first = if n == LANES { whole } else { 0 };
+        for i in 0..n {
+            for f in first..d {
+                out[f * groups + g][i] = rows[i * stride + f] * scale;
+            }
         }
     }
 }
 
-/// The softmax over keys of every query of `scores` `[keys][padded t]`, key `j` masked
-/// (weight 0) for queries `i < j` when `causal`.
-fn softmax(scores: &mut [f32], keys: usize, causal: bool, b: &mut Buffers) {
-    let t = b.max.len();
-    let valid = |j: usize, i: usize| !causal || j <= i;
-    b.max.copy_from_slice(&scores[..t]);
-    for j in 1..keys {
-        for (i, (m, &s)) in b.max.iter_mut().zip(&scores[j * t..][..t]).enumerate() {
-            if valid(j, i) {
-                *m = m.max(s);
+/// One candidate's attention, one head (features `c..c + head_dim`) after another: the
+/// transposed queries `b.queries`, keys and values by index (`[d]` rows), `keys` of them; into
+/// `y` `[t, d]`, overwritten.
+fn attend<'a>(
+    key: impl Fn(usize) -> &'a [f32],
+    value: impl Fn(usize) -> &'a [f32],
+    keys: usize,
+    causal: bool,
+    shape: Shape,
+    b: &mut Buffers,
+    y: &mut [f32],
+) {
+    let (d, hd, groups) = (shape.dim, shape.head_dim(), shape.groups());
+    for c in (0..d).step_by(hd) {
+        for g in 0..groups {
+            let s = &mut b.scores[g * keys..][..keys];
+            for j0 in (0..keys).step_by(KEY_BLOCK) {
+                // A short last block repeats its first key; the extra scores are dropped.
+                let rows: [&[f32]; KEY_BLOCK] = std::array::from_fn(|j| {
+                    &key(if j0 + j < keys { j0 + j } else { j0 })[c..][..hd]
+                });
+                let block = score_block(&b.queries, groups, g, c, rows);
+                let n = KEY_BLOCK.min(keys - j0);
+                s[j0..j0 + n].copy_from_slice(&block[..n]);
+            }
+            softmax(s, g * LANES, causal);
+        }
+        for (i, yi) in y.chunks_exact_mut(d).take(shape.tokens).enumerate() {
+            let p = &b.scores[(i / LANES) * keys..][..keys];
+            let visible = if causal { i + 1 } else { keys };
+            let yi = &mut yi[c..c + hd];
+            let mut f0 = 0;
+            for chunk in yi.chunks_exact_mut(LANES) {
+                // Eight features summed over the keys in registers, then stored.
+                let mut acc = [0.0f32; LANES];
+                for (j, p) in p.iter().take(visible).enumerate() {
+                    let (w, v) = (p[i % LANES], &value(j)[c + f0..][..LANES]);
+                    for l in 0..LANES {
+                        acc[l] += w * v[l];
+                    }
+                }
+                chunk.copy_from_slice(&acc);
+                f0 += LANES;
+            }
+            for (f, y) in yi.iter_mut().enumerate().skip(f0) {
+                *y = 0.0;
+                for (j, p) in p.iter().take(visible).enumerate() {
+                    *y += p[i % LANES] * value(j)[c + f];
+                }
             }
         }
     }
-    b.sum.fill(0.0);
-    for j in 0..keys {
-        let row = &mut scores[j * t..][..t];
-        for (i, ((s, &m), sum)) in row.iter_mut().zip(&b.max).zip(&mut b.sum).enumerate() {
-            let e = exp(*s - m);
-            *s = if valid(j, i) { e } else { 0.0 };
-            *sum += *s;
+}
+
+/// Scores of [`LANES`] queries (group `g` of the transposed `queries`) against
+/// [`KEY_BLOCK`] keys (one head's features each), features summed in order.
+#[inline(always)]
+fn score_block(
+    queries: &[Lanes],
+    groups: usize,
+    g: usize,
+    c: usize,
+    keys: [&[f32]; KEY_BLOCK],
+) -> [Lanes; KEY_BLOCK] {
+    let mut acc = [[0.0f32; LANES]; KEY_BLOCK];
+    for f in 0..keys[0].len() {
+        let q = queries[(c + f) * groups + g];
+        for j in 0..KEY_BLOCK {
+            let k = keys[j][f];
+            for l in 0..LANES {
+                acc[j][l] = q[l].mul_add(k, acc[j][l]);
+            }
         }
     }
-    for j in 0..keys {
-        for (s, &sum) in scores[j * t..][..t].iter_mut().zip(&b.sum) {
-            *s /= sum;
+    acc
+}
+
+/// The softmax over keys (rows of `s`) of each query lane, queries numbered from
+/// `first_query`; key `j` is masked (weight 0) for query `i < j` when `causal`.
+#[inline(always)]
+fn softmax(s: &mut [Lanes], first_query: usize, causal: bool) {
+    let visible = |j: usize, l: usize| !causal || j <= first_query + l;
+    let mut max = s[0];
+    for (j, row) in s.iter().enumerate().skip(1) {
+        for l in 0..LANES {
+            if visible(j, l) {
+                max[l] = max[l].max(row[l]);
+            }
+        }
+    }
+    let mut sum = [0.0f32; LANES];
+    for (j, row) in s.iter_mut().enumerate() {
+        for l in 0..LANES {
+            let e = exp(row[l] - max[l]);
+            row[l] = if visible(j, l) { e } else { 0.0 };
+            sum[l] += row[l];
+        }
+    }
+    for row in s.iter_mut() {
+        for l in 0..LANES {
+            row[l] /= sum[l];
         }
     }
 }
@@ -127,24 +195,12 @@ fn softmax(scores: &mut [f32], keys: usize, causal: bool, b: &mut Buffers) {
 /// Causal self-attention of every candidate: `qkv` `[tokens, 3 d]` (query, key, value per
 /// token) into `y` `[tokens, d]`.
 pub fn self_attention(qkv: &[f32], y: &mut [f32], shape: Shape, b: &mut Buffers) {
-    let (d, t, hd, tp) = (shape.dim, shape.tokens, shape.head_dim(), shape.padded());
+    let (d, t) = (shape.dim, shape.tokens);
     b.fit(shape, t);
     for (qkv, y) in qkv.chunks_exact(t * 3 * d).zip(y.chunks_exact_mut(t * d)) {
         transpose_queries(qkv, 3 * d, shape, &mut b.queries);
-        y.fill(0.0);
-        for c in (0..d).step_by(hd) {
-            let keys = qkv.chunks_exact(3 * d).map(|r| &r[d..2 * d]);
-            let mut s = std::mem::take(&mut b.scores);
-            scores(&b.queries, keys, c, shape, &mut s);
-            softmax(&mut s, t, true, b);
-            for (i, yi) in y.chunks_exact_mut(d).enumerate() {
-                let yi = &mut yi[c..c + hd];
-                for (j, value) in qkv.chunks_exact(3 * d).take(i + 1).enumerate() {
-                    axpy(s[j * tp + i], &value[2 * d + c..][..hd], yi);
-                }
-            }
-            b.scores = s;
-        }
+        let row = |j: usize| &qkv[j * 3 * d..][..3 * d];
+        attend(|j| &row(j)[d..], |j| &row(j)[2 * d..], t, true, shape, b, y);
     }
 }
 
@@ -160,8 +216,7 @@ pub fn cross_attention(
     shape: Shape,
     b: &mut Buffers,
 ) {
-    let (d, t, hd, m) = (shape.dim, shape.tokens, shape.head_dim(), memory_rows);
-    let tp = shape.padded();
+    let (d, t, m) = (shape.dim, shape.tokens, memory_rows);
     b.fit(shape, m + 1);
     for (cand, (q, y)) in q
         .chunks_exact(t * d)
@@ -171,21 +226,27 @@ pub fn cross_attention(
         transpose_queries(q, d, shape, &mut b.queries);
         let keys = &memory.0[cand * m * d..][..m * d];
         let values = &memory.1[cand * m * d..][..m * d];
-        y.fill(0.0);
-        for c in (0..d).step_by(hd) {
-            let all_keys = std::iter::once(time.0).chain(keys.chunks_exact(d));
-            let mut s = std::mem::take(&mut b.scores);
-            scores(&b.queries, all_keys, c, shape, &mut s);
-            softmax(&mut s, m + 1, false, b);
-            for (i, yi) in y.chunks_exact_mut(d).enumerate() {
-                let yi = &mut yi[c..c + hd];
-                let all_values = std::iter::once(time.1).chain(values.chunks_exact(d));
-                for (j, value) in all_values.enumerate() {
-                    axpy(s[j * tp + i], &value[c..][..hd], yi);
+        attend(
+            |j| {
+                if j == 0 {
+                    time.0
+                } else {
+                    &keys[(j - 1) * d..][..d]
                 }
-            }
-            b.scores = s;
-        }
+            },
+            |j| {
+                if j == 0 {
+                    time.1
+                } else {
+                    &values[(j - 1) * d..][..d]
+                }
+            },
+            m + 1,
+            false,
+            shape,
+            b,
+            y,
+        );
     }
 }
 
