@@ -8,7 +8,8 @@ pub fn gelu_one(v: f32) -> f32 {
 }
 
 /// `erf(x)` in float32 by Eigen's rational approximation (`generic_fast_erf_float`, within a
-/// few ULP of the correctly rounded value): branch-free, so the GELU loop vectorises.
+/// few ULP of the correctly rounded value), its polynomials in fused multiply-adds as Eigen's
+/// `pmadd`: branch-free, so the GELU loop vectorises.
 #[inline(always)]
 pub fn erf(x: f32) -> f32 {
     const ALPHA: [f32; 7] = [
@@ -29,8 +30,8 @@ pub fn erf(x: f32) -> f32 {
     ];
     let x = x.clamp(-4.0, 4.0);
     let x2 = x * x;
-    let p = ALPHA.iter().fold(0.0f32, |acc, &a| acc * x2 + a) * x;
-    let q = BETA.iter().fold(0.0f32, |acc, &b| acc * x2 + b);
+    let p = ALPHA.iter().fold(0.0f32, |acc, &a| acc.mul_add(x2, a)) * x;
+    let q = BETA.iter().fold(0.0f32, |acc, &b| acc.mul_add(x2, b));
     // erf rounds to +-1 in float32 beyond 3.92 (1 - 1.2e-8); the ratio does not quite.
     if x.abs() >= 3.92 { x.signum() } else { p / q }
 }
@@ -65,7 +66,10 @@ pub fn exp(x: f32) -> f32 {
     let r = n.mul_add(-LN2_LO, n.mul_add(-LN2_HI, x));
     let p = P.iter().fold(0.0f32, |acc, &c| acc.mul_add(r, c));
     let e = p.mul_add(r * r, r) + 1.0;
-    e * f32::from_bits(((n as i32 + 127) as u32) << 23)
+    // 2^n from the bits of 1.5 * 2^23 + n, which holds the integer n in its low mantissa bits
+    // (a float-to-int cast would not vectorise: Rust's saturates).
+    let biased = (n + 12_582_912.0).to_bits().wrapping_sub(0x4B40_0000 - 127);
+    e * f32::from_bits(biased << 23)
 }
 
 #[cfg(test)]
