@@ -9,7 +9,7 @@ use crate::checkpoint::Checkpoint;
 use crate::config::{Mixing, ModelConfig};
 use crate::error::PolicyError;
 use crate::kernel::Activation;
-use crate::nn::{LayerNorm, Linear, Mlp, axpy, dot, flat, softmax};
+use crate::nn::{LayerNorm, Linear, Mlp, softmax};
 
 /// Graph neighbours per node slot (the 5 x 5 neighbourhood, the node itself included).
 pub const NEIGHBOURHOOD: usize = pcdp_graph::lattice::NEIGHBOURHOOD;
@@ -274,39 +274,47 @@ impl NeighbourMix {
 }
 
 /// Multi-head attention of queries `q` `[k, d]` (projected, not yet scaled) over keys and
-/// values `[n, d]`: `[k, d]`.
+/// values `[n, d]`: `[k, d]`. The keys are transposed once (`[d][n]`), so a query's scores
+/// are computed across the keys in vector lanes (features summed in order), and its weighted
+/// values across the features, every query of a head at once (keys added in order).
 pub fn attend(
     q: ArrayView2<'_, f32>,
     keys: ArrayView2<'_, f32>,
     values: ArrayView2<'_, f32>,
     heads: usize,
 ) -> Array2<f32> {
-    let d = q.ncols();
+    let (k, d) = q.dim();
+    let n = keys.nrows();
     let hd = d / heads;
     let scale = (hd as f32).powf(-0.5);
-    let (q, keys, values) = (q.to_owned(), keys.to_owned(), values.to_owned());
-    let (qs, ks, vs) = (flat(&q), flat(&keys), flat(&values));
-    let mut y = Array2::<f32>::zeros((q.nrows(), d));
-    let ys = y.as_slice_mut().expect("standard layout");
-    let mut scores = vec![0.0f32; keys.nrows()];
-    let mut qh = vec![0.0f32; hd];
-    for i in 0..q.nrows() {
-        for h in 0..heads {
-            let c = h * hd;
-            for (o, &v) in qh.iter_mut().zip(&qs[i * d + c..][..hd]) {
-                *o = v * scale;
+    let kt = keys.t().as_standard_layout().into_owned();
+    let kt = kt.as_slice().expect("standard layout");
+    let values = values.as_standard_layout();
+    let vs = values.as_slice().expect("standard layout");
+    let mut y = vec![0.0f32; k * d];
+    let mut p = vec![0.0f32; k * n];
+    for c in (0..d).step_by(hd) {
+        for (i, s) in p.chunks_exact_mut(n).enumerate() {
+            s.fill(0.0);
+            for f in c..c + hd {
+                let qf = q[[i, f]] * scale;
+                for (s, &kv) in s.iter_mut().zip(&kt[f * n..][..n]) {
+                    *s = qf.mul_add(kv, *s);
+                }
             }
-            for (j, s) in scores.iter_mut().enumerate() {
-                *s = dot(&qh, &ks[j * d + c..][..hd]);
-            }
-            softmax(&mut scores);
-            let yh = &mut ys[i * d + c..][..hd];
-            for (j, &p) in scores.iter().enumerate() {
-                axpy(p, &vs[j * d + c..][..hd], yh);
+            softmax(s);
+        }
+        for (j, v) in vs.chunks_exact(d).enumerate() {
+            let v = &v[c..c + hd];
+            for (i, yi) in y.chunks_exact_mut(d).enumerate() {
+                let w = p[i * n + j];
+                for (y, v) in yi[c..c + hd].iter_mut().zip(v) {
+                    *y = w.mul_add(*v, *y);
+                }
             }
         }
     }
-    y
+    Array2::from_shape_vec((k, d), y).expect("output shape")
 }
 
 /// Sines and cosines of a node's position `xy` (feature units) at wavelengths `16 m * 2^k`,
@@ -320,6 +328,46 @@ fn fourier(xy: &[f32], octaves: usize, out: &mut [f32]) {
             let angle = (v * scale) * (std::f32::consts::TAU / wavelength);
             out[c * 2 * octaves + o] = angle.sin();
             out[c * 2 * octaves + octaves + o] = angle.cos();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn attend_is_multi_head_softmax_attention() {
+        let (k, n, d, heads) = (3, 37, 8, 2);
+        let value = |i: usize| ((i * 7919) % 103) as f32 / 51.0 - 1.0;
+        let q = Array2::from_shape_fn((k, d), |(i, f)| value(i * d + f));
+        let keys = Array2::from_shape_fn((n, d), |(j, f)| value(500 + j * d + f));
+        let values = Array2::from_shape_fn((n, d), |(j, f)| value(900 + j * d + f));
+        let y = attend(q.view(), keys.view(), values.view(), heads);
+        let hd = d / heads;
+        for i in 0..k {
+            for h in 0..heads {
+                let cols = h * hd..(h + 1) * hd;
+                let s: Vec<f64> = (0..n)
+                    .map(|j| {
+                        cols.clone()
+                            .map(|f| q[[i, f]] as f64 * keys[[j, f]] as f64)
+                            .sum::<f64>()
+                            / (hd as f64).sqrt()
+                    })
+                    .collect();
+                let max = s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let e: Vec<f64> = s.iter().map(|v| (v - max).exp()).collect();
+                let total: f64 = e.iter().sum();
+                for f in cols.clone() {
+                    let want: f64 =
+                        (0..n).map(|j| e[j] * values[[j, f]] as f64).sum::<f64>() / total;
+                    assert!(
+                        (y[[i, f]] as f64 - want).abs() < 1e-5,
+                        "query {i} feature {f}"
+                    );
+                }
+            }
         }
     }
 }

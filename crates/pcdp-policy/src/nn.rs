@@ -107,20 +107,20 @@ impl LayerNorm {
     }
 }
 
-/// Softmax of `scores` in place (entries of `-inf` get 0).
+/// Softmax of `scores` in place (entries of `-inf` get 0). The exponentials are taken in one
+/// loop and summed in [`LANES`] accumulators in another, so both vectorise.
 pub fn softmax(scores: &mut [f32]) {
     let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let mut sum = 0.0;
     for v in scores.iter_mut() {
         *v = if *v == f32::NEG_INFINITY {
             0.0
         } else {
             exp(*v - max)
         };
-        sum += *v;
     }
+    let total = sum(scores);
     for v in scores.iter_mut() {
-        *v /= sum;
+        *v /= total;
     }
 }
 
