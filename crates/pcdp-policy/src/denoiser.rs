@@ -173,12 +173,13 @@ impl Denoiser {
             hidden,
             attention,
         } = scratch;
-        self.input_emb.apply(sample, tokens, x, Epilogue::Store);
+        // `input_emb(sample) + pos_emb`: each row starts as its position's embedding and the
+        // product is added to it (one addition either way, so the same sums).
+        let pos = flat(&self.pos_emb);
         for (i, row) in x.chunks_exact_mut(d).enumerate() {
-            for (v, p) in row.iter_mut().zip(self.pos_emb.row(i % t)) {
-                *v += p;
-            }
+            row.copy_from_slice(&pos[(i % t) * d..][..d]);
         }
+        self.input_emb.apply(sample, tokens, x, Epilogue::Add);
         for (l, layer) in self.layers.iter().enumerate() {
             layer.norm1.forward_into(x, h);
             layer.self_qkv.apply(h, tokens, qkv, Epilogue::Store);
