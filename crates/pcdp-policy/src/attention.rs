@@ -114,31 +114,51 @@ fn attend<'a>(
             }
             softmax(s, g * LANES, causal);
         }
-        for (i, yi) in y.chunks_exact_mut(d).take(shape.tokens).enumerate() {
-            let p = &b.scores[(i / LANES) * keys..][..keys];
-            let visible = if causal { i + 1 } else { keys };
-            let yi = &mut yi[c..c + hd];
-            let mut f0 = 0;
-            for chunk in yi.chunks_exact_mut(LANES) {
-                // Eight features summed over the keys in registers, then stored.
-                let mut acc = [0.0f32; LANES];
-                for (j, p) in p.iter().take(visible).enumerate() {
-                    let (w, v) = (p[i % LANES], &value(j)[c + f0..][..LANES]);
-                    for l in 0..LANES {
-                        acc[l] += w * v[l];
-                    }
+        for g in 0..groups {
+            let p = &b.scores[g * keys..][..keys];
+            let first = g * LANES;
+            let n = LANES.min(shape.tokens - first);
+            let whole = hd - hd % LANES;
+            for f0 in (0..whole).step_by(LANES) {
+                let sums = weighted_values(p, |j| {
+                    value(j)[c + f0..][..LANES]
+                        .try_into()
+                        .expect("eight features")
+                });
+                for (lane, yi) in y.chunks_exact_mut(d).skip(first).take(n).enumerate() {
+                    let out: &mut [f32; LANES] = (&mut yi[c + f0..][..LANES])
+                        .try_into()
+                        .expect("eight features");
+                    *out = std::array::from_fn(|f| sums[f][lane]);
                 }
-                chunk.copy_from_slice(&acc);
-                f0 += LANES;
             }
-            for (f, y) in yi.iter_mut().enumerate().skip(f0) {
-                *y = 0.0;
-                for (j, p) in p.iter().take(visible).enumerate() {
-                    *y += p[i % LANES] * value(j)[c + f];
+            for (lane, yi) in y.chunks_exact_mut(d).skip(first).take(n).enumerate() {
+                for f in whole..hd {
+                    yi[c + f] = p
+                        .iter()
+                        .enumerate()
+                        .fold(0.0, |acc, (j, w)| acc + w[lane] * value(j)[c + f]);
                 }
             }
         }
     }
+}
+
+/// For [`LANES`] queries, [`LANES`] value features summed over the keys: `sums[f][lane] =
+/// sum_j p[j][lane] v_j[f]`, keys added in order (a masked key's weight is 0 and adds
+/// nothing).
+#[inline(always)]
+fn weighted_values<'a>(p: &[Lanes], value: impl Fn(usize) -> &'a [f32; LANES]) -> [Lanes; LANES] {
+    let mut sums = [[0.0f32; LANES]; LANES];
+    for (j, w) in p.iter().enumerate() {
+        let v = value(j);
+        for f in 0..LANES {
+            for l in 0..LANES {
+                sums[f][l] += w[l] * v[f];
+            }
+        }
+    }
+    sums
 }
 
 /// Scores of [`LANES`] queries (group `g` of the transposed `queries`) against
