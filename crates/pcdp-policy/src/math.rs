@@ -30,8 +30,11 @@ pub fn erf(x: f32) -> f32 {
     ];
     let x = x.clamp(-4.0, 4.0);
     let x2 = x * x;
-    let p = ALPHA.iter().fold(0.0f32, |acc, &a| acc.mul_add(x2, a)) * x;
-    let q = BETA.iter().fold(0.0f32, |acc, &b| acc.mul_add(x2, b));
+    let p = ALPHA[1..]
+        .iter()
+        .fold(ALPHA[0], |acc, &a| acc.mul_add(x2, a))
+        * x;
+    let q = BETA[1..].iter().fold(BETA[0], |acc, &b| acc.mul_add(x2, b));
     // erf rounds to +-1 in float32 beyond 3.92 (1 - 1.2e-8); the ratio does not quite.
     if x.abs() >= 3.92 { x.signum() } else { p / q }
 }
@@ -64,7 +67,7 @@ pub fn exp(x: f32) -> f32 {
     let x = x.clamp(-87.0, 88.0);
     let n = x.mul_add(std::f32::consts::LOG2_E, 0.5).floor();
     let r = n.mul_add(-LN2_LO, n.mul_add(-LN2_HI, x));
-    let p = P.iter().fold(0.0f32, |acc, &c| acc.mul_add(r, c));
+    let p = P[1..].iter().fold(P[0], |acc, &c| acc.mul_add(r, c));
     let e = p.mul_add(r * r, r) + 1.0;
     // 2^n from the bits of 1.5 * 2^23 + n, which holds the integer n in its low mantissa bits
     // (a float-to-int cast would not vectorise: Rust's saturates).
