@@ -59,30 +59,21 @@ impl Buffers {
 }
 
 /// `queries` `[t, stride]` (the first `d` of each row) scaled and transposed into `out`
-/// `[d][group]`, in blocks of [`LANES`] tokens x [`LANES`] features where they are whole.
+/// `[d][group]` (lanes past the last token 0).
 fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, out: &mut [Lanes]) {
     let (d, groups) = (shape.dim, shape.groups());
     let scale = (shape.head_dim() as f32).powf(-0.5);
-    let whole = d - d % LANES;
-    for (g, rows) in queries.chunks(stride * LANES).take(groups).enumerate() {
-        let n = rows.len().div_ceil(stride).min(shape.tokens - g * LANES);
-        if n == LANES {
-            for f0 in (0..whole).step_by(LANES) {
-                let block: [Lanes; LANES] = std::array::from_fn(|i| {
-                    rows[i * stride + f0..][..LANES]
-                        .try_into()
-                        .expect("block row")
-                });
-                for f in 0..LANES {
-                    out[(f0 + f) * groups + g] = std::array::from_fn(|i| block[i][f] * scale);
+    for g in 0..groups {
+        let rows = &queries[g * LANES * stride..];
+        let n = LANES.min(shape.tokens - g * LANES);
+        for f in 0..d {
+            out[f * groups + g] = std::array::from_fn(|i| {
+                if i < n {
+                    rows[i * stride + f] * scale
+                } else {
+                    0.0
                 }
-            }
-        }
-        let first = if n == LANES { whole } else { 0 };
-        for i in 0..n {
-            for f in first..d {
-                out[f * groups + g][i] = rows[i * stride + f] * scale;
-            }
+            });
         }
     }
 }
