@@ -143,8 +143,8 @@ fn block<const R: usize>(
     let rows: [&[f32]; R] = std::array::from_fn(|r| &x[r * inp..(r + 1) * inp]);
     let panel = &panel[..inp * PANEL];
     let mut acc = [[0.0f32; PANEL]; R];
-    for k in 0..inp {
-        let w: &[f32; PANEL] = panel[k * PANEL..][..PANEL].try_into().expect("panel row");
+    for (k, w) in panel.chunks_exact(PANEL).enumerate() {
+        let w: &[f32; PANEL] = w.try_into().expect("panel row");
         for r in 0..R {
             let a = rows[r][k];
             for c in 0..PANEL {

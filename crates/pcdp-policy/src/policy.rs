@@ -25,6 +25,12 @@ use crate::schedule::{Sampler, Step, apply};
 /// The fewest candidates of a parallel work unit of a denoising step.
 pub const CHUNK: usize = 8;
 
+/// The most candidates of a work unit: 16 candidates' activations (128 token rows) stay in a
+/// core's L2 cache from layer to layer, where 32 candidates' do not (`pcdp bench decide`, 4
+/// agents x 8 candidates, one thread, DDIM-10: 6% faster in two units of 16 than in one of
+/// 32, and as fast as in four of 8, the same binary run in turn).
+pub const CHUNK_MAX: usize = 16;
+
 /// The network of a checkpoint: graph encoder, planner embedding, pooling query, denoiser.
 pub struct Network {
     /// The model's config, as the checkpoint states it.
@@ -220,9 +226,11 @@ impl Policy {
         let mut x = vec![0.0f32; rows * cfg.pred_horizon * cfg.action_dim];
         noise.fill(&mut x)?;
         let m = den.memory_rows;
-        // One chunk per thread (at least CHUNK candidates): a row's arithmetic does not depend
-        // on the rows beside it, so the samples do not depend on the chunks.
-        let chunk = rows.div_ceil(rayon::current_num_threads()).max(CHUNK);
+        // A chunk per thread, of CHUNK to CHUNK_MAX candidates: a row's arithmetic does not
+        // depend on the rows beside it, so the samples do not depend on the chunks.
+        let chunk = rows
+            .div_ceil(rayon::current_num_threads())
+            .clamp(CHUNK, CHUNK_MAX);
         let starts: Vec<usize> = (0..rows).step_by(chunk).collect();
         let chunks: Vec<Chunk> = starts
             .into_par_iter()
