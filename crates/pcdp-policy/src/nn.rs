@@ -116,11 +116,15 @@ const ROWS: usize = 4;
 
 /// `R` rows of `x` (`[R, dim]`) centred into `y` (each minus its mean); their variances. Each
 /// row's sums run in [`LANES`] accumulators, then across them, then over the last partial
-/// chunk (as [`sum`]).
+/// chunk.
 #[inline(always)]
 fn centre<const R: usize>(x: &[f32], y: &mut [f32], dim: usize) -> [f32; R] {
     let whole = dim - dim % LANES;
-    let lanes_sum = |acc: &[f32; LANES]| acc.iter().sum::<f32>();
+    // Across the lanes pairwise (a tree of three additions, not a chain of eight).
+    let lanes_sum = |acc: &[f32; LANES]| {
+        let half: [f32; LANES / 2] = std::array::from_fn(|i| acc[i] + acc[i + LANES / 2]);
+        (half[0] + half[2]) + (half[1] + half[3])
+    };
     let mut acc = [[0.0f32; LANES]; R];
     for c in (0..whole).step_by(LANES) {
         for (r, acc) in acc.iter_mut().enumerate() {
