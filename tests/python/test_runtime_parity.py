@@ -1,11 +1,14 @@
 """The Rust policy runtime (``pcdp._core.Policy``, crates/pcdp-policy) against the torch modules
-that train the models: every shipped model, both samplers, the same noise, within 1e-4; the
+that train the models: every shipped model, both samplers, the same noise (DDPM-100 within 1e-4 of
+torch; DDIM-10 as close to torch's float64 result as torch's float32 is, see ``DDIM_FACTOR``); the
 architectures no shipped model uses (neighbour attention, epsilon prediction) on fresh
 networks; classifier-free guidance; and a closed loop in which both paths draw from one noise
 stream and must take the same actions."""
 
 from __future__ import annotations
 
+import copy
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,12 +25,20 @@ from pcdp.training.data import Batch
 MODELS = Path(__file__).resolve().parents[2] / "models"
 SHIPPED = sorted(p.name for p in MODELS.glob("*.safetensors"))
 SAMPLERS = [("ddim", 10), ("ddpm", 100)]
-#: Max abs difference allowed per sampler. A single denoising pass agrees to about 3e-6 (float32
-#: products summed in another order); DDPM-100 ends within 1e-6, but DDIM-10's few large steps
-#: amplify those differences in a handful of sensitive candidates (measured per shipped model:
-#: 2.3e-5 to 2.2e-4; pcdp-cpu's 3.2e-6 after one step, 1.2e-5 after two, 5e-5 after five), so
-#: its bound is 5e-4 with every decoded action equal.
-TOL = {"ddpm": 1e-4, "ddim": 5e-4}
+#: DDPM-100 agrees with torch float32 within 1e-4 (measured: at most 6e-7).
+DDPM_TOL = 1e-4
+#: DDIM-10 against torch float32 is bounded by float32 itself: a single denoising pass agrees to
+#: about 3e-6 (products summed in another order than torch's MKL), but DDIM's ten large steps
+#: amplify any rounding in a handful of sensitive candidates, torch's own too: torch float32 ends
+#: up to 1.8e-4 from the same network in float64 (pcdp-cpu), and torch float32 on 1 and 2 threads
+#: differ by up to 3.8e-5 (dare-dagger). So DDIM-10 is held to float64: the Rust path's distance
+#: from it may be at most DDIM_FACTOR times torch float32's (measured 0.4 to 2.2 times across the
+#: shipped models), or DDIM_FLOOR where torch float32 is itself that close (a single pass's
+#: rounding, as on the fresh networks), every decoded action equal, and within DDIM_TOL of torch
+#: float32.
+DDIM_FACTOR = 3.0
+DDIM_FLOOR = 1e-5
+DDIM_TOL = 1e-3
 
 
 def _observations(decisions: int = 3, agents: int = 3) -> list[dict]:
@@ -53,28 +64,58 @@ def _noise(sampler: tuple[str, int], rows: int, seed: int) -> np.ndarray:
     return np.random.default_rng(seed).standard_normal(draws * rows * 8 * 10).astype(np.float32)
 
 
-def _compare(path: Path, sampler: tuple[str, int], guidance: float | None = None) -> float:
-    """Max abs difference of the two paths over three consecutive decisions (the frame cache
-    hits from the second on)."""
+def _double(ob: Batch) -> Batch:
+    """``ob`` with its floating-point tensors in float64."""
+    return replace(
+        ob,
+        **{
+            f.name: v.double()
+            for f in fields(ob)
+            if torch.is_tensor(v := getattr(ob, f.name)) and v.is_floating_point()
+        },
+    )
+
+
+def _compare(
+    path: Path, sampler: tuple[str, int], guidance: float | None = None, float64: bool = False
+) -> tuple[float, float, float]:
+    """Over three consecutive decisions (the frame cache hits from the second on): the max abs
+    difference of the Rust and torch float32 paths, and (with ``float64``) the max abs distance of
+    each of them from torch float64 (else NaN)."""
     network, _ = load_checkpoint(path)
     torch_policy = Policy(network, method=sampler[0], steps=sampler[1])
+    exact = Policy(copy.deepcopy(network).double(), method=sampler[0], steps=sampler[1]) if float64 else None
     rust_policy = _core.Policy(str(path), f"{sampler[0]}:{sampler[1]}")
-    worst = 0.0
+    worst, rust64, torch64 = 0.0, float("nan"), float("nan")
     for i, obs in enumerate(_observations()):
         ids = _ids(network.config, len(obs["current"]))
         noise = _noise(sampler, ids.size, seed=i)
+        ob = Batch.from_numpy(obs).observation()
         expected = torch_policy.sample_actions(
-            Batch.from_numpy(obs).observation(),
-            torch.from_numpy(ids),
-            guidance=guidance,
-            noise=torch.from_numpy(noise),
+            ob, torch.from_numpy(ids), guidance=guidance, noise=torch.from_numpy(noise)
         )
         got = rust_policy.sample_actions(obs, ids, guidance=guidance, noise=noise)
         assert got.shape == tuple(expected.shape)
         decoded = [a.reshape(*a.shape[:3], 2, 5).argmax(-1) for a in (got, expected.numpy())]
         assert np.array_equal(*decoded), "the decoded candidates differ"
         worst = max(worst, float(np.abs(got - expected.numpy()).max()))
-    return worst
+        if exact is not None:
+            want = exact.sample_actions(
+                _double(ob), torch.from_numpy(ids), guidance=guidance, noise=torch.from_numpy(noise).double()
+            ).numpy()
+            rust64 = max(np.nan_to_num(rust64), float(np.abs(got - want).max()))
+            torch64 = max(np.nan_to_num(torch64), float(np.abs(expected.numpy() - want).max()))
+    return worst, rust64, torch64
+
+
+def _assert_parity(path: Path, sampler: tuple[str, int], guidance: float | None = None) -> None:
+    if sampler[0] == "ddpm":
+        assert _compare(path, sampler, guidance)[0] <= DDPM_TOL
+        return
+    worst, rust64, torch64 = _compare(path, sampler, guidance, float64=True)
+    assert worst <= DDIM_TOL
+    bound = max(DDIM_FACTOR * torch64, DDIM_FLOOR)
+    assert rust64 <= bound, f"Rust {rust64:.2g} from float64, torch float32 {torch64:.2g}"
 
 
 def test_every_shipped_model_is_found():
@@ -84,11 +125,11 @@ def test_every_shipped_model_is_found():
 @pytest.mark.parametrize("sampler", SAMPLERS, ids=lambda s: f"{s[0]}{s[1]}")
 @pytest.mark.parametrize("model", SHIPPED)
 def test_shipped_model_samples_equal_torch(model, sampler):
-    assert _compare(MODELS / model, sampler) <= TOL[sampler[0]]
+    _assert_parity(MODELS / model, sampler)
 
 
 def test_guidance_equals_torch():
-    assert _compare(MODELS / "pcdp-cpu.safetensors", ("ddim", 10), guidance=2.0) <= TOL["ddim"]
+    _assert_parity(MODELS / "pcdp-cpu.safetensors", ("ddim", 10), guidance=2.0)
 
 
 @pytest.mark.parametrize(
@@ -109,7 +150,7 @@ def test_other_architectures_equal_torch(tmp_path, overrides, sampler):
             p.add_(0.05 * torch.randn_like(p))
     path = tmp_path / "net.safetensors"
     save_checkpoint(path, net)
-    assert _compare(path, sampler) <= TOL[sampler[0]]
+    _assert_parity(path, sampler)
 
 
 def test_closed_loop_takes_the_same_actions():

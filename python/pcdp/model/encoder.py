@@ -63,8 +63,9 @@ class NeighbourMean(nn.Module):
         self.neighbour = nn.Linear(dim, dim, bias=False)
 
     def forward(self, x: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
-        """``x`` [R, D] packed nodes; ``mean`` sparse [R, R] neighbour-mean matrix."""
-        return self.own(x) + torch.sparse.mm(mean, self.neighbour(x))
+        """``x`` [R, D] packed nodes; ``mean`` sparse [R, R] neighbour-mean matrix (built in float32;
+        cast to ``x``'s precision, so a float64 copy of the network runs too)."""
+        return self.own(x) + torch.sparse.mm(mean.to(x.dtype), self.neighbour(x))
 
 
 class EncoderLayer(nn.Module):
