@@ -28,7 +28,7 @@ pub fn erf(x: f32) -> f32 {
         -7.373_329e-3,
         -1.426_474e-2,
     ];
-    let x = x.clamp(-4.0, 4.0);
+    // No clamp: beyond 3.92 the ratio (however large) is not the result.
     let x2 = x * x;
     let p = ALPHA[1..]
         .iter()
@@ -36,7 +36,11 @@ pub fn erf(x: f32) -> f32 {
         * x;
     let q = BETA[1..].iter().fold(BETA[0], |acc, &b| acc.mul_add(x2, b));
     // erf rounds to +-1 in float32 beyond 3.92 (1 - 1.2e-8); the ratio does not quite.
-    if x.abs() >= 3.92 { x.signum() } else { p / q }
+    if x.abs() >= 3.92 {
+        1.0f32.copysign(x)
+    } else {
+        p / q
+    }
 }
 
 /// `torch.nn.Mish`: `x tanh(softplus(x))` (softplus linear above 20, as torch's).
@@ -86,6 +90,10 @@ mod tests {
             .map(|x| (erf(x) - libm::erff(x)).abs())
             .fold(0.0f32, f32::max);
         assert!(worst < 5e-7, "{worst}");
+        for (x, want) in [(4.5f32, 1.0f32), (-1e30, -1.0), (f32::INFINITY, 1.0)] {
+            assert_eq!(erf(x), want, "erf({x})");
+        }
+        assert!(erf(f32::NAN).is_nan());
     }
 
     #[test]
