@@ -77,24 +77,20 @@ impl LayerNorm {
     }
 
     /// The rows of `x` (row-major, [`Self::weight`]'s width) normalised into `y`. The rows'
-    /// statistics are taken [`ROWS`] rows at a time (independent sums that overlap; each row
-    /// sums as it would alone) and their square roots together, so those vectorise.
+    /// statistics are taken first and their square roots together, so those vectorise.
     pub fn forward_into(&self, x: &[f32], y: &mut [f32]) {
         let dim = self.weight.len();
         let mut inv = vec![0.0f32; x.len() / dim];
         for ((x, y), inv) in x
-            .chunks(ROWS * dim)
-            .zip(y.chunks_mut(ROWS * dim))
-            .zip(inv.chunks_mut(ROWS))
+            .chunks_exact(dim)
+            .zip(y.chunks_exact_mut(dim))
+            .zip(&mut inv)
         {
-            match <&mut [f32; ROWS]>::try_from(&mut *inv) {
-                Ok(inv) => *inv = centre::<ROWS>(x, y, dim),
-                Err(_) => {
-                    for ((x, y), inv) in x.chunks_exact(dim).zip(y.chunks_exact_mut(dim)).zip(inv) {
-                        [*inv] = centre::<1>(x, y, dim);
-                    }
-                }
+            let mean = sum(x) / dim as f32;
+            for (y, x) in y.iter_mut().zip(x) {
+                *y = x - mean;
             }
+            *inv = dot(y, y) / dim as f32;
         }
         for v in &mut inv {
             *v = 1.0 / (*v + Self::EPS).sqrt();
@@ -109,56 +105,6 @@ impl LayerNorm {
             }
         }
     }
-}
-
-/// Rows whose layer-norm statistics are taken together.
-const ROWS: usize = 4;
-
-/// `R` rows of `x` (`[R, dim]`) centred into `y` (each minus its mean); their variances. Each
-/// row's sums run in [`LANES`] accumulators, then across them, then over the last partial
-/// chunk.
-#[inline(always)]
-fn centre<const R: usize>(x: &[f32], y: &mut [f32], dim: usize) -> [f32; R] {
-    let whole = dim - dim % LANES;
-    // Across the lanes pairwise (a tree of three additions, not a chain of eight).
-    let lanes_sum = |acc: &[f32; LANES]| {
-        let half: [f32; LANES / 2] = std::array::from_fn(|i| acc[i] + acc[i + LANES / 2]);
-        (half[0] + half[2]) + (half[1] + half[3])
-    };
-    let mut acc = [[0.0f32; LANES]; R];
-    for c in (0..whole).step_by(LANES) {
-        for (r, acc) in acc.iter_mut().enumerate() {
-            let v: &[f32; LANES] = x[r * dim + c..][..LANES].try_into().expect("lanes");
-            for l in 0..LANES {
-                acc[l] += v[l];
-            }
-        }
-    }
-    let mean: [f32; R] = std::array::from_fn(|r| {
-        let tail: f32 = x[r * dim + whole..(r + 1) * dim].iter().sum();
-        (lanes_sum(&acc[r]) + tail) / dim as f32
-    });
-    for (r, (y, x)) in y.chunks_exact_mut(dim).zip(x.chunks_exact(dim)).enumerate() {
-        for (y, x) in y.iter_mut().zip(x) {
-            *y = x - mean[r];
-        }
-    }
-    let mut acc = [[0.0f32; LANES]; R];
-    for c in (0..whole).step_by(LANES) {
-        for (r, acc) in acc.iter_mut().enumerate() {
-            let v: &[f32; LANES] = y[r * dim + c..][..LANES].try_into().expect("lanes");
-            for l in 0..LANES {
-                acc[l] += v[l] * v[l];
-            }
-        }
-    }
-    std::array::from_fn(|r| {
-        let tail: f32 = y[r * dim + whole..(r + 1) * dim]
-            .iter()
-            .map(|v| v * v)
-            .sum();
-        (lanes_sum(&acc[r]) + tail) / dim as f32
-    })
 }
 
 /// Softmax of `scores` in place (entries of `-inf` get 0). The exponentials are taken in one
@@ -199,6 +145,33 @@ pub fn sum(a: &[f32]) -> f32 {
         }
     }
     acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
+}
+
+/// The dot product of two equal-length slices, in [`LANES`] accumulators.
+#[inline(always)]
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    if let (Ok(a), Ok(b)) = (<&[f32; 16]>::try_from(a), <&[f32; 16]>::try_from(b)) {
+        // An attention head's width: two vectors, no loop.
+        let mut acc = [0.0f32; LANES];
+        for i in 0..LANES {
+            acc[i] = a[i] * b[i] + a[LANES + i] * b[LANES + i];
+        }
+        return acc.iter().sum();
+    }
+    let mut acc = [0.0f32; LANES];
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for ((s, x), y) in acc.iter_mut().zip(x).zip(y) {
+            *s += x * y;
+        }
+    }
+    acc.iter().sum::<f32>() + tail
 }
 
 /// A two-layer MLP with an activation between (`nn.Sequential(Linear, act, Linear)`).
@@ -255,7 +228,7 @@ mod tests {
     }
 
     #[test]
-    fn a_row_normalises_alike_in_a_group_and_alone() {
+    fn a_row_normalises_alike_beside_others_and_alone() {
         let dim = 20;
         let n = LayerNorm {
             weight: Array1::from_iter((0..dim).map(|i| 1.0 + i as f32 * 0.1)),
