@@ -94,14 +94,20 @@ fn attend<'a>(
     for c in (0..d).step_by(hd) {
         for g in 0..groups {
             let s = &mut b.scores[g * keys..][..keys];
-            for j0 in (0..keys).step_by(KEY_BLOCK) {
-                // A short last block repeats its first key; the extra scores are dropped.
-                let rows: [&[f32]; KEY_BLOCK] = std::array::from_fn(|j| {
-                    &key(if j0 + j < keys { j0 + j } else { j0 })[c..][..hd]
-                });
-                let block = score_block(&b.queries, groups, g, c, rows);
+            let mut j0 = 0;
+            while j0 < keys {
+                // Eight keys at a time, or four for the last few (the cross-attention's four);
+                // a short last block repeats its first key and drops the extra scores.
                 let n = KEY_BLOCK.min(keys - j0);
-                s[j0..j0 + n].copy_from_slice(&block[..n]);
+                let pick = |j: usize| &key(if j0 + j < keys { j0 + j } else { j0 })[c..][..hd];
+                if n > KEY_BLOCK / 2 {
+                    let block = score_block::<KEY_BLOCK>(&b.queries, groups, g, c, pick);
+                    s[j0..j0 + n].copy_from_slice(&block[..n]);
+                } else {
+                    let block = score_block::<{ KEY_BLOCK / 2 }>(&b.queries, groups, g, c, pick);
+                    s[j0..j0 + n].copy_from_slice(&block[..n]);
+                }
+                j0 += n;
             }
             softmax(s, g * LANES, causal);
         }
@@ -152,20 +158,21 @@ fn weighted_values<'a>(p: &[Lanes], value: impl Fn(usize) -> &'a [f32; LANES]) -
     sums
 }
 
-/// Scores of [`LANES`] queries (group `g` of the transposed `queries`) against
-/// [`KEY_BLOCK`] keys (one head's features each), features summed in order.
+/// Scores of [`LANES`] queries (group `g` of the transposed `queries`) against `N` keys
+/// (`key(j)`: one head's features each), features summed in order.
 #[inline(always)]
-fn score_block(
+fn score_block<'a, const N: usize>(
     queries: &[Lanes],
     groups: usize,
     g: usize,
     c: usize,
-    keys: [&[f32]; KEY_BLOCK],
-) -> [Lanes; KEY_BLOCK] {
-    let mut acc = [[0.0f32; LANES]; KEY_BLOCK];
+    key: impl Fn(usize) -> &'a [f32],
+) -> [Lanes; N] {
+    let keys: [&[f32]; N] = std::array::from_fn(key);
+    let mut acc = [[0.0f32; LANES]; N];
     for f in 0..keys[0].len() {
         let q = queries[(c + f) * groups + g];
-        for j in 0..KEY_BLOCK {
+        for j in 0..N {
             let k = keys[j][f];
             for l in 0..LANES {
                 acc[j][l] = q[l].mul_add(k, acc[j][l]);
@@ -298,12 +305,19 @@ mod tests {
 
     #[test]
     fn self_attention_attends_to_earlier_tokens_only() {
+        // 3 tokens: one short key block; 11: two query groups, a block of 8 keys and one of 3.
+        for t in [3, 11] {
+            self_attention_case(t);
+        }
+    }
+
+    fn self_attention_case(t: usize) {
         let shape = Shape {
             dim: 8,
             heads: 2,
-            tokens: 3,
+            tokens: t,
         };
-        let (d, t) = (8, 3);
+        let d = 8;
         let qkv: Vec<f32> = (0..2 * t * 3 * d).map(value).collect();
         let mut y = vec![0.0; 2 * t * d];
         self_attention(&qkv, &mut y, shape, &mut Buffers::default());
