@@ -226,8 +226,9 @@ impl Policy {
         let mut x = vec![0.0f32; rows * cfg.pred_horizon * cfg.action_dim];
         noise.fill(&mut x)?;
         let m = den.memory_rows;
-        // A chunk per thread, of CHUNK to CHUNK_MAX candidates: a row's arithmetic does not
-        // depend on the rows beside it, so the samples do not depend on the chunks.
+        // Chunks of CHUNK to CHUNK_MAX candidates, one per thread where they fit: a row's
+        // arithmetic does not depend on the rows beside it, so the samples do not depend on
+        // the chunks.
         let chunk = rows
             .div_ceil(rayon::current_num_threads())
             .clamp(CHUNK, CHUNK_MAX);
