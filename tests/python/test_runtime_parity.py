@@ -81,12 +81,12 @@ def _compare(
 ) -> tuple[float, float, float]:
     """Over three consecutive decisions (the frame cache hits from the second on): the max abs
     difference of the Rust and torch float32 paths, and (with ``float64``) the max abs distance of
-    each of them from torch float64 (else NaN)."""
+    each of them from torch float64 (else 0)."""
     network, _ = load_checkpoint(path)
     torch_policy = Policy(network, method=sampler[0], steps=sampler[1])
     exact = Policy(copy.deepcopy(network).double(), method=sampler[0], steps=sampler[1]) if float64 else None
     rust_policy = _core.Policy(str(path), f"{sampler[0]}:{sampler[1]}")
-    worst, rust64, torch64 = 0.0, float("nan"), float("nan")
+    worst, rust64, torch64 = 0.0, 0.0, 0.0
     for i, obs in enumerate(_observations()):
         ids = _ids(network.config, len(obs["current"]))
         noise = _noise(sampler, ids.size, seed=i)
@@ -103,8 +103,8 @@ def _compare(
             want = exact.sample_actions(
                 _double(ob), torch.from_numpy(ids), guidance=guidance, noise=torch.from_numpy(noise).double()
             ).numpy()
-            rust64 = max(np.nan_to_num(rust64), float(np.abs(got - want).max()))
-            torch64 = max(np.nan_to_num(torch64), float(np.abs(expected.numpy() - want).max()))
+            rust64 = max(rust64, float(np.abs(got - want).max()))
+            torch64 = max(torch64, float(np.abs(expected.numpy() - want).max()))
     return worst, rust64, torch64
 
 
