@@ -5,7 +5,8 @@ its planner's colour, named in the legend); right, eight unconditioned samples o
 from the same observation and noise seed; both over the belief map around the agent (unknown
 grey, free white, walls black, frontier points orange). The agent first explores ``--warmup``
 steps with ``nearest`` so that the belief has structure. It also prints how diverse each set is:
-distinct trajectories and the mean distance between their end points.
+distinct trajectories and the mean distance between their end points. The models are sampled by
+the Rust runtime (:class:`pcdp.Policy`): the figure needs no torch.
 
     pcdp-figure diversity --generate 3 --warmup 12 --out docs/diversity.png
 """
@@ -22,14 +23,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from PIL import Image, ImageDraw
 
 from ..config import PLANNERS
 from ..constants import CELL_SIZE_M, DEFAULT_SIZE_M
 from ..gif import BELIEF_GREY, trajectory_cells
 from ..pipes import quiet_broken_pipe
-from . import SEED, THREADS, command_parser, int_range
+from . import SEED, command_parser, int_range
 
 #: Largest side of one panel in pixels (``--window-m`` / ``CELL_SIZE_M`` x ``--scale``).
 MAX_PANEL_PX = 8192
@@ -110,17 +110,12 @@ def diversity_figure(args: argparse.Namespace) -> dict[str, Any]:
     """Builds the figure of ``args`` (see :func:`parse_args`), writes ``args.out``; returns the
     diversity numbers of both sets."""
     from .. import _core
-    from ..checkpoint import load_checkpoint
-    from ..methods import model_path
-    from ..policy import Policy
-    from ..training.data import Batch
+    from ..runtime import Policy, model_file
 
-    torch.set_num_threads(args.threads)
-    pcdp_file = args.pcdp_model or model_path("pcdp")
-    dare_file = args.dare_model or model_path("dare")
-    pcdp, _ = load_checkpoint(pcdp_file)
-    dare, _ = load_checkpoint(dare_file)
-    if not pcdp.config.condition_on_planner:
+    sampler = f"{args.sampler[0]}:{args.sampler[1]}"
+    pcdp_file, dare_file = model_file(args.pcdp_model), model_file(args.dare_model)
+    pcdp, dare = Policy.load(pcdp_file, sampler), Policy.load(dare_file, sampler)
+    if not pcdp.config["condition_on_planner"]:
         raise ValueError(f"{pcdp_file}: not planner-conditioned (the left panel needs planner ids)")
     m = _core.Map.load(args.map) if args.map else _core.Map.generate(args.size_m, args.generate)
     ep = _core.Episode(m, agents=1, seed=args.seed)
@@ -130,17 +125,13 @@ def diversity_figure(args: argparse.Namespace) -> dict[str, Any]:
         ep.step_planner("nearest")
     if ep.finished:
         raise ValueError(f"the episode finished within --warmup {args.warmup} steps; use fewer")
-    obs = Batch.from_numpy(ep.observe()).observation()
+    obs = ep.observe()
     start = ep.agent_cells[0]
-    sets = {}
-    for name, net, conditioned in (("pcdp", pcdp, True), ("dare", dare, False)):
-        policy = Policy(net, method=args.sampler[0], steps=args.sampler[1])
-        generator = torch.Generator().manual_seed(args.seed)
-        if conditioned:
-            cands = policy.planner_candidates(obs, generator=generator)
-        else:
-            cands = policy.unconditioned_candidates(obs, k=pcdp.config.num_planners, generator=generator)
-        sets[name] = cands[0].numpy().astype(np.int64)
+    planners = len(pcdp.config["planners"])
+    sets = {
+        "pcdp": pcdp.planner_candidates(obs, seed=args.seed)[0],
+        "dare": dare.unconditioned_candidates(obs, k=planners, seed=args.seed)[0],
+    }
     belief = np.asarray(ep.belief())
     frontiers = ep.frontier_cells()
     window = round(args.window_m / CELL_SIZE_M)
@@ -186,11 +177,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--seed", type=SEED, default=0, help="episode and noise seed")
     p.add_argument("--sampler", type=parse_sampler, default="ddim:10", help="ddim:N or ddpm:N")
-    p.add_argument("--pcdp-model", default=None, help="PCDP checkpoint (default: the shipped one)")
-    p.add_argument("--dare-model", default=None, help="DARE checkpoint (default: the shipped one)")
+    p.add_argument("--pcdp-model", default="pcdp", help="PCDP model: a models-index name or a checkpoint")
+    p.add_argument("--dare-model", default="dare", help="DARE model: a models-index name or a checkpoint")
     p.add_argument("--window-m", type=float, default=48.0, help="side of the area shown, metres")
     p.add_argument("--scale", type=int_range(1, 64), default=4, help="pixels per cell")
-    p.add_argument("--threads", type=THREADS, default=1, help="torch CPU threads")
     p.add_argument("--out", default="diversity.png", help="PNG to write")
     return p.parse_args(argv)
 
@@ -199,7 +189,6 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     """``pcdp-figure``: writes the figure and prints its numbers as JSON; returns the exit status."""
     from .. import _core
-    from ..checkpoint import CheckpointError
 
     args = parse_args(argv)
     if not 0 < args.window_m <= 1000 or round(args.window_m / CELL_SIZE_M) * args.scale > MAX_PANEL_PX:
@@ -211,7 +200,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         result = diversity_figure(args)
-    except (CheckpointError, OSError, ValueError, _core.MapError) as e:
+    except (OSError, ValueError, _core.MapError) as e:
         print(f"pcdp-figure: {e}", file=sys.stderr)
         return 2
     print(json.dumps(result))
