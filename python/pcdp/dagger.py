@@ -4,7 +4,8 @@ Behaviour cloning trains on the demonstrators' own states; in closed loop a poli
 states they never visit (in this project: the end of an episode, where a team circles the mouth
 of the last unexplored corridor) and nothing in its data says what to do there. DAgger (Ross,
 Gordon and Bagnell, 2011) runs the learned policy and asks the demonstrator at the states it
-reaches. Here a learned method (:mod:`pcdp.methods`) drives each episode; once the belief is
+reaches. Here a learned method (a method spec or preset, sampled by the Rust runtime:
+``pcdp._core.Driver``, no torch) drives each episode; once the belief is
 ``from_explored`` explored, every ``every`` decisions a demonstrator takes over a *copy* of the
 episode and drives it to its end, and that take-over is recorded as a demonstration episode of
 its own (``pcdp._core.DemoFile``: the same MCAP schema as ``pcdp demos``, so ``pcdp-train`` reads
@@ -29,8 +30,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .config import planner_list
-from .methods import DiffusionMethod, run_diffusion_episode
-from .policy import Policy
 
 if TYPE_CHECKING:
     import numpy as np
@@ -95,17 +94,20 @@ def episode_paths(out: Path, index: int) -> tuple[Path, Path]:
 
 
 def run_learned_episode(
-    policy: Policy,
-    method: DiffusionMethod,
+    method: str,
+    sampler: str,
     spec: LearnedEpisode,
     take_overs: TakeOvers,
     out: Path,
     agents: int,
     max_steps: int | None = None,
     metadata: dict[str, str] | None = None,
+    models: str | None = None,
 ) -> dict[str, Any]:
-    """Drives ``spec`` with ``method`` and records the take-overs into its file; writes and
-    returns its record (the learned episode's metrics and each take-over's outcome)."""
+    """Drives ``spec`` with ``method`` (a method spec or preset name) sampling with ``sampler``
+    from the noise stream of the episode's seed (model names: the models index in ``models``,
+    default ``$PCDP_MODELS`` else ``./models``), and records the take-overs into its file; writes
+    and returns its record (the learned episode's metrics and each take-over's outcome)."""
     from . import _core
 
     mcap, record = episode_paths(out, spec.index)
@@ -139,9 +141,13 @@ def run_learned_episode(
         last[0] = t
 
     try:
-        metrics = run_diffusion_episode(
-            policy, method, spec.build(agents, max_steps), seed=spec.seed, on_step=on_step
-        )
+        driver = _core.Driver(method, agents, sampler, spec.seed, models)
+        episode = spec.build(agents, max_steps)
+        while not episode.finished:
+            cells = episode.agent_cells
+            candidates, chosen = driver.step(episode)
+            on_step(episode, cells, candidates, chosen)
+        metrics = episode.metrics()
     finally:
         demo.close()
     result = {"episode": spec.index, "seed": spec.seed, "metrics": metrics, "take_overs": taken}

@@ -85,6 +85,49 @@ def test_other_settings_and_bad_experts_are_refused(tiny_models, tmp_path, capsy
     assert counts[2] == counts[0] + counts[1] > 0
 
 
+def test_the_settings_name_the_resolved_spec_and_the_model_hash_and_a_bad_method_writes_nothing(
+    tiny_models, tmp_path, capsys
+):
+    import hashlib
+
+    out = tmp_path / "dagger"
+    assert main(argv(tiny_models, out, "--shard", "2/2")) == 0
+    capsys.readouterr()
+    settings = json.loads((out / "dagger.json").read_text())
+    # --checkpoint takes the place of the preset's model
+    assert settings["spec"] == f"{tiny_models['dare']}/samples:1/independent/paper"
+    assert settings["model_sha256"] == hashlib.sha256(Path(tiny_models["dare"]).read_bytes()).hexdigest()
+    for method, error in [("nearest", "is a planner"), ("dare-rerak", "closest: dare-rerank")]:
+        bad = argv(tiny_models, tmp_path / method, "--shard", "2/2")
+        bad[bad.index("dare-independent")] = method
+        bad.remove("--checkpoint")
+        bad.remove(str(tiny_models["dare"]))
+        assert main(bad) == 2
+        assert error in capsys.readouterr().err
+        assert not (tmp_path / method).exists()
+
+
+def test_the_learned_episodes_need_no_torch(tiny_models, tmp_path):
+    # The Rust runtime samples them; a torch that cannot be imported shadows the installed one.
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "no-torch" / "torch").mkdir(parents=True)
+    (tmp_path / "no-torch" / "torch" / "__init__.py").write_text("raise ImportError('no torch here')")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "no-torch")}
+    code = "import sys; from pcdp.cli.dagger import main; sys.exit(main(sys.argv[1:]))"
+    out = tmp_path / "dagger"
+    ran = subprocess.run(
+        [sys.executable, "-c", code, *argv(tiny_models, out, "--shard", "2/2")],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert ran.returncode == 0, ran.stderr
+    assert json.loads(ran.stdout)["take_overs"] >= 1
+
+
 def test_a_demo_file_needs_a_map_and_an_mcap_name(tmp_path):
     episode = _core.Episode(_core.Map.generate(45.0, 1), agents=1, seed=0, max_steps=3)
     with pytest.raises(_core.DatasetError, match="must end in .mcap"):

@@ -182,6 +182,15 @@ fn planner_ids(p: &PyReadonlyArray2<'_, i64>) -> PyResult<Vec<Vec<usize>>> {
 pub struct PyDriver {
     driver: pcdp_policy::LearnedDriver,
     agents: usize,
+    /// The method's spec, its model resolved (`MODEL/PROPOSER/SELECTION/SCORE...`).
+    #[pyo3(get)]
+    spec: String,
+    /// The model file the method samples.
+    #[pyo3(get)]
+    model: PathBuf,
+    /// Hex SHA-256 of the model file's bytes as loaded.
+    #[pyo3(get)]
+    model_sha256: String,
 }
 
 #[pymethods]
@@ -214,7 +223,13 @@ impl PyDriver {
             .map_err(model_error)?;
         let driver = pcdp_policy::LearnedDriver::new(&resolved, agents, sampler, seed)
             .map_err(model_error)?;
-        Ok(Self { driver, agents })
+        Ok(Self {
+            driver,
+            agents,
+            spec: resolved.spec.to_string(),
+            model: resolved.network.path.clone(),
+            model_sha256: resolved.model_sha256.clone(),
+        })
     }
 
     /// One decision of `episode`: sample, select, move. Returns every agent's candidates as

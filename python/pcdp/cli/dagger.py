@@ -1,7 +1,8 @@
 """``pcdp-dagger``: demonstrations from the states a learned method reaches (DAgger, :mod:`pcdp.dagger`).
 
-A diffusion method (``--method``, a row of :data:`pcdp.methods.DIFFUSION_METHODS`, with
-``--checkpoint`` or its shipped model) drives each episode; from ``--from-explored`` on, every
+A learned method (``--method``, a preset of ``pcdp methods`` or a method spec, with
+``--checkpoint`` in place of its model if given), sampled by the Rust runtime (no torch; its
+threads: ``RAYON_NUM_THREADS``, default all cores), drives each episode; from ``--from-explored`` on, every
 ``--every`` decisions a demonstrator (``--experts``, cycled) takes over a copy of the episode and
 its run to the end is recorded. The files read like those of ``pcdp demos``: train on a folder
 that holds them beside the original demonstrations (links are fine).
@@ -21,15 +22,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-import torch
-
-from ..checkpoint import load_checkpoint
 from ..constants import DEFAULT_SIZE_M
 from ..dagger import INDEX_BASE, LearnedEpisode, TakeOvers, pending, run_learned_episode, summary
-from ..evaluate import parse_sampler, sha256
-from ..methods import DIFFUSION_METHODS, model_path
+from ..evaluate import parse_sampler
 from ..pipes import quiet_broken_pipe
-from ..policy import Policy
+from ..runtime import models_dir
 from . import (
     AGENTS,
     MAX_MAPS,
@@ -38,7 +35,6 @@ from . import (
     POSITIVE,
     SEED,
     STEPS,
-    THREADS,
     add_maps_or_generate,
     check_seed_range,
     command_parser,
@@ -64,8 +60,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=SEED, default=0, help="first generated map seed; episode seeds follow it")
     p.add_argument("--agents", type=AGENTS, default=4, help="agents per episode")
     p.add_argument("--max-steps", type=STEPS, default=None, help="decision limit (default: by map size)")
-    p.add_argument("--method", choices=sorted(DIFFUSION_METHODS), required=True, help="the learned method")
-    p.add_argument("--checkpoint", default=None, help="model file (default: the method's shipped model)")
+    p.add_argument("--method", required=True, help="the learned method: a preset (pcdp methods) or a spec")
+    p.add_argument("--checkpoint", default=None, help="model file in place of the method's model")
     p.add_argument("--sampler", type=parse_sampler, default="ddim:10", help="ddim:N or ddpm:N")
     p.add_argument(
         "--experts", default="ground_truth", help="demonstrator classes, comma-separated, or 'all'"
@@ -81,8 +77,6 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="take-overs per episode at most",
     )
     p.add_argument("--shard", default="1/1", help="K/N: run episodes i with i mod N == K - 1")
-    p.add_argument("--threads", type=THREADS, default=1, help="torch CPU threads")
-    p.add_argument("--compile", action="store_true", help="torch.compile the denoising step")
     p.add_argument("--out", required=True, help="output folder")
     args = p.parse_args(argv)
     try:
@@ -140,8 +134,14 @@ def run(args: argparse.Namespace) -> dict:
     """The run of ``args``; returns the folder's :func:`pcdp.dagger.summary`."""
     from .. import _core
 
-    method = DIFFUSION_METHODS[args.method]
-    checkpoint = Path(args.checkpoint) if args.checkpoint else model_path(method.model)
+    presets = {name: spec for name, spec, _ in _core.METHOD_PRESETS}
+    method = args.method
+    if args.checkpoint:
+        method = f"{args.checkpoint}/{presets.get(method, method).partition('/')[2]}"
+    sampler = f"{args.sampler[0]}:{args.sampler[1]}"
+    models = str(models_dir())
+    # A bad method or model is refused before any file is written.
+    resolved = _core.Driver(method, args.agents, sampler, 0, models)
     experts = (
         list(_core.DEMONSTRATOR_CLASSES)
         if args.experts == "all"
@@ -157,8 +157,8 @@ def run(args: argparse.Namespace) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     settings = {
         "method": args.method,
-        "describe": method.describe(),
-        "model_sha256": sha256(checkpoint),
+        "spec": resolved.spec,
+        "model_sha256": resolved.model_sha256,
         "sampler": list(args.sampler),
         "agents": args.agents,
         "max_steps": args.max_steps,
@@ -169,15 +169,14 @@ def run(args: argparse.Namespace) -> dict:
         "episodes": [[s.map_file, s.generated, s.seed] for s in specs],
     }
     check_settings(out, settings)
-    torch.set_num_threads(args.threads)
-    network, _ = load_checkpoint(checkpoint)
-    policy = Policy(network, method=args.sampler[0], steps=args.sampler[1], compile=args.compile)
     metadata = {"dagger_method": args.method, "dagger_model_sha256": settings["model_sha256"]}
     todo = [s for s in pending(out, specs) if s.index % n == k - 1]
     from tqdm import tqdm
 
     for spec in tqdm(todo, desc=f"pcdp-dagger {k}/{n}", unit="episode"):
-        run_learned_episode(policy, method, spec, take_overs, out, args.agents, args.max_steps, metadata)
+        run_learned_episode(
+            method, sampler, spec, take_overs, out, args.agents, args.max_steps, metadata, models
+        )
     return summary(out)
 
 
