@@ -45,3 +45,15 @@ def tiny_models_dir(tiny_models):
     index = [{"name": name, "file": path.name} for name, path in tiny_models.items()]
     (folder / "index.json").write_text(json.dumps(index))
     return folder
+
+
+@pytest.fixture
+def no_torch_env(tmp_path):
+    """The environment of a subprocess in which ``import torch`` fails (a module that raises
+    shadows the installed torch): what a venv with only the wheel sees."""
+    import os
+
+    shadow = tmp_path / "no-torch" / "torch"
+    shadow.mkdir(parents=True)
+    (shadow / "__init__.py").write_text("raise ImportError('no torch here')")
+    return {**os.environ, "PYTHONPATH": str(shadow.parent)}

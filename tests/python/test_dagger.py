@@ -107,20 +107,16 @@ def test_the_settings_name_the_resolved_spec_and_the_model_hash_and_a_bad_method
         assert not (tmp_path / method).exists()
 
 
-def test_the_learned_episodes_need_no_torch(tiny_models, tmp_path):
-    # The Rust runtime samples them; a torch that cannot be imported shadows the installed one.
-    import os
+def test_the_learned_episodes_need_no_torch(tiny_models, tmp_path, no_torch_env):
+    # The Rust runtime samples them.
     import subprocess
     import sys
 
-    (tmp_path / "no-torch" / "torch").mkdir(parents=True)
-    (tmp_path / "no-torch" / "torch" / "__init__.py").write_text("raise ImportError('no torch here')")
-    env = {**os.environ, "PYTHONPATH": str(tmp_path / "no-torch")}
     code = "import sys; from pcdp.cli.dagger import main; sys.exit(main(sys.argv[1:]))"
     out = tmp_path / "dagger"
     ran = subprocess.run(
         [sys.executable, "-c", code, *argv(tiny_models, out, "--shard", "2/2")],
-        env=env,
+        env=no_torch_env,
         capture_output=True,
         text=True,
     )

@@ -55,20 +55,18 @@ def test_an_unconditioned_or_missing_pcdp_model_is_a_one_line_error(tiny_models,
     assert not (tmp_path / "f.png").exists()
 
 
-def test_the_figure_needs_no_torch(tiny_models, tmp_path):
-    # The wheel alone draws it: the models are sampled by the Rust runtime. A torch that cannot be
-    # imported shadows the installed one.
-    import os
+def test_the_figure_needs_no_torch(tiny_models, tmp_path, no_torch_env):
+    # The wheel alone draws it: the models are sampled by the Rust runtime.
     import subprocess
     import sys
 
-    (tmp_path / "no-torch" / "torch").mkdir(parents=True)
-    (tmp_path / "no-torch" / "torch" / "__init__.py").write_text("raise ImportError('no torch here')")
-    env = {**os.environ, "PYTHONPATH": str(tmp_path / "no-torch")}
     out = tmp_path / "diversity.png"
     code = "import sys; from pcdp.cli.figure import main; sys.exit(main(sys.argv[1:]))"
     ran = subprocess.run(
-        [sys.executable, "-c", code, *_argv(tiny_models, out)], env=env, capture_output=True, text=True
+        [sys.executable, "-c", code, *_argv(tiny_models, out)],
+        env=no_torch_env,
+        capture_output=True,
+        text=True,
     )
     assert ran.returncode == 0, ran.stderr
     assert json.loads(ran.stdout)["pcdp"]["distinct"] >= 1 and out.exists()

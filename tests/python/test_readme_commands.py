@@ -4,7 +4,6 @@ planner, two training steps, outputs in a temporary folder), each exiting 0; ``m
 output fits one terminal screen and it runs without torch (its venv has none). ``make test`` is
 this suite, so it is not run again."""
 
-import os
 import re
 import shlex
 import subprocess
@@ -102,15 +101,12 @@ def test_the_readme_is_a_user_guide_of_at_most_250_lines():
     assert len(lines) <= 250, f"README.md has {len(lines)} lines"
 
 
-def test_every_readme_command_runs_with_small_arguments(tmp_path):
+def test_every_readme_command_runs_with_small_arguments(tmp_path, no_torch_env):
     commands = readme_commands((ROOT / "README.md").read_text())
     assert len(commands) >= 6, commands
     renamed: dict[str, str] = {}
     ran = []
-    # make run's venv has no torch: a torch that cannot be imported shadows the installed one.
-    (tmp_path / "no-torch" / "torch").mkdir(parents=True)
-    (tmp_path / "no-torch" / "torch" / "__init__.py").write_text("raise ImportError('make run has no torch')")
-    no_torch = {**os.environ, "PYTHONPATH": str(tmp_path / "no-torch")}
+    no_torch = no_torch_env  # make run's venv has no torch
     for command in commands:
         if command == "make test":
             continue  # this suite
