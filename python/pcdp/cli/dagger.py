@@ -2,10 +2,11 @@
 
 A learned method (``--method``, a preset of ``pcdp methods`` or a method spec, with
 ``--checkpoint`` in place of its model if given), sampled by the Rust runtime (no torch; its
-threads: ``RAYON_NUM_THREADS``, default all cores), drives each episode; from ``--from-explored`` on, every
-``--every`` decisions a demonstrator (``--experts``, cycled) takes over a copy of the episode and
-its run to the end is recorded. The files read like those of ``pcdp demos``: train on a folder
-that holds them beside the original demonstrations (links are fine).
+threads: ``RAYON_NUM_THREADS``, default all cores), drives each episode; from
+``--from-explored`` on, every ``--every`` decisions a demonstrator (``--experts``, cycled) takes
+over a copy of the episode and its run to the end is recorded. The files read like those of
+``pcdp demos``: train on a folder that holds them beside the original demonstrations (links are
+fine).
 
     pcdp-dagger --generate 200 --size-m 140 --seed 20000 --agents 4 \\
         --method pcdpteam-gain-tare --experts all --out data/dagger-pcdp
