@@ -160,19 +160,18 @@ fn resume_scan(
     let mut out = Found::default();
     remove_leftovers(&config.out, prefix)?;
     for path in demo_files(&config.out)? {
-        let mut found = Vec::new();
-        let report = read_file(&path, Detail::Actions, &Filter::default(), |e| {
-            found.push(e.header)
-        })?;
-        check_settings(&path, &report.metadata, metadata)?;
-        for h in &found {
-            check_against_plan(&path, h, plan, config)?;
-        }
         // Only this shard's cut files are rewritten: another shard may still be writing
         // its own into a shared folder.
         let own = path
             .file_name()
             .is_some_and(|n| n.to_string_lossy().starts_with(&format!("{prefix}-")));
+        let Some((report, found)) = scan_file(&path, own)? else {
+            continue;
+        };
+        check_settings(&path, &report.metadata, metadata)?;
+        for h in &found {
+            check_against_plan(&path, h, plan, config)?;
+        }
         if own
             && path.to_string_lossy().ends_with(PARTIAL_SUFFIX)
             && repair_partial(&path, &report.metadata)?
@@ -186,6 +185,26 @@ fn resume_scan(
         }
     }
     Ok(out)
+}
+
+/// A file of the folder and its episodes' headers; None for another shard's file that is gone
+/// since the folder was listed (that shard closed its `.partial` by renaming it, or repaired
+/// it: its episodes are in the file it became, and none of them is this shard's).
+fn scan_file(
+    path: &std::path::Path,
+    own: bool,
+) -> Result<Option<(crate::reader::FileReport, Vec<EpisodeHeader>)>, DemoError> {
+    let mut found = Vec::new();
+    match read_file(path, Detail::Actions, &Filter::default(), |e| {
+        found.push(e.header)
+    }) {
+        Err(DemoError::Io { error, .. })
+            if !own && error.kind() == std::io::ErrorKind::NotFound =>
+        {
+            Ok(None)
+        }
+        report => Ok(Some((report?, found))),
+    }
 }
 
 /// What the writer thread returns: the files written and closed (or the first error), and the
@@ -431,5 +450,22 @@ fn episode_config(config: &GenerateConfig, seed: u64) -> EpisodeConfig {
             StartRule::NearStart
         },
         ..EpisodeConfig::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn another_shards_file_gone_since_the_listing_is_skipped_and_an_own_one_is_an_error() {
+        let dir = std::env::temp_dir().join(format!("pcdp-scan-{}", std::process::id()));
+        let gone = dir.join("shard2of2-part0000.mcap.partial");
+        assert!(scan_file(&gone, false).expect("skipped").is_none());
+        let err = scan_file(&gone, true).expect_err("own file missing");
+        assert!(
+            err.to_string().contains("shard2of2-part0000.mcap.partial"),
+            "{err}"
+        );
     }
 }
