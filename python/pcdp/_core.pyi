@@ -326,6 +326,7 @@ class Driver:
         sampler: str = "ddim:10",
         seed: int = 0,
         models: str | PathLike[str] | None = None,
+        checkpoint: str | None = None,
     ) -> None: ...
     @property
     def spec(self) -> str: ...

@@ -197,9 +197,10 @@ pub struct PyDriver {
 impl PyDriver {
     /// The driver of `method` for episodes of `agents` agents, sampling with `sampler` from
     /// the noise stream of `seed`; model names refer to the models index of `models`
-    /// (default: `$PCDP_MODELS`, else `./models`).
+    /// (default: `$PCDP_MODELS`, else `./models`); `checkpoint`, if given, takes the place of
+    /// the method's model.
     #[new]
-    #[pyo3(signature = (method, agents, sampler = "ddim:10", seed = 0, models = None))]
+    #[pyo3(signature = (method, agents, sampler = "ddim:10", seed = 0, models = None, checkpoint = None))]
     fn new(
         py: Python<'_>,
         method: &str,
@@ -207,10 +208,14 @@ impl PyDriver {
         sampler: &str,
         seed: u64,
         models: Option<PathBuf>,
+        checkpoint: Option<String>,
     ) -> PyResult<Self> {
         let sampler = sampler.parse().map_err(model_error)?;
         let spec = match pcdp_policy::Method::parse(method).map_err(model_error)? {
-            pcdp_policy::Method::Learned(spec) => spec,
+            pcdp_policy::Method::Learned(spec) => pcdp_policy::LearnedMethod {
+                model: checkpoint.unwrap_or(spec.model),
+                ..spec
+            },
             pcdp_policy::Method::Classical(name) => {
                 return Err(ModelError::new_err(format!(
                     "{name} is a planner, not a learned method (Episode.step_planner runs it)"

@@ -135,14 +135,11 @@ def run(args: argparse.Namespace) -> dict:
     """The run of ``args``; returns the folder's :func:`pcdp.dagger.summary`."""
     from .. import _core
 
-    presets = {name: spec for name, spec, _ in _core.METHOD_PRESETS}
-    method = args.method
-    if args.checkpoint:
-        method = f"{args.checkpoint}/{presets.get(method, method).partition('/')[2]}"
     sampler = f"{args.sampler[0]}:{args.sampler[1]}"
     models = str(models_dir())
-    # A bad method or model is refused before any file is written.
-    resolved = _core.Driver(method, args.agents, sampler, 0, models)
+    # A bad method or model is refused before any file is written; the episodes run its spec.
+    resolved = _core.Driver(args.method, args.agents, sampler, 0, models, args.checkpoint)
+    method = resolved.spec
     experts = (
         list(_core.DEMONSTRATOR_CLASSES)
         if args.experts == "all"

@@ -97,11 +97,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         for given in (args.map, args.checkpoint):
             if out and given and os.path.exists(out) and os.path.samefile(out, given):
                 raise ValueError(f"{out}: is an input of this run ({given}); write it elsewhere")
-    method = args.method
-    if args.checkpoint:  # the method's spec with this model file
-        spec = next((spec for name, spec, _ in _core.METHOD_PRESETS if name == method), method)
-        method = "/".join([args.checkpoint, *spec.split("/")[1:]])
-    driver = _core.Driver(method, args.agents, args.sampler, args.seed, str(models_dir()))
+    driver = _core.Driver(
+        args.method, args.agents, args.sampler, args.seed, str(models_dir()), args.checkpoint
+    )
     if args.compare and args.compare not in _core.PLANNER_NAMES:
         raise ValueError(
             f"--compare {args.compare!r}: not a planner; known: {', '.join(_core.PLANNER_NAMES)}"
