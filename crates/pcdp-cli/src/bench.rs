@@ -148,7 +148,8 @@ fn report<T: serde::Serialize>(r: &T, json: bool, text: fn(&T) -> Result<()>) ->
 fn print_decide(r: &DecideResult) -> Result<()> {
     outln!(
         "{} x {} candidates, {}, {} threads: median {:.2} ms, p95 {:.2} ms over {} \
-         decisions ({:.2} GFLOP a decision, {:.1} GFLOP/s)",
+         decisions ({:.2} GFLOP a decision, {:.1} GFLOP/s, {:.0}% of the threads' FMA peak \
+         of {:.1} GFLOP/s)",
         r.agents,
         r.k,
         r.sampler,
@@ -157,7 +158,9 @@ fn print_decide(r: &DecideResult) -> Result<()> {
         r.p95_ms,
         r.decisions,
         r.gflop_per_decision,
-        r.gflops
+        r.gflops,
+        100.0 * r.peak_fraction,
+        r.peak_gflops
     )?;
     Ok(())
 }

@@ -33,6 +33,11 @@ pub struct DecideResult {
     pub gflop_per_decision: f64,
     /// At the median.
     pub gflops: f64,
+    /// The threads' fused multiply-add peak, measured before the decisions
+    /// ([`pcdp_policy::kernel::fma_peak_gflops`] on each thread, summed).
+    pub peak_gflops: f64,
+    /// `gflops / peak_gflops`.
+    pub peak_fraction: f64,
 }
 
 /// Times `decisions` decisions of `net` on the episode `ep` (advanced by `nearest` between
@@ -62,6 +67,10 @@ pub fn bench_decide(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
+    let peak_gflops: f64 = pool
+        .broadcast(|_| pcdp_policy::kernel::fma_peak_gflops(2_000_000))
+        .iter()
+        .sum();
     let mut times = Vec::new();
     for _ in 0..decisions {
         if ep.finished() {
@@ -79,6 +88,7 @@ pub fn bench_decide(
     times.sort_by(f64::total_cmp);
     let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
     let median = at(0.5);
+    let gflops = flops / 1e9 / (median / 1e3);
     Ok(DecideResult {
         model,
         sampler: sampler.to_string(),
@@ -89,7 +99,9 @@ pub fn bench_decide(
         median_ms: median,
         p95_ms: at(0.95),
         gflop_per_decision: flops / 1e9,
-        gflops: flops / 1e9 / (median / 1e3),
+        gflops,
+        peak_gflops,
+        peak_fraction: gflops / peak_gflops,
     })
 }
 

@@ -1,5 +1,6 @@
-//! `pcdp run --json` says what ran (planner, agents, seed, map) beside the metrics, and
-//! generated maps default to the paper's 140 m evaluation size.
+//! `pcdp run --json` says what ran (planner, agents, seed, map) beside the metrics, generated
+//! maps default to the paper's 140 m evaluation size, and `pcdp bench decide --json` gives its
+//! rate beside the threads' measured peak.
 
 use std::process::Command;
 
@@ -55,4 +56,49 @@ fn generated_maps_default_to_140_m() {
     let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
     assert_eq!(info["width_m"].as_f64().unwrap().round(), 140.0);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bench_decide_reports_its_rate_beside_the_threads_peak() {
+    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
+        .args([
+            "bench",
+            "decide",
+            "--generate",
+            "0",
+            "--size-m",
+            "40",
+            "--agents",
+            "2",
+            "--k",
+            "2",
+            "--sampler",
+            "ddim:2",
+            "--decisions",
+            "2",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f = |key: &str| v[key].as_f64().unwrap_or_else(|| panic!("{key} in {v}"));
+    assert_eq!(v["decisions"], 2);
+    assert_eq!(v["threads"], 1);
+    let (gflop, median, gflops, peak) = (
+        f("gflop_per_decision"),
+        f("median_ms"),
+        f("gflops"),
+        f("peak_gflops"),
+    );
+    assert!(gflop > 0.0 && median > 0.0 && peak > 0.0, "{v}");
+    assert!(
+        (gflops - gflop / (median / 1e3)).abs() <= 1e-9 * gflops,
+        "{v}"
+    );
+    assert!((f("peak_fraction") - gflops / peak).abs() <= 1e-12, "{v}");
 }

@@ -9,10 +9,14 @@
 //! into AVX2/FMA code (x86-64-v3, `.cargo/config.toml`).
 //!
 //! Every output is `x_i0 w_0j, x_i1 w_1j, ...` added in order with one rounding each (`mul_add`),
-//! then the bias `b_j` (the order of torch's `addmm` and of the GEMM this replaced), whatever
-//! block its row falls in, so results do not depend on how rows are split into blocks or
-//! threads. An epilogue (activation or residual add) is applied to the
-//! accumulators before they are stored, so no pass over the output is made after the product.
+//! then the bias `b_j`, whatever block its row falls in, so results do not depend on how rows are
+//! split into blocks or threads. That is torch's `addmm` (MKL `sgemm`, torch 2.16) bit for bit up
+//! to 192 inputs and from 4 rows; MKL sums longer rows in blocks (256 inputs: two of 128, each
+//! from zero, added in turn to the bias). Following that was measured not to bring the samples
+//! closer to torch's (about 59% of a single pass's outputs equal torch's bits either way; the
+//! rest differ through the elementwise functions), so it is not followed. An epilogue
+//! (activation or residual add) is applied to the accumulators before they are stored, so no
+//! pass over the output is made after the product.
 
 use ndarray::ArrayView2;
 
@@ -180,6 +184,32 @@ fn block<const R: usize>(
             (Err(_), _) => dst.copy_from_slice(&acc[..width]),
         }
     }
+}
+
+/// The fused multiply-add rate of the calling thread's core, GFLOP/s: the register block of
+/// [`Packed::apply`] (twelve 8-lane accumulators) without its loads, `iterations` times, the best
+/// of five runs. The products' ceiling on this core, measured beside them (the machine's speed
+/// varies from minute to minute).
+pub fn fma_peak_gflops(iterations: usize) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let start = std::time::Instant::now();
+        let mut acc = [[std::hint::black_box(1.0f32); 8]; 12];
+        let (m, a) = (
+            std::hint::black_box(0.999f32),
+            std::hint::black_box(1e-3f32),
+        );
+        for _ in 0..iterations {
+            for lanes in &mut acc {
+                for v in lanes.iter_mut() {
+                    *v = v.mul_add(m, a);
+                }
+            }
+        }
+        std::hint::black_box(acc);
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    (iterations * 12 * 8 * 2) as f64 / best.max(1e-9) / 1e9
 }
 
 #[cfg(test)]
