@@ -35,6 +35,11 @@ impl Shape {
         self.dim / self.heads
     }
 
+    /// The queries' scale, `1 / sqrt(head_dim)`.
+    fn scale(self) -> f32 {
+        (self.head_dim() as f32).powf(-0.5)
+    }
+
     /// Vectors of [`LANES`] queries per candidate.
     fn groups(self) -> usize {
         self.tokens.div_ceil(LANES)
@@ -58,15 +63,37 @@ impl Buffers {
     }
 }
 
+/// `rows` transposed: `[i][j]` to `[j][i]`, in shuffles of 8-lane vectors.
+#[inline(always)]
+fn transpose(rows: [Lanes; LANES]) -> [Lanes; LANES] {
+    use wide::{bytemuck::cast, u32x8};
+    u32x8::transpose(rows.map(cast::<Lanes, u32x8>)).map(cast::<u32x8, Lanes>)
+}
+
 /// `queries` `[t, stride]` (the first `d` of each row) scaled and transposed into `out`
 /// `[d][group]` (lanes past the last token 0).
 fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, out: &mut [Lanes]) {
     let (d, groups) = (shape.dim, shape.groups());
-    let scale = (shape.head_dim() as f32).powf(-0.5);
+    let scale = shape.scale();
+    let whole = d - d % LANES;
     for g in 0..groups {
         let rows = &queries[g * LANES * stride..];
         let n = LANES.min(shape.tokens - g * LANES);
-        for f in 0..d {
+        for f0 in (0..whole).step_by(LANES) {
+            let block = std::array::from_fn(|i| {
+                if i < n {
+                    rows[i * stride + f0..][..LANES]
+                        .try_into()
+                        .expect("eight features")
+                } else {
+                    [0.0; LANES]
+                }
+            });
+            for (f, lanes) in transpose(block).into_iter().enumerate() {
+                out[(f0 + f) * groups + g] = lanes.map(|v| v * scale);
+            }
+        }
+        for f in whole..d {
             out[f * groups + g] = std::array::from_fn(|i| {
                 if i < n {
                     rows[i * stride + f] * scale
@@ -117,16 +144,14 @@ fn attend<'a>(
             let n = LANES.min(shape.tokens - first);
             let whole = hd - hd % LANES;
             for f0 in (0..whole).step_by(LANES) {
-                let sums = weighted_values(p, |j| {
+                let v = |j: usize| -> &[f32; LANES] {
                     value(j)[c + f0..][..LANES]
                         .try_into()
                         .expect("eight features")
-                });
-                for (lane, yi) in y.chunks_exact_mut(d).skip(first).take(n).enumerate() {
-                    let out: &mut [f32; LANES] = (&mut yi[c + f0..][..LANES])
-                        .try_into()
-                        .expect("eight features");
-                    *out = std::array::from_fn(|f| sums[f][lane]);
+                };
+                let sums = weighted_values(p, v);
+                for (sums, yi) in sums.iter().zip(y.chunks_exact_mut(d).skip(first).take(n)) {
+                    yi[c + f0..][..LANES].copy_from_slice(sums);
                 }
             }
             for (lane, yi) in y.chunks_exact_mut(d).skip(first).take(n).enumerate() {
@@ -141,7 +166,7 @@ fn attend<'a>(
     }
 }
 
-/// For [`LANES`] queries, [`LANES`] value features summed over the keys: `sums[f][lane] =
+/// For [`LANES`] queries, [`LANES`] value features summed over the keys: `sums[lane][f] =
 /// sum_j p[j][lane] v_j[f]`, keys added in order (a masked key's weight is 0 and adds
 /// nothing).
 #[inline(always)]
@@ -149,9 +174,9 @@ fn weighted_values<'a>(p: &[Lanes], value: impl Fn(usize) -> &'a [f32; LANES]) -
     let mut sums = [[0.0f32; LANES]; LANES];
     for (j, w) in p.iter().enumerate() {
         let v = value(j);
-        for f in 0..LANES {
-            for l in 0..LANES {
-                sums[f][l] += w[l] * v[f];
+        for l in 0..LANES {
+            for f in 0..LANES {
+                sums[l][f] += w[l] * v[f];
             }
         }
     }
@@ -169,9 +194,11 @@ fn score_block<'a, const N: usize>(
     key: impl Fn(usize) -> &'a [f32],
 ) -> [Lanes; N] {
     let keys: [&[f32]; N] = std::array::from_fn(key);
+    let hd = keys[0].len();
+    let keys: [&[f32]; N] = keys.map(|k| &k[..hd]);
+    let queries = queries[c * groups + g..].iter().step_by(groups).take(hd);
     let mut acc = [[0.0f32; LANES]; N];
-    for f in 0..keys[0].len() {
-        let q = queries[(c + f) * groups + g];
+    for (f, q) in queries.enumerate() {
         for j in 0..N {
             let k = keys[j][f];
             for l in 0..LANES {

@@ -76,35 +76,116 @@ impl LayerNorm {
         y
     }
 
-    /// The rows of `x` (row-major, [`Self::weight`]'s width) normalised into `y`. The rows'
-    /// statistics are taken first and their square roots together, so those vectorise.
+    /// The rows of `x` (row-major, [`Self::weight`]'s width) normalised into `y`. A row's sum
+    /// is taken in [`LANES`] partial sums (feature `k` into lane `k % LANES`, in order), then
+    /// the lanes pairwise ([`lane_total`]); [`LANES`] rows at a time, their lanes are added as
+    /// vectors across the rows (the same additions), so a row's result does not depend on the
+    /// rows beside it.
     pub fn forward_into(&self, x: &[f32], y: &mut [f32]) {
-        let dim = self.weight.len();
-        let mut inv = vec![0.0f32; x.len() / dim];
-        for ((x, y), inv) in x
-            .chunks_exact(dim)
-            .zip(y.chunks_exact_mut(dim))
-            .zip(&mut inv)
-        {
-            let mean = sum(x) / dim as f32;
-            for (y, x) in y.iter_mut().zip(x) {
-                *y = x - mean;
-            }
-            *inv = dot(y, y) / dim as f32;
+        // The shipped widths by constant, so their loops are unrolled.
+        match self.weight.len() {
+            32 => self.rows_into(32, x, y),
+            64 => self.rows_into(64, x, y),
+            128 => self.rows_into(128, x, y),
+            dim => self.rows_into(dim, x, y),
         }
-        for v in &mut inv {
-            *v = 1.0 / (*v + Self::EPS).sqrt();
-        }
+    }
+
+    #[inline(always)]
+    fn rows_into(&self, dim: usize, x: &[f32], y: &mut [f32]) {
         let (w, b) = (
             self.weight.as_slice().expect("vector"),
             self.bias.as_slice().expect("vector"),
         );
-        for (row, inv) in y.chunks_exact_mut(dim).zip(inv) {
-            for ((v, w), b) in row.iter_mut().zip(w).zip(b) {
+        let n = dim as f32;
+        let normalise = |y: &mut [f32], inv: f32| {
+            for ((v, w), b) in y.iter_mut().zip(w).zip(b) {
                 *v = *v * inv * w + b;
             }
+        };
+        let mut xs = x.chunks_exact(LANES * dim);
+        let mut ys = y.chunks_exact_mut(LANES * dim);
+        for (x, y) in (&mut xs).zip(&mut ys) {
+            let rows: [&[f32]; LANES] = std::array::from_fn(|r| &x[r * dim..][..dim]);
+            let mean = lane_totals(rows.map(lane_sums)).map(|s| s / n);
+            for ((y, x), mean) in y.chunks_exact_mut(dim).zip(rows).zip(mean) {
+                for (y, x) in y.iter_mut().zip(x) {
+                    *y = x - mean;
+                }
+            }
+            let centred: [&[f32]; LANES] = std::array::from_fn(|r| &y[r * dim..][..dim]);
+            let var = lane_totals(centred.map(lane_squares)).map(|s| s / n);
+            for (y, var) in y.chunks_exact_mut(dim).zip(var) {
+                normalise(y, 1.0 / (var + Self::EPS).sqrt());
+            }
+        }
+        let rest = xs.remainder().chunks_exact(dim);
+        for (x, y) in rest.zip(ys.into_remainder().chunks_exact_mut(dim)) {
+            let mean = lane_total(lane_sums(x)) / n;
+            for (y, x) in y.iter_mut().zip(x) {
+                *y = x - mean;
+            }
+            let var = lane_total(lane_squares(y)) / n;
+            normalise(y, 1.0 / (var + Self::EPS).sqrt());
         }
     }
+}
+
+/// `a`'s elements summed into [`LANES`] lanes: element `k` into lane `k % LANES`, in order.
+#[inline(always)]
+fn lane_sums(a: &[f32]) -> [f32; LANES] {
+    let mut acc = [0.0f32; LANES];
+    let chunks = a.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (s, v) in acc.iter_mut().zip(c) {
+            *s += v;
+        }
+    }
+    for (s, v) in acc.iter_mut().zip(tail) {
+        *s += v;
+    }
+    acc
+}
+
+/// [`lane_sums`] of the squares of `a`.
+#[inline(always)]
+fn lane_squares(a: &[f32]) -> [f32; LANES] {
+    let mut acc = [0.0f32; LANES];
+    let chunks = a.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (s, v) in acc.iter_mut().zip(c) {
+            *s += v * v;
+        }
+    }
+    for (s, v) in acc.iter_mut().zip(tail) {
+        *s += v * v;
+    }
+    acc
+}
+
+/// The lanes of `l` added pairwise: `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`.
+#[inline(always)]
+fn lane_total(l: [f32; LANES]) -> f32 {
+    ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]))
+}
+
+const _: () = assert!(LANES == 8, "lane_totals transposes 8 x 8");
+
+/// [`lane_total`] of each of [`LANES`] rows' lanes, the rows in the lanes of the result: the
+/// same additions, as vectors (the lanes transposed first).
+#[inline(always)]
+fn lane_totals(rows: [[f32; LANES]; LANES]) -> [f32; LANES] {
+    use wide::{bytemuck::cast, u32x8};
+    let t =
+        u32x8::transpose(rows.map(cast::<[f32; LANES], u32x8>)).map(cast::<u32x8, [f32; LANES]>);
+    let add =
+        |a: [f32; LANES], b: [f32; LANES]| -> [f32; LANES] { std::array::from_fn(|i| a[i] + b[i]) };
+    add(
+        add(add(t[0], t[4]), add(t[2], t[6])),
+        add(add(t[1], t[5]), add(t[3], t[7])),
+    )
 }
 
 /// Softmax of `scores` in place (entries of `-inf` get 0). The exponentials are taken in one
@@ -145,33 +226,6 @@ pub fn sum(a: &[f32]) -> f32 {
         }
     }
     acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
-}
-
-/// The dot product of two equal-length slices, in [`LANES`] accumulators.
-#[inline(always)]
-pub fn dot(a: &[f32], b: &[f32]) -> f32 {
-    if let (Ok(a), Ok(b)) = (<&[f32; 16]>::try_from(a), <&[f32; 16]>::try_from(b)) {
-        // An attention head's width: two vectors, no loop.
-        let mut acc = [0.0f32; LANES];
-        for i in 0..LANES {
-            acc[i] = a[i] * b[i] + a[LANES + i] * b[LANES + i];
-        }
-        return acc.iter().sum();
-    }
-    let mut acc = [0.0f32; LANES];
-    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
-    let tail: f32 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for ((s, x), y) in acc.iter_mut().zip(x).zip(y) {
-            *s += x * y;
-        }
-    }
-    acc.iter().sum::<f32>() + tail
 }
 
 /// A two-layer MLP with an activation between (`nn.Sequential(Linear, act, Linear)`).
@@ -229,24 +283,32 @@ mod tests {
 
     #[test]
     fn a_row_normalises_alike_beside_others_and_alone() {
-        let dim = 20;
-        let n = LayerNorm {
-            weight: Array1::from_iter((0..dim).map(|i| 1.0 + i as f32 * 0.1)),
-            bias: Array1::from_iter((0..dim).map(|i| i as f32 * -0.05)),
-        };
-        let x: Vec<f32> = (0..7 * dim)
-            .map(|i| ((i * 37) % 23) as f32 * 0.3 - 2.0)
-            .collect();
-        let mut all = vec![0.0; x.len()];
-        n.forward_into(&x, &mut all);
-        for (row, want) in x.chunks_exact(dim).zip(all.chunks_exact(dim)) {
-            let mut one = vec![0.0; dim];
-            n.forward_into(row, &mut one);
-            assert_eq!(one, want);
-            let mean = row.iter().sum::<f32>() / dim as f32;
-            let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / dim as f32;
-            let z0 = (row[0] - mean) / (var + 1e-5).sqrt();
-            assert!((one[0] - z0).abs() < 1e-5);
+        // Fewer rows than a group of eight; two groups and three more; whole lanes of 64.
+        for (rows, dim) in [(7, 20), (19, 20), (17, 64)] {
+            let n = LayerNorm {
+                weight: Array1::from_iter((0..dim).map(|i| 1.0 + i as f32 * 0.1)),
+                bias: Array1::from_iter((0..dim).map(|i| i as f32 * -0.05)),
+            };
+            let x: Vec<f32> = (0..rows * dim)
+                .map(|i| ((i * 37) % 23) as f32 * 0.3 - 2.0)
+                .collect();
+            let mut all = vec![0.0; x.len()];
+            n.forward_into(&x, &mut all);
+            for (row, want) in x.chunks_exact(dim).zip(all.chunks_exact(dim)) {
+                let mut one = vec![0.0; dim];
+                n.forward_into(row, &mut one);
+                assert_eq!(one, want, "{rows} x {dim}");
+                let mean = row.iter().map(|&v| v as f64).sum::<f64>() / dim as f64;
+                let var = row.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / dim as f64;
+                for (k, (&v, &got)) in row.iter().zip(&one).enumerate() {
+                    let z = (v as f64 - mean) / (var + 1e-5).sqrt();
+                    let want = z * n.weight[k] as f64 + n.bias[k] as f64;
+                    assert!(
+                        (got as f64 - want).abs() < 1e-5,
+                        "{rows} x {dim}: {got} {want}"
+                    );
+                }
+            }
         }
     }
 
