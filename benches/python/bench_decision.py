@@ -1,7 +1,7 @@
 """Time per decision of a diffusion policy in closed loop: 4 agents x 8 candidates on a real episode.
 
     .venv/bin/python benches/python/bench_decision.py [--model models/pcdp-cpu.safetensors]
-        [--threads 1] [--decisions 60] [--samplers ddim:10 ddpm:100] [--compile]
+        [--threads 1] [--decisions 60] [--samplers ddim:10 ddpm:100] [--compile] [--runtime]
 
 The shipped PCDP model drives a 4-agent episode on generated 140 m map 0 (one candidate per
 planner id, exhaustive selection with the frontier-gain score); a decision is the observation,
@@ -10,13 +10,16 @@ included). Each sampler runs the same decisions in the same process, in rounds t
 with the frame cache (:class:`pcdp.policy.FrameCache`, the previous frames' node states from the
 last decision) and without it, which is the baseline of the ratios; with ``--compile`` also with the compiled
 denoising step (``Policy(compile=True)``; compiled once before timing; ``--compiled-only``
-times that variant alone, for A/B runs of two checkouts taken in turn). Reports the mean, median
-and p95 per decision in ms and the mean node count per frame.
+times that variant alone, for A/B runs of two checkouts taken in turn); with ``--runtime`` also
+the Rust runtime (``pcdp.Policy``, frame cache on, on as many threads) in the same rounds, and
+its speed against compiled torch's. Reports the mean, median and p95 per decision in ms and the
+mean node count per frame.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -28,6 +31,7 @@ from pcdp.checkpoint import load_checkpoint
 from pcdp.constants import DEFAULT_SIZE_M
 from pcdp.methods import model_path
 from pcdp.policy import FrameCache, Policy
+from pcdp.runtime import Policy as RuntimePolicy
 from pcdp.training.data import Batch
 
 
@@ -51,6 +55,24 @@ def run(
     return times, nodes
 
 
+def run_runtime(
+    policy: RuntimePolicy, decisions: int, size_m: float, map_seed: int
+) -> tuple[list[float], list[int]]:
+    """:func:`run` for the Rust runtime (``pcdp.Policy``, its frame cache on): the observation and
+    the sampling of all 32 candidates, timed alike."""
+    episode = _core.Episode(_core.Map.generate(size_m, map_seed), agents=4, seed=0)
+    policy.reset()
+    times, nodes = [], []
+    while not episode.finished and len(times) < decisions:
+        t0 = time.perf_counter()
+        obs = episode.observe()
+        candidates = policy.planner_candidates(obs, seed=len(times))
+        times.append(time.perf_counter() - t0)
+        nodes.append(int(obs["node_mask"].sum(-1).mean()))
+        episode.step_candidates(candidates, selector="exhaustive", score="frontier_gain")
+    return times, nodes
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--model", default=str(model_path("pcdp")))
@@ -63,8 +85,12 @@ def main() -> None:
     p.add_argument("--compile", action="store_true", help="also time the compiled denoising step")
     p.add_argument("--compiled-only", action="store_true", help="with --compile: skip the eager variants")
     p.add_argument("--rounds", type=int, default=3, help="rounds of every variant, taken in turn")
+    p.add_argument(
+        "--runtime", action="store_true", help="also time the Rust runtime (pcdp.Policy) in the same rounds"
+    )
     args = p.parse_args()
     torch.set_num_threads(args.threads)
+    os.environ["RAYON_NUM_THREADS"] = str(args.threads)  # the runtime's pool, made on first use
     network, _ = load_checkpoint(args.model)
     print(f"{args.model}; threads {args.threads}; 4 agents x 8 candidates; generated {args.size_m:g} m map")
     print("| sampler | frame cache | decisions | nodes per frame | mean (ms) | median (ms) | p95 (ms) |")
@@ -77,7 +103,9 @@ def main() -> None:
         )
         if args.compile:
             variants.append(("compiled", True, True))
-        policies = {}
+        policies: dict[tuple[str, bool], Policy | RuntimePolicy] = {}
+        if args.runtime:
+            policies["runtime", True] = RuntimePolicy.load(args.model, spec)
         for label, cache, compiled in variants:
             policies[label, cache] = policy = Policy(
                 network, method=method, steps=int(steps), compile=compiled
@@ -90,7 +118,10 @@ def main() -> None:
         times = {key: [] for key in policies}
         for _ in range(args.rounds):
             for (label, cache), policy in policies.items():
-                t, nodes = run(policy, n, args.size_m, args.map_seed, cache)
+                if isinstance(policy, RuntimePolicy):
+                    t, nodes = run_runtime(policy, n, args.size_m, args.map_seed)
+                else:
+                    t, nodes = run(policy, n, args.size_m, args.map_seed, cache)
                 times[label, cache] += t
         means = {}
         for (label, cache), t in times.items():
@@ -101,6 +132,9 @@ def main() -> None:
                 f"| {spec} {label} | {'on' if cache else 'off'} | {len(ms)} | {statistics.fmean(nodes):.0f} "
                 f"| {means[label, cache]:.1f} | {statistics.median(ms):.1f} | {p95:.1f} |"
             )
+        if ("runtime", True) in means and ("compiled", True) in means:
+            ratio = means["compiled", True] / means["runtime", True]
+            print(f"{spec}: the Rust runtime {ratio:.2f}x faster than compiled torch (means)")
         if ("eager", False) not in means:
             continue
         base = means["eager", False]

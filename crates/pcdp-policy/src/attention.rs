@@ -8,7 +8,7 @@
 //! horizontal sums. Scores sum features in order; the softmax subtracts the row's maximum;
 //! weighted values are added in key order.
 
-use crate::math::exp;
+use crate::math::{exp, transpose8};
 
 /// Queries scored together (one 8-lane vector).
 const LANES: usize = 8;
@@ -63,13 +63,6 @@ impl Buffers {
     }
 }
 
-/// `rows` transposed: `[i][j]` to `[j][i]`, in shuffles of 8-lane vectors.
-#[inline(always)]
-fn transpose(rows: [Lanes; LANES]) -> [Lanes; LANES] {
-    use wide::{bytemuck::cast, u32x8};
-    u32x8::transpose(rows.map(cast::<Lanes, u32x8>)).map(cast::<u32x8, Lanes>)
-}
-
 /// `queries` `[t, stride]` (the first `d` of each row) scaled and transposed into `out`
 /// `[d][group]` (lanes past the last token 0).
 fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, out: &mut [Lanes]) {
@@ -89,7 +82,7 @@ fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, out: &mut [La
                     [0.0; LANES]
                 }
             });
-            for (f, lanes) in transpose(block).into_iter().enumerate() {
+            for (f, lanes) in transpose8(block).into_iter().enumerate() {
                 out[(f0 + f) * groups + g] = lanes.map(|v| v * scale);
             }
         }

@@ -1,5 +1,13 @@
 //! The elementwise functions of the networks in float32, written branch-free so loops over them
-//! vectorise: `exp`, `erf` and the GELU and Mish activations built on them.
+//! vectorise: `exp`, `erf` and the GELU and Mish activations built on them; and an 8 x 8
+//! transpose.
+
+/// `rows` transposed, `[i][j]` to `[j][i]`, in shuffles of 8-lane vectors (`wide`'s safe SIMD).
+#[inline(always)]
+pub fn transpose8(rows: [[f32; 8]; 8]) -> [[f32; 8]; 8] {
+    use wide::{bytemuck::cast, u32x8};
+    u32x8::transpose(rows.map(cast::<[f32; 8], u32x8>)).map(cast::<u32x8, [f32; 8]>)
+}
 
 /// The exact (erf) GELU of `torch.nn.GELU()`.
 #[inline(always)]

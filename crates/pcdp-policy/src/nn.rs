@@ -107,14 +107,20 @@ impl LayerNorm {
         let mut ys = y.chunks_exact_mut(LANES * dim);
         for (x, y) in (&mut xs).zip(&mut ys) {
             let rows: [&[f32]; LANES] = std::array::from_fn(|r| &x[r * dim..][..dim]);
-            let mean = lane_totals(rows.map(lane_sums)).map(|s| s / n);
+            let mut lanes = [[0.0f32; LANES]; LANES];
+            for (l, row) in lanes.iter_mut().zip(rows) {
+                *l = lane_sums(row);
+            }
+            let mean = lane_totals(lanes).map(|s| s / n);
             for ((y, x), mean) in y.chunks_exact_mut(dim).zip(rows).zip(mean) {
                 for (y, x) in y.iter_mut().zip(x) {
                     *y = x - mean;
                 }
             }
-            let centred: [&[f32]; LANES] = std::array::from_fn(|r| &y[r * dim..][..dim]);
-            let var = lane_totals(centred.map(lane_squares)).map(|s| s / n);
+            for (l, row) in lanes.iter_mut().zip(y.chunks_exact(dim)) {
+                *l = lane_squares(row);
+            }
+            let var = lane_totals(lanes).map(|s| s / n);
             for (y, var) in y.chunks_exact_mut(dim).zip(var) {
                 normalise(y, 1.0 / (var + Self::EPS).sqrt());
             }
@@ -171,12 +177,10 @@ fn lane_total(l: [f32; LANES]) -> f32 {
     ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]))
 }
 
-const _: () = assert!(LANES == 8, "lane_totals transposes 8 x 8");
-
 /// [`lane_total`] of each of [`LANES`] rows' lanes, the rows in the lanes of the result: the
 /// same additions, as vectors (the lanes transposed first).
 #[inline(always)]
-fn lane_totals(rows: [[f32; LANES]; LANES]) -> [f32; LANES] {
+fn lane_totals(rows: [[f32; 8]; 8]) -> [f32; 8] {
     use wide::{bytemuck::cast, u32x8};
     let t =
         u32x8::transpose(rows.map(cast::<[f32; LANES], u32x8>)).map(cast::<u32x8, [f32; LANES]>);
