@@ -180,10 +180,8 @@ fn lane_total(l: [f32; LANES]) -> f32 {
 /// [`lane_total`] of each of [`LANES`] rows' lanes, the rows in the lanes of the result: the
 /// same additions, as vectors (the lanes transposed first).
 #[inline(always)]
-fn lane_totals(rows: [[f32; 8]; 8]) -> [f32; 8] {
-    use wide::{bytemuck::cast, u32x8};
-    let t =
-        u32x8::transpose(rows.map(cast::<[f32; LANES], u32x8>)).map(cast::<u32x8, [f32; LANES]>);
+fn lane_totals(rows: [[f32; LANES]; LANES]) -> [f32; LANES] {
+    let t = crate::math::transpose8(rows);
     let add =
         |a: [f32; LANES], b: [f32; LANES]| -> [f32; LANES] { std::array::from_fn(|i| a[i] + b[i]) };
     add(
