@@ -32,7 +32,7 @@ DDPM_TOL = 1e-4
 #: amplify any rounding in a handful of sensitive candidates, torch's own too: torch float32 ends
 #: up to 1.8e-4 from the same network in float64 (pcdp-cpu), and torch float32 on 1 and 2 threads
 #: differ by up to 3.8e-5 (dare-dagger). So DDIM-10 is held to float64: the Rust path's distance
-#: from it may be at most DDIM_FACTOR times torch float32's (measured 0.34 to 2.3 times across the
+#: from it may be at most DDIM_FACTOR times torch float32's (measured 0.65 to 2.2 times across the
 #: shipped models), or DDIM_FLOOR where torch float32 is itself that close (a single pass's
 #: rounding, as on the fresh networks), every decoded action equal, and within DDIM_TOL of torch
 #: float32.
