@@ -2,20 +2,14 @@
 //! maps default to the paper's 140 m evaluation size, and `pcdp bench decide --json` gives its
 //! rate beside the threads' measured peak.
 
+mod common;
+
 use std::process::Command;
 
+use common::pcdp_json;
+
 fn run_json(args: &[&str]) -> serde_json::Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
-        .args(["run", "--json"])
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    pcdp_json(&[&["run", "--json"], args].concat())
 }
 
 #[test]
@@ -60,32 +54,23 @@ fn generated_maps_default_to_140_m() {
 
 #[test]
 fn bench_decide_reports_its_rate_beside_the_threads_peak() {
-    let out = Command::new(env!("CARGO_BIN_EXE_pcdp"))
-        .args([
-            "bench",
-            "decide",
-            "--generate",
-            "0",
-            "--size-m",
-            "40",
-            "--agents",
-            "2",
-            "--k",
-            "2",
-            "--sampler",
-            "ddim:2",
-            "--decisions",
-            "2",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = pcdp_json(&[
+        "bench",
+        "decide",
+        "--generate",
+        "0",
+        "--size-m",
+        "40",
+        "--agents",
+        "2",
+        "--k",
+        "2",
+        "--sampler",
+        "ddim:2",
+        "--decisions",
+        "2",
+        "--json",
+    ]);
     let f = |key: &str| v[key].as_f64().unwrap_or_else(|| panic!("{key} in {v}"));
     assert_eq!(v["decisions"], 2);
     assert_eq!(v["threads"], 1);

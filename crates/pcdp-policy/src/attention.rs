@@ -63,11 +63,10 @@ impl Buffers {
     }
 }
 
-/// `queries` `[t, stride]` (the first `d` of each row) scaled and transposed into `out`
+/// `queries` `[t, stride]` (the first `d` of each row) times `scale` and transposed into `out`
 /// `[d][group]` (lanes past the last token 0).
-fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, out: &mut [Lanes]) {
+fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, scale: f32, out: &mut [Lanes]) {
     let (d, groups) = (shape.dim, shape.groups());
-    let scale = shape.scale();
     let whole = d - d % LANES;
     for g in 0..groups {
         let rows = &queries[g * LANES * stride..];
@@ -235,8 +234,9 @@ fn softmax(s: &mut [Lanes], first_query: usize, causal: bool) {
 pub fn self_attention(qkv: &[f32], y: &mut [f32], shape: Shape, b: &mut Buffers) {
     let (d, t) = (shape.dim, shape.tokens);
     b.fit(shape, t);
+    let scale = shape.scale();
     for (qkv, y) in qkv.chunks_exact(t * 3 * d).zip(y.chunks_exact_mut(t * d)) {
-        transpose_queries(qkv, 3 * d, shape, &mut b.queries);
+        transpose_queries(qkv, 3 * d, shape, scale, &mut b.queries);
         let row = |j: usize| &qkv[j * 3 * d..][..3 * d];
         attend(|j| &row(j)[d..], |j| &row(j)[2 * d..], t, true, shape, b, y);
     }
@@ -256,12 +256,13 @@ pub fn cross_attention(
 ) {
     let (d, t, m) = (shape.dim, shape.tokens, memory_rows);
     b.fit(shape, m + 1);
+    let scale = shape.scale();
     for (cand, (q, y)) in q
         .chunks_exact(t * d)
         .zip(y.chunks_exact_mut(t * d))
         .enumerate()
     {
-        transpose_queries(q, d, shape, &mut b.queries);
+        transpose_queries(q, d, shape, scale, &mut b.queries);
         let keys = &memory.0[cand * m * d..][..m * d];
         let values = &memory.1[cand * m * d..][..m * d];
         attend(

@@ -109,7 +109,7 @@ impl LayerNorm {
             let rows: [&[f32]; LANES] = std::array::from_fn(|r| &x[r * dim..][..dim]);
             let mut lanes = [[0.0f32; LANES]; LANES];
             for (l, row) in lanes.iter_mut().zip(rows) {
-                *l = lane_sums(row);
+                *l = lane_sums(row, |v| v);
             }
             let mean = lane_totals(lanes).map(|s| s / n);
             for ((y, x), mean) in y.chunks_exact_mut(dim).zip(rows).zip(mean) {
@@ -118,7 +118,7 @@ impl LayerNorm {
                 }
             }
             for (l, row) in lanes.iter_mut().zip(y.chunks_exact(dim)) {
-                *l = lane_squares(row);
+                *l = lane_sums(row, |v| v * v);
             }
             let var = lane_totals(lanes).map(|s| s / n);
             for (y, var) in y.chunks_exact_mut(dim).zip(var) {
@@ -127,46 +127,30 @@ impl LayerNorm {
         }
         let rest = xs.remainder().chunks_exact(dim);
         for (x, y) in rest.zip(ys.into_remainder().chunks_exact_mut(dim)) {
-            let mean = lane_total(lane_sums(x)) / n;
+            let mean = lane_total(lane_sums(x, |v| v)) / n;
             for (y, x) in y.iter_mut().zip(x) {
                 *y = x - mean;
             }
-            let var = lane_total(lane_squares(y)) / n;
+            let var = lane_total(lane_sums(y, |v| v * v)) / n;
             normalise(y, 1.0 / (var + Self::EPS).sqrt());
         }
     }
 }
 
-/// `a`'s elements summed into [`LANES`] lanes: element `k` into lane `k % LANES`, in order.
+/// `f` of `a`'s elements summed into [`LANES`] lanes: element `k` into lane `k % LANES`, in
+/// order.
 #[inline(always)]
-fn lane_sums(a: &[f32]) -> [f32; LANES] {
+fn lane_sums(a: &[f32], f: impl Fn(f32) -> f32) -> [f32; LANES] {
     let mut acc = [0.0f32; LANES];
     let chunks = a.chunks_exact(LANES);
     let tail = chunks.remainder();
     for c in chunks {
-        for (s, v) in acc.iter_mut().zip(c) {
-            *s += v;
+        for (s, &v) in acc.iter_mut().zip(c) {
+            *s += f(v);
         }
     }
-    for (s, v) in acc.iter_mut().zip(tail) {
-        *s += v;
-    }
-    acc
-}
-
-/// [`lane_sums`] of the squares of `a`.
-#[inline(always)]
-fn lane_squares(a: &[f32]) -> [f32; LANES] {
-    let mut acc = [0.0f32; LANES];
-    let chunks = a.chunks_exact(LANES);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for (s, v) in acc.iter_mut().zip(c) {
-            *s += v * v;
-        }
-    }
-    for (s, v) in acc.iter_mut().zip(tail) {
-        *s += v * v;
+    for (s, &v) in acc.iter_mut().zip(tail) {
+        *s += f(v);
     }
     acc
 }

@@ -11,6 +11,18 @@ pub fn pcdp_output(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// Runs `pcdp args`, which must succeed (else its stderr is the failure), and parses its stdout
+/// as JSON.
+pub fn pcdp_json(args: &[&str]) -> serde_json::Value {
+    let out = pcdp_output(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 /// Runs `pcdp args`: its exit code and stderr.
 pub fn pcdp(args: &[&str]) -> (Option<i32>, String) {
     let out = pcdp_output(args);
