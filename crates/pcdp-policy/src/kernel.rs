@@ -16,9 +16,12 @@
 //! closer to torch's (about 59% of a single pass's outputs equal torch's bits either way; the
 //! rest differ through the elementwise functions), so it is not followed. An epilogue
 //! (activation or residual add) is applied to the accumulators before they are stored, so no
-//! pass over the output is made after the product.
+//! pass over the output is made after the product; the loops are built once per epilogue, and
+//! the accumulators, bias and residual are added as 8-lane vectors (`wide`), so a block's end
+//! stays in registers (the compiler had added the bias lane by lane through the stack).
 
 use ndarray::ArrayView2;
+use wide::{bytemuck::cast, f32x8};
 
 /// Output features per packed panel: two 8-lane vectors.
 pub const PANEL: usize = 16;
@@ -105,8 +108,21 @@ impl Packed {
     /// # Panics
     /// If the slices are not `rows` rows of the layer's widths (a bug of the caller).
     pub fn apply(&self, x: &[f32], rows: usize, y: &mut [f32], epilogue: Epilogue) {
+        assert!(
+            x.len() == rows * self.inp && y.len() == rows * self.out,
+            "shape"
+        );
+        // One copy of the loops per epilogue, so a block's end has no branch on it.
+        match epilogue {
+            Epilogue::Store => self.apply_as::<STORE>(x, rows, y),
+            Epilogue::Add => self.apply_as::<ADD>(x, rows, y),
+            Epilogue::Activate(Activation::Gelu) => self.apply_as::<GELU>(x, rows, y),
+            Epilogue::Activate(Activation::Mish) => self.apply_as::<MISH>(x, rows, y),
+        }
+    }
+
+    fn apply_as<const E: u8>(&self, x: &[f32], rows: usize, y: &mut [f32]) {
         let (inp, out) = (self.inp, self.out);
-        assert!(x.len() == rows * inp && y.len() == rows * out, "shape");
         let panel_len = inp * PANEL;
         for (p, panel) in self.data.chunks_exact(panel_len).enumerate() {
             let bias: &[f32; PANEL] = self.bias[p * PANEL..][..PANEL].try_into().expect("panel");
@@ -117,12 +133,12 @@ impl Packed {
                 let xs = &x[r * inp..(r + n) * inp];
                 let ys = &mut y[r * out..(r + n) * out];
                 match n {
-                    6 => block::<6>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
-                    5 => block::<5>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
-                    4 => block::<4>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
-                    3 => block::<3>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
-                    2 => block::<2>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
-                    _ => block::<1>(xs, inp, panel, bias, ys, out, c0, width, epilogue),
+                    6 => block::<6, E>(xs, inp, panel, bias, ys, out, c0, width),
+                    5 => block::<5, E>(xs, inp, panel, bias, ys, out, c0, width),
+                    4 => block::<4, E>(xs, inp, panel, bias, ys, out, c0, width),
+                    3 => block::<3, E>(xs, inp, panel, bias, ys, out, c0, width),
+                    2 => block::<2, E>(xs, inp, panel, bias, ys, out, c0, width),
+                    _ => block::<1, E>(xs, inp, panel, bias, ys, out, c0, width),
                 }
                 r += n;
             }
@@ -130,10 +146,20 @@ impl Packed {
     }
 }
 
-/// `R` rows of `x` times one panel, into columns `c0..c0 + width` of those rows of `y`.
+/// The epilogues as constants of [`block`].
+const STORE: u8 = 0;
+const ADD: u8 = 1;
+const GELU: u8 = 2;
+const MISH: u8 = 3;
+
+/// A panel's row of outputs as two 8-lane vectors.
+type Lanes = [f32x8; 2];
+
+/// `R` rows of `x` times one panel, into columns `c0..c0 + width` of those rows of `y`, with
+/// epilogue `E`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn block<const R: usize>(
+fn block<const R: usize, const E: u8>(
     x: &[f32],
     inp: usize,
     panel: &[f32],
@@ -142,46 +168,34 @@ fn block<const R: usize>(
     out: usize,
     c0: usize,
     width: usize,
-    epilogue: Epilogue,
 ) {
     let rows: [&[f32]; R] = std::array::from_fn(|r| &x[r * inp..(r + 1) * inp]);
     let panel = &panel[..inp * PANEL];
-    let mut acc = [[0.0f32; PANEL]; R];
+    let mut acc = [[f32x8::ZERO; 2]; R];
     for (k, w) in panel.chunks_exact(PANEL).enumerate() {
-        let w: &[f32; PANEL] = w.try_into().expect("panel row");
+        let [w0, w1]: Lanes = cast(*<&[f32; PANEL]>::try_from(w).expect("panel row"));
         for r in 0..R {
-            let a = rows[r][k];
-            for c in 0..PANEL {
-                acc[r][c] = a.mul_add(w[c], acc[r][c]);
-            }
+            let a = f32x8::splat(rows[r][k]);
+            acc[r] = [a.mul_add(w0, acc[r][0]), a.mul_add(w1, acc[r][1])];
         }
     }
-    // A copy: the loop above then indexes `acc` only by constants, so it stays in registers.
-    let mut done = acc;
-    for (r, acc) in done.iter_mut().enumerate() {
-        for (a, b) in acc.iter_mut().zip(bias) {
-            *a += b;
-        }
-        if let Epilogue::Activate(f) = epilogue {
-            for v in acc.iter_mut() {
-                *v = f.apply(*v);
-            }
+    let [b0, b1]: Lanes = cast(*bias);
+    for (r, [a0, a1]) in acc.into_iter().enumerate() {
+        let mut v: [f32; PANEL] = cast([a0 + b0, a1 + b1]);
+        match E {
+            GELU => v.iter_mut().for_each(|v| *v = Activation::Gelu.apply(*v)),
+            MISH => v.iter_mut().for_each(|v| *v = Activation::Mish.apply(*v)),
+            _ => {}
         }
         let dst = &mut y[r * out + c0..][..width];
-        // A whole panel is stored as two vectors, not by a call to memcpy.
-        match (<&mut [f32; PANEL]>::try_from(&mut *dst), epilogue) {
-            (Ok(dst), Epilogue::Add) => {
-                for (d, a) in dst.iter_mut().zip(acc.iter()) {
-                    *d += a;
-                }
+        match <&mut [f32; PANEL]>::try_from(&mut *dst) {
+            Ok(dst) if E == ADD => {
+                let ([d0, d1], [v0, v1]): (Lanes, Lanes) = (cast(*dst), cast(v));
+                *dst = cast([d0 + v0, d1 + v1]);
             }
-            (Ok(dst), _) => *dst = *acc,
-            (Err(_), Epilogue::Add) => {
-                for (d, a) in dst.iter_mut().zip(acc.iter()) {
-                    *d += a;
-                }
-            }
-            (Err(_), _) => dst.copy_from_slice(&acc[..width]),
+            Ok(dst) => *dst = v,
+            Err(_) if E == ADD => dst.iter_mut().zip(v).for_each(|(d, v)| *d += v),
+            Err(_) => dst.copy_from_slice(&v[..width]),
         }
     }
 }
