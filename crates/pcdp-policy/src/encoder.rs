@@ -9,7 +9,7 @@ use crate::checkpoint::Checkpoint;
 use crate::config::{Mixing, ModelConfig};
 use crate::error::PolicyError;
 use crate::kernel::Activation;
-use crate::nn::{LayerNorm, Linear, Mlp, softmax};
+use crate::nn::{LayerNorm, Linear, Mlp, flat, softmax};
 
 /// Graph neighbours per node slot (the 5 x 5 neighbourhood, the node itself included).
 pub const NEIGHBOURHOOD: usize = pcdp_graph::lattice::NEIGHBOURHOOD;
@@ -48,13 +48,34 @@ impl FrameInput {
     }
 }
 
-/// Node states of one encoded frame: `[n, encoder_dim]` and the agent's node.
+/// Node states of one encoded frame: `[n, encoder_dim]` and the agent's node, with the pooling
+/// attention's keys and values of its nodes (the same under every query, so projected once a
+/// frame, though a frame is pooled at two decisions).
 #[derive(Clone, Debug)]
 pub struct EncodedFrame {
     /// After the final norm.
     pub nodes: Array2<f32>,
     /// The agent's node.
     pub current: usize,
+    /// The pooling keys, transposed: `[encoder_dim, n]`.
+    keys_t: Array2<f32>,
+    /// The pooling values, `[n, encoder_dim]`.
+    values: Array2<f32>,
+}
+
+/// Each node's valid neighbour rows (the `valid` / `index` of the torch encoder), every
+/// node's list one after the other.
+struct Neighbours {
+    /// Node `r`'s rows are `rows[ends[r - 1]..ends[r]]`.
+    ends: Vec<usize>,
+    rows: Vec<usize>,
+}
+
+impl Neighbours {
+    fn iter(&self) -> impl Iterator<Item = &[usize]> {
+        let starts = std::iter::once(0).chain(self.ends.iter().copied());
+        starts.zip(&self.ends).map(|(a, &b)| &self.rows[a..b])
+    }
 }
 
 /// How a block mixes neighbours (the attention variant holds four layers, the mean two).
@@ -152,21 +173,21 @@ impl GraphEncoder {
             })
             .collect();
         let rows: usize = frames.iter().map(|f| f.features.len()).sum();
-        // Each packed row's valid neighbour rows (the `valid` / `index` of the torch encoder).
-        let mut index: Vec<Vec<usize>> = Vec::with_capacity(rows);
+        let mut index = Neighbours {
+            ends: Vec::with_capacity(rows),
+            rows: Vec::with_capacity(rows * NEIGHBOURHOOD),
+        };
         for (f, &start) in frames.iter().zip(&starts) {
             let n = f.features.len();
             for nb in &f.neighbours {
-                let mut valid: Vec<usize> = nb
-                    .iter()
-                    .filter(|&&j| j >= 0 && (j as usize) < n)
-                    .map(|&j| start + j as usize)
-                    .collect();
-                if valid.is_empty() {
+                let first = index.rows.len();
+                let valid = nb.iter().filter(|&&j| j >= 0 && (j as usize) < n);
+                index.rows.extend(valid.map(|&j| start + j as usize));
+                if index.rows.len() == first {
                     // A node without edges reads its first slot, clamped (keeps the mean finite).
-                    valid.push(start + (nb[0].max(0) as usize).min(n - 1));
+                    index.rows.push(start + (nb[0].max(0) as usize).min(n - 1));
                 }
-                index.push(valid);
+                index.ends.push(index.rows.len());
             }
         }
         let inp = 5 + 4 * self.octaves;
@@ -190,14 +211,19 @@ impl GraphEncoder {
             x += &b.ff.forward(h.view());
         }
         let x = self.norm.forward(x.view());
+        let (keys, values) = (self.pool_k.forward(x.view()), self.pool_v.forward(x.view()));
         frames
             .iter()
             .zip(&starts)
-            .map(|(f, &s)| EncodedFrame {
-                nodes: x
-                    .slice_axis(Axis(0), Slice::from(s..s + f.features.len()))
-                    .to_owned(),
-                current: f.current,
+            .map(|(f, &s)| {
+                let rows = Slice::from(s..s + f.features.len());
+                let own = |a: &Array2<f32>| a.slice_axis(Axis(0), rows).to_owned();
+                EncodedFrame {
+                    nodes: own(&x),
+                    current: f.current,
+                    keys_t: own(&keys).reversed_axes().as_standard_layout().into_owned(),
+                    values: own(&values),
+                }
             })
             .collect()
     }
@@ -214,24 +240,31 @@ impl GraphEncoder {
                 row += &b.row(i);
             }
         }
-        let keys = self.pool_k.forward(frame.nodes.view());
-        let values = self.pool_v.forward(frame.nodes.view());
         let q = self.pool_q.forward(query.view());
-        let y = attend(q.view(), keys.view(), values.view(), self.heads);
+        let y = attend(
+            q.view(),
+            frame.keys_t.view(),
+            frame.values.view(),
+            self.heads,
+        );
         self.proj.forward(self.pool_out.forward(y.view()).view())
     }
 }
 
 impl NeighbourMix {
-    fn forward(&self, h: ArrayView2<'_, f32>, index: &[Vec<usize>]) -> Array2<f32> {
+    fn forward(&self, h: ArrayView2<'_, f32>, index: &Neighbours) -> Array2<f32> {
         match self {
             NeighbourMix::Mean { own, neighbour } => {
                 let mut y = own.forward(h);
                 let nb = neighbour.forward(h);
-                for (mut row, idx) in y.axis_iter_mut(Axis(0)).zip(index) {
+                let (d, nb) = (nb.ncols(), flat(&nb));
+                let ys = y.as_slice_mut().expect("standard layout");
+                for (row, idx) in ys.chunks_exact_mut(d).zip(index.iter()) {
                     let w = 1.0 / idx.len() as f32;
                     for &j in idx {
-                        row.scaled_add(w, &nb.row(j));
+                        for (y, v) in row.iter_mut().zip(&nb[j * d..][..d]) {
+                            *y += w * v;
+                        }
                     }
                 }
                 y
@@ -273,21 +306,21 @@ impl NeighbourMix {
     }
 }
 
-/// Multi-head attention of queries `q` `[k, d]` (projected, not yet scaled) over keys and
-/// values `[n, d]`: `[k, d]`. The keys are transposed once (`[d][n]`), so a query's scores
-/// are computed across the keys in vector lanes (features summed in order), and its weighted
-/// values across the features, every query of a head at once (keys added in order).
+/// Multi-head attention of queries `q` `[k, d]` (projected, not yet scaled) over keys given
+/// transposed, `keys_t` `[d, n]`, and values `[n, d]`: `[k, d]`. A query's scores are computed
+/// across the keys in vector lanes (features summed in order), and its weighted values across
+/// the features, every query of a head at once (keys added in order).
 pub fn attend(
     q: ArrayView2<'_, f32>,
-    keys: ArrayView2<'_, f32>,
+    keys_t: ArrayView2<'_, f32>,
     values: ArrayView2<'_, f32>,
     heads: usize,
 ) -> Array2<f32> {
     let (k, d) = q.dim();
-    let n = keys.nrows();
+    let n = keys_t.ncols();
     let hd = d / heads;
     let scale = (hd as f32).powf(-0.5);
-    let kt = keys.t().as_standard_layout().into_owned();
+    let kt = keys_t.as_standard_layout();
     let kt = kt.as_slice().expect("standard layout");
     let values = values.as_standard_layout();
     let vs = values.as_slice().expect("standard layout");
@@ -343,7 +376,7 @@ mod tests {
         let q = Array2::from_shape_fn((k, d), |(i, f)| value(i * d + f));
         let keys = Array2::from_shape_fn((n, d), |(j, f)| value(500 + j * d + f));
         let values = Array2::from_shape_fn((n, d), |(j, f)| value(900 + j * d + f));
-        let y = attend(q.view(), keys.view(), values.view(), heads);
+        let y = attend(q.view(), keys.t(), values.view(), heads);
         let hd = d / heads;
         for i in 0..k {
             for h in 0..heads {
