@@ -7,6 +7,7 @@ use ndarray::{Array1, Array2, ArrayView2};
 
 use crate::kernel::{Activation, Epilogue, Packed};
 use crate::math::exp;
+use wide::{bytemuck::cast, f32x8};
 
 /// `torch.nn.Linear`: `y = x Wᵀ + b`, `W` `[out, in]` as torch stores it, packed for
 /// [`crate::kernel`].
@@ -103,36 +104,65 @@ impl LayerNorm {
                 *v = *v * inv * w + b;
             }
         };
-        let mut xs = x.chunks_exact(LANES * dim);
-        let mut ys = y.chunks_exact_mut(LANES * dim);
-        for (x, y) in (&mut xs).zip(&mut ys) {
-            let rows: [&[f32]; LANES] = std::array::from_fn(|r| &x[r * dim..][..dim]);
-            let mut lanes = [[0.0f32; LANES]; LANES];
-            for (l, row) in lanes.iter_mut().zip(rows) {
-                *l = lane_sums(row, |v| v);
-            }
-            let mean = lane_totals(lanes).map(|s| s / n);
-            for ((y, x), mean) in y.chunks_exact_mut(dim).zip(rows).zip(mean) {
-                for (y, x) in y.iter_mut().zip(x) {
-                    *y = x - mean;
-                }
-            }
-            for (l, row) in lanes.iter_mut().zip(y.chunks_exact(dim)) {
-                *l = lane_sums(row, |v| v * v);
-            }
-            let var = lane_totals(lanes).map(|s| s / n);
-            for (y, var) in y.chunks_exact_mut(dim).zip(var) {
-                normalise(y, 1.0 / (var + Self::EPS).sqrt());
-            }
+        // Groups of LANES rows as vectors where the width is whole vectors, the rest row by row.
+        let whole = if dim % LANES == 0 {
+            x.len() / (LANES * dim) * LANES * dim
+        } else {
+            0
+        };
+        let ((xg, xr), (yg, yr)) = (x.split_at(whole), y.split_at_mut(whole));
+        for (x, y) in xg
+            .chunks_exact(LANES * dim)
+            .zip(yg.chunks_exact_mut(LANES * dim))
+        {
+            self.group_into(dim, x, y);
         }
-        let rest = xs.remainder().chunks_exact(dim);
-        for (x, y) in rest.zip(ys.into_remainder().chunks_exact_mut(dim)) {
+        for (x, y) in xr.chunks_exact(dim).zip(yr.chunks_exact_mut(dim)) {
             let mean = lane_total(lane_sums(x, |v| v)) / n;
             for (y, x) in y.iter_mut().zip(x) {
                 *y = x - mean;
             }
             let var = lane_total(lane_sums(y, |v| v * v)) / n;
             normalise(y, 1.0 / (var + Self::EPS).sqrt());
+        }
+    }
+
+    /// [`LANES`] rows of width `dim` (whole vectors) normalised into `y`: each statistic of
+    /// the rows at once, [`rows_into`](Self::rows_into)'s additions in 8-lane vectors.
+    #[inline(always)]
+    fn group_into(&self, dim: usize, x: &[f32], y: &mut [f32]) {
+        let load = |c: &[f32]| f32x8::new(c.try_into().expect("eight lanes"));
+        let (w, b) = (
+            self.weight.as_slice().expect("vector"),
+            self.bias.as_slice().expect("vector"),
+        );
+        let n = f32x8::splat(dim as f32);
+        fn row(a: &[f32], dim: usize, r: usize) -> std::slice::ChunksExact<'_, f32> {
+            a[r * dim..][..dim].chunks_exact(LANES)
+        }
+        let sums =
+            std::array::from_fn(|r| row(x, dim, r).fold(f32x8::ZERO, |acc, c| acc + load(c)));
+        let mean = (lane_totals_of(sums) / n).to_array();
+        for (r, mean) in mean.into_iter().enumerate() {
+            let (xs, ys) = (row(x, dim, r), y[r * dim..][..dim].chunks_exact_mut(LANES));
+            for (y, x) in ys.zip(xs) {
+                y.copy_from_slice(&(load(x) - f32x8::splat(mean)).to_array());
+            }
+        }
+        let squares = std::array::from_fn(|r| {
+            row(y, dim, r).fold(f32x8::ZERO, |acc, c| {
+                let v = load(c);
+                acc + v * v
+            })
+        });
+        let var = lane_totals_of(squares) / n;
+        let inv = (f32x8::ONE / (var + f32x8::splat(Self::EPS)).sqrt()).to_array();
+        for (r, inv) in inv.into_iter().enumerate() {
+            let ys = y[r * dim..][..dim].chunks_exact_mut(LANES);
+            for ((y, w), b) in ys.zip(w.chunks_exact(LANES)).zip(b.chunks_exact(LANES)) {
+                let v = load(y) * f32x8::splat(inv) * load(w) + load(b);
+                y.copy_from_slice(&v.to_array());
+            }
         }
     }
 }
@@ -164,14 +194,9 @@ fn lane_total(l: [f32; LANES]) -> f32 {
 /// [`lane_total`] of each of [`LANES`] rows' lanes, the rows in the lanes of the result: the
 /// same additions, as vectors (the lanes transposed first).
 #[inline(always)]
-fn lane_totals(rows: [[f32; LANES]; LANES]) -> [f32; LANES] {
-    let t = crate::math::transpose8(rows);
-    let add =
-        |a: [f32; LANES], b: [f32; LANES]| -> [f32; LANES] { std::array::from_fn(|i| a[i] + b[i]) };
-    add(
-        add(add(t[0], t[4]), add(t[2], t[6])),
-        add(add(t[1], t[5]), add(t[3], t[7])),
-    )
+fn lane_totals_of(rows: [f32x8; LANES]) -> f32x8 {
+    let t: [f32x8; LANES] = cast(crate::math::transpose8(cast(rows)));
+    ((t[0] + t[4]) + (t[2] + t[6])) + ((t[1] + t[5]) + (t[3] + t[7]))
 }
 
 /// Softmax of `scores` in place (entries of `-inf` get 0). The exponentials are taken in one
