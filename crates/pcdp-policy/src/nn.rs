@@ -105,7 +105,7 @@ impl LayerNorm {
             }
         };
         // Groups of LANES rows as vectors where the width is whole vectors, the rest row by row.
-        let whole = if dim % LANES == 0 {
+        let whole = if dim.is_multiple_of(LANES) {
             x.len() / (LANES * dim) * LANES * dim
         } else {
             0
