@@ -37,14 +37,21 @@ fn main() {
     let mut y = vec![0.0f32; cands * t * d];
     let mut b = Buffers::default();
     let (mut selfs, mut crosses) = (Vec::new(), Vec::new());
-    let mut check = 0.0f32;
+    // Every output bit of the last call of each kind, hashed: two builds that compute the same
+    // arithmetic print the same hash.
+    let mut check = 0u64;
+    let mut hash = |y: &[f32]| {
+        for v in y {
+            check = (check ^ v.to_bits() as u64).wrapping_mul(0x100_0000_01b3);
+        }
+    };
     for _ in 0..repeats {
         let s = Instant::now();
         for _ in 0..10 {
             attention::self_attention(&qkv, &mut y, shape, &mut b);
         }
         selfs.push(s.elapsed().as_secs_f64() / 10.0);
-        check += y[5];
+        hash(&y);
         let s = Instant::now();
         for _ in 0..10 {
             attention::cross_attention(
@@ -58,10 +65,10 @@ fn main() {
             );
         }
         crosses.push(s.elapsed().as_secs_f64() / 10.0);
-        check += y[7];
+        hash(&y);
     }
     println!(
-        "self-attention {:.1} us, cross-attention {:.1} us per call of 32 candidates ({check:.3})",
+        "self-attention {:.1} us, cross-attention {:.1} us per call of 32 candidates (output bits {check:016x})",
         median(selfs) * 1e6,
         median(crosses) * 1e6
     );

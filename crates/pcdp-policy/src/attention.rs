@@ -8,6 +8,8 @@
 //! horizontal sums. Scores sum features in order; the softmax subtracts the row's maximum;
 //! weighted values are added in key order.
 
+use wide::f32x8;
+
 use crate::math::{exp, transpose8};
 
 /// Queries scored together (one 8-lane vector).
@@ -17,7 +19,7 @@ const LANES: usize = 8;
 const KEY_BLOCK: usize = 8;
 
 /// One value per query lane.
-type Lanes = [f32; LANES];
+type Lanes = f32x8;
 
 /// Widths of the attention: model width, heads, tokens per candidate.
 #[derive(Clone, Copy, Debug)]
@@ -57,9 +59,8 @@ pub struct Buffers {
 impl Buffers {
     fn fit(&mut self, shape: Shape, keys: usize) {
         // The padding lanes stay 0: their scores are finite and never read.
-        self.queries
-            .resize(shape.dim * shape.groups(), [0.0; LANES]);
-        self.scores.resize(keys * shape.groups(), [0.0; LANES]);
+        self.queries.resize(shape.dim * shape.groups(), Lanes::ZERO);
+        self.scores.resize(keys * shape.groups(), Lanes::ZERO);
     }
 }
 
@@ -82,17 +83,17 @@ fn transpose_queries(queries: &[f32], stride: usize, shape: Shape, scale: f32, o
                 }
             });
             for (f, lanes) in transpose8(block).into_iter().enumerate() {
-                out[(f0 + f) * groups + g] = lanes.map(|v| v * scale);
+                out[(f0 + f) * groups + g] = Lanes::new(lanes) * Lanes::splat(scale);
             }
         }
         for f in whole..d {
-            out[f * groups + g] = std::array::from_fn(|i| {
+            out[f * groups + g] = Lanes::new(std::array::from_fn(|i| {
                 if i < n {
                     rows[i * stride + f] * scale
                 } else {
                     0.0
                 }
-            });
+            }));
         }
     }
 }
@@ -148,10 +149,9 @@ fn attend<'a>(
             }
             for (lane, yi) in y.chunks_exact_mut(d).skip(first).take(n).enumerate() {
                 for f in whole..hd {
-                    yi[c + f] = p
-                        .iter()
-                        .enumerate()
-                        .fold(0.0, |acc, (j, w)| acc + w[lane] * value(j)[c + f]);
+                    yi[c + f] = p.iter().enumerate().fold(0.0, |acc, (j, w)| {
+                        acc + w.as_array()[lane] * value(j)[c + f]
+                    });
                 }
             }
         }
@@ -162,17 +162,19 @@ fn attend<'a>(
 /// sum_j p[j][lane] v_j[f]`, keys added in order (a masked key's weight is 0 and adds
 /// nothing).
 #[inline(always)]
-fn weighted_values<'a>(p: &[Lanes], value: impl Fn(usize) -> &'a [f32; LANES]) -> [Lanes; LANES] {
-    let mut sums = [[0.0f32; LANES]; LANES];
+fn weighted_values<'a>(
+    p: &[Lanes],
+    value: impl Fn(usize) -> &'a [f32; LANES],
+) -> [[f32; LANES]; LANES] {
+    let mut sums = [f32x8::ZERO; LANES];
     for (j, w) in p.iter().enumerate() {
-        let v = value(j);
+        let v = f32x8::new(*value(j));
+        let w = w.as_array();
         for l in 0..LANES {
-            for f in 0..LANES {
-                sums[l][f] += w[l] * v[f];
-            }
+            sums[l] += f32x8::splat(w[l]) * v;
         }
     }
-    sums
+    sums.map(|s| s.to_array())
 }
 
 /// Scores of [`LANES`] queries (group `g` of the transposed `queries`) against `N` keys
@@ -189,13 +191,10 @@ fn score_block<'a, const N: usize>(
     let hd = keys[0].len();
     let keys: [&[f32]; N] = keys.map(|k| &k[..hd]);
     let queries = queries[c * groups + g..].iter().step_by(groups).take(hd);
-    let mut acc = [[0.0f32; LANES]; N];
+    let mut acc = [Lanes::ZERO; N];
     for (f, q) in queries.enumerate() {
         for j in 0..N {
-            let k = keys[j][f];
-            for l in 0..LANES {
-                acc[j][l] = q[l].mul_add(k, acc[j][l]);
-            }
+            acc[j] = q.mul_add(Lanes::splat(keys[j][f]), acc[j]);
         }
     }
     acc
@@ -205,27 +204,27 @@ fn score_block<'a, const N: usize>(
 /// `first_query`; key `j` is masked (weight 0) for query `i < j` when `causal`.
 #[inline(always)]
 fn softmax(s: &mut [Lanes], first_query: usize, causal: bool) {
-    let visible = |j: usize, l: usize| !causal || j <= first_query + l;
+    // Each lane's query index; key `j` is visible to the lanes whose index is at least `j`.
+    let query = Lanes::new(std::array::from_fn(|l| (first_query + l) as f32));
+    let visible = |j: usize| {
+        if causal {
+            query.simd_ge(Lanes::splat(j as f32))
+        } else {
+            query.simd_ge(Lanes::ZERO)
+        }
+    };
     let mut max = s[0];
     for (j, row) in s.iter().enumerate().skip(1) {
-        for l in 0..LANES {
-            if visible(j, l) {
-                max[l] = max[l].max(row[l]);
-            }
-        }
+        max = visible(j).select(max.max(*row), max);
     }
-    let mut sum = [0.0f32; LANES];
+    let mut sum = Lanes::ZERO;
     for (j, row) in s.iter_mut().enumerate() {
-        for l in 0..LANES {
-            let e = exp(row[l] - max[l]);
-            row[l] = if visible(j, l) { e } else { 0.0 };
-            sum[l] += row[l];
-        }
+        let e = Lanes::new((*row - max).to_array().map(exp));
+        *row = visible(j).select(e, Lanes::ZERO);
+        sum += *row;
     }
     for row in s.iter_mut() {
-        for l in 0..LANES {
-            row[l] /= sum[l];
-        }
+        *row /= sum;
     }
 }
 
