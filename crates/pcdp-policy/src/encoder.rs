@@ -3,6 +3,8 @@
 //! cross-attention from the current node (plus a planner's query bias) over every node gives
 //! the frame's latent.
 
+use std::sync::OnceLock;
+
 use ndarray::{Array2, ArrayView2, Axis, Slice};
 
 use crate::checkpoint::Checkpoint;
@@ -61,6 +63,10 @@ pub struct EncodedFrame {
     keys_t: Array2<f32>,
     /// The pooling values, `[n, encoder_dim]`.
     values: Array2<f32>,
+    /// The latents pooled under the first planner ids the frame was pooled under (a frame is
+    /// pooled at two decisions, as the current frame and then as the previous one, under the
+    /// same ids): see [`GraphEncoder::pool_for`].
+    pooled: OnceLock<(Vec<usize>, Array2<f32>)>,
 }
 
 /// Each node's valid neighbour rows (the `valid` / `index` of the torch encoder), every
@@ -223,9 +229,29 @@ impl GraphEncoder {
                     current: f.current,
                     keys_t: own(&keys).reversed_axes().as_standard_layout().into_owned(),
                     values: own(&values),
+                    pooled: OnceLock::new(),
                 }
             })
             .collect()
+    }
+
+    /// [`Self::pool`] of `frame` under the query `bias` of planner ids `ids`, computed once
+    /// for the first ids the frame is pooled under and kept in it.
+    pub fn pool_for(
+        &self,
+        frame: &EncodedFrame,
+        ids: &[usize],
+        bias: Option<ArrayView2<'_, f32>>,
+    ) -> Array2<f32> {
+        match frame.pooled.get() {
+            Some((kept, z)) if kept == ids => z.clone(),
+            _ => {
+                let z = self.pool(frame, bias);
+                // Only the first ids are kept (a guided decision pools under the null ids next).
+                let _ = frame.pooled.set((ids.to_vec(), z.clone()));
+                z
+            }
+        }
     }
 
     /// The latents `[K, model_dim]` of one encoded frame pooled under `K` query biases

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use pcdp_policy::learned::ResolvedMethod;
-use pcdp_policy::{LearnedMethod, Network, Sampler, run_episode};
+use pcdp_policy::{FrameInput, LearnedMethod, Network, Policy, Sampler, SeededNoise, run_episode};
 use pcdp_sim::{Episode, EpisodeConfig};
 
 fn models() -> PathBuf {
@@ -194,4 +194,36 @@ fn methods_on_one_model_share_one_load_and_planners_are_skipped() {
         e.starts_with("method dare/null:4/joint/paper: ") && e.contains("not planner-conditioned"),
         "{e}"
     );
+}
+
+#[test]
+fn a_frame_pooled_at_the_last_decision_gives_what_a_fresh_policy_computes() {
+    // The previous frame's pooled latents are kept from the decision that pooled it as the
+    // current frame: a warm policy must sample what a policy without any cache samples, under
+    // the same planner ids and under others.
+    let net = std::sync::Arc::new(Network::load(&models().join("pcdp-cpu.safetensors")).unwrap());
+    let mut ep = episode();
+    let mut history = pcdp_sim::frames::FrameHistory::new();
+    let mut nearest = pcdp_sim::planners::planner_by_name("nearest", 0).unwrap();
+    let first = pcdp_policy::learned::live_frames(&ep, &mut history);
+    ep.step(nearest.as_mut());
+    let second = pcdp_policy::learned::live_frames(&ep, &mut history);
+    assert_ne!(first[0][1], second[0][1], "the episode moved on");
+    let ids_a = vec![vec![0, 1, 2, 3]; 3];
+    let ids_b = vec![vec![4, 5, 6, 7]; 3];
+    let sample = |policy: &mut Policy, frames: &[[FrameInput; 2]], ids: &[Vec<usize>]| {
+        let mut noise = SeededNoise::new(3);
+        policy
+            .sample_actions(frames, ids, None, &mut noise)
+            .unwrap()
+    };
+    for ids in [&ids_a, &ids_b] {
+        let mut warm = Policy::new(net.clone(), Sampler::DEFAULT);
+        sample(&mut warm, &first, &ids_a);
+        let mut fresh = Policy::new(net.clone(), Sampler::DEFAULT);
+        assert_eq!(
+            sample(&mut warm, &second, ids),
+            sample(&mut fresh, &second, ids)
+        );
+    }
 }
