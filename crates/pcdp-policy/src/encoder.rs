@@ -3,6 +3,7 @@
 //! cross-attention from the current node (plus a planner's query bias) over every node gives
 //! the frame's latent.
 
+use std::collections::HashMap;
 use std::sync::OnceLock;
 
 use ndarray::{Array2, ArrayView2, Axis, Slice};
@@ -197,17 +198,24 @@ impl GraphEncoder {
             }
         }
         let inp = 5 + 4 * self.octaves;
+        let width = 2 * self.octaves;
         let mut x0 = Array2::<f32>::zeros((rows, inp));
+        // A coordinate's sines and cosines, computed once per distinct value: positions lie
+        // on the lattice, so a frame's nodes share a few dozen coordinates.
+        let mut seen: HashMap<u32, usize> = HashMap::new();
+        let mut table: Vec<f32> = Vec::new();
         for (row, feat) in frames.iter().flat_map(|f| &f.features).enumerate() {
-            let mut r = x0.row_mut(row);
-            for (c, &v) in feat.iter().enumerate() {
-                r[c] = v;
+            let r = x0.row_mut(row).into_slice().expect("row");
+            r[..5].copy_from_slice(feat);
+            for (c, &v) in feat[..2].iter().enumerate() {
+                let at = *seen.entry(v.to_bits()).or_insert_with(|| {
+                    table.resize(table.len() + width, 0.0);
+                    let n = table.len();
+                    fourier(v, self.octaves, &mut table[n - width..]);
+                    n - width
+                });
+                r[5 + c * width..][..width].copy_from_slice(&table[at..at + width]);
             }
-            fourier(
-                &feat[..2],
-                self.octaves,
-                &mut r.as_slice_mut().expect("row")[5..],
-            );
         }
         let mut x = self.embed.forward(x0.view());
         for b in &self.blocks {
@@ -376,18 +384,16 @@ pub fn attend(
     Array2::from_shape_vec((k, d), y).expect("output shape")
 }
 
-/// Sines and cosines of a node's position `xy` (feature units) at wavelengths `16 m * 2^k`,
-/// `k < octaves`, into `out` `[4 * octaves]`: x's sines, x's cosines, y's sines, y's cosines
-/// (`pcdp.model.encoder.fourier_positions`).
-fn fourier(xy: &[f32], octaves: usize, out: &mut [f32]) {
+/// Sines and cosines of one coordinate `v` of a node's position (feature units) at
+/// wavelengths `16 m * 2^k`, `k < octaves`, into `out` `[2 * octaves]`: the sines, then the
+/// cosines; a node's features hold x's, then y's (`pcdp.model.encoder.fourier_positions`).
+fn fourier(v: f32, octaves: usize, out: &mut [f32]) {
     let scale = pcdp_graph::observation::POSITION_SCALE_M as f32;
-    for (c, &v) in xy.iter().enumerate() {
-        for o in 0..octaves {
-            let wavelength = 16.0 * (1u32 << o) as f32;
-            let angle = (v * scale) * (std::f32::consts::TAU / wavelength);
-            out[c * 2 * octaves + o] = angle.sin();
-            out[c * 2 * octaves + octaves + o] = angle.cos();
-        }
+    for o in 0..octaves {
+        let wavelength = 16.0 * (1u32 << o) as f32;
+        let angle = (v * scale) * (std::f32::consts::TAU / wavelength);
+        out[o] = angle.sin();
+        out[octaves + o] = angle.cos();
     }
 }
 
