@@ -4,10 +4,10 @@
 //! module computes, in float32.
 
 use ndarray::{Array1, Array2, ArrayView2};
+use wide::{bytemuck::cast, f32x8};
 
 use crate::kernel::{Activation, Epilogue, Packed};
 use crate::math::exp;
-use wide::{bytemuck::cast, f32x8};
 
 /// `torch.nn.Linear`: `y = x Wᵀ + b`, `W` `[out, in]` as torch stores it, packed for
 /// [`crate::kernel`].

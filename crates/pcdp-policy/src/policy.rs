@@ -371,7 +371,9 @@ impl Policy {
             _ => None,
         };
         for (f, frame) in frames.iter().enumerate() {
-            let z = (net.encoder).pool_for(frame, ids, bias.as_ref().map(|b| b.view()));
+            let z = net
+                .encoder
+                .pool_for(frame, ids, bias.as_ref().map(|b| b.view()));
             for c in 0..k {
                 cond.row_mut(c * m + f)
                     .assign(&z.row(if bias.is_some() { c } else { 0 }));
