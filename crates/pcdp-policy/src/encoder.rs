@@ -243,8 +243,9 @@ impl GraphEncoder {
             .collect()
     }
 
-    /// [`Self::pool`] of `frame` under the query `bias` of planner ids `ids`, computed once
-    /// for the first ids the frame is pooled under and kept in it.
+    /// The latents `[K, model_dim]` of `frame` pooled under the `K` query biases `bias`
+    /// `[K, encoder_dim]` of planner ids `ids` (or one latent without a bias: `None`), computed
+    /// once for the first ids the frame is pooled under and kept in it.
     pub fn pool_for(
         &self,
         frame: &EncodedFrame,
@@ -262,9 +263,8 @@ impl GraphEncoder {
         }
     }
 
-    /// The latents `[K, model_dim]` of one encoded frame pooled under `K` query biases
-    /// `[K, encoder_dim]` (or one latent without a bias: `None`).
-    pub fn pool(&self, frame: &EncodedFrame, bias: Option<ArrayView2<'_, f32>>) -> Array2<f32> {
+    /// [`Self::pool_for`] without keeping the result.
+    fn pool(&self, frame: &EncodedFrame, bias: Option<ArrayView2<'_, f32>>) -> Array2<f32> {
         let cur = frame.nodes.row(frame.current);
         let k = bias.map_or(1, |b| b.nrows());
         let mut query = Array2::<f32>::zeros((k, cur.len()));

@@ -99,11 +99,6 @@ impl LayerNorm {
             self.bias.as_slice().expect("vector"),
         );
         let n = dim as f32;
-        let normalise = |y: &mut [f32], inv: f32| {
-            for ((v, w), b) in y.iter_mut().zip(w).zip(b) {
-                *v = *v * inv * w + b;
-            }
-        };
         // Groups of LANES rows as vectors where the width is whole vectors, the rest row by row.
         let whole = if dim.is_multiple_of(LANES) {
             x.len() / (LANES * dim) * LANES * dim
@@ -123,7 +118,10 @@ impl LayerNorm {
                 *y = x - mean;
             }
             let var = lane_total(lane_sums(y, |v| v * v)) / n;
-            normalise(y, 1.0 / (var + Self::EPS).sqrt());
+            let inv = 1.0 / (var + Self::EPS).sqrt();
+            for ((v, w), b) in y.iter_mut().zip(w).zip(b) {
+                *v = *v * inv * w + b;
+            }
         }
     }
 
