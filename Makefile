@@ -40,6 +40,7 @@ $(VENV)/.test-installed: pyproject.toml | $(VENV)/.installed
 ## The whole test suite: Rust and Python.
 test: venv test-venv
 	cargo test --workspace
+	RUSTFLAGS="" CARGO_TARGET_DIR=target/x86-64 cargo test -q -p pcdp-policy --lib
 	$(PY) -m pytest -q
 
 ## Lints and the structure check (scripts/check_structure.py: no import circle between the files

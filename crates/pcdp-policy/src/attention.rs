@@ -10,7 +10,7 @@
 
 use wide::f32x8;
 
-use crate::math::{exp, transpose8};
+use crate::math::{exp, fma8, transpose8};
 
 /// Queries scored together (one 8-lane vector).
 const LANES: usize = 8;
@@ -194,7 +194,7 @@ fn score_block<'a, const N: usize>(
     let mut acc = [Lanes::ZERO; N];
     for (f, q) in queries.enumerate() {
         for j in 0..N {
-            acc[j] = q.mul_add(Lanes::splat(keys[j][f]), acc[j]);
+            acc[j] = fma8(*q, Lanes::splat(keys[j][f]), acc[j]);
         }
     }
     acc

@@ -23,6 +23,8 @@
 use ndarray::ArrayView2;
 use wide::{bytemuck::cast, f32x8};
 
+use crate::math::{Row, fma8, gelu_rows, mish_one};
+
 /// Output features per packed panel: two 8-lane vectors.
 pub const PANEL: usize = 16;
 
@@ -47,17 +49,6 @@ pub enum Activation {
     Gelu,
     /// `torch.nn.Mish`.
     Mish,
-}
-
-impl Activation {
-    /// The activation of one value.
-    #[inline(always)]
-    pub fn apply(self, v: f32) -> f32 {
-        match self {
-            Activation::Gelu => crate::math::gelu_one(v),
-            Activation::Mish => crate::math::mish_one(v),
-        }
-    }
 }
 
 /// A linear layer's weights in [`PANEL`]-wide panels, and its bias padded to the panels.
@@ -152,9 +143,6 @@ const ADD: u8 = 1;
 const GELU: u8 = 2;
 const MISH: u8 = 3;
 
-/// A panel's row of outputs as two 8-lane vectors.
-type Lanes = [f32x8; 2];
-
 /// `R` rows of `x` times one panel, into columns `c0..c0 + width` of those rows of `y`, with
 /// epilogue `E`.
 #[allow(clippy::too_many_arguments)]
@@ -173,24 +161,28 @@ fn block<const R: usize, const E: u8>(
     let panel = &panel[..inp * PANEL];
     let mut acc = [[f32x8::ZERO; 2]; R];
     for (k, w) in panel.chunks_exact(PANEL).enumerate() {
-        let [w0, w1]: Lanes = cast(*<&[f32; PANEL]>::try_from(w).expect("panel row"));
+        let [w0, w1]: Row = cast(*<&[f32; PANEL]>::try_from(w).expect("panel row"));
         for r in 0..R {
             let a = f32x8::splat(rows[r][k]);
-            acc[r] = [a.mul_add(w0, acc[r][0]), a.mul_add(w1, acc[r][1])];
+            acc[r] = [fma8(a, w0, acc[r][0]), fma8(a, w1, acc[r][1])];
         }
     }
-    let [b0, b1]: Lanes = cast(*bias);
-    for (r, [a0, a1]) in acc.into_iter().enumerate() {
-        let mut v: [f32; PANEL] = cast([a0 + b0, a1 + b1]);
-        match E {
-            GELU => v.iter_mut().for_each(|v| *v = Activation::Gelu.apply(*v)),
-            MISH => v.iter_mut().for_each(|v| *v = Activation::Mish.apply(*v)),
-            _ => {}
+    let [b0, b1]: Row = cast(*bias);
+    for a in acc.iter_mut() {
+        *a = [a[0] + b0, a[1] + b1];
+    }
+    if E == GELU {
+        gelu_rows(&mut acc);
+    }
+    for (r, lanes) in acc.into_iter().enumerate() {
+        let mut v: [f32; PANEL] = cast(lanes);
+        if E == MISH {
+            v.iter_mut().for_each(|v| *v = mish_one(*v));
         }
         let dst = &mut y[r * out + c0..][..width];
         match <&mut [f32; PANEL]>::try_from(&mut *dst) {
             Ok(dst) if E == ADD => {
-                let ([d0, d1], [v0, v1]): (Lanes, Lanes) = (cast(*dst), cast(v));
+                let ([d0, d1], [v0, v1]): (Row, Row) = (cast(*dst), cast(v));
                 *dst = cast([d0 + v0, d1 + v1]);
             }
             Ok(dst) => *dst = v,
