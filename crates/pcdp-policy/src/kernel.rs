@@ -120,7 +120,7 @@ impl Packed {
             let (c0, width) = (p * PANEL, PANEL.min(out - p * PANEL));
             let mut r = 0;
             while r < rows {
-                let n = BLOCK_ROWS.min(rows - r);
+                let n = block_rows(rows - r);
                 let xs = &x[r * inp..(r + n) * inp];
                 let ys = &mut y[r * out..(r + n) * out];
                 match n {
@@ -134,6 +134,16 @@ impl Packed {
                 r += n;
             }
         }
+    }
+}
+
+/// Rows of the next block when `left` rows are left: [`BLOCK_ROWS`], but for the last 7 to 9
+/// rows, split in two (a block of 1 to 3 rows holds too few accumulators to keep both FMA units
+/// busy, and the rows of a unit of 16 candidates, 128, would end in a block of 2).
+fn block_rows(left: usize) -> usize {
+    match left {
+        7..=9 => left - left / 2,
+        _ => BLOCK_ROWS.min(left),
     }
 }
 

@@ -102,7 +102,8 @@ pub fn erf_rows<const R: usize>(x: &mut [Row; R]) {
         for h in 0..2 {
             let v = x[r][h];
             let ratio = (p[r][h] * v) / q[r][h];
-            let sign = v.simd_lt(f32x8::ZERO).select(-one, one);
+            // +-1 by x's sign bit (read only where |x| >= 3.92).
+            let sign = one | (v & f32x8::splat(-0.0));
             x[r][h] = v.abs().simd_ge(cut).select(sign, ratio);
         }
     }
