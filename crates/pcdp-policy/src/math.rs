@@ -56,7 +56,7 @@ pub fn gelu_rows<const R: usize>(v: &mut [Row; R]) {
 /// in fused multiply-adds as Eigen's `pmadd`. The rows go through each step in lock step, so the
 /// core overlaps their dependency chains (a division and eleven multiply-adds deep).
 #[inline(always)]
-pub fn erf_rows<const R: usize>(x: &mut [Row; R]) {
+fn erf_rows<const R: usize>(x: &mut [Row; R]) {
     const ALPHA: [f32; 7] = [
         -2.726_142_3e-10,
         2.770_681_4e-8,
