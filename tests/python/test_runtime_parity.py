@@ -28,8 +28,9 @@ SAMPLERS = [("ddim", 10), ("ddpm", 100)]
 #: DDPM-100 agrees with torch float32 within 1e-4 (measured: at most 6e-7).
 DDPM_TOL = 1e-4
 #: DDIM-10 against torch float32 is bounded by float32 itself: a single denoising pass agrees to
-#: about 3e-6 (torch's GELU is oneDNN's and its layer norm ATen's Welford moments, both rounding
-#: otherwise than the runtime's; see docs/results.md), but DDIM's ten large steps
+#: about 3e-6 (most of its outputs round otherwise than torch's; the largest causes are torch's
+#: GELU, oneDNN's, and its layer norm, ATen's Welford moments: see docs/results.md), but DDIM's
+#: ten large steps
 #: amplify any rounding in a handful of sensitive candidates, torch's own too: torch float32 ends
 #: up to 1.8e-4 from the same network in float64 (pcdp-cpu), and torch float32 on 1 and 2 threads
 #: differ by up to 3.8e-5 (dare-dagger). So DDIM-10 is held to float64: the Rust path's distance
