@@ -81,12 +81,20 @@ def diffusion_loss(
     return F.mse_loss(predict_noise(noisy, timesteps), target)
 
 
+def _sqrt(x: torch.Tensor) -> torch.Tensor:
+    """The correctly rounded square root of a float32 tensor (through float64; rounding a float64
+    square root to float32 is exact rounding)."""
+    return x.double().sqrt().to(x.dtype)
+
+
 class ReverseProcess:
     """A scheduler's reverse process with each step's coefficients computed once.
 
     A step is diffusers' own arithmetic (``DDPMScheduler.step``, ``DDIMScheduler.step`` with
-    ``eta = 0``): the same tensor operations in the same order on the same 0-dim coefficients, so
-    samples are bit for bit the scheduler's. What it saves is the per-call bookkeeping (timestep
+    ``eta = 0``): the same tensor operations in the same order on the same 0-dim coefficients,
+    but for the square roots, which are correctly rounded here (:func:`_sqrt`; torch's CPU
+    ``** 0.5`` is MKL's, within an ulp, and not CUDA's), so the coefficients are the same bits on
+    every device and in the Rust runtime. What it saves is the per-call bookkeeping (timestep
     lookup, coefficient arithmetic, output objects): about 0.4 ms a step on this project's CPU
     machine, 40 ms of a DDPM-100 decision.
     """
@@ -113,18 +121,18 @@ class ReverseProcess:
             prev = t - s.config["num_train_timesteps"] // s.num_inference_steps
             alpha_prev = ac[prev] if prev >= 0 else s.final_alpha_cumprod
             # eta = 0: std_dev_t is 0, so the direction's coefficient is sqrt(1 - alpha_prev - 0)
-            return t, alpha_t**0.5, beta_t**0.5, alpha_prev**0.5, (1 - alpha_prev) ** 0.5, None
+            return t, _sqrt(alpha_t), _sqrt(beta_t), _sqrt(alpha_prev), _sqrt(1 - alpha_prev), None
         # diffusers annotates an int; its own DDPMScheduler.step passes the tensor timestep, as here.
         prev = s.previous_timestep(t)  # type: ignore[arg-type]
         alpha_prev = ac[prev] if prev >= 0 else s.one
         beta_prev = 1 - alpha_prev
         current_alpha = alpha_t / alpha_prev
         current_beta = 1 - current_alpha
-        c_orig = (alpha_prev**0.5 * current_beta) / beta_t
-        c_sample = current_alpha**0.5 * beta_prev / beta_t
+        c_orig = (_sqrt(alpha_prev) * current_beta) / beta_t
+        c_sample = _sqrt(current_alpha) * beta_prev / beta_t
         # fixed_small variance, clamped as diffusers does before its square root
-        sigma = torch.clamp(beta_prev / beta_t * current_beta, min=1e-20) ** 0.5 if t > 0 else None
-        return t, alpha_t**0.5, beta_t**0.5, c_orig, c_sample, sigma
+        sigma = _sqrt(torch.clamp(beta_prev / beta_t * current_beta, min=1e-20)) if t > 0 else None
+        return t, _sqrt(alpha_t), _sqrt(beta_t), c_orig, c_sample, sigma
 
     @torch.no_grad()
     def sample(

@@ -203,7 +203,8 @@ class Policy:
         a, k = planner.shape
         ids = planner.reshape(-1)
         if self.network.pool_query is None or self.network.planner is None:  # pooling needs conditioning
-            z = self.network.pool(nodes, None).repeat_interleave(k, dim=0)
+            no_bias = nodes.current.new_zeros(a, 1, nodes.current.shape[-1])
+            z = self.network.encoder.pool_candidates(nodes, no_bias).repeat_interleave(k, dim=0)
         else:
             bias = self.network.pool_query(self.network.planner(ids)).view(a, k, -1)
             z = self.network.encoder.pool_candidates(nodes, bias)

@@ -168,21 +168,29 @@ def test_samplers_recover_actions_from_an_exact_prediction(prediction, method, s
     assert torch.equal(decode_actions(out), offsets)
 
 
-def _diffusers_reverse(predict, shape, scheduler, generator):
-    """The reverse process through diffusers' own ``step``: the reference of :class:`ReverseProcess`."""
+def _diffusers_reverse(predict, shape, scheduler, generator, monkeypatch):
+    """The reverse process through diffusers' own ``step``, its ``** 0.5`` correctly rounded (as
+    :class:`ReverseProcess` takes it): the reference of :class:`ReverseProcess`."""
     from diffusers import DDIMScheduler
 
+    power = torch.Tensor.__pow__
+
+    def pow_(self: torch.Tensor, exponent):
+        return self.double().sqrt().to(self.dtype) if exponent == 0.5 else power(self, exponent)
+
     x = torch.randn(shape, generator=generator)
-    for t in scheduler.timesteps:
-        out = predict(x, t)
-        extra = {"eta": 0.0} if isinstance(scheduler, DDIMScheduler) else {}
-        x = scheduler.step(out, t, x, generator=generator, **extra).prev_sample
+    with monkeypatch.context() as m:
+        m.setattr(torch.Tensor, "__pow__", pow_)
+        for t in scheduler.timesteps:
+            out = predict(x, t)
+            extra = {"eta": 0.0} if isinstance(scheduler, DDIMScheduler) else {}
+            x = scheduler.step(out, t, x, generator=generator, **extra).prev_sample
     return x
 
 
 @pytest.mark.parametrize("prediction", ["epsilon", "sample"])
 @pytest.mark.parametrize("method,steps", [("ddpm", 100), ("ddpm", 25), ("ddim", 10), ("ddim", 100)])
-def test_reverse_process_is_bit_for_bit_diffusers_step(prediction, method, steps):
+def test_reverse_process_is_bit_for_bit_diffusers_step(prediction, method, steps, monkeypatch):
     weight = torch.randn(10, 10, generator=torch.Generator().manual_seed(1))
 
     def predict(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:  # varies with x and t, exceeds [-1, 1]
@@ -191,9 +199,9 @@ def test_reverse_process_is_bit_for_bit_diffusers_step(prediction, method, steps
     scheduler = make_scheduler(method, steps, prediction)
     shape = (32, 8, 10)
     ours = ReverseProcess(scheduler).sample(predict, shape, torch.Generator().manual_seed(7))
-    reference = _diffusers_reverse(predict, shape, scheduler, torch.Generator().manual_seed(7))
+    reference = _diffusers_reverse(predict, shape, scheduler, torch.Generator().manual_seed(7), monkeypatch)
     assert torch.equal(ours, reference)
-    other = _diffusers_reverse(predict, shape, scheduler, torch.Generator().manual_seed(8))
+    other = _diffusers_reverse(predict, shape, scheduler, torch.Generator().manual_seed(8), monkeypatch)
     assert not torch.equal(ours, other)  # the comparison sees the noise
 
 

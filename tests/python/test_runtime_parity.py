@@ -1,14 +1,12 @@
 """The Rust policy runtime (``pcdp._core.Policy``, crates/pcdp-policy) against the torch modules
-that train the models: every shipped model, both samplers, the same noise (DDPM-100 within 1e-4 of
-torch; DDIM-10 as close to torch's float64 result as torch's float32 is, see ``DDIM_FACTOR``); the
-architectures no shipped model uses (neighbour attention, epsilon prediction) on fresh
-networks; classifier-free guidance; and a closed loop in which both paths draw from one noise
-stream and must take the same actions."""
+that train the models: every shipped model, both samplers, the same noise, within 1e-4 of torch
+float32 (on this project's CPUs the runtime computes torch's kernels operation for operation, and
+the candidates are the same bits); the architectures no shipped model uses (neighbour attention,
+epsilon prediction) on fresh networks; classifier-free guidance; and a closed loop in which both
+paths draw from one noise stream and must take the same actions."""
 
 from __future__ import annotations
 
-import copy
-from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,22 +23,25 @@ from pcdp.training.data import Batch
 MODELS = Path(__file__).resolve().parents[2] / "models"
 SHIPPED = sorted(p.name for p in MODELS.glob("*.safetensors"))
 SAMPLERS = [("ddim", 10), ("ddpm", 100)]
-#: DDPM-100 agrees with torch float32 within 1e-4 (measured: at most 6e-7).
-DDPM_TOL = 1e-4
-#: DDIM-10 against torch float32 is bounded by float32 itself: a single denoising pass agrees to
-#: about 3e-6 (most of its outputs round otherwise than torch's; the largest causes are torch's
-#: GELU, oneDNN's, and its layer norm, ATen's Welford moments: see docs/results.md), but DDIM's
-#: ten large steps
-#: amplify any rounding in a handful of sensitive candidates, torch's own too: torch float32 ends
-#: up to 1.8e-4 from the same network in float64 (pcdp-cpu), and torch float32 on 1 and 2 threads
-#: differ by up to 3.8e-5 (dare-dagger). So DDIM-10 is held to float64: the Rust path's distance
-#: from it may be at most DDIM_FACTOR times torch float32's (measured 0.65 to 2.2 times across the
-#: shipped models), or DDIM_FLOOR where torch float32 is itself that close (a single pass's
-#: rounding, as on the fresh networks), every decoded action equal, and within DDIM_TOL of torch
-#: float32.
-DDIM_FACTOR = 3.0
-DDIM_FLOOR = 1e-5
-DDIM_TOL = 1e-3
+#: The issue's bound on the candidates' max abs difference from torch float32. The runtime follows
+#: torch's CPU kernels (oneDNN's GELU, ATen's Welford layer norm, MKL's summation orders, SLEEF's
+#: exp, log1p and tanh; docs/results.md) and measures 0 on every shipped model; MKL picks its
+#: kernels by CPU, so on another CPU family torch's own last bits, and so this margin, may differ.
+TOL = 1e-4
+#: The architectures no shipped model uses: their neighbour attention sums in the runtime's
+#: order, not torch's, and their smaller widths meet other MKL kernels (measured: at most 5.9e-6
+#: over DDIM-10 and DDPM-100 on the fresh networks below).
+OTHER_TOL = 1e-4
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    """torch float32 on one thread: its reference (on two threads some of its sums split, and its
+    candidates move by up to 4e-5)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 def _observations(decisions: int = 3, agents: int = 3) -> list[dict]:
@@ -66,29 +67,13 @@ def _noise(sampler: tuple[str, int], rows: int, seed: int) -> np.ndarray:
     return np.random.default_rng(seed).standard_normal(draws * rows * 8 * 10).astype(np.float32)
 
 
-def _double(ob: Batch) -> Batch:
-    """``ob`` with its floating-point tensors in float64."""
-    return replace(
-        ob,
-        **{
-            f.name: v.double()
-            for f in fields(ob)
-            if torch.is_tensor(v := getattr(ob, f.name)) and v.is_floating_point()
-        },
-    )
-
-
-def _compare(
-    path: Path, sampler: tuple[str, int], guidance: float | None = None, float64: bool = False
-) -> tuple[float, float, float]:
+def _compare(path: Path, sampler: tuple[str, int], guidance: float | None = None) -> float:
     """Over three consecutive decisions (the frame cache hits from the second on): the max abs
-    difference of the Rust and torch float32 paths, and (with ``float64``) the max abs distance of
-    each of them from torch float64 (else 0)."""
+    difference of the Rust and torch float32 paths (the decoded candidates must be equal)."""
     network, _ = load_checkpoint(path)
     torch_policy = Policy(network, method=sampler[0], steps=sampler[1])
-    exact = Policy(copy.deepcopy(network).double(), method=sampler[0], steps=sampler[1]) if float64 else None
     rust_policy = _core.Policy(str(path), f"{sampler[0]}:{sampler[1]}")
-    worst, rust64, torch64 = 0.0, 0.0, 0.0
+    worst = 0.0
     for i, obs in enumerate(_observations()):
         ids = _ids(network.config, len(obs["current"]))
         noise = _noise(sampler, ids.size, seed=i)
@@ -101,23 +86,7 @@ def _compare(
         decoded = [a.reshape(*a.shape[:3], 2, 5).argmax(-1) for a in (got, expected.numpy())]
         assert np.array_equal(*decoded), "the decoded candidates differ"
         worst = max(worst, float(np.abs(got - expected.numpy()).max()))
-        if exact is not None:
-            want = exact.sample_actions(
-                _double(ob), torch.from_numpy(ids), guidance=guidance, noise=torch.from_numpy(noise).double()
-            ).numpy()
-            rust64 = max(rust64, float(np.abs(got - want).max()))
-            torch64 = max(torch64, float(np.abs(expected.numpy() - want).max()))
-    return worst, rust64, torch64
-
-
-def _assert_parity(path: Path, sampler: tuple[str, int], guidance: float | None = None) -> None:
-    if sampler[0] == "ddpm":
-        assert _compare(path, sampler, guidance)[0] <= DDPM_TOL
-        return
-    worst, rust64, torch64 = _compare(path, sampler, guidance, float64=True)
-    assert worst <= DDIM_TOL
-    bound = max(DDIM_FACTOR * torch64, DDIM_FLOOR)
-    assert rust64 <= bound, f"Rust {rust64:.2g} from float64, torch float32 {torch64:.2g}"
+    return worst
 
 
 def test_every_shipped_model_is_found():
@@ -127,11 +96,11 @@ def test_every_shipped_model_is_found():
 @pytest.mark.parametrize("sampler", SAMPLERS, ids=lambda s: f"{s[0]}{s[1]}")
 @pytest.mark.parametrize("model", SHIPPED)
 def test_shipped_model_samples_equal_torch(model, sampler):
-    _assert_parity(MODELS / model, sampler)
+    assert _compare(MODELS / model, sampler) <= TOL
 
 
 def test_guidance_equals_torch():
-    _assert_parity(MODELS / "pcdp-cpu.safetensors", ("ddim", 10), guidance=2.0)
+    assert _compare(MODELS / "pcdp-cpu.safetensors", ("ddim", 10), guidance=2.0) <= TOL
 
 
 @pytest.mark.parametrize(
@@ -152,7 +121,7 @@ def test_other_architectures_equal_torch(tmp_path, overrides, sampler):
             p.add_(0.05 * torch.randn_like(p))
     path = tmp_path / "net.safetensors"
     save_checkpoint(path, net)
-    _assert_parity(path, sampler)
+    assert _compare(path, sampler) <= OTHER_TOL
 
 
 def test_closed_loop_takes_the_same_actions():

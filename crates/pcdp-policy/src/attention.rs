@@ -3,20 +3,20 @@
 //!
 //! A candidate's queries are transposed first (`[feature][token]`, scaled by `1/sqrt(head_dim)`
 //! as torch's attention scales them, tokens padded to whole vectors of [`LANES`]), so a score is
-//! computed for [`LANES`] queries at once, and [`KEY_BLOCK`] keys at a time, one multiply-add
-//! per feature into accumulators held in registers; the softmax runs across those lanes too: no
-//! horizontal sums. Scores sum features in order; the softmax subtracts the row's maximum;
-//! weighted values are added in key order.
+//! computed for [`LANES`] queries at once and the softmax runs across those lanes too: no
+//! horizontal sums. Each sum is taken in the order of the torch operation it mirrors
+//! (`Denoiser.forward_cached`): the self-attention's `baddbmm` in four partial sums and its
+//! `bmm` one multiply-add per key, the cross-attention's time key in eight partial sums, its
+//! static keys and values in order; the softmax is torch's (SLEEF's `exp`, the sum in key
+//! order, a division).
 
 use wide::f32x8;
 
-use crate::math::{exp, fma8, transpose8};
+use crate::math::{fma8, transpose8};
+use crate::sleef;
 
 /// Queries scored together (one 8-lane vector).
 const LANES: usize = 8;
-
-/// Keys scored together (one accumulator vector each).
-const KEY_BLOCK: usize = 8;
 
 /// One value per query lane.
 type Lanes = f32x8;
@@ -54,6 +54,8 @@ impl Shape {
 pub struct Buffers {
     queries: Vec<Lanes>,
     scores: Vec<Lanes>,
+    /// One head's features of one query group.
+    head: Vec<Lanes>,
 }
 
 impl Buffers {
@@ -114,20 +116,20 @@ fn attend<'a>(
     for c in (0..d).step_by(hd) {
         for g in 0..groups {
             let s = &mut b.scores[g * keys..][..keys];
-            let mut j0 = 0;
-            while j0 < keys {
-                // Eight keys at a time, or four for the last few (the cross-attention's four);
-                // a short last block repeats its first key and drops the extra scores.
-                let n = KEY_BLOCK.min(keys - j0);
-                let pick = |j: usize| &key(if j0 + j < keys { j0 + j } else { j0 })[c..][..hd];
-                if n > KEY_BLOCK / 2 {
-                    let block = score_block::<KEY_BLOCK>(&b.queries, groups, g, c, pick);
-                    s[j0..j0 + n].copy_from_slice(&block[..n]);
+            // The head's features of this group's queries, in order.
+            b.head.clear();
+            b.head
+                .extend((0..hd).map(|f| b.queries[(c + f) * groups + g]));
+            let q = &b.head[..];
+            for (j, s) in s.iter_mut().enumerate() {
+                let k = &key(j)[c..][..hd];
+                *s = if causal {
+                    score_by_four(q, k)
+                } else if j == 0 {
+                    score_by_eight(q, k)
                 } else {
-                    let block = score_block::<{ KEY_BLOCK / 2 }>(&b.queries, groups, g, c, pick);
-                    s[j0..j0 + n].copy_from_slice(&block[..n]);
-                }
-                j0 += n;
+                    score_in_order(q, k)
+                };
             }
             softmax(s, g * LANES, causal);
         }
@@ -142,7 +144,11 @@ fn attend<'a>(
                         .try_into()
                         .expect("eight features")
                 };
-                let sums = weighted_values(p, v);
+                let sums = if causal {
+                    weighted_values_fused(p, v)
+                } else {
+                    weighted_values_cross(p, v)
+                };
                 for (sums, yi) in sums.iter().zip(y.chunks_exact_mut(d).skip(first).take(n)) {
                     yi[c + f0..][..LANES].copy_from_slice(sums);
                 }
@@ -159,10 +165,10 @@ fn attend<'a>(
 }
 
 /// For [`LANES`] queries, [`LANES`] value features summed over the keys: `sums[lane][f] =
-/// sum_j p[j][lane] v_j[f]`, keys added in order (a masked key's weight is 0 and adds
-/// nothing).
+/// sum_j p[j][lane] v_j[f]`, one multiply-add a key in key order (torch's `bmm` of the
+/// self-attention; a masked key's weight is 0 and adds nothing).
 #[inline(always)]
-fn weighted_values<'a>(
+fn weighted_values_fused<'a>(
     p: &[Lanes],
     value: impl Fn(usize) -> &'a [f32; LANES],
 ) -> [[f32; LANES]; LANES] {
@@ -171,33 +177,87 @@ fn weighted_values<'a>(
         let v = f32x8::new(*value(j));
         let w = w.as_array();
         for l in 0..LANES {
-            sums[l] += f32x8::splat(w[l]) * v;
+            sums[l] = fma8(f32x8::splat(w[l]), v, sums[l]);
         }
     }
     sums.map(|s| s.to_array())
 }
 
-/// Scores of [`LANES`] queries (group `g` of the transposed `queries`) against `N` keys
-/// (`key(j)`: one head's features each), features summed in order.
+/// The cross-attention's weighted values as torch's cached path sums them: the static keys'
+/// rounded products added in order (`att[1:] @ v_static`), then the time key's rounded
+/// product added to that (`att[:1] * v_time + ...`).
 #[inline(always)]
-fn score_block<'a, const N: usize>(
-    queries: &[Lanes],
-    groups: usize,
-    g: usize,
-    c: usize,
-    key: impl Fn(usize) -> &'a [f32],
-) -> [Lanes; N] {
-    let keys: [&[f32]; N] = std::array::from_fn(key);
-    let hd = keys[0].len();
-    let keys: [&[f32]; N] = keys.map(|k| &k[..hd]);
-    let queries = queries[c * groups + g..].iter().step_by(groups).take(hd);
-    let mut acc = [Lanes::ZERO; N];
-    for (f, q) in queries.enumerate() {
-        for j in 0..N {
-            acc[j] = fma8(*q, Lanes::splat(keys[j][f]), acc[j]);
+fn weighted_values_cross<'a>(
+    p: &[Lanes],
+    value: impl Fn(usize) -> &'a [f32; LANES],
+) -> [[f32; LANES]; LANES] {
+    let mut sums = [f32x8::ZERO; LANES];
+    for (j, w) in p.iter().enumerate().skip(1) {
+        let v = f32x8::new(*value(j));
+        let w = w.as_array();
+        for l in 0..LANES {
+            let t = f32x8::splat(w[l]) * v;
+            sums[l] = if j == 1 { t } else { sums[l] + t };
         }
     }
-    acc
+    let v = f32x8::new(*value(0));
+    let w = p[0].as_array();
+    for l in 0..LANES {
+        sums[l] = f32x8::splat(w[l]) * v + sums[l];
+    }
+    sums.map(|s| s.to_array())
+}
+
+/// A key's score for [`LANES`] queries (`q`: one head's features, transposed) as torch's
+/// `baddbmm` of the self-attention sums it: rounded products into four partial sums (feature
+/// `f` into `f % 4`, in order), then `(s0 + s2) + (s1 + s3)`.
+#[inline(always)]
+fn score_by_four(q: &[Lanes], k: &[f32]) -> Lanes {
+    partial_sums::<4>(q, k, |p| (p[0] + p[2]) + (p[1] + p[3]))
+}
+
+/// The time key's score (`(q * k_time).sum(-1)`): rounded products into eight partial sums
+/// (feature `f` into `f % 8`, in order), then those added in order.
+#[inline(always)]
+fn score_by_eight(q: &[Lanes], k: &[f32]) -> Lanes {
+    partial_sums::<8>(q, k, |p| p[1..].iter().fold(p[0], |s, v| s + *v))
+}
+
+/// The rounded products `q[f] k[f]` summed into `N` partial sums (feature `f` into `f % N`, in
+/// order; a sum no feature reaches stays 0), combined by `total`.
+#[inline(always)]
+fn partial_sums<const N: usize>(
+    q: &[Lanes],
+    k: &[f32],
+    total: impl Fn(&[Lanes; N]) -> Lanes,
+) -> Lanes {
+    let term = |f: usize| q[f] * Lanes::splat(k[f]);
+    let first = N.min(q.len());
+    let mut p = [Lanes::ZERO; N];
+    for (f, p) in p.iter_mut().enumerate().take(first) {
+        *p = term(f);
+    }
+    let (qs, ks) = (q[first..].chunks_exact(N), k[first..].chunks_exact(N));
+    let whole = first + qs.len() * N;
+    for (qc, kc) in qs.zip(ks) {
+        for i in 0..N {
+            p[i] += qc[i] * Lanes::splat(kc[i]);
+        }
+    }
+    for f in whole..q.len() {
+        p[f % N] += term(f);
+    }
+    total(&p)
+}
+
+/// A static key's score (`q @ k_static^T`): rounded products added in feature order.
+#[inline(always)]
+fn score_in_order(q: &[Lanes], k: &[f32]) -> Lanes {
+    let first = q[0] * Lanes::splat(k[0]);
+    q[1..]
+        .iter()
+        .zip(&k[1..])
+        .fold(first, |s, (q, &k)| s + *q * Lanes::splat(k))
 }
 
 /// The softmax over keys (rows of `s`) of each query lane, queries numbered from
@@ -219,7 +279,7 @@ fn softmax(s: &mut [Lanes], first_query: usize, causal: bool) {
     }
     let mut sum = Lanes::ZERO;
     for (j, row) in s.iter_mut().enumerate() {
-        let e = Lanes::new((*row - max).to_array().map(exp));
+        let e = sleef::exp8(*row - max);
         *row = visible(j).select(e, Lanes::ZERO);
         sum += *row;
     }

@@ -82,7 +82,8 @@ impl Denoiser {
         }
         let half = d / 2;
         let step = -(10000f64.ln()) / (half.max(2) - 1) as f64;
-        let freqs = Array1::from_iter((0..half).map(|i| (i as f32 * step as f32).exp()));
+        // In float64, rounded, as the torch module computes them.
+        let freqs = Array1::from_iter((0..half).map(|i| (i as f64 * step).exp() as f32));
         Ok(Self {
             dim: d,
             heads: config.denoiser_heads,
@@ -109,12 +110,14 @@ impl Denoiser {
         for (i, mut row) in cond.axis_iter_mut(Axis(0)).enumerate() {
             row += &self.cond_pos.row(1 + i % self.memory_rows);
         }
-        self.cond_encoder.forward(cond.view())
+        let m = self.cond_encoder.forward(cond.view());
+        crate::stage!(flat(&m), "static_memory");
+        m
     }
 
     /// The cross-attention keys and values of static memory rows, per layer.
     pub fn cache(&self, memory: ArrayView2<'_, f32>) -> MemoryCache {
-        MemoryCache {
+        let cache = MemoryCache {
             keys: self
                 .layers
                 .iter()
@@ -125,7 +128,12 @@ impl Denoiser {
                 .iter()
                 .map(|l| l.cross_v.forward(memory))
                 .collect(),
+        };
+        for (l, (k, v)) in cache.keys.iter().zip(&cache.values).enumerate() {
+            crate::stage!(flat(k), "cache_k{l}");
+            crate::stage!(flat(v), "cache_v{l}");
         }
+        cache
     }
 
     /// The time token of diffusion step `t` through the condition encoder, and its
@@ -135,16 +143,20 @@ impl Denoiser {
         let mut e = Array2::<f32>::zeros((1, self.dim));
         for (i, &f) in self.freqs.iter().enumerate() {
             let arg = t as f32 * f;
-            e[[0, i]] = arg.sin() + self.cond_pos[[0, i]];
-            e[[0, half + i]] = arg.cos() + self.cond_pos[[0, half + i]];
+            // The sines in float64, rounded, as the torch module takes them.
+            e[[0, i]] = (arg as f64).sin() as f32 + self.cond_pos[[0, i]];
+            e[[0, half + i]] = (arg as f64).cos() as f32 + self.cond_pos[[0, half + i]];
         }
-        let token = self.cond_encoder.forward(e.view());
+        // One row through each product, as torch's `forward_cached` computes the token.
+        let token = self.cond_encoder.forward_row(flat(&e));
+        crate::stage!(flat(&e), "time_e");
+        crate::stage!(&token, "time_token");
         TimeToken {
             keys: (self.layers.iter())
-                .map(|l| l.cross_k.forward(token.view()).into_raw_vec_and_offset().0)
+                .map(|l| l.cross_k.forward_row(&token, Epilogue::Store))
                 .collect(),
             values: (self.layers.iter())
-                .map(|l| l.cross_v.forward(token.view()).into_raw_vec_and_offset().0)
+                .map(|l| l.cross_v.forward_row(&token, Epilogue::Store))
                 .collect(),
         }
     }
@@ -175,29 +187,44 @@ impl Denoiser {
         } = scratch;
         // `input_emb(sample) + pos_emb`: each row starts as its position's embedding and the
         // product is added to it (one addition either way, so the same sums).
+        crate::stage!(sample, "sample");
         let pos = flat(&self.pos_emb);
         for (i, row) in x.chunks_exact_mut(d).enumerate() {
             row.copy_from_slice(&pos[(i % t) * d..][..d]);
         }
         self.input_emb.apply(sample, tokens, x, Epilogue::Add);
         for (l, layer) in self.layers.iter().enumerate() {
+            crate::stage!(x, "dec{l}_x0");
             layer.norm1.forward_into(x, h);
+            crate::stage!(h, "dec{l}_norm1");
             layer.self_qkv.apply(h, tokens, qkv, Epilogue::Store);
             attention::self_attention(qkv, y, shape, attention);
+            crate::stage!(qkv, "dec{l}_qkv");
+            crate::stage!(y, "dec{l}_sa_y");
             layer.self_out.apply(y, tokens, x, Epilogue::Add);
+            crate::stage!(x, "dec{l}_x1");
             layer.norm2.forward_into(x, h);
+            crate::stage!(h, "dec{l}_norm2");
             let q = &mut qkv[..tokens * d];
             layer.cross_q.apply(h, tokens, q, Epilogue::Store);
             let time_kv = (&time.keys[l][..], &time.values[l][..]);
             let memory = (flat(&cache.keys[l]), flat(&cache.values[l]));
             let m = self.memory_rows;
             attention::cross_attention(q, time_kv, memory, m, y, shape, attention);
+            crate::stage!(&qkv[..tokens * d], "dec{l}_ca_q");
+            crate::stage!(y, "dec{l}_ca_y");
             layer.cross_out.apply(y, tokens, x, Epilogue::Add);
+            crate::stage!(x, "dec{l}_x2");
             layer.norm3.forward_into(x, h);
+            crate::stage!(h, "dec{l}_norm3");
             layer.ff.add_into(h, tokens, hidden, x);
+            crate::stage!(hidden, "dec{l}_hidden");
         }
+        crate::stage!(x, "dec_x");
         self.ln_f.forward_into(x, h);
+        crate::stage!(h, "dec_lnf");
         self.head.apply(h, tokens, out, Epilogue::Store);
+        crate::stage!(out, "dec_out");
     }
 
     fn shape(&self) -> Shape {

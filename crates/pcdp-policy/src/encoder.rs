@@ -217,14 +217,23 @@ impl GraphEncoder {
                 r[5 + c * width..][..width].copy_from_slice(&table[at..at + width]);
             }
         }
+        crate::stage!(flat(&x0), "enc_x0");
         let mut x = self.embed.forward(x0.view());
-        for b in &self.blocks {
+        crate::stage!(flat(&x), "enc_embed");
+        for (i, b) in self.blocks.iter().enumerate() {
             let h = b.norm1.forward(x.view());
-            x += &b.mix.forward(h.view(), &index);
+            crate::stage!(flat(&h), "enc{i}_norm1");
+            let m = b.mix.forward(h.view(), &index);
+            crate::stage!(flat(&m), "enc{i}_mix");
+            x += &m;
+            crate::stage!(flat(&x), "enc{i}_x1");
             let h = b.norm2.forward(x.view());
+            crate::stage!(flat(&h), "enc{i}_norm2");
             x += &b.ff.forward(h.view());
+            crate::stage!(flat(&x), "enc{i}_x2");
         }
         let x = self.norm.forward(x.view());
+        crate::stage!(flat(&x), "enc_norm");
         let (keys, values) = (self.pool_k.forward(x.view()), self.pool_v.forward(x.view()));
         frames
             .iter()
@@ -281,7 +290,10 @@ impl GraphEncoder {
             frame.values.view(),
             self.heads,
         );
-        self.proj.forward(self.pool_out.forward(y.view()).view())
+        crate::stage!(flat(&y), "pool_y");
+        let z = self.proj.forward(self.pool_out.forward(y.view()).view());
+        crate::stage!(flat(&z), "pool_z");
+        z
     }
 }
 
@@ -293,12 +305,22 @@ impl NeighbourMix {
                 let nb = neighbour.forward(h);
                 let (d, nb) = (nb.ncols(), flat(&nb));
                 let ys = y.as_slice_mut().expect("standard layout");
+                // As torch's sparse product: each node's neighbours in index order, one
+                // multiply-add each from zero, the sum added to `own` once.
+                let (mut sorted, mut sum) = (Vec::new(), vec![0.0f32; d]);
                 for (row, idx) in ys.chunks_exact_mut(d).zip(index.iter()) {
                     let w = 1.0 / idx.len() as f32;
-                    for &j in idx {
-                        for (y, v) in row.iter_mut().zip(&nb[j * d..][..d]) {
-                            *y += w * v;
+                    sorted.clear();
+                    sorted.extend_from_slice(idx);
+                    sorted.sort_unstable();
+                    sum.fill(0.0);
+                    for &j in &sorted {
+                        for (s, v) in sum.iter_mut().zip(&nb[j * d..][..d]) {
+                            *s = w.mul_add(*v, *s);
                         }
+                    }
+                    for (y, s) in row.iter_mut().zip(&sum) {
+                        *y += s;
                     }
                 }
                 y
@@ -341,9 +363,10 @@ impl NeighbourMix {
 }
 
 /// Multi-head attention of queries `q` `[k, d]` (projected, not yet scaled) over keys given
-/// transposed, `keys_t` `[d, n]`, and values `[n, d]`: `[k, d]`. A query's scores are computed
-/// across the keys in vector lanes (features summed in order), and its weighted values across
-/// the features, every query of a head at once (keys added in order).
+/// transposed, `keys_t` `[d, n]`, and values `[n, d]`: `[k, d]`. As the torch module's
+/// `pool_candidates` computes it: each score and each weighted value is a sum of float32
+/// products taken in float64 in order (features for a score, keys for a value), then rounded;
+/// the softmax is torch's ([`softmax`]).
 pub fn attend(
     q: ArrayView2<'_, f32>,
     keys_t: ArrayView2<'_, f32>,
@@ -359,25 +382,31 @@ pub fn attend(
     let values = values.as_standard_layout();
     let vs = values.as_slice().expect("standard layout");
     let mut y = vec![0.0f32; k * d];
-    let mut p = vec![0.0f32; k * n];
+    let mut acc = vec![0.0f64; n.max(hd)];
+    let mut p = vec![0.0f32; n];
     for c in (0..d).step_by(hd) {
-        for (i, s) in p.chunks_exact_mut(n).enumerate() {
-            s.fill(0.0);
+        for i in 0..k {
+            let scores = &mut acc[..n];
+            scores.fill(0.0);
             for f in c..c + hd {
                 let qf = q[[i, f]] * scale;
-                for (s, &kv) in s.iter_mut().zip(&kt[f * n..][..n]) {
-                    *s = qf.mul_add(kv, *s);
+                for (s, &kv) in scores.iter_mut().zip(&kt[f * n..][..n]) {
+                    *s += (qf * kv) as f64;
                 }
             }
-            softmax(s);
-        }
-        for (j, v) in vs.chunks_exact(d).enumerate() {
-            let v = &v[c..c + hd];
-            for (i, yi) in y.chunks_exact_mut(d).enumerate() {
-                let w = p[i * n + j];
-                for (y, v) in yi[c..c + hd].iter_mut().zip(v) {
-                    *y = w.mul_add(*v, *y);
+            for (p, s) in p.iter_mut().zip(scores.iter()) {
+                *p = *s as f32;
+            }
+            softmax(&mut p);
+            let sums = &mut acc[..hd];
+            sums.fill(0.0);
+            for (j, &w) in p.iter().enumerate() {
+                for (s, &v) in sums.iter_mut().zip(&vs[j * d + c..][..hd]) {
+                    *s += (w * v) as f64;
                 }
+            }
+            for (y, s) in y[i * d + c..][..hd].iter_mut().zip(sums.iter()) {
+                *y = *s as f32;
             }
         }
     }
@@ -392,8 +421,9 @@ fn fourier(v: f32, octaves: usize, out: &mut [f32]) {
     for o in 0..octaves {
         let wavelength = 16.0 * (1u32 << o) as f32;
         let angle = (v * scale) * (std::f32::consts::TAU / wavelength);
-        out[o] = angle.sin();
-        out[octaves + o] = angle.cos();
+        // In float64, rounded (as the torch module takes them): the same bits everywhere.
+        out[o] = (angle as f64).sin() as f32;
+        out[octaves + o] = (angle as f64).cos() as f32;
     }
 }
 

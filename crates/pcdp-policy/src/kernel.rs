@@ -8,13 +8,12 @@
 //! fused multiply-add per weight and row. The loops are plain safe Rust that the compiler turns
 //! into AVX2/FMA code (x86-64-v3, `.cargo/config.toml`).
 //!
-//! Every output is `x_i0 w_0j, x_i1 w_1j, ...` added in order with one rounding each (`mul_add`),
-//! then the bias `b_j`, whatever block its row falls in, so results do not depend on how rows are
-//! split into blocks or threads. That is torch's `addmm` (MKL `sgemm`, torch 2.16) bit for bit up
-//! to 192 inputs and from 4 rows; MKL sums longer rows in blocks (256 inputs: two of 128, each
-//! from zero, added in turn to the bias). Following that was measured not to bring the samples
-//! closer to torch's (about 59% of a single pass's outputs equal torch's bits either way; the
-//! rest differ through the elementwise functions), so it is not followed. An epilogue
+//! Every output sums its products as torch's `addmm` (MKL `sgemm`, torch 2.16, this project's
+//! CPUs) does, whatever block its row falls in, so results do not depend on how rows are split
+//! into blocks or threads: from 12 outputs, `x_i0 w_0j, x_i1 w_1j, ...` added in order with one
+//! rounding each (`mul_add`), in runs of 128 from zero added in turn to the bias past 192 inputs;
+//! up to 11 outputs, and for a product of one row ([`Packed::apply_one_row`]), MKL's dot product
+//! (`single_row`). An epilogue
 //! (activation or residual add) is applied to the accumulators before they are stored, so no
 //! pass over the output is made after the product; the loops are built once per epilogue, and
 //! the accumulators, bias and residual are added as 8-lane vectors (`wide`), so a block's end
@@ -23,13 +22,27 @@
 use ndarray::ArrayView2;
 use wide::{bytemuck::cast, f32x8};
 
-use crate::math::{Row, fma8, gelu_rows, mish_one};
+use crate::math::{Row, fma8, gelu_rows};
+use crate::sleef::mish8;
 
 /// Output features per packed panel: two 8-lane vectors.
 pub const PANEL: usize = 16;
 
 /// Rows of one register block.
 const BLOCK_ROWS: usize = 6;
+
+/// The most inputs summed in one run; longer rows are summed in runs of [`BLOCK`] inputs, each
+/// from zero, added to the bias in turn, as torch's MKL `sgemm` sums them (measured for 256
+/// inputs, the shipped feed-forward width).
+const SINGLE_BLOCK_MAX: usize = 192;
+
+/// The most outputs of a layer whose rows torch's MKL sums as dot products ([`single_row`]'s
+/// order) whatever the number of rows (measured: 11 and fewer; from 12, as the register
+/// blocks sum them). The denoiser's head (10 outputs) is one.
+const DOT_MAX_OUT: usize = 11;
+
+/// Inputs per run of a row longer than [`SINGLE_BLOCK_MAX`].
+const BLOCK: usize = 128;
 
 /// What happens to the accumulators `x Wᵀ + b` of an output before it is stored.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,12 +125,41 @@ impl Packed {
         }
     }
 
+    /// One row `x` through the layer into `y`, in the order torch sums a product of one row
+    /// (its `gemv`, `single_row`), with `epilogue`. A row of a
+    /// product of several rows goes through [`Self::apply`], summed otherwise.
+    pub fn apply_one_row(&self, x: &[f32], y: &mut [f32], epilogue: Epilogue) {
+        assert!(x.len() == self.inp && y.len() == self.out, "shape");
+        let inp = self.inp;
+        for (p, panel) in self.data.chunks_exact(inp * PANEL).enumerate() {
+            let bias: &[f32; PANEL] = self.bias[p * PANEL..][..PANEL].try_into().expect("panel");
+            let (c0, width) = (p * PANEL, PANEL.min(self.out - p * PANEL));
+            match epilogue {
+                Epilogue::Store => single_row::<STORE>(x, inp, panel, bias, y, self.out, c0, width),
+                Epilogue::Add => single_row::<ADD>(x, inp, panel, bias, y, self.out, c0, width),
+                Epilogue::Activate(Activation::Gelu) => {
+                    single_row::<GELU>(x, inp, panel, bias, y, self.out, c0, width)
+                }
+                Epilogue::Activate(Activation::Mish) => {
+                    single_row::<MISH>(x, inp, panel, bias, y, self.out, c0, width)
+                }
+            }
+        }
+    }
+
     fn apply_as<const E: u8>(&self, x: &[f32], rows: usize, y: &mut [f32]) {
         let (inp, out) = (self.inp, self.out);
         let panel_len = inp * PANEL;
         for (p, panel) in self.data.chunks_exact(panel_len).enumerate() {
             let bias: &[f32; PANEL] = self.bias[p * PANEL..][..PANEL].try_into().expect("panel");
             let (c0, width) = (p * PANEL, PANEL.min(out - p * PANEL));
+            if out <= DOT_MAX_OUT {
+                // Few outputs: torch's MKL takes each row's products as a dot product.
+                for (x, y) in x.chunks_exact(inp).zip(y.chunks_exact_mut(out)) {
+                    single_row::<E>(x, inp, panel, bias, y, out, c0, width);
+                }
+                continue;
+            }
             let mut r = 0;
             while r < rows {
                 let n = block_rows(rows - r);
@@ -169,26 +211,89 @@ fn block<const R: usize, const E: u8>(
 ) {
     let rows: [&[f32]; R] = std::array::from_fn(|r| &x[r * inp..(r + 1) * inp]);
     let panel = &panel[..inp * PANEL];
-    let mut acc = [[f32x8::ZERO; 2]; R];
-    for (k, w) in panel.chunks_exact(PANEL).enumerate() {
-        let [w0, w1]: Row = cast(*<&[f32; PANEL]>::try_from(w).expect("panel row"));
-        for r in 0..R {
-            let a = f32x8::splat(rows[r][k]);
-            acc[r] = [fma8(a, w0, acc[r][0]), fma8(a, w1, acc[r][1])];
+    let bias: Row = cast(*bias);
+    let mut acc = [bias; R];
+    let block = if inp > SINGLE_BLOCK_MAX {
+        BLOCK
+    } else {
+        inp.max(1)
+    };
+    for k0 in (0..inp).step_by(block) {
+        let k1 = (k0 + block).min(inp);
+        let xs: [&[f32]; R] = std::array::from_fn(|r| &rows[r][k0..k1]);
+        let mut sums = [[f32x8::ZERO; 2]; R];
+        for (k, w) in panel[k0 * PANEL..k1 * PANEL]
+            .chunks_exact(PANEL)
+            .enumerate()
+        {
+            let [w0, w1]: Row = cast(*<&[f32; PANEL]>::try_from(w).expect("panel row"));
+            for r in 0..R {
+                let a = f32x8::splat(xs[r][k]);
+                sums[r] = [fma8(a, w0, sums[r][0]), fma8(a, w1, sums[r][1])];
+            }
+        }
+        for (a, s) in acc.iter_mut().zip(sums) {
+            *a = [a[0] + s[0], a[1] + s[1]];
         }
     }
-    let [b0, b1]: Row = cast(*bias);
-    for a in acc.iter_mut() {
-        *a = [a[0] + b0, a[1] + b1];
+    finish::<R, E>(acc, y, out, c0, width);
+}
+
+/// A product of one row (torch's `gemv`, MKL's order): the inputs' rounded products into four
+/// partial sums (input `k` into `k % 4`, in order), `(s0 + s2) + (s1 + s3)`, then the bias.
+#[allow(clippy::too_many_arguments)]
+fn single_row<const E: u8>(
+    x: &[f32],
+    inp: usize,
+    panel: &[f32],
+    bias: &[f32; PANEL],
+    y: &mut [f32],
+    out: usize,
+    c0: usize,
+    width: usize,
+) {
+    let add = |a: Row, b: Row| -> Row { [a[0] + b[0], a[1] + b[1]] };
+    let term = |k: usize| -> Row {
+        let w = &panel[k * PANEL..][..PANEL];
+        let [w0, w1]: Row = cast(*<&[f32; PANEL]>::try_from(w).expect("panel row"));
+        let a = f32x8::splat(x[k]);
+        [a * w0, a * w1]
+    };
+    let mut part = [[f32x8::ZERO; 2]; 4];
+    for (k, p) in part.iter_mut().enumerate().take(inp.min(4)) {
+        *p = term(k);
     }
+    // Four inputs at a time (constant partial sums, held in registers), then the rest.
+    let whole = 4 + inp.saturating_sub(4) / 4 * 4;
+    for k0 in (4..whole).step_by(4) {
+        for (i, p) in part.iter_mut().enumerate() {
+            *p = add(*p, term(k0 + i));
+        }
+    }
+    for k in whole.max(4)..inp {
+        part[k % 4] = add(part[k % 4], term(k));
+    }
+    let sum = add(add(part[0], part[2]), add(part[1], part[3]));
+    finish::<1, E>([add(sum, cast(*bias))], y, out, c0, width);
+}
+
+/// The epilogue `E` of `R` rows' accumulators, stored into columns `c0..c0 + width` of `y`.
+#[inline(always)]
+fn finish<const R: usize, const E: u8>(
+    mut acc: [Row; R],
+    y: &mut [f32],
+    out: usize,
+    c0: usize,
+    width: usize,
+) {
     if E == GELU {
         gelu_rows(&mut acc);
     }
-    for (r, lanes) in acc.into_iter().enumerate() {
-        let mut v: [f32; PANEL] = cast(lanes);
+    for (r, mut lanes) in acc.into_iter().enumerate() {
         if E == MISH {
-            v.iter_mut().for_each(|v| *v = mish_one(*v));
+            lanes = lanes.map(mish8);
         }
+        let v: [f32; PANEL] = cast(lanes);
         let dst = &mut y[r * out + c0..][..width];
         match <&mut [f32; PANEL]>::try_from(&mut *dst) {
             Ok(dst) if E == ADD => {
@@ -233,16 +338,32 @@ mod tests {
     use super::*;
     use ndarray::Array2;
 
-    fn reference(w: &Array2<f32>, b: &[f32], x: &[f32], rows: usize) -> Vec<f32> {
+    /// torch's (MKL's) order, written out: a dot product's four partial sums for layers of
+    /// at most 11 outputs (or one row, `dot`), else one multiply-add per input in order, in
+    /// runs of 128 added to the bias in turn past 192 inputs.
+    fn reference(w: &Array2<f32>, b: &[f32], x: &[f32], rows: usize, dot: bool) -> Vec<f32> {
         let (out, inp) = w.dim();
         let mut y = vec![0.0f32; rows * out];
         for i in 0..rows {
+            let x = &x[i * inp..][..inp];
             for j in 0..out {
-                let mut acc = 0.0f32;
-                for k in 0..inp {
-                    acc = x[i * inp + k].mul_add(w[[j, k]], acc);
-                }
-                y[i * out + j] = acc + b[j];
+                y[i * out + j] = if dot || out <= 11 {
+                    let mut part = [0.0f32; 4];
+                    for k in 0..inp {
+                        let t = x[k] * w[[j, k]];
+                        part[k % 4] = if k < 4 { t } else { part[k % 4] + t };
+                    }
+                    ((part[0] + part[2]) + (part[1] + part[3])) + b[j]
+                } else {
+                    let run = if inp > 192 { 128 } else { inp.max(1) };
+                    let mut acc = b[j];
+                    for k0 in (0..inp).step_by(run) {
+                        let s = (k0..(k0 + run).min(inp))
+                            .fold(0.0f32, |s, k| x[k].mul_add(w[[j, k]], s));
+                        acc += s;
+                    }
+                    acc
+                };
             }
         }
         y
@@ -256,6 +377,9 @@ mod tests {
             (13, 64, 10),
             (256, 64, 192),
             (6, 33, 32),
+            (216, 64, 10),
+            (5, 256, 64),
+            (9, 300, 20),
         ] {
             let w = Array2::from_shape_fn((out, inp), |(j, k)| ((j * 7 + k * 3) % 11) as f32 - 5.1);
             let b: Vec<f32> = (0..out).map(|j| j as f32 * 0.25 - 1.0).collect();
@@ -265,7 +389,14 @@ mod tests {
             let packed = Packed::new(w.view(), Some(&b));
             let mut y = vec![f32::NAN; rows * out];
             packed.apply(&x, rows, &mut y, Epilogue::Store);
-            assert_eq!(y, reference(&w, &b, &x, rows), "{rows}x{inp}x{out}");
+            assert_eq!(y, reference(&w, &b, &x, rows, false), "{rows}x{inp}x{out}");
+            let mut one = vec![f32::NAN; out];
+            packed.apply_one_row(&x[..inp], &mut one, Epilogue::Store);
+            assert_eq!(
+                one,
+                reference(&w, &b, &x[..inp], 1, true),
+                "one row of {inp}x{out}"
+            );
             let mut added = vec![1.5f32; rows * out];
             packed.apply(&x, rows, &mut added, Epilogue::Add);
             let want: Vec<f32> = y.iter().map(|v| 1.5 + v).collect();

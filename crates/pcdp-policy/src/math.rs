@@ -1,8 +1,10 @@
-//! The elementwise functions of the networks in float32, written branch-free so loops over them
-//! vectorise: `exp`, `erf` and the GELU and Mish activations built on them; the fused
-//! multiply-add of 8-lane vectors; and an 8 x 8 transpose.
+//! The elementwise functions of the networks in float32 on 8-lane vectors, branch-free: the
+//! GELU as torch's oneDNN computes it (with oneDNN's `exp`); the fused multiply-add; an 8 x 8
+//! transpose. (Mish and the softmax's `exp` are SLEEF's: [`crate::sleef`].)
 
-use wide::f32x8;
+use std::f32::consts::FRAC_1_SQRT_2;
+
+use wide::{bytemuck::cast, f32x8, i32x8};
 
 /// `rows` transposed, `[i][j]` to `[j][i]`, in shuffles of 8-lane vectors (`wide`'s safe SIMD).
 #[inline(always)]
@@ -32,117 +34,97 @@ pub fn fma8(a: f32x8, b: f32x8, c: f32x8) -> f32x8 {
 pub type Row = [f32x8; 2];
 
 /// The exact (erf) GELU of `torch.nn.GELU()`, `0.5 v (1 + erf(v / sqrt 2))`, of `R` rows, in
-/// place.
+/// place, as torch computes it on a CPU with AVX2: oneDNN's `gelu_erf` kernel (torch hands float32
+/// GELUs to oneDNN), its operations in its order, bit for bit (`tests/python/test_runtime_parity.py`
+/// compares it with `torch.nn.functional.gelu`). The erf is Abramowitz and Stegun's 7.1.26,
+/// `1 - (a1 t + ... + a5 t^5) e^(-x^2)` with `t = 1 / (1 + p |x|)` (within 1.5e-7): torch's
+/// rounding, not a more accurate erf, since a DDIM-10 decision turns a GELU's last-bit
+/// differences into 1e-4s.
 #[inline(always)]
 pub fn gelu_rows<const R: usize>(v: &mut [Row; R]) {
-    let s = f32x8::splat(std::f32::consts::FRAC_1_SQRT_2);
-    let mut e = [[f32x8::ZERO; 2]; R];
-    for r in 0..R {
-        for h in 0..2 {
-            e[r][h] = v[r][h] * s;
-        }
+    // Two rows (four vectors) in lock step: their dependency chains overlap, in registers.
+    let mut rows = v.chunks_exact_mut(2);
+    for pair in &mut rows {
+        let mut four = [pair[0][0], pair[0][1], pair[1][0], pair[1][1]];
+        gelu_lanes(&mut four);
+        [pair[0][0], pair[0][1], pair[1][0], pair[1][1]] = four;
     }
-    erf_rows(&mut e);
-    let (one, half) = (f32x8::ONE, f32x8::splat(0.5));
-    for r in 0..R {
-        for h in 0..2 {
-            v[r][h] = half * v[r][h] * (one + e[r][h]);
-        }
+    for row in rows.into_remainder() {
+        gelu_lanes(row);
     }
 }
 
-/// `erf(x)` in float32 of `R` rows, in place, by Eigen's rational approximation
-/// (`generic_fast_erf_float`, within a few ULP of the correctly rounded value), its polynomials
-/// in fused multiply-adds as Eigen's `pmadd`. The rows go through each step in lock step, so the
-/// core overlaps their dependency chains (a division and eleven multiply-adds deep).
+/// [`gelu_rows`] of `N` vectors, each step on all of them in turn.
 #[inline(always)]
-fn erf_rows<const R: usize>(x: &mut [Row; R]) {
-    const ALPHA: [f32; 7] = [
-        -2.726_142_3e-10,
-        2.770_681_4e-8,
-        -2.101_024e-6,
-        -5.692_506_4e-5,
-        -7.349_906_3e-4,
-        -2.954_6e-3,
-        -1.609_603_3e-2,
+fn gelu_lanes<const N: usize>(v: &mut [f32x8; N]) {
+    const P: u32 = 0x3ea7_ba05; // 0.3275911
+    const A: [u32; 5] = [
+        0x3f87_dc22,
+        0xbfba_00e3,
+        0x3fb5_f0e3,
+        0xbe91_a98e,
+        0x3e82_7906,
     ];
-    const BETA: [f32; 5] = [
-        -1.456_607_2e-5,
-        -2.133_740_6e-4,
-        -1.682_827e-3,
-        -7.373_329e-3,
-        -1.426_474e-2,
-    ];
-    let mut x2 = [[f32x8::ZERO; 2]; R];
-    for r in 0..R {
-        for h in 0..2 {
-            x2[r][h] = x[r][h] * x[r][h];
+    let (one, sign_bit) = (f32x8::ONE, f32x8::splat(-0.0));
+    let x = v.map(|s| s * f32x8::splat(FRAC_1_SQRT_2));
+    let t = x.map(|x| one / fma8(bits(P), x.abs(), one));
+    let e: [f32x8; N] =
+        std::array::from_fn(|i| (exp_of_negative((x[i] * x[i]) ^ sign_bit) ^ sign_bit) * t[i]);
+    let mut r = [bits(A[0]); N];
+    for &a in &A[1..] {
+        for i in 0..N {
+            r[i] = fma8(r[i], t[i], bits(a));
         }
     }
-    let mut p = [[f32x8::splat(ALPHA[0]); 2]; R];
-    for &a in &ALPHA[1..] {
-        for r in 0..R {
-            for h in 0..2 {
-                p[r][h] = fma8(p[r][h], x2[r][h], f32x8::splat(a));
-            }
-        }
-    }
-    let mut q = [[f32x8::splat(BETA[0]); 2]; R];
-    for &b in &BETA[1..] {
-        for r in 0..R {
-            for h in 0..2 {
-                q[r][h] = fma8(q[r][h], x2[r][h], f32x8::splat(b));
-            }
-        }
-    }
-    // erf rounds to +-1 in float32 beyond 3.92 (1 - 1.2e-8); the ratio does not quite (and
-    // however large it grows there, it is not the result): no clamp of x.
-    let (one, cut) = (f32x8::ONE, f32x8::splat(3.92));
-    for r in 0..R {
-        for h in 0..2 {
-            let v = x[r][h];
-            let ratio = (p[r][h] * v) / q[r][h];
-            // +-1 by x's sign bit (read only where |x| >= 3.92).
-            let sign = one | (v & f32x8::splat(-0.0));
-            x[r][h] = v.abs().simd_ge(cut).select(sign, ratio);
-        }
+    for i in 0..N {
+        let erf = fma8(e[i], r[i], one) ^ (v[i] & sign_bit);
+        let half = v[i] * f32x8::splat(0.5);
+        v[i] = fma8(erf, half, half);
     }
 }
 
-/// `torch.nn.Mish`: `x tanh(softplus(x))` (softplus linear above 20, as torch's).
+/// [`gelu_rows`] of one vector.
 #[inline(always)]
-pub fn mish_one(v: f32) -> f32 {
-    // tanh(ln(1 + e^v)) = (e^2v + 2 e^v) / (e^2v + 2 e^v + 2): one exponential.
-    let e = exp(v.min(20.0));
-    let n = e * (e + 2.0);
-    if v > 20.0 { v } else { v * n / (n + 2.0) }
+pub fn gelu8(s: f32x8) -> f32x8 {
+    let mut one = [s];
+    gelu_lanes(&mut one);
+    one[0]
 }
 
-/// `e^x` in float32 by Cephes' `expf` (range reduction by `ln 2` in two parts, a degree-6
-/// polynomial, within 2 ULP of the correctly rounded value over the range used):
-/// branch-free, so loops over it vectorise. Inputs are clamped to `[-87, 88]` (results from
-/// 1.6e-38 to 1.7e38).
+/// `e^x` of `x <= 0` (or NaN) as oneDNN's AVX2 GELU computes it: `x = n ln 2 + r`, `n =
+/// floor(x log2 e + 1/2)`, a degree-5 polynomial in `r`, times `2^(n - 1)` and then 2. oneDNN's
+/// `exp` also masks inputs below `ln(FLT_MIN)` to 0 and clamps from above; the GELU never needs
+/// either (its erf rounds to 1 with `2^(n - 1)` the smallest normal's half, as with 0; its
+/// inputs are never positive), so they are left out, with the same bits.
 #[inline(always)]
-pub fn exp(x: f32) -> f32 {
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    const P: [f32; 6] = [
-        1.987_569_1e-4,
-        1.398_2e-3,
-        8.333_452e-3,
-        4.166_579_6e-2,
-        1.666_666_5e-1,
-        0.5,
-    ];
-    let x = x.clamp(-87.0, 88.0);
-    let n = x.mul_add(std::f32::consts::LOG2_E, 0.5).floor();
-    let r = n.mul_add(-LN2_LO, n.mul_add(-LN2_HI, x));
-    let p = P[1..].iter().fold(P[0], |acc, &c| acc.mul_add(r, c));
-    let e = p.mul_add(r * r, r) + 1.0;
-    // 2^n from the bits of 1.5 * 2^23 + n, which holds the integer n in its low mantissa bits
-    // (a float-to-int cast would not vectorise: Rust's saturates).
-    let biased = (n + 12_582_912.0).to_bits().wrapping_sub(0x4B40_0000 - 127);
-    e * f32::from_bits(biased << 23)
+fn exp_of_negative(x: f32x8) -> f32x8 {
+    const LOG2E: u32 = 0x3fb8_aa3b;
+    const LN2: u32 = 0x3f31_7218;
+    const LN_FLT_MIN: u32 = 0xc2ae_ac50;
+    let x = x.fast_max(bits(LN_FLT_MIN));
+    let n = (x * bits(LOG2E) + f32x8::splat(0.5)).floor();
+    let r = fma8(-n, bits(LN2), x);
+    let shifted: i32x8 = cast((n - f32x8::ONE) + f32x8::splat(12_582_912.0));
+    let scale: f32x8 = cast((shifted - i32x8::splat(0x4b40_0000 - 0x7f)) << 23);
+    let y = EXP_POLY[1..]
+        .iter()
+        .fold(bits(EXP_POLY[0]), |y, &p| fma8(y, r, bits(p)));
+    fma8(y, r, f32x8::ONE) * scale * f32x8::splat(2.0)
+}
+
+/// oneDNN's degree-5 polynomial of `e^r`, highest power first.
+const EXP_POLY: [u32; 5] = [
+    0x3c07_cfce,
+    0x3d2b_9d0d,
+    0x3e2a_ad40,
+    0x3eff_fee3,
+    0x3f7f_fffb,
+];
+
+/// A float's bits in every lane.
+#[inline(always)]
+fn bits(b: u32) -> f32x8 {
+    f32x8::splat(f32::from_bits(b))
 }
 
 #[cfg(test)]
@@ -167,52 +149,70 @@ mod tests {
     }
 
     #[test]
-    fn erf_is_within_float_precision_of_libm() {
-        let x: Vec<f32> = (-6000..=6000).map(|i| i as f32 / 1000.0).collect();
-        let got = through_rows::<1>(&x, erf_rows);
-        let worst = (x.iter().zip(&got))
-            .map(|(&x, &e)| (e - libm::erff(x)).abs())
-            .fold(0.0f32, f32::max);
-        assert!(worst < 5e-7, "{worst}");
-        let ends = [4.5f32, -1e30, f32::INFINITY, f32::NAN];
-        let got = through_rows::<1>(&ends, erf_rows);
-        assert_eq!(got[..3], [1.0, -1.0, 1.0]);
-        assert!(got[3].is_nan());
-    }
-
-    #[test]
-    fn a_value_s_erf_does_not_depend_on_its_row_or_lane() {
-        let x: Vec<f32> = (0..96).map(|i| (i as f32 * 0.7).sin() * 4.5).collect();
-        let six = through_rows::<6>(&x, erf_rows);
-        for (i, &v) in x.iter().enumerate() {
-            let alone = through_rows::<1>(&[v], erf_rows)[0];
-            assert_eq!(six[i].to_bits(), alone.to_bits(), "erf({v}) at {i}");
+    fn gelu_is_within_float_precision_of_its_definition() {
+        let x: Vec<f32> = (-8000..=8000).map(|i| i as f32 / 1000.0).collect();
+        let got = through_rows::<1>(&x, gelu_rows);
+        for (&x, &g) in x.iter().zip(&got) {
+            let x64 = x as f64;
+            let want = 0.5 * x64 * (1.0 + libm::erf(x64 / std::f64::consts::SQRT_2));
+            let err = (g as f64 - want).abs();
+            assert!(
+                err <= 1e-6 * x64.abs().max(1.0),
+                "gelu({x}) = {g}, not {want}"
+            );
         }
-        let mut shifted = x.clone();
-        shifted.rotate_left(5);
-        let moved = through_rows::<6>(&shifted, erf_rows);
-        assert_eq!(moved[..91], six[5..]);
+        let ends = through_rows::<1>(&[30.0, -30.0, f32::INFINITY, f32::NAN], gelu_rows);
+        assert_eq!(ends[..3], [30.0, 0.0, f32::INFINITY]);
+        assert!(ends[3].is_nan());
     }
 
     #[test]
-    fn exp_is_within_two_ulp_of_libm() {
+    fn the_gelu_s_exp_is_within_a_few_ulp_of_libm_and_tiny_below_it() {
+        // From -87 (2^(n - 1) = 2^-127) oneDNN's scale underflows: 0 or the smallest normals.
+        let x: Vec<f32> = (-865_000..=0).map(|i| i as f32 / 10_000.0).collect();
         let mut worst = 0.0f32;
-        for i in -870_000..=880_000 {
-            let x = i as f32 / 10_000.0;
-            let (got, want) = (exp(x), libm::expf(x));
-            worst = worst.max((got - want).abs() / want);
+        for chunk in x.chunks(8) {
+            let mut lanes = [0.0f32; 8];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let got = exp_of_negative(f32x8::new(lanes)).to_array();
+            for (&x, g) in chunk.iter().zip(got) {
+                let want = libm::expf(x);
+                worst = worst.max((g - want).abs() / want);
+            }
         }
-        assert!(worst < 2.5e-7, "relative error {worst}");
-        assert_eq!(exp(0.0), 1.0);
+        assert!(worst < 6e-7, "relative error {worst}");
+        let ends = exp_of_negative(f32x8::new([
+            0.0,
+            -104.0,
+            -1e30,
+            f32::NEG_INFINITY,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ]));
+        assert_eq!(ends.to_array()[0], 1.0);
+        assert!(
+            ends.to_array()[1..4]
+                .iter()
+                .all(|&v| v < 2.0 * f32::MIN_POSITIVE)
+        );
     }
 
     #[test]
-    fn activations_match_their_definitions() {
+    fn a_value_s_gelu_does_not_depend_on_its_row_or_lane() {
+        let x: Vec<f32> = (0..96).map(|i| (i as f32 * 0.7).sin() * 4.5).collect();
+        let six = through_rows::<6>(&x, gelu_rows);
+        for (i, &v) in x.iter().enumerate() {
+            let alone = through_rows::<1>(&[v], gelu_rows)[0];
+            assert_eq!(six[i].to_bits(), alone.to_bits(), "gelu({v}) at {i}");
+        }
+    }
+
+    #[test]
+    fn the_gelu_matches_its_definition_at_a_few_points() {
         let x = through_rows::<1>(&[-1.0, 0.0, 2.0, 30.0], gelu_rows);
         assert!((x[0] + 0.158_655_3).abs() < 1e-6 && x[1] == 0.0);
         assert!((x[2] - 1.954_5).abs() < 1e-3 && x[3] == 30.0);
-        let m = [1.0f32, -2.0, 25.0].map(mish_one);
-        assert!((m[0] - 0.865_098).abs() < 1e-5);
-        assert!((m[1] + 0.252_501).abs() < 1e-5 && m[2] == 25.0);
     }
 }

@@ -1,13 +1,14 @@
 //! The layers the networks are made of, over row-major `[rows, dim]` matrices: linear maps
 //! (weights packed once, [`crate::kernel`]), layer norm, the two-layer MLP and a softmax over a
-//! few keys (the elementwise functions are in [`crate::math`]). Each computes what its torch
-//! module computes, in float32.
+//! few keys (the elementwise functions are in [`crate::math`] and [`crate::sleef`]). Each
+//! computes what its torch module computes, in float32, rounding as torch's CPU kernel does.
 
 use ndarray::{Array1, Array2, ArrayView2};
-use wide::{bytemuck::cast, f32x8};
+use wide::f32x8;
 
 use crate::kernel::{Activation, Epilogue, Packed};
-use crate::math::exp;
+use crate::moments;
+use crate::sleef;
 
 /// `torch.nn.Linear`: `y = x Wᵀ + b`, `W` `[out, in]` as torch stores it, packed for
 /// [`crate::kernel`].
@@ -50,6 +51,13 @@ impl Linear {
         Array2::from_shape_vec((rows, self.out_dim()), y).expect("output shape")
     }
 
+    /// One row `x` `[in]` -> `[out]`, summed as torch sums a product of one row.
+    pub fn forward_row(&self, x: &[f32], epilogue: Epilogue) -> Vec<f32> {
+        let mut y = vec![0.0f32; self.out_dim()];
+        self.packed.apply_one_row(x, &mut y, epilogue);
+        y
+    }
+
     /// `x` (`rows x in`, row-major) into `y` (`rows x out`) with `epilogue`.
     pub fn apply(&self, x: &[f32], rows: usize, y: &mut [f32], epilogue: Epilogue) {
         self.packed.apply(x, rows, y, epilogue);
@@ -77,140 +85,51 @@ impl LayerNorm {
         y
     }
 
-    /// The rows of `x` (row-major, [`Self::weight`]'s width) normalised into `y`. A row's sum
-    /// is taken in [`LANES`] partial sums (feature `k` into lane `k % LANES`, in order), then
-    /// the lanes pairwise ([`lane_total`]); [`LANES`] rows at a time, their lanes are added as
-    /// vectors across the rows (the same additions), so a row's result does not depend on the
-    /// rows beside it.
+    /// The rows of `x` (row-major, [`Self::weight`]'s width) normalised into `y`, as torch's
+    /// CPU kernel computes them: each row's mean and variance by ATen's `RowwiseMoments`
+    /// ([`moments`]), then `(x - mean) * rstd * weight + bias` with the last two steps in one
+    /// multiply-add. A row's result does not depend on the rows beside it.
     pub fn forward_into(&self, x: &[f32], y: &mut [f32]) {
-        // The shipped widths by constant, so their loops are unrolled.
-        match self.weight.len() {
-            32 => self.rows_into(32, x, y),
-            64 => self.rows_into(64, x, y),
-            128 => self.rows_into(128, x, y),
-            dim => self.rows_into(dim, x, y),
-        }
-    }
-
-    #[inline(always)]
-    fn rows_into(&self, dim: usize, x: &[f32], y: &mut [f32]) {
+        let dim = self.weight.len();
         let (w, b) = (
             self.weight.as_slice().expect("vector"),
             self.bias.as_slice().expect("vector"),
         );
-        let n = dim as f32;
-        // Groups of LANES rows as vectors where the width is whole vectors, the rest row by row.
-        let whole = if dim.is_multiple_of(LANES) {
-            x.len() / (LANES * dim) * LANES * dim
-        } else {
-            0
-        };
-        let ((xg, xr), (yg, yr)) = (x.split_at(whole), y.split_at_mut(whole));
-        for (x, y) in xg
-            .chunks_exact(LANES * dim)
-            .zip(yg.chunks_exact_mut(LANES * dim))
-        {
-            self.group_into(dim, x, y);
-        }
-        for (x, y) in xr.chunks_exact(dim).zip(yr.chunks_exact_mut(dim)) {
-            let mean = lane_total(lane_sums(x, |v| v)) / n;
-            for (y, x) in y.iter_mut().zip(x) {
-                *y = x - mean;
-            }
-            let var = lane_total(lane_sums(y, |v| v * v)) / n;
-            let inv = 1.0 / (var + Self::EPS).sqrt();
-            for ((v, w), b) in y.iter_mut().zip(w).zip(b) {
-                *v = *v * inv * w + b;
+        for (xg, yg) in x.chunks(8 * dim).zip(y.chunks_mut(8 * dim)) {
+            let (mean, var) = moments::rows8(xg, dim);
+            let rstd = f32x8::ONE / (var + f32x8::splat(Self::EPS)).sqrt();
+            let (mean, rstd) = (mean.to_array(), rstd.to_array());
+            let rows = xg.chunks_exact(dim).zip(yg.chunks_exact_mut(dim));
+            for (r, (x, y)) in rows.enumerate() {
+                let (m, s) = (mean[r], rstd[r]);
+                for ((y, &x), (&w, &b)) in y.iter_mut().zip(x).zip(w.iter().zip(b)) {
+                    *y = ((x - m) * s).mul_add(w, b);
+                }
             }
         }
     }
-
-    /// [`LANES`] rows of width `dim` (whole vectors) normalised into `y`: each statistic of
-    /// the rows at once, [`rows_into`](Self::rows_into)'s additions in 8-lane vectors.
-    #[inline(always)]
-    fn group_into(&self, dim: usize, x: &[f32], y: &mut [f32]) {
-        let load = |c: &[f32]| f32x8::new(c.try_into().expect("eight lanes"));
-        let (w, b) = (
-            self.weight.as_slice().expect("vector"),
-            self.bias.as_slice().expect("vector"),
-        );
-        let n = f32x8::splat(dim as f32);
-        fn row(a: &[f32], dim: usize, r: usize) -> std::slice::ChunksExact<'_, f32> {
-            a[r * dim..][..dim].chunks_exact(LANES)
-        }
-        let sums =
-            std::array::from_fn(|r| row(x, dim, r).fold(f32x8::ZERO, |acc, c| acc + load(c)));
-        let mean = (lane_totals_of(sums) / n).to_array();
-        for (r, mean) in mean.into_iter().enumerate() {
-            let (xs, ys) = (row(x, dim, r), y[r * dim..][..dim].chunks_exact_mut(LANES));
-            for (y, x) in ys.zip(xs) {
-                y.copy_from_slice(&(load(x) - f32x8::splat(mean)).to_array());
-            }
-        }
-        let squares = std::array::from_fn(|r| {
-            row(y, dim, r).fold(f32x8::ZERO, |acc, c| {
-                let v = load(c);
-                acc + v * v
-            })
-        });
-        let var = lane_totals_of(squares) / n;
-        let inv = (f32x8::ONE / (var + f32x8::splat(Self::EPS)).sqrt()).to_array();
-        for (r, inv) in inv.into_iter().enumerate() {
-            let ys = y[r * dim..][..dim].chunks_exact_mut(LANES);
-            for ((y, w), b) in ys.zip(w.chunks_exact(LANES)).zip(b.chunks_exact(LANES)) {
-                let v = load(y) * f32x8::splat(inv) * load(w) + load(b);
-                y.copy_from_slice(&v.to_array());
-            }
-        }
-    }
-}
-
-/// `f` of `a`'s elements summed into [`LANES`] lanes: element `k` into lane `k % LANES`, in
-/// order.
-#[inline(always)]
-fn lane_sums(a: &[f32], f: impl Fn(f32) -> f32) -> [f32; LANES] {
-    let mut acc = [0.0f32; LANES];
-    let chunks = a.chunks_exact(LANES);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for (s, &v) in acc.iter_mut().zip(c) {
-            *s += f(v);
-        }
-    }
-    for (s, &v) in acc.iter_mut().zip(tail) {
-        *s += f(v);
-    }
-    acc
-}
-
-/// The lanes of `l` added pairwise: `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`.
-#[inline(always)]
-fn lane_total(l: [f32; LANES]) -> f32 {
-    ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]))
-}
-
-/// [`lane_total`] of each of [`LANES`] rows' lanes, the rows in the lanes of the result: the
-/// same additions, as vectors (the lanes transposed first).
-#[inline(always)]
-fn lane_totals_of(rows: [f32x8; LANES]) -> f32x8 {
-    let t: [f32x8; LANES] = cast(crate::math::transpose8(cast(rows)));
-    ((t[0] + t[4]) + (t[2] + t[6])) + ((t[1] + t[5]) + (t[3] + t[7]))
 }
 
 /// Softmax of `scores` in place (entries of `-inf` get 0). The exponentials are taken in one
 /// loop and summed in [`LANES`] accumulators in another, so both vectorise.
 pub fn softmax(scores: &mut [f32]) {
+    // torch's last-dimension softmax (`_vec_softmax_lastdim`): SLEEF's exp over 8-lane
+    // vectors, the sum in 8 lanes (element `j` into lane `j % 8`) added as a tree, then each
+    // element times the sum's reciprocal.
     let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    for v in scores.iter_mut() {
-        *v = if *v == f32::NEG_INFINITY {
-            0.0
-        } else {
-            exp(*v - max)
-        };
+    let mut lanes = f32x8::ZERO;
+    for c in scores.chunks_mut(LANES) {
+        let mut v = [f32::NEG_INFINITY; LANES];
+        v[..c.len()].copy_from_slice(c);
+        let e = sleef::exp8(f32x8::new(v) - f32x8::splat(max)).to_array();
+        c.copy_from_slice(&e[..c.len()]);
+        lanes += f32x8::new(e);
     }
-    let total = sum(scores);
+    let l = lanes.to_array();
+    let total = ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+    let rec = 1.0 / total;
     for v in scores.iter_mut() {
-        *v /= total;
+        *v *= rec;
     }
 }
 
@@ -257,6 +176,14 @@ impl Mlp {
         self.second.forward(h.view())
     }
 
+    /// One row `x` `[in]` -> `[out]`, each layer summed as torch sums a product of one row.
+    pub fn forward_row(&self, x: &[f32]) -> Vec<f32> {
+        let h = self
+            .first
+            .forward_row(x, Epilogue::Activate(self.activation));
+        self.second.forward_row(&h, Epilogue::Store)
+    }
+
     /// `y += mlp(x)` over row-major slices, `hidden` the first layer's output (`rows x hidden`).
     pub fn add_into(&self, x: &[f32], rows: usize, hidden: &mut [f32], y: &mut [f32]) {
         let act = Epilogue::Activate(self.activation);
@@ -292,8 +219,9 @@ mod tests {
 
     #[test]
     fn a_row_normalises_alike_beside_others_and_alone() {
-        // Fewer rows than a group of eight; two groups and three more; whole lanes of 64.
-        for (rows, dim) in [(7, 20), (19, 20), (17, 64)] {
+        // Fewer rows than a group of eight; two groups and three more; whole lanes of 64; rows
+        // of several Welford chunks (over 128 features) and a scalar tail.
+        for (rows, dim) in [(7, 20), (19, 20), (17, 64), (5, 300)] {
             let n = LayerNorm {
                 weight: Array1::from_iter((0..dim).map(|i| 1.0 + i as f32 * 0.1)),
                 bias: Array1::from_iter((0..dim).map(|i| i as f32 * -0.05)),

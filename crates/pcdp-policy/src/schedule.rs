@@ -117,13 +117,14 @@ pub fn alphas_cumprod() -> Vec<f32> {
             .powi(2)
     };
     let n = NUM_TRAIN_TIMESTEPS as f64;
-    let mut acc = 1.0f32;
+    // `torch.cumprod` of the float32 alphas: the running product in float64, each rounded.
+    let mut acc = 1.0f64;
     (0..NUM_TRAIN_TIMESTEPS)
         .map(|i| {
             let (t1, t2) = (i as f64 / n, (i + 1) as f64 / n);
             let beta = (1.0 - alpha_bar(t2) / alpha_bar(t1)).min(0.999) as f32;
-            acc *= 1.0 - beta;
-            acc
+            acc *= (1.0 - beta) as f64;
+            acc as f32
         })
         .collect()
 }

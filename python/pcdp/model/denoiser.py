@@ -33,13 +33,17 @@ class SinusoidalTimeEmbedding(nn.Module):
     def __init__(self, dim: int) -> None:
         super().__init__()
         half = dim // 2
-        freqs = torch.exp(torch.arange(half, dtype=torch.float32) * (-math.log(10000.0) / max(half - 1, 1)))
+        # In float64, rounded (as the sines below): the same bits in every implementation.
+        step = -math.log(10000.0) / max(half - 1, 1)
+        freqs = torch.exp(torch.arange(half, dtype=torch.float64) * step).float()
         self.register_buffer("freqs", freqs, persistent=False)
 
     def forward(self, timesteps: torch.Tensor) -> torch.Tensor:
-        """Sinusoidal features [B, dim] of timesteps [B]."""
+        """Sinusoidal features [B, dim] of timesteps [B] (the sines in float64, rounded: the same
+        bits in every implementation)."""
         args = timesteps.float()[:, None] * self.freqs[None]
-        return torch.cat([args.sin(), args.cos()], dim=-1)
+        wide = args.double()
+        return torch.cat([wide.sin(), wide.cos()], dim=-1).to(args.dtype)
 
 
 @dataclass

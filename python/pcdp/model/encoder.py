@@ -103,10 +103,12 @@ def fourier_positions(xy: torch.Tensor, octaves: int) -> torch.Tensor:
     """Sines and cosines of node positions [R, 2] (feature units, ``dx / 192 m``) at wavelengths of
     ``16 m * 2**k``, k < ``octaves`` -> [R, 4 * octaves]. The shortest wavelength separates the 25
     offsets of the 5 x 5 neighbourhood (4 m apart), which the raw ``dx / 192 m`` (0.02 per lattice
-    step) leaves to the first layer's weights to resolve."""
+    step) leaves to the first layer's weights to resolve. The sines are taken in float64 and
+    rounded, so every implementation (CPU kernels differ in their last bit) gets the same bits."""
     wavelength = 16.0 * 2.0 ** torch.arange(octaves, dtype=xy.dtype, device=xy.device)
     angles = (xy * FEATURE_SCALE_M)[..., None] * (2 * math.pi / wavelength)  # [R, 2, O]
-    return torch.cat([angles.sin(), angles.cos()], dim=-1).flatten(-2)
+    wide = angles.double()
+    return torch.cat([wide.sin(), wide.cos()], dim=-1).to(angles.dtype).flatten(-2)
 
 
 class GraphEncoder(nn.Module):
@@ -187,7 +189,10 @@ class GraphEncoder(nn.Module):
         """:meth:`pool` of each of B frames under K query biases [B, K, D] -> latents [B * K, T, out].
 
         The nodes' keys and values are projected once per frame, not once per bias (what
-        ``pool(encoded.repeat_interleave(K), query_bias.flatten(0, 1))`` computes)."""
+        ``pool(encoded.repeat_interleave(K), query_bias.flatten(0, 1))`` computes). The scores
+        and the weighted values are float32 products summed in float64 in order (``cumsum``),
+        then rounded: the same bits whatever the batch's shapes and padding, so the Rust
+        runtime can equal them (a batched product's order depends on its shapes)."""
         b, t, n, d = encoded.nodes.shape
         k = query_bias.shape[1]
         attn = self.pool_attn
@@ -197,10 +202,11 @@ class GraphEncoder(nn.Module):
         values = F.linear(encoded.nodes, w[2 * d :], bias[2 * d :]).view(b, t, n, heads, -1)
         query = encoded.current[:, None] + query_bias[:, :, None]  # [B, K, T, D]
         q = F.linear(query, w[:d], bias[:d]).view(b, k, t, heads, -1) * (d // heads) ** -0.5
-        scores = torch.einsum("bkthe,btnhe->bkthn", q, keys)
+        keys, values = keys.transpose(2, 3)[:, None], values.transpose(2, 3)[:, None]  # [B, 1, T, H, N, hd]
+        scores = (q[:, :, :, :, None] * keys).cumsum(-1)[..., -1]  # [B, K, T, H, N]
         scores = scores.masked_fill(encoded.padding[:, None, :, None], float("-inf"))
-        y = torch.einsum("bkthn,btnhe->bkthe", scores.softmax(-1), values).reshape(b * k, t, d)
-        return self.proj(attn.out_proj(y))
+        y = (scores.softmax(-1)[..., None] * values).cumsum(-2)[..., -1, :]  # [B, K, T, H, hd]
+        return self.proj(attn.out_proj(y.reshape(b * k, t, d)))
 
     def forward(
         self, features: torch.Tensor, node_mask: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor
