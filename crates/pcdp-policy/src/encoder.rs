@@ -364,9 +364,9 @@ impl NeighbourMix {
 
 /// Multi-head attention of queries `q` `[k, d]` (projected, not yet scaled) over keys given
 /// transposed, `keys_t` `[d, n]`, and values `[n, d]`: `[k, d]`. As the torch module's
-/// `pool_candidates` computes it: each score and each weighted value is a sum of float32
-/// products taken in float64 in order (features for a score, keys for a value), then rounded;
-/// the softmax is torch's ([`softmax`]).
+/// `pool_candidates` computes it: each score and each weighted value is a sum taken in float64
+/// (exact products), then rounded, the correctly rounded sum but in the rarest cases (a float32
+/// rounding boundary within float64's error of the sum); the softmax is torch's ([`softmax`]).
 pub fn attend(
     q: ArrayView2<'_, f32>,
     keys_t: ArrayView2<'_, f32>,
@@ -391,7 +391,7 @@ pub fn attend(
             for f in c..c + hd {
                 let qf = q[[i, f]] * scale;
                 for (s, &kv) in scores.iter_mut().zip(&kt[f * n..][..n]) {
-                    *s += (qf * kv) as f64;
+                    *s += qf as f64 * kv as f64;
                 }
             }
             for (p, s) in p.iter_mut().zip(scores.iter()) {
@@ -402,7 +402,7 @@ pub fn attend(
             sums.fill(0.0);
             for (j, &w) in p.iter().enumerate() {
                 for (s, &v) in sums.iter_mut().zip(&vs[j * d + c..][..hd]) {
-                    *s += (w * v) as f64;
+                    *s += w as f64 * v as f64;
                 }
             }
             for (y, s) in y[i * d + c..][..hd].iter_mut().zip(sums.iter()) {

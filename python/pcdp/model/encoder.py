@@ -190,9 +190,10 @@ class GraphEncoder(nn.Module):
 
         The nodes' keys and values are projected once per frame, not once per bias (what
         ``pool(encoded.repeat_interleave(K), query_bias.flatten(0, 1))`` computes). The scores
-        and the weighted values are float32 products summed in float64 in order (``cumsum``),
-        then rounded: the same bits whatever the batch's shapes and padding, so the Rust
-        runtime can equal them (a batched product's order depends on its shapes)."""
+        and the weighted values are taken in float64 and rounded: so they are the correctly
+        rounded sums but in the rarest cases (a float32 rounding boundary within float64's
+        error), whatever order the batch's shapes and padding make MKL sum in, and the Rust
+        runtime can equal them."""
         b, t, n, d = encoded.nodes.shape
         k = query_bias.shape[1]
         attn = self.pool_attn
@@ -202,11 +203,12 @@ class GraphEncoder(nn.Module):
         values = F.linear(encoded.nodes, w[2 * d :], bias[2 * d :]).view(b, t, n, heads, -1)
         query = encoded.current[:, None] + query_bias[:, :, None]  # [B, K, T, D]
         q = F.linear(query, w[:d], bias[:d]).view(b, k, t, heads, -1) * (d // heads) ** -0.5
-        keys, values = keys.transpose(2, 3)[:, None], values.transpose(2, 3)[:, None]  # [B, 1, T, H, N, hd]
-        scores = (q[:, :, :, :, None] * keys).cumsum(-1)[..., -1]  # [B, K, T, H, N]
+        wide = torch.float64
+        scores = torch.einsum("bkthe,btnhe->bkthn", q.to(wide), keys.to(wide)).to(q.dtype)
         scores = scores.masked_fill(encoded.padding[:, None, :, None], float("-inf"))
-        y = (scores.softmax(-1)[..., None] * values).cumsum(-2)[..., -1, :]  # [B, K, T, H, hd]
-        return self.proj(attn.out_proj(y.reshape(b * k, t, d)))
+        p = scores.softmax(-1).to(wide)
+        y = torch.einsum("bkthn,btnhe->bkthe", p, values.to(wide)).to(q.dtype).reshape(b * k, t, d)
+        return self.proj(attn.out_proj(y))
 
     def forward(
         self, features: torch.Tensor, node_mask: torch.Tensor, neighbours: torch.Tensor, current: torch.Tensor
