@@ -110,12 +110,11 @@ impl LayerNorm {
     }
 }
 
-/// Softmax of `scores` in place (entries of `-inf` get 0). The exponentials are taken in one
-/// loop and summed in [`LANES`] accumulators in another, so both vectorise.
+/// Softmax of `scores` in place (entries of `-inf` get 0), as torch's last-dimension softmax
+/// (`_vec_softmax_lastdim`) rounds: SLEEF's exp over 8-lane vectors, the sum in 8 lanes
+/// (element `j` into lane `j % 8`) added as a tree, then each element times the sum's
+/// reciprocal.
 pub fn softmax(scores: &mut [f32]) {
-    // torch's last-dimension softmax (`_vec_softmax_lastdim`): SLEEF's exp over 8-lane
-    // vectors, the sum in 8 lanes (element `j` into lane `j % 8`) added as a tree, then each
-    // element times the sum's reciprocal.
     let max = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     let mut lanes = f32x8::ZERO;
     for c in scores.chunks_mut(LANES) {
@@ -139,22 +138,8 @@ pub fn flat(x: &Array2<f32>) -> &[f32] {
     x.as_slice().expect("standard layout")
 }
 
-/// Lanes of the sums below: independent accumulators, so the loops vectorise and do not wait
-/// on one add after another.
+/// Lanes of the softmax's sum.
 const LANES: usize = 8;
-
-/// The sum of `a`, in [`LANES`] accumulators.
-#[inline]
-pub fn sum(a: &[f32]) -> f32 {
-    let mut acc = [0.0f32; LANES];
-    let mut chunks = a.chunks_exact(LANES);
-    for c in &mut chunks {
-        for (s, v) in acc.iter_mut().zip(c) {
-            *s += v;
-        }
-    }
-    acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
-}
 
 /// A two-layer MLP with an activation between (`nn.Sequential(Linear, act, Linear)`).
 #[derive(Clone, Debug)]
