@@ -12,10 +12,15 @@ Usage: .venv/bin/python experiments/torch_bits/order.py   (prints the trees of a
 from __future__ import annotations
 
 import itertools
+import os
 
-import numpy as np
-import torch
-import torch.nn.functional as F
+# torch's AVX2 kernels, the ones the runtime follows (as tests/python/conftest.py pins them).
+os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
+os.environ.setdefault("ONEDNN_MAX_CPU_ISA", "AVX2")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
 
 BIG = 2.0**30
 

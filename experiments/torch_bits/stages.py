@@ -16,15 +16,19 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-import torch
-import torch.nn.functional as F
+# torch's AVX2 kernels, the ones the runtime follows (as tests/python/conftest.py pins them).
+os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
+os.environ.setdefault("ONEDNN_MAX_CPU_ISA", "AVX2")
 
-from pcdp import _core
-from pcdp.checkpoint import load_checkpoint
-from pcdp.model import denoiser as D
-from pcdp.policy import Policy
-from pcdp.training.data import Batch
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
+
+from pcdp import _core  # noqa: E402
+from pcdp.checkpoint import load_checkpoint  # noqa: E402
+from pcdp.model import denoiser as D  # noqa: E402
+from pcdp.policy import Policy  # noqa: E402
+from pcdp.training.data import Batch  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests/python"))
 import test_runtime_parity as T  # noqa: E402

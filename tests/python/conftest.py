@@ -1,7 +1,21 @@
-import pytest
-import torch
+"""Shared fixtures. Before torch is imported: torch's CPU kernels pinned to AVX2 (ATen's
+dispatch and oneDNN's ISA) on x86-64, the ISA whose kernels the Rust runtime computes operation
+for operation (docs/results.md, "Bit for bit with torch"): on an AVX-512 CPU torch's default
+kernels sum in 16 lanes, and its candidates differ from its own AVX2 ones (by up to 1.1e-4 after
+DDIM-10 on the shipped PCDP model, measured on Zen 5). An explicit setting in the environment
+wins."""
 
-from pcdp.config import ModelConfig
+import os
+import platform
+
+if platform.machine() in ("x86_64", "AMD64"):
+    os.environ.setdefault("ATEN_CPU_CAPABILITY", "avx2")
+    os.environ.setdefault("ONEDNN_MAX_CPU_ISA", "AVX2")
+
+import pytest  # noqa: E402
+import torch  # noqa: E402
+
+from pcdp.config import ModelConfig  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

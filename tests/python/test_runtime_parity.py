@@ -7,6 +7,7 @@ paths draw from one noise stream and must take the same actions."""
 
 from __future__ import annotations
 
+import platform
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +26,10 @@ SHIPPED = sorted(p.name for p in MODELS.glob("*.safetensors"))
 SAMPLERS = [("ddim", 10), ("ddpm", 100)]
 #: The issue's bound on the candidates' max abs difference from torch float32. The runtime follows
 #: torch's CPU kernels (oneDNN's GELU, ATen's Welford layer norm, MKL's summation orders, SLEEF's
-#: exp, log1p and tanh; docs/results.md) and measures 0 on every shipped model; MKL picks its
-#: kernels by CPU, so on another CPU family torch's own last bits, and so this margin, may differ.
+#: exp, log1p and tanh; docs/results.md) and measures 0 on every shipped model against torch's
+#: AVX2 kernels, to which conftest.py pins torch (on an AVX-512 CPU its default kernels differ
+#: from them by up to 1.1e-4, guidance by 4e-4); MKL picks its kernels by CPU, so on another CPU
+#: family torch's own last bits, and so this margin, may differ.
 TOL = 1e-4
 #: The architectures no shipped model uses: their neighbour attention sums in the runtime's
 #: order, not torch's, and their smaller widths meet other MKL kernels (measured: at most 5.9e-6
@@ -37,7 +40,12 @@ OTHER_TOL = 1e-4
 @pytest.fixture(autouse=True)
 def _one_torch_thread():
     """torch float32 on one thread: its reference (on two threads some of its sums split, and its
-    candidates move by up to 4e-5)."""
+    candidates move by up to 4e-5), with the AVX2 kernels of conftest.py."""
+    if platform.machine() in ("x86_64", "AMD64"):
+        assert torch.backends.cpu.get_cpu_capability() in ("AVX2", "DEFAULT"), (
+            "torch's kernels are not the AVX2 ones the runtime follows: run with "
+            "ATEN_CPU_CAPABILITY=avx2 ONEDNN_MAX_CPU_ISA=AVX2 (tests/python/conftest.py)"
+        )
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     yield
