@@ -6,7 +6,8 @@
 //! of [`PANEL`] output features (`[in, PANEL]` each, contiguous), and the rows of `x` are read in
 //! place: a block of `R` rows times one panel is `R x PANEL` accumulators held in registers, one
 //! fused multiply-add per weight and row. The loops are plain safe Rust that the compiler turns
-//! into AVX2/FMA code (x86-64-v3, `.cargo/config.toml`).
+//! into AVX2/FMA code (x86-64-v3, `.cargo/config.toml`), and on a CPU with AVX-512 into 16-lane
+//! code over two panels at a time (`avx512`, the same sums: the same bits).
 //!
 //! Every output sums its products as torch's `addmm` (MKL `sgemm`, torch 2.16, this project's
 //! CPUs) does, whatever block its row falls in, so results do not depend on how rows are split
@@ -22,8 +23,11 @@
 use ndarray::ArrayView2;
 use wide::{bytemuck::cast, f32x8};
 
-use crate::math::{Row, fma8, gelu_rows};
+use crate::math::{Row, fma8, gelu_rows, gelu_slice};
 use crate::sleef::mish8;
+
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 
 /// Output features per packed panel: two 8-lane vectors.
 pub const PANEL: usize = 16;
@@ -148,33 +152,51 @@ impl Packed {
     }
 
     fn apply_as<const E: u8>(&self, x: &[f32], rows: usize, y: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if let (true, Some(v4)) = (self.out > DOT_MAX_OUT && E != MISH, avx512::token()) {
+            return self.apply_avx512::<E>(v4, x, rows, y);
+        }
+        self.apply_avx2::<E>(x, rows, y);
+    }
+
+    /// [`Self::apply`] in 8-lane vectors.
+    fn apply_avx2<const E: u8>(&self, x: &[f32], rows: usize, y: &mut [f32]) {
+        let panels = self.bias.len() / PANEL;
+        if E == GELU && self.out > DOT_MAX_OUT {
+            // The GELU as a pass over the stored product ([`gelu_slice`]).
+            (0..panels).for_each(|p| self.panel_rows::<STORE>(p, x, rows, y));
+            return gelu_slice(y);
+        }
+        (0..panels).for_each(|p| self.panel_rows::<E>(p, x, rows, y));
+    }
+
+    /// Every row of `x` times panel `p`, in 8-lane vectors.
+    fn panel_rows<const E: u8>(&self, p: usize, x: &[f32], rows: usize, y: &mut [f32]) {
         let (inp, out) = (self.inp, self.out);
-        let panel_len = inp * PANEL;
-        for (p, panel) in self.data.chunks_exact(panel_len).enumerate() {
-            let bias: &[f32; PANEL] = self.bias[p * PANEL..][..PANEL].try_into().expect("panel");
-            let (c0, width) = (p * PANEL, PANEL.min(out - p * PANEL));
-            if out <= DOT_MAX_OUT {
-                // Few outputs: torch's MKL takes each row's products as a dot product.
-                for (x, y) in x.chunks_exact(inp).zip(y.chunks_exact_mut(out)) {
-                    single_row::<E>(x, inp, panel, bias, y, out, c0, width);
-                }
-                continue;
+        let panel = &self.data[p * inp * PANEL..][..inp * PANEL];
+        let bias: &[f32; PANEL] = self.bias[p * PANEL..][..PANEL].try_into().expect("panel");
+        let (c0, width) = (p * PANEL, PANEL.min(out - p * PANEL));
+        if out <= DOT_MAX_OUT {
+            // Few outputs: torch's MKL takes each row's products as a dot product.
+            for (x, y) in x.chunks_exact(inp).zip(y.chunks_exact_mut(out)) {
+                single_row::<E>(x, inp, panel, bias, y, out, c0, width);
             }
-            let mut r = 0;
-            while r < rows {
-                let n = block_rows(rows - r);
-                let xs = &x[r * inp..(r + n) * inp];
-                let ys = &mut y[r * out..(r + n) * out];
-                match n {
-                    6 => block::<6, E>(xs, inp, panel, bias, ys, out, c0, width),
-                    5 => block::<5, E>(xs, inp, panel, bias, ys, out, c0, width),
-                    4 => block::<4, E>(xs, inp, panel, bias, ys, out, c0, width),
-                    3 => block::<3, E>(xs, inp, panel, bias, ys, out, c0, width),
-                    2 => block::<2, E>(xs, inp, panel, bias, ys, out, c0, width),
-                    _ => block::<1, E>(xs, inp, panel, bias, ys, out, c0, width),
-                }
-                r += n;
+            return;
+        }
+        let mut r = 0;
+        while r < rows {
+            let n = block_rows(rows - r);
+            let xs = &x[r * inp..(r + n) * inp];
+            let ys = &mut y[r * out..(r + n) * out];
+            match n {
+                6 => block::<6, E>(xs, inp, panel, bias, ys, out, c0, width),
+                5 => block::<5, E>(xs, inp, panel, bias, ys, out, c0, width),
+                4 => block::<4, E>(xs, inp, panel, bias, ys, out, c0, width),
+                3 => block::<3, E>(xs, inp, panel, bias, ys, out, c0, width),
+                2 => block::<2, E>(xs, inp, panel, bias, ys, out, c0, width),
+                _ => block::<1, E>(xs, inp, panel, bias, ys, out, c0, width),
             }
+            r += n;
         }
     }
 }
@@ -401,6 +423,45 @@ mod tests {
             packed.apply(&x, rows, &mut added, Epilogue::Add);
             let want: Vec<f32> = y.iter().map(|v| 1.5 + v).collect();
             assert_eq!(added, want);
+        }
+    }
+
+    /// Where the CPU has AVX-512 (else both sides are the AVX2 path): the AVX-512 products
+    /// (panel pairs, an odd last panel, runs past 192 inputs, 1 to 13 rows) equal the AVX2
+    /// ones bit for bit, with every epilogue they take.
+    #[test]
+    fn the_avx512_path_equals_the_avx2_path() {
+        for (rows, inp, out) in [
+            (13, 64, 256),
+            (7, 256, 64),
+            (5, 33, 40),
+            (1, 300, 17),
+            (9, 8, 12),
+        ] {
+            let w = Array2::from_shape_fn((out, inp), |(j, k)| {
+                ((j * 5 + k * 7) % 13) as f32 * 0.3 - 1.7
+            });
+            let b: Vec<f32> = (0..out).map(|j| (j as f32 * 0.37).cos()).collect();
+            let x: Vec<f32> = (0..rows * inp)
+                .map(|i| (i as f32 * 0.11).sin() * 2.0)
+                .collect();
+            let packed = Packed::new(w.view(), Some(&b));
+            for e in [
+                Epilogue::Store,
+                Epilogue::Add,
+                Epilogue::Activate(Activation::Gelu),
+            ] {
+                let start: Vec<f32> = (0..rows * out).map(|i| i as f32 * 0.01).collect();
+                let (mut fast, mut avx2) = (start.clone(), start);
+                packed.apply(&x, rows, &mut fast, e);
+                match e {
+                    Epilogue::Store => packed.apply_avx2::<STORE>(&x, rows, &mut avx2),
+                    Epilogue::Add => packed.apply_avx2::<ADD>(&x, rows, &mut avx2),
+                    _ => packed.apply_avx2::<GELU>(&x, rows, &mut avx2),
+                }
+                let bits = |v: &[f32]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fast), bits(&avx2), "{rows}x{inp}x{out} {e:?}");
+            }
         }
     }
 

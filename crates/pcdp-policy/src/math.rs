@@ -83,6 +83,28 @@ fn gelu_lanes<const N: usize>(v: &mut [f32x8; N]) {
     }
 }
 
+/// [`gelu_rows`] of every value of `v`, in place, four vectors in lock step: a pass after a
+/// product rather than in its epilogue (measured on this project's Zen 5: the product's
+/// registers are free, and a layer of 256 x 256 GELUs costs 113 us instead of 150-180 us).
+pub fn gelu_slice(v: &mut [f32]) {
+    let mut chunks = v.chunks_exact_mut(32);
+    for c in &mut chunks {
+        let mut four: [f32x8; 4] =
+            std::array::from_fn(|i| f32x8::new(c[i * 8..][..8].try_into().expect("8 lanes")));
+        gelu_lanes(&mut four);
+        for (i, l) in four.iter().enumerate() {
+            c[i * 8..][..8].copy_from_slice(&l.to_array());
+        }
+    }
+    for c in chunks.into_remainder().chunks_mut(8) {
+        let mut lanes = [0.0f32; 8];
+        lanes[..c.len()].copy_from_slice(c);
+        let g = gelu8(f32x8::new(lanes)).to_array();
+        let n = c.len();
+        c.copy_from_slice(&g[..n]);
+    }
+}
+
 /// [`gelu_rows`] of one vector.
 #[inline(always)]
 pub fn gelu8(s: f32x8) -> f32x8 {
