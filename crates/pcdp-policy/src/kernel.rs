@@ -330,10 +330,14 @@ fn finish<const R: usize, const E: u8>(
 }
 
 /// The fused multiply-add rate of the calling thread's core, GFLOP/s: the register block of
-/// [`Packed::apply`] (twelve 8-lane accumulators) without its loads, `iterations` times, the best
-/// of five runs. The products' ceiling on this core, measured beside them (the machine's speed
-/// varies from minute to minute).
+/// [`Packed::apply`] (twelve accumulators of the widest vectors it uses here: 16 lanes with
+/// AVX-512, else 8) without its loads, `iterations` times, the best of five runs. The products'
+/// ceiling on this core, measured beside them (the machine's speed varies from minute to minute).
 pub fn fma_peak_gflops(iterations: usize) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(v4) = avx512::token() {
+        return avx512::fma_peak_gflops(v4, iterations);
+    }
     let mut best = f64::INFINITY;
     for _ in 0..5 {
         let start = std::time::Instant::now();

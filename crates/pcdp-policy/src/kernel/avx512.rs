@@ -37,6 +37,35 @@ impl<const E: u8> pulp::NullaryFnOnce for Product<'_, E> {
     }
 }
 
+/// [`super::fma_peak_gflops`] in 16-lane vectors.
+pub(super) fn fma_peak_gflops(v4: V4, iterations: usize) -> f64 {
+    struct Peak(usize);
+    impl pulp::NullaryFnOnce for Peak {
+        type Output = f64;
+        #[inline(always)]
+        fn call(self) -> f64 {
+            let mut best = f64::INFINITY;
+            for _ in 0..5 {
+                let start = std::time::Instant::now();
+                // Six rows of two vectors, as a register block of the products (a flat loop
+                // over twelve was vectorised across the accumulators, with gathers).
+                let mut acc = [[F16::splat(std::hint::black_box(1.0)); 2]; 6];
+                let m = F16::splat(std::hint::black_box(0.999));
+                let a = F16::splat(std::hint::black_box(1e-3));
+                for _ in 0..self.0 {
+                    for row in &mut acc {
+                        *row = [row[0].fma(m, a), row[1].fma(m, a)];
+                    }
+                }
+                std::hint::black_box(acc);
+                best = best.min(start.elapsed().as_secs_f64());
+            }
+            (self.0 * 12 * 16 * 2) as f64 / best.max(1e-9) / 1e9
+        }
+    }
+    v4.vectorize(Peak(iterations))
+}
+
 /// 16 float32 lanes as a plain array: under `V4::vectorize` the compiler makes each of the
 /// products' lane loops (splat, load, multiply-add, add) one AVX-512 operation.
 #[derive(Clone, Copy)]
