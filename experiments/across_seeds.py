@@ -1,14 +1,18 @@
 """The diffusion rows of one table run with several sampling seeds (``pcdp-eval --sampling-seed``).
 
-    .venv/bin/python experiments/across_seeds.py FOLDER FOLDER ... [--vs A:B,...]
+    .venv/bin/python experiments/across_seeds.py FOLDER FOLDER ... [--vs A:B,...] [--against F,F]
     # e.g. runs/gen140 runs/gen140-sampling1 runs/gen140-sampling2 --vs pcdp-rerank:dare-rerank
+    # runs/rust-gen140 runs/rust-gen140-sampling1 runs/rust-gen140-sampling2 \
+    #     --against runs/gen140,runs/gen140-sampling1,runs/gen140-sampling2
 
 Reads each folder's ``results.csv`` (the same maps and starts in every folder; ``pcdp-eval``
 checks that per folder, this checks that the maps and seeds agree). Per method: mean D_max and
 unfinished episodes per folder, and the mean over folders. Per pair ``A:B`` (default: the paper's
 pcdp-rerank:dare-rerank and dare-rerank:dare-independent): the paired difference of D_max per
 folder and of the per-map mean over folders, with its standard error over maps and the number of
-maps on which A is lower.
+maps on which A is lower. With ``--against`` (other folders of the same maps and starts, e.g.
+another implementation's): per method in both, the paired difference of the per-map means over
+each set's folders.
 """
 
 import argparse
@@ -42,7 +46,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("folders", nargs="+", type=Path)
     p.add_argument("--vs", default=PAPER_PAIRS, help="comma-separated A:B method pairs")
+    p.add_argument("--against", default="", help="comma-separated folders to compare with")
     args = p.parse_args()
+    others = [load(Path(f)) for f in filter(None, args.against.split(","))]
     tables = [load(f) for f in args.folders]
     methods = [m for m in tables[0] if all(m in t for t in tables)]
     maps = sorted(set.intersection(*(set(t[m]) for t in tables for m in methods)))
@@ -64,6 +70,12 @@ def main() -> None:
         diffs = [d_max(t[a], maps) - d_max(t[b], maps) for t in tables]
         per = "; ".join(paired(str(f), d) for f, d in zip(args.folders, diffs, strict=True))
         print(f"{a} - {b}: {per}; {paired('over folders', np.mean(diffs, axis=0))}")
+    for m in [m for m in methods if others and all(m in t for t in others)]:
+        if any(set(maps) - set(t[m]) for t in others):
+            raise SystemExit(f"{m}: --against folders lack some of the maps")
+        mine = np.mean([d_max(t[m], maps) for t in tables], axis=0)
+        theirs = np.mean([d_max(t[m], maps) for t in others], axis=0)
+        print(f"{m}: these folders - --against folders, per-map means: {paired('', mine - theirs)}")
 
 
 if __name__ == "__main__":
