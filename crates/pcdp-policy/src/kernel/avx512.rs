@@ -108,12 +108,18 @@ impl F16 {
 type Pair = [F16; 2];
 
 /// The AVX-512 token if this CPU has AVX-512 (F, BW, CD, DQ, VL) and the environment does not
-/// cap the ISA (`PCDP_MAX_ISA=avx2`).
+/// cap the ISA (`PCDP_MAX_ISA=avx2`; `avx512` or unset: the CPU's best; any other value is
+/// named on stderr, once, and ignored).
 pub(super) fn token() -> Option<V4> {
     static TOKEN: OnceLock<Option<V4>> = OnceLock::new();
     *TOKEN.get_or_init(|| {
-        let capped = std::env::var("PCDP_MAX_ISA").is_ok_and(|v| v.eq_ignore_ascii_case("avx2"));
-        if capped { None } else { V4::try_new() }
+        let cap = std::env::var("PCDP_MAX_ISA").unwrap_or_default();
+        match cap.to_ascii_lowercase().as_str() {
+            "avx2" => return None,
+            "" | "avx512" => {}
+            _ => eprintln!("PCDP_MAX_ISA={cap:?} is not avx2 or avx512: ignored"),
+        }
+        V4::try_new()
     })
 }
 
