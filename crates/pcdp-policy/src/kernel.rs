@@ -15,10 +15,13 @@
 //! rounding each (`mul_add`), in runs of 128 from zero added in turn to the bias past 192 inputs;
 //! up to 11 outputs, and for a product of one row ([`Packed::apply_one_row`]), MKL's dot product
 //! (`single_row`). An epilogue
-//! (activation or residual add) is applied to the accumulators before they are stored, so no
-//! pass over the output is made after the product; the loops are built once per epilogue, and
-//! the accumulators, bias and residual are added as 8-lane vectors (`wide`), so a block's end
-//! stays in registers (the compiler had added the bias lane by lane through the stack).
+//! (Mish or residual add) is applied to the accumulators before they are stored, so no pass
+//! over the output is made after the product; the GELU, oneDNN's longer sequence, is a pass
+//! over the stored product of a layer of 12 or more outputs instead (`math::gelu_slice`: it
+//! spilled the block's registers in the epilogue, and cost more). The loops are built once per
+//! epilogue, and the accumulators, bias and residual are added as 8-lane vectors (`wide`), so a
+//! block's end stays in registers (the compiler had added the bias lane by lane through the
+//! stack).
 
 use ndarray::ArrayView2;
 use wide::{bytemuck::cast, f32x8};
