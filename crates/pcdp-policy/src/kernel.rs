@@ -35,6 +35,33 @@ mod avx512;
 /// Output features per packed panel: two 8-lane vectors.
 pub const PANEL: usize = 16;
 
+/// Where a block's outputs go: columns `c0..c0 + width` of each of its rows of `y`, whose rows
+/// are `out` wide.
+#[derive(Clone, Copy)]
+struct Window {
+    out: usize,
+    c0: usize,
+    width: usize,
+}
+
+impl Window {
+    /// The columns of panels `p..p + n` of a layer of `out` outputs.
+    fn panels(out: usize, p: usize, n: usize) -> Self {
+        let c0 = p * PANEL;
+        Self {
+            out,
+            c0,
+            width: (n * PANEL).min(out - c0),
+        }
+    }
+
+    /// Row `r`'s columns of `y`.
+    #[inline(always)]
+    fn row<'y>(&self, y: &'y mut [f32], r: usize) -> &'y mut [f32] {
+        &mut y[r * self.out + self.c0..][..self.width]
+    }
+}
+
 /// Rows of one register block.
 const BLOCK_ROWS: usize = 6;
 
@@ -140,15 +167,15 @@ impl Packed {
         let inp = self.inp;
         for (p, panel) in self.data.chunks_exact(inp * PANEL).enumerate() {
             let bias: &[f32; PANEL] = self.bias[p * PANEL..][..PANEL].try_into().expect("panel");
-            let (c0, width) = (p * PANEL, PANEL.min(self.out - p * PANEL));
+            let win = Window::panels(self.out, p, 1);
             match epilogue {
-                Epilogue::Store => single_row::<STORE>(x, inp, panel, bias, y, self.out, c0, width),
-                Epilogue::Add => single_row::<ADD>(x, inp, panel, bias, y, self.out, c0, width),
+                Epilogue::Store => single_row::<STORE>(x, inp, panel, bias, y, win),
+                Epilogue::Add => single_row::<ADD>(x, inp, panel, bias, y, win),
                 Epilogue::Activate(Activation::Gelu) => {
-                    single_row::<GELU>(x, inp, panel, bias, y, self.out, c0, width)
+                    single_row::<GELU>(x, inp, panel, bias, y, win)
                 }
                 Epilogue::Activate(Activation::Mish) => {
-                    single_row::<MISH>(x, inp, panel, bias, y, self.out, c0, width)
+                    single_row::<MISH>(x, inp, panel, bias, y, win)
                 }
             }
         }
@@ -178,11 +205,11 @@ impl Packed {
         let (inp, out) = (self.inp, self.out);
         let panel = &self.data[p * inp * PANEL..][..inp * PANEL];
         let bias: &[f32; PANEL] = self.bias[p * PANEL..][..PANEL].try_into().expect("panel");
-        let (c0, width) = (p * PANEL, PANEL.min(out - p * PANEL));
+        let win = Window::panels(out, p, 1);
         if out <= DOT_MAX_OUT {
             // Few outputs: torch's MKL takes each row's products as a dot product.
             for (x, y) in x.chunks_exact(inp).zip(y.chunks_exact_mut(out)) {
-                single_row::<E>(x, inp, panel, bias, y, out, c0, width);
+                single_row::<E>(x, inp, panel, bias, y, win);
             }
             return;
         }
@@ -192,12 +219,12 @@ impl Packed {
             let xs = &x[r * inp..(r + n) * inp];
             let ys = &mut y[r * out..(r + n) * out];
             match n {
-                6 => block::<6, E>(xs, inp, panel, bias, ys, out, c0, width),
-                5 => block::<5, E>(xs, inp, panel, bias, ys, out, c0, width),
-                4 => block::<4, E>(xs, inp, panel, bias, ys, out, c0, width),
-                3 => block::<3, E>(xs, inp, panel, bias, ys, out, c0, width),
-                2 => block::<2, E>(xs, inp, panel, bias, ys, out, c0, width),
-                _ => block::<1, E>(xs, inp, panel, bias, ys, out, c0, width),
+                6 => block::<6, E>(xs, inp, panel, bias, ys, win),
+                5 => block::<5, E>(xs, inp, panel, bias, ys, win),
+                4 => block::<4, E>(xs, inp, panel, bias, ys, win),
+                3 => block::<3, E>(xs, inp, panel, bias, ys, win),
+                2 => block::<2, E>(xs, inp, panel, bias, ys, win),
+                _ => block::<1, E>(xs, inp, panel, bias, ys, win),
             }
             r += n;
         }
@@ -220,9 +247,7 @@ const ADD: u8 = 1;
 const GELU: u8 = 2;
 const MISH: u8 = 3;
 
-/// `R` rows of `x` times one panel, into columns `c0..c0 + width` of those rows of `y`, with
-/// epilogue `E`.
-#[allow(clippy::too_many_arguments)]
+/// `R` rows of `x` times one panel, into its window of those rows of `y`, with epilogue `E`.
 #[inline(always)]
 fn block<const R: usize, const E: u8>(
     x: &[f32],
@@ -230,9 +255,7 @@ fn block<const R: usize, const E: u8>(
     panel: &[f32],
     bias: &[f32; PANEL],
     y: &mut [f32],
-    out: usize,
-    c0: usize,
-    width: usize,
+    win: Window,
 ) {
     let rows: [&[f32]; R] = std::array::from_fn(|r| &x[r * inp..(r + 1) * inp]);
     let panel = &panel[..inp * PANEL];
@@ -261,21 +284,18 @@ fn block<const R: usize, const E: u8>(
             *a = [a[0] + s[0], a[1] + s[1]];
         }
     }
-    finish::<R, E>(acc, y, out, c0, width);
+    finish::<R, E>(acc, y, win);
 }
 
 /// A product of one row (torch's `gemv`, MKL's order): the inputs' rounded products into four
 /// partial sums (input `k` into `k % 4`, in order), `(s0 + s2) + (s1 + s3)`, then the bias.
-#[allow(clippy::too_many_arguments)]
 fn single_row<const E: u8>(
     x: &[f32],
     inp: usize,
     panel: &[f32],
     bias: &[f32; PANEL],
     y: &mut [f32],
-    out: usize,
-    c0: usize,
-    width: usize,
+    win: Window,
 ) {
     let add = |a: Row, b: Row| -> Row { [a[0] + b[0], a[1] + b[1]] };
     let term = |k: usize| -> Row {
@@ -299,18 +319,12 @@ fn single_row<const E: u8>(
         part[k % 4] = add(part[k % 4], term(k));
     }
     let sum = add(add(part[0], part[2]), add(part[1], part[3]));
-    finish::<1, E>([add(sum, cast(*bias))], y, out, c0, width);
+    finish::<1, E>([add(sum, cast(*bias))], y, win);
 }
 
-/// The epilogue `E` of `R` rows' accumulators, stored into columns `c0..c0 + width` of `y`.
+/// The epilogue `E` of `R` rows' accumulators, stored into their window of `y`.
 #[inline(always)]
-fn finish<const R: usize, const E: u8>(
-    mut acc: [Row; R],
-    y: &mut [f32],
-    out: usize,
-    c0: usize,
-    width: usize,
-) {
+fn finish<const R: usize, const E: u8>(mut acc: [Row; R], y: &mut [f32], win: Window) {
     if E == GELU {
         gelu_rows(&mut acc);
     }
@@ -319,7 +333,7 @@ fn finish<const R: usize, const E: u8>(
             lanes = lanes.map(mish8);
         }
         let v: [f32; PANEL] = cast(lanes);
-        let dst = &mut y[r * out + c0..][..width];
+        let dst = win.row(y, r);
         match <&mut [f32; PANEL]>::try_from(&mut *dst) {
             Ok(dst) if E == ADD => {
                 let ([d0, d1], [v0, v1]): (Row, Row) = (cast(*dst), cast(v));
@@ -327,7 +341,7 @@ fn finish<const R: usize, const E: u8>(
             }
             Ok(dst) => *dst = v,
             Err(_) if E == ADD => dst.iter_mut().zip(v).for_each(|(d, v)| *d += v),
-            Err(_) => dst.copy_from_slice(&v[..width]),
+            Err(_) => dst.copy_from_slice(&v[..win.width]),
         }
     }
 }

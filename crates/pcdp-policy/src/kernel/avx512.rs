@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 
 use pulp::x86::V4;
 
-use super::{ADD, BLOCK, GELU, PANEL, Packed, SINGLE_BLOCK_MAX, STORE, block_rows};
+use super::{ADD, BLOCK, GELU, PANEL, Packed, SINGLE_BLOCK_MAX, STORE, Window, block_rows};
 use crate::math::gelu_slice;
 
 /// One product, run by `V4::vectorize` under AVX-512 (its `call` is `#[inline(always)]`, so it
@@ -149,19 +149,19 @@ impl Packed {
             let panel = |q: usize| &self.data[q * panel_len..][..panel_len];
             let lanes = |q: usize| F16::load(&self.bias[q * PANEL..]);
             let (two, bias) = ([panel(p), panel(p + 1)], [lanes(p), lanes(p + 1)]);
-            let (c0, width) = (p * PANEL, (2 * PANEL).min(out - p * PANEL));
+            let win = Window::panels(out, p, 2);
             let mut r = 0;
             while r < rows {
                 let n = block_rows(rows - r);
                 let xs = &x[r * inp..(r + n) * inp];
                 let ys = &mut y[r * out..(r + n) * out];
                 match n {
-                    6 => block16::<6, E>(xs, inp, two, bias, ys, out, c0, width),
-                    5 => block16::<5, E>(xs, inp, two, bias, ys, out, c0, width),
-                    4 => block16::<4, E>(xs, inp, two, bias, ys, out, c0, width),
-                    3 => block16::<3, E>(xs, inp, two, bias, ys, out, c0, width),
-                    2 => block16::<2, E>(xs, inp, two, bias, ys, out, c0, width),
-                    _ => block16::<1, E>(xs, inp, two, bias, ys, out, c0, width),
+                    6 => block16::<6, E>(xs, inp, two, bias, ys, win),
+                    5 => block16::<5, E>(xs, inp, two, bias, ys, win),
+                    4 => block16::<4, E>(xs, inp, two, bias, ys, win),
+                    3 => block16::<3, E>(xs, inp, two, bias, ys, win),
+                    2 => block16::<2, E>(xs, inp, two, bias, ys, win),
+                    _ => block16::<1, E>(xs, inp, two, bias, ys, win),
                 }
                 r += n;
             }
@@ -169,9 +169,8 @@ impl Packed {
     }
 }
 
-/// `R` rows of `x` times two panels, into columns `c0..c0 + width` of those rows of `y`, with
-/// epilogue `E`: [`super::block`]'s sums over 16-lane vectors.
-#[allow(clippy::too_many_arguments)]
+/// `R` rows of `x` times two panels, into their window of those rows of `y`, with epilogue `E`
+/// (store or add): [`super::block`]'s sums over 16-lane vectors.
 #[inline(always)]
 fn block16<const R: usize, const E: u8>(
     x: &[f32],
@@ -179,9 +178,7 @@ fn block16<const R: usize, const E: u8>(
     panels: [&[f32]; 2],
     bias: Pair,
     y: &mut [f32],
-    out: usize,
-    c0: usize,
-    width: usize,
+    win: Window,
 ) {
     let rows: [&[f32]; R] = std::array::from_fn(|r| &x[r * inp..(r + 1) * inp]);
     let mut acc = [bias; R];
@@ -210,8 +207,8 @@ fn block16<const R: usize, const E: u8>(
         }
     }
     for (r, lanes) in acc.iter().enumerate() {
-        let dst = &mut y[r * out + c0..][..width];
-        if width == 2 * PANEL {
+        let dst = win.row(y, r);
+        if win.width == 2 * PANEL {
             for (h, v) in lanes.iter().enumerate() {
                 let d = &mut dst[h * PANEL..][..PANEL];
                 let v = if E == ADD { F16::load(d).add(*v) } else { *v };
