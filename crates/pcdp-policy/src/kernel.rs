@@ -31,6 +31,9 @@ use crate::sleef::mish8;
 
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+mod peak;
+
+pub use peak::fma_peak_gflops;
 
 /// Output features per packed panel: two 8-lane vectors.
 pub const PANEL: usize = 16;
@@ -344,36 +347,6 @@ fn finish<const R: usize, const E: u8>(mut acc: [Row; R], y: &mut [f32], win: Wi
             Err(_) => dst.copy_from_slice(&v[..win.width]),
         }
     }
-}
-
-/// The fused multiply-add rate of the calling thread's core, GFLOP/s: the register block of
-/// [`Packed::apply`] (twelve accumulators of the widest vectors it uses here: 16 lanes with
-/// AVX-512, else 8) without its loads, `iterations` times, the best of five runs. The products'
-/// ceiling on this core, measured beside them (the machine's speed varies from minute to minute).
-pub fn fma_peak_gflops(iterations: usize) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    if let Some(v4) = avx512::token() {
-        return avx512::fma_peak_gflops(v4, iterations);
-    }
-    let mut best = f64::INFINITY;
-    for _ in 0..5 {
-        let start = std::time::Instant::now();
-        let mut acc = [[std::hint::black_box(1.0f32); 8]; 12];
-        let (m, a) = (
-            std::hint::black_box(0.999f32),
-            std::hint::black_box(1e-3f32),
-        );
-        for _ in 0..iterations {
-            for lanes in &mut acc {
-                for v in lanes.iter_mut() {
-                    *v = v.mul_add(m, a);
-                }
-            }
-        }
-        std::hint::black_box(acc);
-        best = best.min(start.elapsed().as_secs_f64());
-    }
-    (iterations * 12 * 8 * 2) as f64 / best.max(1e-9) / 1e9
 }
 
 #[cfg(test)]
