@@ -185,6 +185,11 @@ impl Packed {
     }
 
     fn apply_as<const E: u8>(&self, x: &[f32], rows: usize, y: &mut [f32]) {
+        if E == GELU && self.out > DOT_MAX_OUT {
+            // The GELU as a pass over the stored product ([`gelu_slice`]), on either path.
+            self.apply_as::<STORE>(x, rows, y);
+            return gelu_slice(y);
+        }
         #[cfg(target_arch = "x86_64")]
         if let (true, Some(v4)) = (self.out > DOT_MAX_OUT && E != MISH, avx512::token()) {
             return self.apply_avx512::<E>(v4, x, rows, y);
@@ -192,15 +197,9 @@ impl Packed {
         self.apply_avx2::<E>(x, rows, y);
     }
 
-    /// [`Self::apply`] in 8-lane vectors.
+    /// [`Self::apply`] in 8-lane vectors, the epilogue on the accumulators.
     fn apply_avx2<const E: u8>(&self, x: &[f32], rows: usize, y: &mut [f32]) {
-        let panels = self.bias.len() / PANEL;
-        if E == GELU && self.out > DOT_MAX_OUT {
-            // The GELU as a pass over the stored product ([`gelu_slice`]).
-            (0..panels).for_each(|p| self.panel_rows::<STORE>(p, x, rows, y));
-            return gelu_slice(y);
-        }
-        (0..panels).for_each(|p| self.panel_rows::<E>(p, x, rows, y));
+        (0..self.bias.len() / PANEL).for_each(|p| self.panel_rows::<E>(p, x, rows, y));
     }
 
     /// Every row of `x` times panel `p`, in 8-lane vectors.
@@ -216,22 +215,39 @@ impl Packed {
             }
             return;
         }
-        let mut r = 0;
-        while r < rows {
-            let n = block_rows(rows - r);
-            let xs = &x[r * inp..(r + n) * inp];
-            let ys = &mut y[r * out..(r + n) * out];
-            match n {
-                6 => block::<6, E>(xs, inp, panel, bias, ys, win),
-                5 => block::<5, E>(xs, inp, panel, bias, ys, win),
-                4 => block::<4, E>(xs, inp, panel, bias, ys, win),
-                3 => block::<3, E>(xs, inp, panel, bias, ys, win),
-                2 => block::<2, E>(xs, inp, panel, bias, ys, win),
-                _ => block::<1, E>(xs, inp, panel, bias, ys, win),
-            }
-            r += n;
+        for (r, n) in row_blocks(rows) {
+            let (xs, ys) = (&x[r * inp..(r + n) * inp], &mut y[r * out..(r + n) * out]);
+            by_rows!(n, block::<E>(xs, inp, panel, bias, ys, win));
         }
     }
+}
+
+/// `$block::<n, $e>(args)` for the block of `$n` rows (1 to [`BLOCK_ROWS`]): a row count
+/// known at run time to the block function built for it.
+macro_rules! by_rows {
+    ($n:expr, $block:ident::<$e:ident>($($arg:expr),*)) => {
+        match $n {
+            6 => $block::<6, $e>($($arg),*),
+            5 => $block::<5, $e>($($arg),*),
+            4 => $block::<4, $e>($($arg),*),
+            3 => $block::<3, $e>($($arg),*),
+            2 => $block::<2, $e>($($arg),*),
+            _ => $block::<1, $e>($($arg),*),
+        }
+    };
+}
+use by_rows;
+
+/// The register blocks of `rows` rows, `(first row, rows)` each, as [`block_rows`] cuts them.
+fn row_blocks(rows: usize) -> impl Iterator<Item = (usize, usize)> {
+    let mut r = 0;
+    std::iter::from_fn(move || {
+        (r < rows).then(|| {
+            let n = block_rows(rows - r);
+            r += n;
+            (r - n, n)
+        })
+    })
 }
 
 /// Rows of the next block when `left` rows are left: [`BLOCK_ROWS`], but for the last 7 to 9
@@ -422,7 +438,8 @@ mod tests {
 
     /// Where the CPU has AVX-512 (else both sides are the AVX2 path): the AVX-512 products
     /// (panel pairs, an odd last panel, runs past 192 inputs, 1 to 13 rows) equal the AVX2
-    /// ones bit for bit, with every epilogue they take.
+    /// ones bit for bit, stored and added; and `apply`'s GELU (the pass over the stored
+    /// product) equals the AVX2 block's GELU on its accumulators.
     #[test]
     fn the_avx512_path_equals_the_avx2_path() {
         for (rows, inp, out) in [

@@ -2,16 +2,15 @@
 //! dispatch; `PCDP_MAX_ISA=avx2` turns it off): two panels (32 outputs) times up to
 //! [`super::BLOCK_ROWS`] rows per register block in 16-lane vectors ([`F16`]), each output summed
 //! as [`super::block`] sums it (each lane's multiply-adds are the same operations in the same
-//! order), so both paths give the same bits; the GELU is the AVX2 pass over the stored product
-//! ([`gelu_slice`]: the 16-lane GELU, left to the compiler's vectoriser, came out in 4-lane
-//! pieces and slower).
+//! order), so both paths give the same bits. The GELU is the 8-lane pass that [`Packed::apply`]
+//! runs over the stored product after either path (`math::gelu_slice`): a 16-lane GELU, left to
+//! the compiler's vectoriser, came out in 4-lane pieces and slower.
 
 use std::sync::OnceLock;
 
 use pulp::x86::V4;
 
-use super::{ADD, BLOCK, GELU, PANEL, Packed, SINGLE_BLOCK_MAX, STORE, Window, block_rows};
-use crate::math::gelu_slice;
+use super::{ADD, BLOCK, PANEL, Packed, SINGLE_BLOCK_MAX, Window, by_rows, row_blocks};
 
 /// One product, run by `V4::vectorize` under AVX-512 (its `call` is `#[inline(always)]`, so it
 /// is compiled with AVX-512; a closure's body was not inlined there, and ran as the build's
@@ -28,12 +27,7 @@ impl<const E: u8> pulp::NullaryFnOnce for Product<'_, E> {
 
     #[inline(always)]
     fn call(self) {
-        if E == GELU {
-            self.packed.apply16::<STORE>(self.x, self.rows, self.y);
-            gelu_slice(self.y);
-        } else {
-            self.packed.apply16::<E>(self.x, self.rows, self.y);
-        }
+        self.packed.apply16::<E>(self.x, self.rows, self.y);
     }
 }
 
@@ -125,7 +119,7 @@ pub(super) fn token() -> Option<V4> {
 
 impl Packed {
     /// [`Packed::apply`]'s product of a layer of more than [`super::DOT_MAX_OUT`] outputs with
-    /// epilogue `E` (store, add or GELU) under AVX-512: panels in pairs, an odd last panel
+    /// epilogue `E` (store or add) under AVX-512: panels in pairs, an odd last panel
     /// through the AVX2 block.
     pub(super) fn apply_avx512<const E: u8>(&self, v4: V4, x: &[f32], rows: usize, y: &mut [f32]) {
         v4.vectorize(Product::<E> {
@@ -150,20 +144,9 @@ impl Packed {
             let lanes = |q: usize| F16::load(&self.bias[q * PANEL..]);
             let (two, bias) = ([panel(p), panel(p + 1)], [lanes(p), lanes(p + 1)]);
             let win = Window::panels(out, p, 2);
-            let mut r = 0;
-            while r < rows {
-                let n = block_rows(rows - r);
-                let xs = &x[r * inp..(r + n) * inp];
-                let ys = &mut y[r * out..(r + n) * out];
-                match n {
-                    6 => block16::<6, E>(xs, inp, two, bias, ys, win),
-                    5 => block16::<5, E>(xs, inp, two, bias, ys, win),
-                    4 => block16::<4, E>(xs, inp, two, bias, ys, win),
-                    3 => block16::<3, E>(xs, inp, two, bias, ys, win),
-                    2 => block16::<2, E>(xs, inp, two, bias, ys, win),
-                    _ => block16::<1, E>(xs, inp, two, bias, ys, win),
-                }
-                r += n;
+            for (r, n) in row_blocks(rows) {
+                let (xs, ys) = (&x[r * inp..(r + n) * inp], &mut y[r * out..(r + n) * out]);
+                by_rows!(n, block16::<E>(xs, inp, two, bias, ys, win));
             }
         }
     }
